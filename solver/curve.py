@@ -1,0 +1,210 @@
+"""The result of a fit: segments, evaluation, curvature, diagnostics and a warm-start state.
+
+Conventions
+-----------
+- Coordinates are (x, y) in the caller's units, as given (kcurve never flips y).
+- A curve of m segments has the global parameter u ∈ [0, m]: segment ``floor(u)`` at local
+  t = u − floor(u) (u = m is the end of the last segment).
+- Signed curvature is positive for a counter-clockwise turn in a right-handed (y up)
+  frame, so clockwise on a y-down screen (see :mod:`solver.bezier`).
+- Open curves: segment i belongs to interior point i + 1 (point 0 and the last point are
+  the ends). Closed curves: segment i belongs to point i.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from solver import bezier
+from solver.points import FloatArray, IntArray
+
+
+@dataclass(frozen=True, slots=True)
+class CurveState:
+    """Warm-start state: the unknowns of a converged (or last) solve, in input coordinates.
+
+    Attributes
+    ----------
+    closed : bool
+    controls : (n, 2) float64 array
+        Middle control points c_i.
+    ratios : (n,) float64 array
+        Join ratios λ_i.
+    parameters : (n,) float64 array
+        Point parameters t_i.
+    """
+
+    closed: bool
+    controls: FloatArray
+    ratios: FloatArray
+    parameters: FloatArray
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain JSON-ready form (what the HTTP API returns and accepts)."""
+        return {
+            "version": 1,
+            "closed": self.closed,
+            "controls": self.controls.tolist(),
+            "ratios": self.ratios.tolist(),
+            "parameters": self.parameters.tolist(),
+        }
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> CurveState:
+        """Inverse of :meth:`to_json`; shapes and values are checked by ``fit``."""
+        return cls(
+            closed=bool(data["closed"]),
+            controls=np.asarray(data["controls"], dtype=np.float64).reshape(-1, 2),
+            ratios=np.asarray(data["ratios"], dtype=np.float64).ravel(),
+            parameters=np.asarray(data["parameters"], dtype=np.float64).ravel(),
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class Peak:
+    """A local maximum of |κ| found on the returned curve by dense sampling."""
+
+    u: float
+    location: tuple[float, float]
+    curvature: float
+    point: int | None
+    distance: float
+
+
+@dataclass(frozen=True, slots=True)
+class Join:
+    """Continuity measured at the join between segment ``index`` and the next one."""
+
+    index: int
+    location: tuple[float, float]
+    g1_angle: float
+    curvature_before: float
+    curvature_after: float
+    mismatch: float
+    inflection: bool
+
+
+@dataclass(frozen=True, slots=True)
+class PointReport:
+    """What the returned curve does at one input point."""
+
+    index: int
+    segment: int
+    t: float
+    curvature: float
+    error: float
+    local_max: bool
+    boundary: bool
+    merged_into: int | None
+
+
+@dataclass(frozen=True, slots=True)
+class Diagnostics:
+    """How the solve went and what the returned curve provably satisfies.
+
+    Residuals are those of the solved conditions, in unit-box units: ``interpolation``
+    (max |c_i(t_i) − P_i|), ``vertex`` (max |t_i − clip(t̃_i, 0, 1)|, t̃_i the vertex
+    parameter of eq. 4.5) and ``curvature`` (max relative |κ| mismatch at joins).
+    Everything else is measured on the returned segments in input units.
+    """
+
+    converged: bool
+    status: str
+    iterations: int
+    plain_iterations: int
+    newton_iterations: int
+    residuals: dict[str, float]
+    max_interpolation_error: float
+    max_interpolation_error_relative: float
+    max_g1_angle: float
+    max_curvature_mismatch: float
+    inflections: list[int]
+    boundary_points: list[int]
+    peaks: list[Peak]
+    off_point_peaks: list[Peak]
+    joins: list[Join]
+    points: list[PointReport]
+    merged: list[int]
+    warm_start: str
+    straight: bool = False
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True, slots=True)
+class Curve:
+    """A fitted piecewise Bézier curve.
+
+    Attributes
+    ----------
+    controls : (m, k + 1, 2) float64 array
+        Control points of the m segments, in input coordinates.
+    kinds : tuple of str
+        ``"quadratic"`` or ``"line"`` per segment.
+    closed : bool
+    family : str
+    points : (n, 2) float64 array
+        The input points, as given.
+    segment_of_point : (n,) int64 array
+        Segment through each input point (−1 for the ends of an open curve is not used:
+        ends map to the first and last segment).
+    t_of_point : (n,) float64 array
+        Local parameter of each input point on its segment.
+    diagnostics : Diagnostics
+    state : CurveState or None
+        Warm start for the next solve (None for closed-form curves: lines, straight input).
+    """
+
+    controls: FloatArray
+    kinds: tuple[str, ...]
+    closed: bool
+    family: str
+    points: FloatArray
+    segment_of_point: IntArray
+    t_of_point: FloatArray
+    diagnostics: Diagnostics
+    state: CurveState | None
+
+    @property
+    def segments(self) -> list[dict[str, Any]]:
+        """Segments as ``{"type", "points"}`` dicts (lines carry their two end points)."""
+        out = []
+        for kind, ctrl in zip(self.kinds, self.controls, strict=True):
+            pts = ctrl[[0, -1]] if kind == "line" else ctrl
+            out.append({"type": kind, "points": pts.tolist()})
+        return out
+
+    def _split(self, u: FloatArray) -> tuple[IntArray, FloatArray]:
+        m = len(self.controls)
+        u = np.asarray(u, dtype=np.float64)
+        if not np.all(np.isfinite(u)) or np.any(u < 0.0) or np.any(u > m):
+            raise ValueError(f'"u" must lie in [0, {m}]')
+        seg = np.minimum(np.floor(u).astype(np.int64), m - 1)
+        return seg, u - seg
+
+    def evaluate(self, u: Any) -> FloatArray:
+        """Points at global parameters ``u`` ∈ [0, m]; shape ``u.shape + (2,)``."""
+        seg, t = self._split(u)
+        flat_s, flat_t = seg.ravel(), t.ravel()
+        pts = bezier.evaluate(self.controls[flat_s], flat_t[:, None])[:, 0]
+        return pts.reshape(*np.shape(u), 2)
+
+    def curvature(self, u: Any) -> FloatArray:
+        """Signed curvature at global parameters ``u`` (1 / input units)."""
+        seg, t = self._split(u)
+        k = bezier.curvature(self.controls[seg.ravel()], t.ravel()[:, None])[:, 0]
+        return k.reshape(np.shape(u))
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON-ready dict: segments, svg, diagnostics, state (see ``api/openapi.yaml``)."""
+        from solver.export.json import curve_to_json
+
+        return curve_to_json(self)
+
+    def to_svg(self, document: bool = True) -> str:
+        """SVG document (or only the path data with ``document=False``)."""
+        from solver.export.svg import path_data, svg_document
+
+        return svg_document(self) if document else path_data(self)

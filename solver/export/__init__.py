@@ -1,0 +1,1 @@
+"""Backends that read a :class:`solver.curve.Curve`; families never know they exist."""

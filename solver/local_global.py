@@ -1,0 +1,443 @@
+"""The local/global skeleton shared by every κ-family: plain iteration, then Newton.
+
+A family is a set of compiled primitives (see :mod:`solver.kappa` for the contract):
+``basis(t)``, ``local_parameter(q0, p, q1)``, ``join_areas``/``join_ratio`` for the plain
+local steps of [YAN21, Algorithm 1], and ``point_rows``/``join_row`` for the residuals
+and Jacobians of the coupled system. The loop, the convergence test, the open/closed
+handling, the active set on t and the linear solves live here once.
+
+Unknowns, per interior point k (0-based, n of them): the middle control point c_k, the
+ratio λ_k of the join between segment k and k+1, and the parameter t_k of P_k on its
+segment. Open curves fix c_{−1} = P_0, λ_{−1} = 0, c_n = P_{n+1} and λ_{n−1} = 1
+(../shared/DESIGN.md §3.4); closed curves index cyclically.
+
+Solve strategy
+--------------
+1. A few plain iterations of Algorithm 1 (t by eq. 5.7, λ by eq. 5.13, c by the
+   tridiagonal system 5.15/5.16): cheap and globally well behaved, they bring the
+   iterate into Newton's basin.
+2. Semismooth Newton on all conditions together. The vertex condition is written as
+   t_k = clip(t̃_k, 0, 1), t̃_k the vertex parameter: where t̃_k leaves [0, 1] the bound
+   is active (a boundary solution, DESIGN.md §3.9) and the row becomes t_k = 0 or 1, so
+   boundary solutions converge quadratically instead of crawling. t is eliminated per
+   point, which leaves a banded system in (c_k, λ_k) (closed curves are interleaved,
+   0, n−1, 1, n−2, …, to turn the cyclic band into an ordinary one); a backtracking line
+   search on the residual keeps λ in (0, 1). A failed Newton step falls back to plain
+   iterations.
+3. Stop when the scale-relative changes of c, λ and t of one step are all below
+   ``tol`` and the residual is below ``res_tol``, or after ``max_iter`` steps.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from solver.points import FloatArray
+from solver.tridiagonal import band_factor_solve, solve_cyclic_tridiagonal, solve_tridiagonal
+
+#: Status codes returned by :func:`solve`.
+CONVERGED = 0
+MAX_ITERATIONS = 1
+NON_FINITE = 2
+
+#: Line search: sufficient-decrease constant and the number of halvings tried.
+ARMIJO = 1e-4
+MAX_HALVINGS = 30
+#: Newton attempts alternate two rules for when a bound of t becomes active: only once t_k
+#: is within ``BOUND_ZONE`` of it (safe when the solution is interior but an intermediate
+#: vertex strays), or as soon as the vertex lies beyond it (finds boundary solutions that
+#: the plain iteration approaches at a crawl). A failed attempt is undone.
+BOUND_ZONE = 1e-2
+#: Fraction of the distance to λ ∈ {0, 1} a Newton step may cover.
+TO_BOUNDARY = 0.95
+
+
+@njit(cache=True)
+def pad(points: FloatArray, c: FloatArray, lam: FloatArray, closed: bool) -> tuple[FloatArray, FloatArray]:
+    """Padded middles ``cp[j] = c_{j−1}`` (j = 0 … n+2) and ratios ``lp[j] = λ_{j−1}`` (j = 0 … n+1)."""
+    n = c.shape[0]
+    cp = np.empty((n + 3, 2))
+    lp = np.empty(n + 2)
+    for j in range(n + 3):
+        b = j - 1
+        if closed:
+            cp[j] = c[b % n]
+        elif b < 0:
+            cp[j] = points[0]
+        elif b >= n:
+            cp[j] = points[points.shape[0] - 1]
+        else:
+            cp[j] = c[b]
+    for j in range(n + 2):
+        b = j - 1
+        if closed:
+            lp[j] = lam[b % n]
+        elif b < 0:
+            lp[j] = 0.0
+        elif b >= n:
+            lp[j] = 1.0
+        else:
+            lp[j] = lam[b]
+    return cp, lp
+
+
+@njit(cache=True)
+def plain_step(
+    fam_basis, fam_local, fam_areas, fam_ratio,
+    points: FloatArray, closed: bool, c: FloatArray, lam: FloatArray, t: FloatArray,
+) -> float:  # fmt: skip
+    """One iteration of [YAN21, Algorithm 1] in place; returns the largest change of c, λ, t."""
+    n = c.shape[0]
+    off = 0 if closed else 1
+    change = 0.0
+    cp, lp = pad(points, c, lam, closed)
+    for k in range(n):
+        lm = lp[k]
+        l0 = lp[k + 1]
+        q0x = (1.0 - lm) * cp[k, 0] + lm * cp[k + 1, 0]
+        q0y = (1.0 - lm) * cp[k, 1] + lm * cp[k + 1, 1]
+        q1x = (1.0 - l0) * cp[k + 1, 0] + l0 * cp[k + 2, 0]
+        q1y = (1.0 - l0) * cp[k + 1, 1] + l0 * cp[k + 2, 1]
+        p = points[k + off]
+        tk = fam_local(q0x, q0y, p[0], p[1], q1x, q1y)
+        change = max(change, abs(tk - t[k]))
+        t[k] = tk
+    new_lam = lam.copy()
+    last = n if closed else n - 1
+    for k in range(last):
+        s0, s1 = fam_areas(cp[k], cp[k + 1], cp[k + 2], cp[k + 3])
+        new_lam[k] = fam_ratio(s0, s1, lp[k], lp[k + 2])
+    for k in range(n):
+        change = max(change, abs(new_lam[k] - lam[k]))
+        lam[k] = new_lam[k]
+    lower = np.empty(n)
+    diag = np.empty(n)
+    upper = np.empty(n)
+    rhs = np.empty((n, 2))
+    for k in range(n):
+        lm = lam[k - 1] if (closed or k > 0) else 0.0
+        l0 = lam[k]
+        a, b, e = fam_basis(t[k])
+        lower[k] = a * (1.0 - lm)
+        diag[k] = a * lm + b + e * (1.0 - l0)
+        upper[k] = e * l0
+        rhs[k] = points[k + off]
+    if closed:
+        new_c = solve_cyclic_tridiagonal(lower, diag, upper, rhs)
+    else:
+        rhs[0] -= lower[0] * points[0]
+        rhs[n - 1] -= upper[n - 1] * points[points.shape[0] - 1]
+        new_c = solve_tridiagonal(lower, diag, upper, rhs)
+    for k in range(n):
+        change = max(change, abs(new_c[k, 0] - c[k, 0]), abs(new_c[k, 1] - c[k, 1]))
+        c[k] = new_c[k]
+    return change
+
+
+@njit(cache=True)
+def block_positions(n: int, closed: bool) -> np.ndarray:
+    """Band position of each block: identity when open, 0, n−1, 1, n−2, … when closed."""
+    pos = np.empty(n, dtype=np.int64)
+    if not closed:
+        for k in range(n):
+            pos[k] = k
+        return pos
+    lo = 0
+    hi = n - 1
+    i = 0
+    while lo <= hi:
+        pos[lo] = i
+        i += 1
+        if hi != lo:
+            pos[hi] = i
+            i += 1
+        lo += 1
+        hi -= 1
+    return pos
+
+
+@njit(cache=True)
+def merit(
+    fam_point, fam_join, points: FloatArray, closed: bool,
+    c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray,
+) -> float:  # fmt: skip
+    """Squared residual norm with the vertex rows as t − clip(t̃) and join rows made dimensionless.
+
+    ``active`` fixes the form of each vertex row during one line search: 0 free,
+    −1 at t = 0, +1 at t = 1.
+    """
+    n = c.shape[0]
+    off = 0 if closed else 1
+    cp, lp = pad(points, c, lam, closed)
+    res = np.empty(3)
+    jac = np.empty((3, 9))
+    jac_t = np.empty(3)
+    jrow = np.empty(12)
+    total = 0.0
+    for k in range(n):
+        fam_point(cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t)
+        total += res[0] * res[0] + res[1] * res[1]
+        if active[k] == 0:
+            phi = res[2] / jac_t[2] if jac_t[2] > 0.0 else 0.0
+        elif active[k] < 0:
+            phi = t[k]
+        else:
+            phi = t[k] - 1.0
+        total += phi * phi
+    last = n if closed else n - 1
+    for k in range(last):
+        r, s = fam_join(cp[k], cp[k + 1], cp[k + 2], cp[k + 3], lp[k], lp[k + 1], lp[k + 2], jrow)
+        r = r / s if s > 0.0 else r
+        total += r * r
+    return total
+
+
+@njit(cache=True)
+def newton_step(
+    fam_point, fam_join, points: FloatArray, closed: bool,
+    c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray, halvings: int,
+    zone: float,
+) -> tuple[bool, float, bool]:  # fmt: skip
+    """One semismooth Newton step with backtracking, in place.
+
+    Returns
+    -------
+    ok : bool
+        False if the system was singular or no step decreased the residual (nothing moved).
+    change : float
+        Largest change of c, λ or t made by the step.
+    active_changed : bool
+        Whether the set of points at a bound of t changed.
+    """
+    n = c.shape[0]
+    off = 0 if closed else 1
+    nv = 3 * n
+    if closed:
+        kl = min(14, nv - 1)
+    else:
+        kl = min(6, nv - 1)
+    ku = kl
+    band = np.zeros((nv, 2 * kl + ku + 1))
+    rhs = np.zeros((nv, 1))
+    pos = block_positions(n, closed)
+    cp, lp = pad(points, c, lam, closed)
+    res = np.empty(3)
+    jac = np.empty((3, 9))
+    jac_t = np.empty(3)
+    jrow = np.empty(12)
+    # back-substitution data for δt_k = base[k] + Σ coef[k, :]·δy(blocks k−1, k, k+1)
+    base = np.zeros(n)
+    coef = np.zeros((n, 9))
+    new_active = np.zeros(n, dtype=np.int64)
+    changed = False
+    for k in range(n):
+        vertex = fam_point(cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t)
+        if vertex <= 0.0 and t[k] <= zone:
+            new_active[k] = -1
+        elif vertex >= 1.0 and t[k] >= 1.0 - zone:
+            new_active[k] = 1
+        if new_active[k] != active[k]:
+            changed = True
+        rows = np.empty((2, 9))
+        r = np.empty(2)
+        if new_active[k] == 0 and jac_t[2] > 0.0:
+            inv = 1.0 / jac_t[2]
+            for j in range(9):
+                coef[k, j] = -jac[2, j] * inv
+            base[k] = -res[2] * inv
+        else:
+            bound = t[k] if jac_t[2] <= 0.0 and new_active[k] == 0 else (0.0 if new_active[k] < 0 else 1.0)
+            base[k] = bound - t[k]
+            for j in range(9):
+                coef[k, j] = 0.0
+        for i in range(2):
+            r[i] = -res[i] - jac_t[i] * base[k]
+            for j in range(9):
+                rows[i, j] = jac[i, j] + jac_t[i] * coef[k, j]
+        rpos = 3 * pos[k]
+        for i in range(2):
+            rhs[rpos + i, 0] = r[i]
+            for blk in range(3):
+                b = k - 1 + blk
+                if not closed and (b < 0 or b >= n):
+                    continue
+                bpos = 3 * pos[b % n]
+                for loc in range(3):
+                    v = rows[i, 3 * blk + loc]
+                    if v != 0.0:
+                        band[rpos + i, bpos + loc - (rpos + i) + kl] += v
+    last = n if closed else n - 1
+    for k in range(last):
+        rv, scale = fam_join(cp[k], cp[k + 1], cp[k + 2], cp[k + 3], lp[k], lp[k + 1], lp[k + 2], jrow)
+        w = 1.0 / scale if scale > 0.0 else 1.0
+        row = 3 * pos[k] + 2
+        rhs[row, 0] = -rv * w
+        for blk in range(4):
+            b = k - 1 + blk
+            if not closed and (b < 0 or b >= n):
+                continue
+            bpos = 3 * pos[b % n]
+            for loc in range(3):
+                v = jrow[3 * blk + loc] * w
+                if v != 0.0:
+                    band[row, bpos + loc - row + kl] += v
+    if not closed:
+        # λ_{n−1} = 1 is fixed for an open curve
+        row = 3 * pos[n - 1] + 2
+        band[row, kl] = 1.0
+        rhs[row, 0] = 1.0 - lam[n - 1]
+    if not band_factor_solve(band, kl, ku, rhs):
+        return False, 0.0, changed
+    dy = rhs[:, 0]
+    for v in dy:
+        if not np.isfinite(v):
+            return False, 0.0, changed
+    dc = np.empty((n, 2))
+    dl = np.empty(n)
+    dt = np.empty(n)
+    for k in range(n):
+        q = 3 * pos[k]
+        dc[k, 0] = dy[q]
+        dc[k, 1] = dy[q + 1]
+        dl[k] = dy[q + 2]
+    for k in range(n):
+        s = base[k]
+        for blk in range(3):
+            b = k - 1 + blk
+            if not closed and (b < 0 or b >= n):
+                continue
+            q = 3 * pos[b % n]
+            for loc in range(3):
+                s += coef[k, 3 * blk + loc] * dy[q + loc]
+        dt[k] = s
+    alpha = 1.0
+    for k in range(n):
+        if dl[k] < 0.0:
+            alpha = min(alpha, TO_BOUNDARY * lam[k] / -dl[k])
+        elif dl[k] > 0.0 and (closed or k < n - 1):
+            alpha = min(alpha, TO_BOUNDARY * (1.0 - lam[k]) / dl[k])
+    f0 = merit(fam_point, fam_join, points, closed, c, lam, t, new_active)
+    floor = 1e-26 * n
+    c1 = np.empty_like(c)
+    l1 = np.empty_like(lam)
+    t1 = np.empty_like(t)
+    for _ in range(halvings + 1):
+        for k in range(n):
+            c1[k, 0] = c[k, 0] + alpha * dc[k, 0]
+            c1[k, 1] = c[k, 1] + alpha * dc[k, 1]
+            l1[k] = lam[k] + alpha * dl[k]
+            t1[k] = min(1.0, max(0.0, t[k] + alpha * dt[k]))
+        f1 = merit(fam_point, fam_join, points, closed, c1, l1, t1, new_active)
+        if np.isfinite(f1) and (f1 <= (1.0 - ARMIJO * alpha) * f0 or (f0 < floor and f1 <= f0)):
+            change = 0.0
+            for k in range(n):
+                change = max(change, abs(c1[k, 0] - c[k, 0]), abs(c1[k, 1] - c[k, 1]))
+                change = max(change, abs(l1[k] - lam[k]), abs(t1[k] - t[k]))
+                c[k] = c1[k]
+                lam[k] = l1[k]
+                t[k] = t1[k]
+                active[k] = new_active[k]
+            return True, change, changed
+        alpha *= 0.5
+    for k in range(n):
+        active[k] = new_active[k]
+    return False, 0.0, changed
+
+
+@njit(cache=True)
+def solve(
+    fam_basis, fam_local, fam_areas, fam_ratio, fam_point, fam_join,
+    points: FloatArray, closed: bool, c: FloatArray, lam: FloatArray, t: FloatArray,
+    warmup: int, switch: float, attempt_steps: int, halvings: int,
+    newton: bool, tol: float, res_tol: float, max_iter: int,
+) -> tuple[int, int, int, int, float, float]:  # fmt: skip
+    """Drive plain and Newton steps on (c, λ, t) in place until convergence.
+
+    Parameters
+    ----------
+    fam_* : compiled family primitives (see module docstring)
+    points : (m, 2) float64 array
+        Unit-box input points; open: P_0 … P_{n+1}, closed: P_1 … P_n.
+    closed : bool
+    c : (n, 2) float64 array
+        Middle control points (initial guess in, solution out).
+    lam, t : (n,) float64 arrays
+        Join ratios and point parameters (in and out).
+    warmup : int
+        Plain iterations before the first Newton attempt (0 for a warm start) …
+    switch : float
+        … and until the plain step changes the unknowns by less than this.
+    attempt_steps : int
+        Newton steps one attempt may take; an attempt that has not converged by then is
+        undone, and the plain iteration runs twice as many steps as before the next one.
+    halvings : int
+        Step halvings a Newton step may try before the attempt counts as failed.
+    newton : bool
+        False runs Algorithm 1 alone (the paper's scheme, kept for comparison).
+    tol : float
+        Step-change threshold on c, λ and t (unit-box units).
+    res_tol : float
+        Squared-residual threshold that must hold too.
+    max_iter : int
+        Cap on the total number of steps, plain and Newton.
+
+    Returns
+    -------
+    status, iterations, plain_steps, newton_steps, last_change, last_merit
+    """
+    n = c.shape[0]
+    active = np.zeros(n, dtype=np.int64)
+    plain = 0
+    steps = 0
+    newton_steps = 0
+    change = np.inf
+    f = np.inf
+    budget = warmup
+    attempt = 0
+    c_save = c.copy()
+    l_save = lam.copy()
+    t_save = t.copy()
+    while steps < max_iter:
+        ran = 0
+        while steps < max_iter and (ran < budget or (attempt == 0 and change > switch) or not newton):
+            change = plain_step(fam_basis, fam_local, fam_areas, fam_ratio, points, closed, c, lam, t)
+            plain += 1
+            steps += 1
+            ran += 1
+            if not np.isfinite(change):
+                return NON_FINITE, steps, plain, newton_steps, change, f
+            if not newton and change < tol:
+                f = merit(fam_point, fam_join, points, closed, c, lam, t, active)
+                return CONVERGED, steps, plain, newton_steps, change, f
+        if steps >= max_iter:
+            break
+        c_save[:] = c
+        l_save[:] = lam
+        t_save[:] = t
+        active[:] = 0
+        zone = BOUND_ZONE if attempt % 2 == 0 else 1.0
+        done = False
+        for _ in range(attempt_steps):
+            if steps >= max_iter:
+                break
+            ok, change, changed = newton_step(
+                fam_point, fam_join, points, closed, c, lam, t, active, halvings, zone
+            )
+            newton_steps += 1
+            steps += 1
+            f = merit(fam_point, fam_join, points, closed, c, lam, t, active)
+            if not changed and f < res_tol and (change < tol or not ok):
+                done = True
+                break
+            if not ok:
+                break
+        if done:
+            return CONVERGED, steps, plain, newton_steps, change, f
+        c[:] = c_save
+        lam[:] = l_save
+        t[:] = t_save
+        attempt += 1
+        budget = max(2 * budget, 8)
+    f = merit(fam_point, fam_join, points, closed, c, lam, t, active)
+    return MAX_ITERATIONS, steps, plain, newton_steps, change, f
