@@ -29,29 +29,32 @@ class Measured:
     joins: list[Join]
 
 
-def _abs_curvature(controls: FloatArray, seg: int, t: FloatArray) -> FloatArray:
-    return np.abs(bezier.curvature(controls[seg : seg + 1], np.atleast_1d(t)[None, :])[0])
+def _abs_curvature(controls: FloatArray, segs: IntArray, t: FloatArray) -> FloatArray:
+    """|κ| of segments ``segs`` at parameters ``t`` (both (k,)), cusps as the largest float."""
+    k = np.abs(bezier.curvature(controls[segs], t[:, None])[:, 0])
+    return np.where(np.isfinite(k), k, np.finfo(float).max)
 
 
-def _refine(controls: FloatArray, seg: int, lo: float, hi: float) -> float:
-    """Golden-section search for the maximum of |κ| on segment ``seg`` over [lo, hi]."""
+def _refine(controls: FloatArray, segs: IntArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    """Golden-section search for the maximum of |κ| on each bracket, all brackets at once."""
     g = 0.5 * (np.sqrt(5.0) - 1.0)
-    a, b = lo, hi
+    a, b = lo.copy(), hi.copy()
     x1 = b - g * (b - a)
     x2 = a + g * (b - a)
-    f = _abs_curvature(controls, seg, np.array([x1, x2]))
-    f1, f2 = f[0], f[1]
+    f1 = _abs_curvature(controls, segs, x1)
+    f2 = _abs_curvature(controls, segs, x2)
     for _ in range(REFINE_STEPS):
-        if b - a <= 1e-15:
+        if np.all(b - a <= 1e-15):
             break
-        if f1 < f2:
-            a, x1, f1 = x1, x2, f2
-            x2 = a + g * (b - a)
-            f2 = _abs_curvature(controls, seg, np.array([x2]))[0]
-        else:
-            b, x2, f2 = x2, x1, f1
-            x1 = b - g * (b - a)
-            f1 = _abs_curvature(controls, seg, np.array([x1]))[0]
+        right = f1 < f2
+        # keep [x1, b] where f1 < f2, else [a, x2]
+        a = np.where(right, x1, a)
+        b = np.where(right, b, x2)
+        nx1 = np.where(right, x2, b - g * (b - a))
+        nx2 = np.where(right, a + g * (b - a), x1)
+        fn = _abs_curvature(controls, segs, np.where(right, nx2, nx1))
+        f1, f2 = np.where(right, f2, fn), np.where(right, fn, f1)
+        x1, x2 = nx1, nx2
     return 0.5 * (a + b)
 
 
@@ -93,59 +96,65 @@ def find_peaks(
     Notes
     -----
     |κ| is sampled at ``samples`` + 1 uniform parameters per segment plus every t_i; a
-    sample above both neighbours (the sequence runs across joins, cyclically when closed)
-    is refined by golden-section search within its bracket.
+    sample above both neighbours (the sequence runs across joins, cyclically when closed;
+    a join counts once, with the larger of its two sides) is refined by golden-section
+    search within its bracket, all candidates at once.
     """
     m = len(controls)
-    seg_list: list[int] = []
-    t_list: list[float] = []
-    for s in range(m):
-        ts = np.linspace(0.0, 1.0, samples + 1)
-        extra = t_of_point[seg_of_point == s]
-        ts = np.unique(np.concatenate([ts, extra]))
-        seg_list.extend([s] * len(ts))
-        t_list.extend(ts.tolist())
-    segs = np.array(seg_list)
-    ts_all = np.array(t_list)
-    values = np.abs(bezier.curvature(controls[segs], ts_all[:, None])[:, 0])
-    values = np.where(np.isfinite(values), values, np.finfo(float).max)
-    # one sample per join: the larger of the two sides
-    keep = np.ones(len(segs), dtype=bool)
-    for i in range(1, len(segs)):
-        if segs[i] != segs[i - 1] and ts_all[i] == 0.0 and ts_all[i - 1] == 1.0:
-            values[i] = max(values[i], values[i - 1])
-            keep[i - 1] = False
+    grid = np.linspace(0.0, 1.0, samples + 1)
+    segs = np.concatenate([np.repeat(np.arange(m), samples + 1), seg_of_point])
+    ts = np.concatenate([np.tile(grid, m), t_of_point])
+    order = np.lexsort((ts, segs))
+    segs, ts = segs[order], ts[order]
+    dup = np.zeros(len(ts), dtype=bool)
+    dup[1:] = (segs[1:] == segs[:-1]) & (ts[1:] == ts[:-1])
+    segs, ts = segs[~dup], ts[~dup]
+    values = _abs_curvature(controls, segs, ts)
+    # one sample per join: the start of segment s+1 absorbs the end of segment s
+    ends = np.flatnonzero(ts == 1.0)
+    starts = ends + 1
+    inner = starts < len(ts)
+    values[starts[inner]] = np.maximum(values[starts[inner]], values[ends[inner]])
+    keep = np.ones(len(ts), dtype=bool)
+    keep[ends[inner]] = False
     if closed:
         values[0] = max(values[0], values[-1])
         keep[-1] = False
-    segs, ts_all, values = segs[keep], ts_all[keep], values[keep]
+    segs, ts, values = segs[keep], ts[keep], values[keep]
     n = len(values)
+    if closed:
+        left = np.roll(values, 1)
+        right = np.roll(values, -1)
+    else:
+        left = np.concatenate([[-1.0], values[:-1]])
+        right = np.concatenate([values[1:], [-1.0]])
+    cand = np.flatnonzero((values > left) & (values >= right) & (values > FLAT_CURVATURE / scale))
+    if cand.size == 0:
+        return []
+    cs = segs[cand]
+    prev_i = (cand - 1) % n
+    next_i = (cand + 1) % n
+    lo = np.where(segs[prev_i] == cs, ts[prev_i], 0.0)
+    lo = np.where(ts[cand] == 0.0, 0.0, np.minimum(lo, ts[cand]))
+    hi = np.where(segs[next_i] == cs, ts[next_i], 1.0)
+    hi = np.where(hi < ts[cand], 1.0, hi)
+    t_star = _refine(controls, cs, lo, hi)
+    better = _abs_curvature(controls, cs, t_star) >= values[cand]
+    t_star = np.where(better, t_star, ts[cand])
+    loc = bezier.evaluate(controls[cs], t_star[:, None])[:, 0]
+    kval = bezier.curvature(controls[cs], t_star[:, None])[:, 0]
+    kval = np.where(np.isfinite(kval), kval, np.sign(kval) * np.finfo(float).max)
     diag = scale * np.sqrt(2.0)
-    flat = FLAT_CURVATURE / scale
     peaks: list[Peak] = []
-    for i in range(n):
-        if values[i] <= flat:
-            continue
-        left = values[i - 1] if (closed or i > 0) else -1.0
-        right = values[(i + 1) % n] if (closed or i < n - 1) else -1.0
-        if not (values[i] > left and values[i] >= right):
-            continue
-        s = int(segs[i])
-        lo = ts_all[i - 1] if i > 0 and segs[i - 1] == s else 0.0
-        hi = ts_all[i + 1] if i + 1 < n and segs[i + 1] == s else 1.0
-        t_star = _refine(controls, s, lo, hi) if hi > lo else float(ts_all[i])
-        if _abs_curvature(controls, s, np.array([t_star]))[0] < values[i]:
-            t_star = float(ts_all[i])
-        loc = bezier.evaluate(controls[s : s + 1], np.array([[t_star]]))[0, 0]
-        kval = float(bezier.curvature(controls[s : s + 1], np.array([[t_star]]))[0, 0])
-        dist = np.hypot(*(points - loc).T)
+    for i in range(len(cand)):
+        dist = np.hypot(*(points - loc[i]).T)
         j = int(np.argmin(dist))
         rel = float(dist[j] / diag)
         peaks.append(
             Peak(
-                u=s + t_star,
-                location=(float(loc[0]), float(loc[1])),
-                curvature=kval if np.isfinite(kval) else float(np.sign(kval) * np.finfo(float).max),
+                u=float(cs[i] + t_star[i]),
+                location=(float(loc[i, 0]), float(loc[i, 1])),
+                curvature=float(kval[i]),
                 point=int(labels[j]) if rel <= tolerance else None,
                 distance=rel,
             )

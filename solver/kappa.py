@@ -97,7 +97,7 @@ def point_rows(
     res: FloatArray,
     jac: FloatArray,
     jac_t: FloatArray,
-) -> float:
+) -> tuple[float, float]:
     """Residuals and Jacobian of point k's interpolation (eq. 5.2) and vertex condition.
 
     Parameters
@@ -124,6 +124,9 @@ def point_rows(
     -------
     vertex : float
         The vertex parameter t̃ = t − B/|d|² of eq. 4.5 (t itself when |d| = 0).
+    scale : float
+        |u + t·d|·|d|, the natural size of B: B/scale is the cosine of the angle between
+        c_k′(t) and c_k″, bounded however straight the segment is.
     """
     q0x = (1.0 - lm) * cm[0] + lm * c0[0]
     q0y = (1.0 - lm) * cm[1] + lm * c0[1]
@@ -171,9 +174,12 @@ def point_rows(
     jac[2, 6] = l0 * gx
     jac[2, 7] = l0 * gy
     jac_t[2] = dd
+    vx = ux + t * dx
+    vy = uy + t * dy
+    scale = math.sqrt((vx * vx + vy * vy) * dd)
     if dd <= 0.0:
-        return t
-    return t - res[2] / dd
+        return t, scale
+    return t - res[2] / dd, scale
 
 
 @njit(cache=True)

@@ -25,7 +25,11 @@ Solve strategy
    search on the residual keeps λ in (0, 1). A failed Newton step falls back to plain
    iterations.
 3. Stop when the scale-relative changes of c, λ and t of one step are all below
-   ``tol`` and the residual is below ``res_tol``, or after ``max_iter`` steps.
+   ``tol`` and the residual is below ``res_tol``, or after ``max_iter`` steps. Changes are
+   measured as the displacement they cause in the unit box: |δc|, |δλ_k|·|c_{k+1} − c_k|
+   (the join slides along its edge) and |δt_k|·|c_{k+1} − c_{k−1}| (the point slides along
+   its segment, bounded by the hull's chord). A bare parameter change on a segment 1e-6 of
+   the box long is no change of the curve, and ill-conditioning would keep it above 1e-12.
 """
 
 from __future__ import annotations
@@ -43,14 +47,27 @@ NON_FINITE = 2
 
 #: Line search: sufficient-decrease constant and the number of halvings tried.
 ARMIJO = 1e-4
+#: Near the solution the residual of sliver segments (a sharp turn at a point makes its
+#: segment ~1e-7 of the box) sits at its rounding floor, where no step can show a decrease:
+#: below ``NEAR`` a full Newton step is taken if it grows the residual by at most
+#: ``NOISE_GROWTH``; convergence is then judged by the step size alone.
+NEAR = 1e-8
+NOISE_GROWTH = 10.0
 MAX_HALVINGS = 30
 #: Newton attempts alternate two rules for when a bound of t becomes active: only once t_k
 #: is within ``BOUND_ZONE`` of it (safe when the solution is interior but an intermediate
 #: vertex strays), or as soon as the vertex lies beyond it (finds boundary solutions that
 #: the plain iteration approaches at a crawl). A failed attempt is undone.
 BOUND_ZONE = 1e-2
-#: Fraction of the distance to λ ∈ {0, 1} a Newton step may cover.
+#: Newton steps of an attempt after which its active set is frozen, and the slack of the
+#: complementarity check made once a frozen attempt has converged.
+FREEZE_AFTER = 8
+KKT_SLACK = 1e-9
+#: Per-variable trust region of a Newton step: the fraction of the distance to λ ∈ {0, 1}
+#: a λ may cover, the largest change of t, and of c_k relative to its longer edge.
 TO_BOUNDARY = 0.95
+MAX_DT = 0.25
+MAX_DC = 0.5
 
 
 @njit(cache=True)
@@ -101,7 +118,7 @@ def plain_step(
         q1y = (1.0 - l0) * cp[k + 1, 1] + l0 * cp[k + 2, 1]
         p = points[k + off]
         tk = fam_local(q0x, q0y, p[0], p[1], q1x, q1y)
-        change = max(change, abs(tk - t[k]))
+        change = max(change, abs(tk - t[k]) * np.hypot(q1x - q0x, q1y - q0y))
         t[k] = tk
     new_lam = lam.copy()
     last = n if closed else n - 1
@@ -109,7 +126,8 @@ def plain_step(
         s0, s1 = fam_areas(cp[k], cp[k + 1], cp[k + 2], cp[k + 3])
         new_lam[k] = fam_ratio(s0, s1, lp[k], lp[k + 2])
     for k in range(n):
-        change = max(change, abs(new_lam[k] - lam[k]))
+        edge = np.hypot(cp[k + 2, 0] - cp[k + 1, 0], cp[k + 2, 1] - cp[k + 1, 1])
+        change = max(change, abs(new_lam[k] - lam[k]) * edge)
         lam[k] = new_lam[k]
     lower = np.empty(n)
     diag = np.empty(n)
@@ -162,7 +180,8 @@ def merit(
     fam_point, fam_join, points: FloatArray, closed: bool,
     c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray,
 ) -> float:  # fmt: skip
-    """Squared residual norm with the vertex rows as t − clip(t̃) and join rows made dimensionless.
+    """Squared residual norm: interpolation rows in unit-box units, free vertex rows as the
+    cosine B/scale (see ``point_rows``), active ones as t − bound, join rows made dimensionless.
 
     ``active`` fixes the form of each vertex row during one line search: 0 free,
     −1 at t = 0, +1 at t = 1.
@@ -176,10 +195,10 @@ def merit(
     jrow = np.empty(12)
     total = 0.0
     for k in range(n):
-        fam_point(cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t)
+        _, scale = fam_point(cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t)
         total += res[0] * res[0] + res[1] * res[1]
         if active[k] == 0:
-            phi = res[2] / jac_t[2] if jac_t[2] > 0.0 else 0.0
+            phi = res[2] / scale if scale > 0.0 else 0.0
         elif active[k] < 0:
             phi = t[k]
         else:
@@ -197,9 +216,13 @@ def merit(
 def newton_step(
     fam_point, fam_join, points: FloatArray, closed: bool,
     c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray, halvings: int,
-    zone: float,
+    zone: float, freeze: bool,
 ) -> tuple[bool, float, bool]:  # fmt: skip
     """One semismooth Newton step with backtracking, in place.
+
+    With ``freeze`` the active set is kept as it is (``active`` in): near the end of an
+    attempt a set that still flips between steps chatters forever, so it is frozen and
+    checked afterwards (:func:`release_violations`).
 
     Returns
     -------
@@ -230,17 +253,19 @@ def newton_step(
     base = np.zeros(n)
     coef = np.zeros((n, 9))
     new_active = np.zeros(n, dtype=np.int64)
+    rows = np.empty((2, 9))
+    r = np.empty(2)
     changed = False
     for k in range(n):
-        vertex = fam_point(cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t)
-        if vertex <= 0.0 and t[k] <= zone:
+        vertex, _ = fam_point(cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t)
+        if freeze:
+            new_active[k] = active[k]
+        elif vertex <= 0.0 and t[k] <= zone:
             new_active[k] = -1
         elif vertex >= 1.0 and t[k] >= 1.0 - zone:
             new_active[k] = 1
         if new_active[k] != active[k]:
             changed = True
-        rows = np.empty((2, 9))
-        r = np.empty(2)
         if new_active[k] == 0 and jac_t[2] > 0.0:
             inv = 1.0 / jac_t[2]
             for j in range(9):
@@ -311,14 +336,25 @@ def newton_step(
             for loc in range(3):
                 s += coef[k, 3 * blk + loc] * dy[q + loc]
         dt[k] = s
-    alpha = 1.0
+    # per-variable trust region: far from the solution a few regions of a long curve can
+    # ask for wild steps; clipping them locally keeps the rest of the step usable
     for k in range(n):
-        if dl[k] < 0.0:
-            alpha = min(alpha, TO_BOUNDARY * lam[k] / -dl[k])
-        elif dl[k] > 0.0 and (closed or k < n - 1):
-            alpha = min(alpha, TO_BOUNDARY * (1.0 - lam[k]) / dl[k])
+        if dl[k] < -TO_BOUNDARY * lam[k]:
+            dl[k] = -TO_BOUNDARY * lam[k]
+        elif dl[k] > TO_BOUNDARY * (1.0 - lam[k]) and (closed or k < n - 1):
+            dl[k] = TO_BOUNDARY * (1.0 - lam[k])
+        if dt[k] > MAX_DT:
+            dt[k] = MAX_DT
+        elif dt[k] < -MAX_DT:
+            dt[k] = -MAX_DT
+        edge = max(np.hypot(cp[k + 2, 0] - cp[k + 1, 0], cp[k + 2, 1] - cp[k + 1, 1]),
+                   np.hypot(cp[k + 1, 0] - cp[k, 0], cp[k + 1, 1] - cp[k, 1]))  # fmt: skip
+        size = np.hypot(dc[k, 0], dc[k, 1])
+        if size > MAX_DC * edge:
+            dc[k, 0] *= MAX_DC * edge / size
+            dc[k, 1] *= MAX_DC * edge / size
+    alpha = 1.0
     f0 = merit(fam_point, fam_join, points, closed, c, lam, t, new_active)
-    floor = 1e-26 * n
     c1 = np.empty_like(c)
     l1 = np.empty_like(lam)
     t1 = np.empty_like(t)
@@ -329,11 +365,14 @@ def newton_step(
             l1[k] = lam[k] + alpha * dl[k]
             t1[k] = min(1.0, max(0.0, t[k] + alpha * dt[k]))
         f1 = merit(fam_point, fam_join, points, closed, c1, l1, t1, new_active)
-        if np.isfinite(f1) and (f1 <= (1.0 - ARMIJO * alpha) * f0 or (f0 < floor and f1 <= f0)):
+        noise = alpha == 1.0 and f0 < NEAR and f1 <= NOISE_GROWTH * f0
+        if np.isfinite(f1) and (f1 <= (1.0 - ARMIJO * alpha) * f0 or noise):
             change = 0.0
             for k in range(n):
                 change = max(change, abs(c1[k, 0] - c[k, 0]), abs(c1[k, 1] - c[k, 1]))
-                change = max(change, abs(l1[k] - lam[k]), abs(t1[k] - t[k]))
+                edge = np.hypot(cp[k + 2, 0] - cp[k + 1, 0], cp[k + 2, 1] - cp[k + 1, 1])
+                chord = np.hypot(cp[k + 2, 0] - cp[k, 0], cp[k + 2, 1] - cp[k, 1])
+                change = max(change, abs(l1[k] - lam[k]) * edge, abs(t1[k] - t[k]) * chord)
                 c[k] = c1[k]
                 lam[k] = l1[k]
                 t[k] = t1[k]
@@ -343,6 +382,34 @@ def newton_step(
     for k in range(n):
         active[k] = new_active[k]
     return False, 0.0, changed
+
+
+@njit(cache=True)
+def release_violations(
+    fam_point, points: FloatArray, closed: bool,
+    c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray,
+) -> int:  # fmt: skip
+    """Free the active points whose vertex has come back inside [0, 1]; return how many.
+
+    At a boundary solution t_k = 0 requires the vertex t̃_k <= 0 (|κ| falls away from P_k
+    into its segment) and t_k = 1 requires t̃_k >= 1; anything else is a wrong guess of the
+    active set, not a solution.
+    """
+    n = c.shape[0]
+    off = 0 if closed else 1
+    cp, lp = pad(points, c, lam, closed)
+    res = np.empty(3)
+    jac = np.empty((3, 9))
+    jac_t = np.empty(3)
+    count = 0
+    for k in range(n):
+        if active[k] == 0:
+            continue
+        vertex, _ = fam_point(cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t)
+        if (active[k] < 0 and vertex > KKT_SLACK) or (active[k] > 0 and vertex < 1.0 - KKT_SLACK):
+            active[k] = 0
+            count += 1
+    return count
 
 
 @njit(cache=True)
@@ -418,18 +485,20 @@ def solve(
         active[:] = 0
         zone = BOUND_ZONE if attempt % 2 == 0 else 1.0
         done = False
-        for _ in range(attempt_steps):
+        for step in range(attempt_steps):
             if steps >= max_iter:
                 break
+            freeze = step >= FREEZE_AFTER
             ok, change, changed = newton_step(
-                fam_point, fam_join, points, closed, c, lam, t, active, halvings, zone
+                fam_point, fam_join, points, closed, c, lam, t, active, halvings, zone, freeze
             )
             newton_steps += 1
             steps += 1
             f = merit(fam_point, fam_join, points, closed, c, lam, t, active)
-            if not changed and f < res_tol and (change < tol or not ok):
-                done = True
-                break
+            if ok and not changed and f < res_tol and change < tol:
+                if release_violations(fam_point, points, closed, c, lam, t, active) == 0:
+                    done = True
+                    break
             if not ok:
                 break
         if done:

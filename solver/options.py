@@ -21,10 +21,12 @@ class Options:
         Convergence threshold on the change of every middle control point (unit box), λ and
         t in one step. Default 1e-12.
     residual_tolerance : float
-        The sum of squared residuals (interpolation in unit-box units, vertex condition in
-        parameter units, |κ| condition relative) must also be below this. Default 1e-20.
+        Sanity bound: the sum of squared residuals (interpolation in unit-box units, vertex
+        condition as a cosine, |κ| condition relative) must also be below this at convergence.
+        It is loose because sliver segments (a very sharp turn at a point) keep their rows at
+        a rounding floor of about 1e-6; the step size is the criterion. Default 1e-10.
     max_iterations : int
-        Cap on plain plus Newton steps; reaching it is reported, not raised. Default 1000.
+        Cap on plain plus Newton steps; reaching it is reported, not raised. Default 5000.
     method : {"newton", "plain"}
         ``"newton"``: plain warm-up, then semismooth Newton with an active set on t.
         ``"plain"``: the paper's Algorithm 1 alone (for comparison; linear and slow).
@@ -33,9 +35,9 @@ class Options:
     switch : float
         Plain iterations continue until their step is below this. Default 0.05.
     newton_attempt : int
-        Newton steps one attempt may take before it is undone. Default 12.
+        Newton steps one attempt may take before it is undone. Default 30.
     halvings : int
-        Line-search halvings a Newton step may try. Default 3.
+        Line-search halvings a Newton step may try. Default 8.
     merge_tolerance : float
         Consecutive points closer than this (relative to the bounding-box diagonal) are one
         point. Default 1e-9.
@@ -50,13 +52,13 @@ class Options:
     """
 
     tolerance: float = 1e-12
-    residual_tolerance: float = 1e-20
-    max_iterations: int = 1000
+    residual_tolerance: float = 1e-10
+    max_iterations: int = 5000
     method: Method = "newton"
     warmup: int = 3
     switch: float = 0.05
-    newton_attempt: int = 12
-    halvings: int = 3
+    newton_attempt: int = 30
+    halvings: int = 8
     merge_tolerance: float = 1e-9
     collinear_tolerance: float = 1e-12
     samples: int = 64

@@ -1,0 +1,297 @@
+import numpy as np
+import pytest
+
+import solver
+from solver import DegenerateCurveError, InvalidOptionError, InvalidPointsError
+from tests.conftest import reference_curves
+
+# Measured G2 mismatch is limited by the conditioning of sliver segments next to boundary
+# solutions (|Δ| of two nearly parallel edges of length ~1e-6): 1e-6 relative, not 1e-12.
+G2_TOL = 1e-6
+
+
+def assert_kappa_properties(curve, points, interp_tol=1e-9):
+    d = curve.diagnostics
+    pts = np.asarray(points, float)
+    diag = np.hypot(*(pts.max(0) - pts.min(0)))
+    assert d.converged, d.status
+    assert d.max_interpolation_error <= interp_tol * diag + 4 * np.spacing(np.abs(pts).max())
+    assert d.off_point_peaks == []
+    # G1 is exact up to the rounding of the control points themselves (large offsets)
+    ctrl = curve.controls
+    shortest = np.min(np.hypot(*(ctrl[:, 1] - ctrl[:, 2]).T)) or 1.0
+    assert d.max_g1_angle <= 1e-9 + 8 * np.spacing(np.abs(ctrl).max()) / shortest
+    assert d.max_curvature_mismatch <= G2_TOL
+    for j in d.joins:
+        if not j.inflection:
+            assert np.sign(j.curvature_before) == np.sign(j.curvature_after)
+    assert d.residuals["interpolation"] <= 1e-12
+    assert d.residuals["vertex"] <= 1e-10
+
+
+def test_readme_example_has_the_published_middle_control_points():
+    curve = solver.fit([(-1, 0), (0, 1), (1, 0), (2, 1)])
+    assert np.allclose(curve.controls[0, 1], [-0.08187, 1.71183], atol=5e-6)
+    assert np.allclose(curve.controls[1, 1], [1.08187, -0.711831], atol=5e-6)
+    assert_kappa_properties(curve, [(-1, 0), (0, 1), (1, 0), (2, 1)])
+    # the points are the curvature peaks, and the peak locations were found by sampling
+    assert [p.point for p in curve.diagnostics.peaks] == [1, 2]
+
+
+@pytest.mark.parametrize(("name", "shape"), reference_curves(), ids=[n for n, _ in reference_curves()])
+def test_reference_shape_converges_with_all_properties(name, shape):
+    curve = solver.fit(shape["points"], shape["closed"])
+    assert_kappa_properties(curve, shape["points"])
+    assert curve.diagnostics.iterations < 200
+
+
+def test_closed_curve_is_periodic_and_interpolates_every_point():
+    ang = np.linspace(0, 2 * np.pi, 7, endpoint=False)
+    pts = np.c_[np.cos(ang) * (1 + 0.3 * np.sin(3 * ang)), np.sin(ang)]
+    curve = solver.fit(pts, closed=True)
+    assert len(curve.controls) == 7
+    assert np.allclose(curve.controls[-1, 2], curve.controls[0, 0], atol=1e-15)
+    assert_kappa_properties(curve, pts)
+    assert curve.svg_path_closed if hasattr(curve, "svg_path_closed") else curve.to_svg(False).endswith("Z")
+
+
+def test_open_curve_keeps_its_ends():
+    pts = [(0, 0), (1, 2), (3, 1), (4, 3), (6, 0)]
+    curve = solver.fit(pts)
+    assert np.array_equal(curve.controls[0, 0], [0, 0])
+    assert np.array_equal(curve.controls[-1, 2], [6, 0])
+    assert len(curve.controls) == 3
+
+
+@pytest.mark.parametrize("closed", [False, True])
+@pytest.mark.parametrize(("scale", "offset", "tol"), [(1e-6, (0.0, 0.0), 1e-9), (1.0, (1e6, -2e6), 1e-6)])
+def test_similarity_transform_moves_the_curve_the_same_way(closed, scale, offset, tol):
+    # tol is relative to the shape: with an offset of 1e6 the input itself is rounded to
+    # ulp(2e6) ≈ 5e-10, which the solution may amplify by its conditioning
+    rng = np.random.default_rng(3)
+    ang = np.sort(rng.uniform(0, 2 * np.pi, 9))
+    pts = np.c_[np.cos(ang), np.sin(ang)] * rng.uniform(0.5, 1, (9, 1))
+    base = solver.fit(pts, closed)
+    th = 0.7
+    rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+    moved_pts = pts @ rot.T * scale + np.array(offset)
+    moved = solver.fit(moved_pts, closed)
+    expected = base.controls @ rot.T * scale + np.array(offset)
+    assert np.max(np.abs(moved.controls - expected)) <= tol * scale
+    assert_kappa_properties(moved, moved_pts)
+
+
+def test_huge_offset_and_tiny_scale_still_interpolate():
+    pts = np.array([(0, 0), (1, 2), (3, 1), (4, 3), (6, 0)], float) * 1e-6 + 1e6
+    curve = solver.fit(pts)
+    # the input itself is only known to ulp(1e6) ≈ 1.2e-10: that is the floor
+    assert curve.diagnostics.max_interpolation_error <= 4 * np.spacing(1e6)
+    assert curve.diagnostics.converged
+
+
+def test_two_points_open_give_a_line():
+    curve = solver.fit([(0, 0), (3, 4)])
+    assert curve.kinds == ("line",)
+    assert curve.segments == [{"type": "line", "points": [[0.0, 0.0], [3.0, 4.0]]}]
+    assert curve.to_svg(False) == "M 0 0 L 3 4"
+
+
+def test_three_points_closed_is_the_smallest_closed_curve():
+    curve = solver.fit([(0, 0), (1, 0), (0, 1)], closed=True)
+    assert_kappa_properties(curve, [(0, 0), (1, 0), (0, 1)])
+    assert len(curve.diagnostics.inflections) == 0
+
+
+def test_consecutive_duplicates_are_merged_and_reported():
+    pts = [(0, 0), (1, 2), (1, 2), (3, 1), (4, 3), (4, 3 + 1e-13), (6, 0)]
+    curve = solver.fit(pts)
+    d = curve.diagnostics
+    assert d.merged == [2, 5]
+    assert len(curve.controls) == 3
+    assert d.points[2].merged_into == 1 and d.points[5].merged_into == 4
+    assert d.points[2].segment == d.points[1].segment
+    assert_kappa_properties(curve, pts)
+
+
+def test_closing_point_equal_to_the_first_is_merged():
+    pts = [(0, 0), (2, 0), (2, 2), (0, 2), (0, 0)]
+    curve = solver.fit(pts, closed=True)
+    assert curve.diagnostics.merged == [4]
+    assert len(curve.controls) == 4
+
+
+def test_all_points_equal_is_a_degenerate_input():
+    with pytest.raises(DegenerateCurveError, match="coincide"):
+        solver.fit([(1, 1), (1, 1), (1, 1)])
+
+
+def test_duplicates_leaving_too_few_points_are_invalid():
+    with pytest.raises(InvalidPointsError, match="distinct"):
+        solver.fit([(0, 0), (1, 1), (1, 1), (0, 0)], closed=True)
+
+
+def test_collinear_open_points_give_a_straight_curve():
+    pts = [(0, 0), (1, 1), (3, 3), (3.5, 3.5)]
+    curve = solver.fit(pts)
+    d = curve.diagnostics
+    assert d.straight and d.converged
+    assert d.max_interpolation_error <= 1e-15
+    assert d.peaks == []
+    k = curve.curvature(np.linspace(0, 2, 50))
+    assert np.all(k == 0)
+
+
+def test_collinear_points_that_reverse_are_degenerate():
+    with pytest.raises(DegenerateCurveError, match="reverse"):
+        solver.fit([(0, 0), (2, 0), (1, 0)])
+    with pytest.raises(DegenerateCurveError, match="collinear"):
+        solver.fit([(0, 0), (1, 0), (2, 0)], closed=True)
+
+
+def test_a_collinear_run_inside_a_curve_is_solved():
+    pts = [(0, 0), (1, 0), (2, 0), (3, 0), (4, 1), (3, 3), (0, 2)]
+    curve = solver.fit(pts, closed=True)
+    assert_kappa_properties(curve, pts)
+
+
+def test_near_duplicates_above_the_merge_tolerance_are_kept():
+    pts = [(0, 0), (1, 2), (1 + 1e-7, 2), (3, 1), (4, 3), (6, 0)]
+    curve = solver.fit(pts)
+    assert curve.diagnostics.merged == []
+    assert len(curve.controls) == 4
+    assert curve.diagnostics.max_interpolation_error <= 1e-9 * 7
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_points_are_rejected(bad):
+    with pytest.raises(InvalidPointsError, match="finite") as info:
+        solver.fit([(0, 0), (1, bad), (2, 0)])
+    assert info.value.indices == [1]
+
+
+@pytest.mark.parametrize("pts", [[(0, 0)], [], [[0, 0, 0], [1, 1, 1]], "abc", [[0, "x"], [1, 1]]])
+def test_malformed_points_are_rejected(pts):
+    with pytest.raises(InvalidPointsError):
+        solver.fit(pts)
+
+
+def test_too_few_points_for_a_closed_curve():
+    with pytest.raises(InvalidPointsError, match="at least 3"):
+        solver.fit([(0, 0), (1, 1)], closed=True)
+
+
+def test_unknown_option_and_planned_family_are_rejected_by_name():
+    with pytest.raises(InvalidOptionError, match="bogus") as info:
+        solver.fit([(0, 0), (1, 1), (2, 0)], bogus=1)
+    assert info.value.field == "options.bogus"
+    with pytest.raises(InvalidOptionError, match="not available yet"):
+        solver.fit([(0, 0), (1, 1), (2, 0)], family="rational")
+    with pytest.raises(InvalidOptionError, match="unknown family"):
+        solver.fit([(0, 0), (1, 1), (2, 0)], family="spline")
+    with pytest.raises(InvalidOptionError, match="tolerance"):
+        solver.fit([(0, 0), (1, 1), (2, 0)], tolerance=2.0)
+
+
+def test_boundary_solution_is_solved_exactly_and_reported():
+    # an x-monotone zig-zag whose solution puts t_i on a bound (DESIGN.md §3.9)
+    rng = np.random.default_rng(11)
+    found = 0
+    for _ in range(20):
+        x = np.cumsum(rng.uniform(0.2, 1, 12))
+        pts = np.c_[x, rng.uniform(-1, 1, 12)]
+        curve = solver.fit(pts)
+        d = curve.diagnostics
+        if not d.boundary_points:
+            continue
+        found += 1
+        assert_kappa_properties(curve, pts)
+        for i in d.boundary_points:
+            rep = d.points[i]
+            assert rep.boundary and rep.t in (0.0, 1.0)
+            # the point sits on a join; |κ| there is no peak but no peak is created elsewhere
+            assert not rep.local_max
+        # the plain iteration crawls on the same input
+        plain = solver.fit(pts, method="plain", max_iterations=300)
+        assert plain.diagnostics.iterations > d.iterations
+    assert found >= 5
+
+
+def test_plain_algorithm_1_at_60_iterations_is_not_converged_on_the_pumpkin():
+    shape = dict(reference_curves())["salvipeter-ekcurves-pumpkin[0]"]
+    plain = solver.fit(shape["points"], shape["closed"], method="plain", max_iterations=60)
+    exact = solver.fit(shape["points"], shape["closed"])
+    assert not plain.diagnostics.converged
+    assert plain.diagnostics.residuals["vertex"] > 1e3 * max(exact.diagnostics.residuals["vertex"], 1e-16)
+
+
+def test_warm_start_after_a_drag_converges_in_a_fraction_of_the_iterations():
+    ang = np.linspace(0, 2 * np.pi, 50, endpoint=False)
+    pts = np.c_[np.cos(ang) * (1 + 0.2 * np.cos(5 * ang)), np.sin(ang) * (1 + 0.2 * np.cos(5 * ang))]
+    cold = solver.fit(pts, closed=True)
+    dragged = pts.copy()
+    dragged[7] += (0.01, -0.015)
+    cold2 = solver.fit(dragged, closed=True)
+    warm = solver.fit(dragged, closed=True, state=cold.state)
+    assert warm.diagnostics.warm_start == "used"
+    assert warm.diagnostics.converged
+    assert warm.diagnostics.iterations * 2 <= cold2.diagnostics.iterations
+    assert np.allclose(warm.controls, cold2.controls, atol=1e-10)
+
+
+def test_warm_start_for_another_point_count_is_ignored_and_said():
+    cold = solver.fit([(0, 0), (1, 2), (3, 1), (4, 3)])
+    curve = solver.fit([(0, 0), (1, 2), (3, 1), (4, 3), (6, 0)], state=cold.state.to_json())
+    assert curve.diagnostics.warm_start.startswith("ignored")
+    assert curve.diagnostics.converged
+
+
+def test_malformed_warm_start_state_is_rejected():
+    cold = solver.fit([(0, 0), (1, 2), (3, 1), (4, 3)])
+    state = cold.state.to_json()
+    state["parameters"] = [0.5, float("nan")]
+    with pytest.raises(InvalidOptionError) as info:
+        solver.fit([(0, 0), (1, 2), (3, 1), (4, 3)], state=state)
+    assert info.value.field == "state.parameters"
+
+
+def long_curve(n, closed):
+    """A long design-like input: a feature every few points (not a dense sampling)."""
+    rng = np.random.default_rng(0)
+    if closed:
+        a = np.linspace(0, 2 * np.pi, n, endpoint=False) + rng.uniform(-0.2, 0.2, n) * 2 * np.pi / n
+        r = 1 + 0.02 * np.sin(n / 4 * a) + 0.005 * rng.uniform(-1, 1, n)
+        return np.c_[r * np.cos(a), r * np.sin(a)]
+    x = np.cumsum(rng.uniform(0.8, 1.2, n))
+    return np.c_[x, np.sin(x * np.pi / 2.0) * (1 + 0.2 * rng.uniform(-1, 1, n))]
+
+
+@pytest.mark.parametrize("closed", [False, True])
+def test_ten_thousand_points_converge(closed):
+    pts = long_curve(10_000, closed)
+    curve = solver.fit(pts, closed, samples=8)
+    assert_kappa_properties(curve, pts)
+    assert len(curve.controls) == (10_000 if closed else 9_998)
+
+
+def test_curve_evaluate_and_curvature_agree_with_segments():
+    curve = solver.fit([(0, 0), (1, 2), (3, 1), (4, 3)])
+    u = np.array([0.0, 0.5, 1.0, 1.25, 2.0])
+    pts = curve.evaluate(u)
+    assert np.allclose(pts[0], [0, 0]) and np.allclose(pts[-1], [4, 3])
+    assert np.allclose(pts[2], curve.controls[1, 0])
+    k = curve.curvature(np.array([1.0 + curve.diagnostics.points[2].t]))
+    assert np.isclose(k[0], curve.diagnostics.points[2].curvature)
+    with pytest.raises(ValueError, match="u"):
+        curve.evaluate([-0.1])
+
+
+def test_json_and_svg_exports_carry_exact_numbers():
+    curve = solver.fit([(-1, 0), (0, 1), (1, 0), (2, 1)])
+    data = curve.to_json()
+    assert data["segments"][0]["type"] == "quadratic"
+    first = data["segments"][0]["points"][1]
+    assert first == curve.controls[0, 1].tolist()
+    assert repr(first[0]) in data["svg"]["path"]
+    assert data["svg"]["document"].startswith("<svg")
+    assert data["diagnostics"]["converged"] is True
+    assert data["state"]["version"] == 1

@@ -1,0 +1,66 @@
+import numpy as np
+import pytest
+
+from solver.tridiagonal import band_factor_solve, solve_cyclic_tridiagonal, solve_tridiagonal
+
+
+def dense(lower, diag, upper, cyclic):
+    n = len(diag)
+    a = np.diag(diag) + np.diag(lower[1:], -1) + np.diag(upper[:-1], 1)
+    if cyclic:
+        a[0, n - 1] += lower[0]
+        a[n - 1, 0] += upper[n - 1]
+    return a
+
+
+@pytest.mark.parametrize("n", [1, 2, 5, 50, 1000])
+def test_tridiagonal_solver_matches_dense_solve(n):
+    rng = np.random.default_rng(n)
+    lower, diag, upper = rng.normal(size=(3, n))
+    rhs = rng.normal(size=(n, 2))
+    x = solve_tridiagonal(lower, diag, upper, rhs)
+    expected = np.linalg.solve(dense(lower, diag, upper, False), rhs)
+    assert np.allclose(x, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+
+
+@pytest.mark.parametrize("n", [3, 4, 7, 200])
+def test_cyclic_solver_matches_dense_solve(n):
+    rng = np.random.default_rng(n)
+    lower, upper = rng.uniform(0.0, 1.0, size=(2, n))
+    diag = 2.5 + rng.uniform(size=n)
+    rhs = rng.normal(size=(n, 2))
+    x = solve_cyclic_tridiagonal(lower, diag, upper, rhs)
+    expected = np.linalg.solve(dense(lower, diag, upper, True), rhs)
+    assert np.allclose(x, expected, rtol=1e-10, atol=1e-12)
+
+
+def test_tridiagonal_pivots_when_the_diagonal_vanishes():
+    # zero leading diagonal: Thomas without pivoting divides by zero here
+    lower = np.array([0.0, 1.0, 1.0])
+    diag = np.array([0.0, 0.0, 1.0])
+    upper = np.array([1.0, 1.0, 0.0])
+    rhs = np.array([[1.0], [2.0], [3.0]])
+    x = solve_tridiagonal(lower, diag, upper, rhs)
+    assert np.allclose(dense(lower, diag, upper, False) @ x, rhs)
+
+
+def test_singular_tridiagonal_returns_nan_not_garbage():
+    x = solve_tridiagonal(np.zeros(3), np.zeros(3), np.zeros(3), np.ones((3, 1)))
+    assert np.all(np.isnan(x))
+
+
+@pytest.mark.parametrize(("n", "kl", "ku"), [(10, 2, 3), (40, 5, 6), (60, 14, 14)])
+def test_banded_solver_matches_dense_solve(n, kl, ku):
+    rng = np.random.default_rng(kl)
+    a = np.zeros((n, n))
+    for i in range(n):
+        for j in range(max(0, i - kl), min(n, i + ku + 1)):
+            a[i, j] = rng.normal()
+    rhs = rng.normal(size=(n, 1))
+    band = np.zeros((n, 2 * kl + ku + 1))
+    for i in range(n):
+        for j in range(max(0, i - kl), min(n, i + ku + 1)):
+            band[i, j - i + kl] = a[i, j]
+    x = rhs.copy()
+    assert band_factor_solve(band, kl, ku, x)
+    assert np.allclose(x, np.linalg.solve(a, rhs), rtol=1e-8, atol=1e-8)
