@@ -5,9 +5,13 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+from collections.abc import Iterator
 from typing import Any
 
+import httpx
 import pytest
+
+from tests.service.live import start_server, stop_server
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("KCURVE_SHARED", ROOT.parent / "shared"))
@@ -29,3 +33,16 @@ def shared_dir() -> Path:
     if not REFERENCE.is_dir():
         pytest.fail(f"reference shapes not found at {REFERENCE} (set KCURVE_SHARED)")
     return SHARED
+
+
+@pytest.fixture(scope="session")
+def server() -> Iterator[str]:
+    proc, url = start_server({"KCURVE_MAX_POINTS": "10000", "KCURVE_MAX_BODY_BYTES": str(8 * 1024 * 1024)})
+    yield url
+    stop_server(proc)
+
+
+@pytest.fixture(scope="session")
+def client(server: str) -> Iterator[httpx.Client]:
+    with httpx.Client(base_url=server, timeout=60) as c:
+        yield c

@@ -1,0 +1,651 @@
+# The kcurve API contract (OpenAPI 3.1). Generated from the app by scripts/export_openapi.py;
+# tests/test_contract.py proves the served schema equals this file.
+openapi: 3.1.0
+info:
+  title: kcurve
+  summary: Curve fitting with curvature maxima exactly at the input points.
+  description: 'kcurve fits κ-curves: piecewise quadratic Béziers through the input points whose local
+
+    maxima of curvature magnitude lie exactly at those points, G2 except at inflections.
+
+    Every response carries diagnostics measured on the returned curve. Errors are RFC 9457
+
+    problem details (`application/problem+json`) naming the field at fault.
+
+    '
+  version: 0.1.0
+paths:
+  /v1/curves:
+    post:
+      tags:
+      - curves
+      summary: Fit a κ-curve through points
+      description: Fit the curve and return its segments, SVG, diagnostics and warm-start state.
+      operationId: fit_curve_v1_curves_post
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/CurveRequest'
+        required: true
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/CurveResponse'
+        '400':
+          description: Malformed JSON.
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
+        '413':
+          description: Body larger than `KCURVE_MAX_BODY_BYTES`, or more points than `KCURVE_MAX_POINTS`.
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
+        '415':
+          description: The body is not `application/json`.
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
+        '422':
+          description: Invalid field (named by `errors[].pointer`), unknown option or family, degenerate
+            input.
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
+        '503':
+          description: 'Saturated: every solve slot and queue place is taken (see `Retry-After`).'
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
+        '504':
+          description: The solve took longer than `KCURVE_REQUEST_TIMEOUT` seconds.
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
+  /healthz:
+    get:
+      tags:
+      - health
+      summary: 'Liveness: the process serves requests'
+      description: Always ``ok`` while the event loop runs.
+      operationId: healthz_healthz_get
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+  /readyz:
+    get:
+      tags:
+      - health
+      summary: 'Readiness: the solver is compiled and warmed up'
+      description: '``ready`` once the start-up warm-up solve has finished, else 503 ``not-ready``.'
+      operationId: readyz_readyz_get
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+        '503':
+          description: 'Saturated: every solve slot and queue place is taken (see `Retry-After`).'
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
+components:
+  schemas:
+    CurveRequest:
+      properties:
+        points:
+          items:
+            items:
+              type: number
+              maximum: 1000000000000.0
+              minimum: -1000000000000.0
+            type: array
+            maxItems: 2
+            minItems: 2
+            description: '[x, y]'
+          type: array
+          title: Points
+          description: Input points [x, y], in order; y down or up, as you like. At least 2 (open) or
+            3 (closed), at most 10000 (`KCURVE_MAX_POINTS`); more is answered 413. Coordinates are finite
+            and within ±1e12.
+          minItems: 2
+          maxItems: 10000
+        closed:
+          type: boolean
+          title: Closed
+          description: Closed curve (one segment per point) or open.
+          default: false
+        family:
+          type: string
+          title: Family
+          description: Curve family; only `kappa` is available so far.
+          default: kappa
+        options:
+          $ref: '#/components/schemas/KappaOptions'
+        state:
+          anyOf:
+          - $ref: '#/components/schemas/StateIn'
+          - type: 'null'
+          description: Warm start (send back the last response's `state`).
+      additionalProperties: false
+      type: object
+      required:
+      - points
+      title: CurveRequest
+      description: Body of `POST /v1/curves`.
+    CurveResponse:
+      properties:
+        family:
+          type: string
+          title: Family
+        closed:
+          type: boolean
+          title: Closed
+        segments:
+          items:
+            $ref: '#/components/schemas/SegmentOut'
+          type: array
+          title: Segments
+        svg:
+          $ref: '#/components/schemas/SvgOut'
+        diagnostics:
+          $ref: '#/components/schemas/DiagnosticsOut'
+        state:
+          anyOf:
+          - $ref: '#/components/schemas/StateOut'
+          - type: 'null'
+      type: object
+      required:
+      - family
+      - closed
+      - segments
+      - svg
+      - diagnostics
+      - state
+      title: CurveResponse
+      description: Body of a successful `POST /v1/curves`.
+    DiagnosticsOut:
+      properties:
+        converged:
+          type: boolean
+          title: Converged
+        status:
+          type: string
+          enum:
+          - converged
+          - max-iterations
+          title: Status
+        iterations:
+          type: integer
+          title: Iterations
+        plain_iterations:
+          type: integer
+          title: Plain Iterations
+        newton_iterations:
+          type: integer
+          title: Newton Iterations
+        residuals:
+          additionalProperties:
+            type: number
+          type: object
+          title: Residuals
+          description: interpolation, vertex, curvature (unit box).
+        max_interpolation_error:
+          type: number
+          title: Max Interpolation Error
+        max_interpolation_error_relative:
+          type: number
+          title: Max Interpolation Error Relative
+        max_g1_angle:
+          type: number
+          title: Max G1 Angle
+        max_curvature_mismatch:
+          type: number
+          title: Max Curvature Mismatch
+        inflections:
+          items:
+            type: integer
+          type: array
+          title: Inflections
+        boundary_points:
+          items:
+            type: integer
+          type: array
+          title: Boundary Points
+        peaks:
+          items:
+            $ref: '#/components/schemas/PeakOut'
+          type: array
+          title: Peaks
+        off_point_peaks:
+          items:
+            $ref: '#/components/schemas/PeakOut'
+          type: array
+          title: Off Point Peaks
+        joins:
+          items:
+            $ref: '#/components/schemas/JoinOut'
+          type: array
+          title: Joins
+        points:
+          items:
+            $ref: '#/components/schemas/PointReportOut'
+          type: array
+          title: Points
+        merged:
+          items:
+            type: integer
+          type: array
+          title: Merged
+        warm_start:
+          type: string
+          title: Warm Start
+        straight:
+          type: boolean
+          title: Straight
+        notes:
+          items:
+            type: string
+          type: array
+          title: Notes
+      type: object
+      required:
+      - converged
+      - status
+      - iterations
+      - plain_iterations
+      - newton_iterations
+      - residuals
+      - max_interpolation_error
+      - max_interpolation_error_relative
+      - max_g1_angle
+      - max_curvature_mismatch
+      - inflections
+      - boundary_points
+      - peaks
+      - off_point_peaks
+      - joins
+      - points
+      - merged
+      - warm_start
+      - straight
+      - notes
+      title: DiagnosticsOut
+    Health:
+      properties:
+        status:
+          type: string
+          enum:
+          - ok
+          - ready
+          - starting
+          title: Status
+      type: object
+      required:
+      - status
+      title: Health
+    JoinOut:
+      properties:
+        index:
+          type: integer
+          title: Index
+          description: Join between segment `index` and the next.
+        location:
+          items:
+            type: number
+          type: array
+          title: Location
+        g1_angle:
+          type: number
+          title: G1 Angle
+          description: Tangent angle jump, radians.
+        curvature_before:
+          type: number
+          title: Curvature Before
+        curvature_after:
+          type: number
+          title: Curvature After
+        mismatch:
+          type: number
+          title: Mismatch
+          description: Relative |κ| mismatch.
+        inflection:
+          type: boolean
+          title: Inflection
+      type: object
+      required:
+      - index
+      - location
+      - g1_angle
+      - curvature_before
+      - curvature_after
+      - mismatch
+      - inflection
+      title: JoinOut
+    KappaOptions:
+      properties:
+        tolerance:
+          type: number
+          exclusiveMaximum: 0.001
+          exclusiveMinimum: 0.0
+          title: Tolerance
+          description: Convergence threshold on the change of c, λ, t per step (unit box).
+          default: 1.0e-12
+        max_iterations:
+          type: integer
+          maximum: 20000.0
+          minimum: 1.0
+          title: Max Iterations
+          description: Cap on plain plus Newton steps; reaching it is reported in diagnostics.
+          default: 5000
+        method:
+          type: string
+          enum:
+          - newton
+          - plain
+          title: Method
+          description: '`newton` (exact, default) or `plain` (the paper''s Algorithm 1, for comparison).'
+          default: newton
+        samples:
+          type: integer
+          maximum: 256.0
+          minimum: 4.0
+          title: Samples
+          description: Samples of |κ| per segment for the diagnostics.
+          default: 64
+      additionalProperties: false
+      type: object
+      title: KappaOptions
+      description: Options of the κ family. Unknown names are rejected.
+    PeakOut:
+      properties:
+        u:
+          type: number
+          title: U
+          description: 'Global parameter: segment index + local t.'
+        location:
+          items:
+            type: number
+          type: array
+          title: Location
+        curvature:
+          type: number
+          title: Curvature
+        point:
+          anyOf:
+          - type: integer
+          - type: 'null'
+          title: Point
+          description: Input point index the peak sits on, or null.
+        distance:
+          type: number
+          title: Distance
+          description: Distance to the nearest input point / bounding-box diagonal.
+      type: object
+      required:
+      - u
+      - location
+      - curvature
+      - point
+      - distance
+      title: PeakOut
+    PointReportOut:
+      properties:
+        index:
+          type: integer
+          title: Index
+        segment:
+          type: integer
+          title: Segment
+        t:
+          type: number
+          title: T
+        curvature:
+          type: number
+          title: Curvature
+          description: 'Signed curvature: positive turns counter-clockwise with y up.'
+        error:
+          type: number
+          title: Error
+          description: Distance from the curve at t to the point.
+        local_max:
+          type: boolean
+          title: Local Max
+        boundary:
+          type: boolean
+          title: Boundary
+          description: 't is at 0 or 1: a boundary solution (the point sits on a join).'
+        merged_into:
+          anyOf:
+          - type: integer
+          - type: 'null'
+          title: Merged Into
+      type: object
+      required:
+      - index
+      - segment
+      - t
+      - curvature
+      - error
+      - local_max
+      - boundary
+      - merged_into
+      title: PointReportOut
+    ProblemOut:
+      properties:
+        type:
+          type: string
+          title: Type
+        title:
+          type: string
+          title: Title
+        status:
+          type: integer
+          title: Status
+        detail:
+          type: string
+          title: Detail
+        instance:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Instance
+        errors:
+          anyOf:
+          - items:
+              additionalProperties:
+                type: string
+              type: object
+            type: array
+          - type: 'null'
+          title: Errors
+          description: 'Field errors: JSON `pointer` and `detail`.'
+        indices:
+          anyOf:
+          - items:
+              type: integer
+            type: array
+          - type: 'null'
+          title: Indices
+        limit:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Limit
+        actual:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Actual
+        field:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Field
+        retry_after:
+          anyOf:
+          - type: integer
+          - type: 'null'
+          title: Retry After
+      additionalProperties: true
+      type: object
+      required:
+      - type
+      - title
+      - status
+      - detail
+      title: ProblemOut
+      description: RFC 9457 problem details, with kcurve's extension members.
+    SegmentOut:
+      properties:
+        type:
+          type: string
+          enum:
+          - quadratic
+          - line
+          title: Type
+        points:
+          items:
+            items:
+              type: number
+            type: array
+          type: array
+          title: Points
+          description: Control points; a line has its two ends.
+      type: object
+      required:
+      - type
+      - points
+      title: SegmentOut
+    StateIn:
+      properties:
+        version:
+          type: integer
+          const: 1
+          title: Version
+          default: 1
+        closed:
+          type: boolean
+          title: Closed
+        controls:
+          items:
+            items:
+              type: number
+              maximum: 1000000000000.0
+              minimum: -1000000000000.0
+            type: array
+            maxItems: 2
+            minItems: 2
+            description: '[x, y]'
+          type: array
+          title: Controls
+        ratios:
+          items:
+            type: number
+          type: array
+          title: Ratios
+        parameters:
+          items:
+            type: number
+          type: array
+          title: Parameters
+      additionalProperties: false
+      type: object
+      required:
+      - closed
+      - controls
+      - ratios
+      - parameters
+      title: StateIn
+      description: Warm-start state from a previous response's `state`.
+    StateOut:
+      properties:
+        version:
+          type: integer
+          const: 1
+          title: Version
+        closed:
+          type: boolean
+          title: Closed
+        controls:
+          items:
+            items:
+              type: number
+            type: array
+          type: array
+          title: Controls
+        ratios:
+          items:
+            type: number
+          type: array
+          title: Ratios
+        parameters:
+          items:
+            type: number
+          type: array
+          title: Parameters
+      type: object
+      required:
+      - version
+      - closed
+      - controls
+      - ratios
+      - parameters
+      title: StateOut
+    SvgOut:
+      properties:
+        path:
+          type: string
+          title: Path
+          description: Path data with absolute commands (M, Q, L, Z).
+        document:
+          type: string
+          title: Document
+          description: A standalone SVG document drawing the curve.
+      type: object
+      required:
+      - path
+      - document
+      title: SvgOut
+  x-kcurve-limits:
+    max_points: 10000
+    max_body_bytes: 8388608
+    max_concurrency: cpu count
+    max_queue: 16
+    request_timeout_seconds: 20.0
+    max_abs_coordinate: 1000000000000.0
+    max_iterations: 20000
+    max_samples_per_segment: 256
+  x-problem-types:
+  - https://kcurve.dev/problems/degenerate-input
+  - https://kcurve.dev/problems/http-error
+  - https://kcurve.dev/problems/internal
+  - https://kcurve.dev/problems/invalid-option
+  - https://kcurve.dev/problems/invalid-points
+  - https://kcurve.dev/problems/limit-exceeded
+  - https://kcurve.dev/problems/malformed-json
+  - https://kcurve.dev/problems/method-not-allowed
+  - https://kcurve.dev/problems/non-finite-result
+  - https://kcurve.dev/problems/not-found
+  - https://kcurve.dev/problems/not-ready
+  - https://kcurve.dev/problems/saturated
+  - https://kcurve.dev/problems/timeout
+  - https://kcurve.dev/problems/unsupported-media-type
+  - https://kcurve.dev/problems/validation-error

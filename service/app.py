@@ -1,0 +1,59 @@
+"""create_app(settings): routers, problem handlers, middleware, the lifespan; ``app`` for uvicorn."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from functools import partial
+from typing import Any
+
+from fastapi import FastAPI
+
+from service import problems
+from service.limits import RequestContext
+from service.openapi import build_openapi
+from service.routes import curves, health
+from service.runtime import Runtime
+from service.settings import Settings, get_settings
+
+DESCRIPTION = """\
+kcurve fits κ-curves: piecewise quadratic Béziers through the input points whose local
+maxima of curvature magnitude lie exactly at those points, G2 except at inflections.
+Every response carries diagnostics measured on the returned curve. Errors are RFC 9457
+problem details (`application/problem+json`) naming the field at fault.
+"""
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """Build the ASGI application for ``settings`` (default: from the environment)."""
+    settings = settings or get_settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        runtime = Runtime(settings)
+        app.state.runtime = runtime
+        if settings.warmup:
+            threading.Thread(target=runtime.warm_up, name="warm-up", daemon=True).start()
+        else:
+            runtime.ready.set()
+        yield
+        runtime.close()
+
+    app = FastAPI(
+        title="kcurve",
+        version="0.1.0",
+        summary="Curve fitting with curvature maxima exactly at the input points.",
+        description=DESCRIPTION,
+        lifespan=lifespan,
+    )
+    app.include_router(curves.router)
+    app.include_router(health.router)
+    problems.install(app)
+    app.add_middleware(RequestContext, max_body_bytes=settings.max_body_bytes)  # type: ignore[arg-type]
+    openapi: Any = partial(build_openapi, app, settings)
+    app.openapi = openapi  # type: ignore[method-assign]
+    return app
+
+
+app = create_app()

@@ -1,0 +1,126 @@
+"""Limits enforced before any work: body size (ASGI middleware), solve slots, request ids."""
+
+from __future__ import annotations
+
+import asyncio
+import re
+import uuid
+from collections.abc import Awaitable, Callable, MutableMapping
+from typing import Any
+
+from service.problems import PROBLEM_JSON, raw_problem
+
+Scope = MutableMapping[str, Any]
+Message = MutableMapping[str, Any]
+Receive = Callable[[], Awaitable[Message]]
+Send = Callable[[Message], Awaitable[None]]
+ASGIApp = Callable[[Scope, Receive, Send], Awaitable[None]]
+
+_REQUEST_ID = re.compile(r"^[A-Za-z0-9._:-]{1,128}$")
+
+
+class RequestContext:
+    """Pure ASGI middleware: request id (accepted from ``X-Request-ID`` or made) and body limit.
+
+    The body of a request is read here, up to ``max_body_bytes``, before routing: a larger
+    ``Content-Length`` or a stream that grows past the limit is answered 413 at once.
+    """
+
+    def __init__(self, app: ASGIApp, max_body_bytes: int) -> None:
+        self.app = app
+        self.max_body_bytes = max_body_bytes
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope.get("headers", [])}
+        given = headers.get("x-request-id", "")
+        rid = given if _REQUEST_ID.match(given) else uuid.uuid4().hex
+        scope.setdefault("state", {})["request_id"] = rid
+
+        async def send_with_id(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                message.setdefault("headers", [])
+                message["headers"] = [*message["headers"], (b"x-request-id", rid.encode())]
+            await send(message)
+
+        if scope.get("method") not in ("POST", "PUT", "PATCH"):
+            await self.app(scope, receive, send_with_id)
+            return
+        length = headers.get("content-length")
+        if length is not None and (not length.isdigit() or int(length) > self.max_body_bytes):
+            await self._too_large(send_with_id, rid, int(length) if length.isdigit() else -1)
+            return
+        chunks: list[bytes] = []
+        size = 0
+        more = True
+        while more:
+            message = await receive()
+            if message["type"] == "http.disconnect":
+                return
+            chunk = message.get("body", b"")
+            size += len(chunk)
+            if size > self.max_body_bytes:
+                await self._too_large(send_with_id, rid, size)
+                return
+            chunks.append(chunk)
+            more = message.get("more_body", False)
+        body = b"".join(chunks)
+        sent = False
+
+        async def replay() -> Message:
+            nonlocal sent
+            if not sent:
+                sent = True
+                return {"type": "http.request", "body": body, "more_body": False}
+            return await receive()
+
+        await self.app(scope, replay, send_with_id)
+
+    async def _too_large(self, send: Send, rid: str, actual: int) -> None:
+        payload = raw_problem(
+            413, "limit-exceeded", "Request exceeds a limit",
+            f"the body is larger than {self.max_body_bytes} bytes",
+            limit=self.max_body_bytes, actual=actual, field="body",
+            instance=f"urn:kcurve:request:{rid}",
+        )  # fmt: skip
+        await send({"type": "http.response.start", "status": 413,
+                    "headers": [(b"content-type", PROBLEM_JSON.encode()),
+                                (b"content-length", str(len(payload)).encode()),
+                                (b"connection", b"close")]})  # fmt: skip
+        await send({"type": "http.response.body", "body": payload})
+
+
+class SolveSlots:
+    """Bounded admission for CPU-bound solves: ``capacity`` running plus ``queue`` waiting.
+
+    Admission is decided at once (no unbounded queue): beyond capacity + queue the caller
+    gets False and answers 503. A slot is released when the solve's thread finishes, even
+    after its request timed out, so timed-out work still counts against the limit.
+    """
+
+    def __init__(self, capacity: int, queue: int) -> None:
+        self.capacity = capacity
+        self.queue = queue
+        self.in_flight = 0
+        self._loop: asyncio.AbstractEventLoop | None = None
+
+    def try_acquire(self) -> bool:
+        """Take a place if one is free."""
+        if self.in_flight >= self.capacity + self.queue:
+            return False
+        self.in_flight += 1
+        self._loop = asyncio.get_running_loop()
+        return True
+
+    def release_threadsafe(self) -> None:
+        """Give a place back (callable from the worker thread)."""
+        loop = self._loop
+        if loop is not None and not loop.is_closed():
+            loop.call_soon_threadsafe(self._release)
+        else:
+            self._release()
+
+    def _release(self) -> None:
+        self.in_flight = max(0, self.in_flight - 1)

@@ -1,0 +1,70 @@
+"""POST /v1/curves: fit a curve through points."""
+
+from __future__ import annotations
+
+import asyncio
+from concurrent.futures import Future
+from typing import Any
+
+from fastapi import APIRouter, Depends, Request
+from starlette.responses import JSONResponse
+
+import solver
+from service.problems import LimitExceeded, Saturated, SolveTimeout, UnsupportedMediaType
+from service.runtime import Runtime
+from service.schemas import CurveRequest, CurveResponse, ProblemOut
+
+router = APIRouter(prefix="/v1", tags=["curves"])
+
+PROBLEMS: dict[int | str, dict[str, Any]] = {
+    code: {"model": ProblemOut, "content": {"application/problem+json": {}}, "description": desc}
+    for code, desc in {
+        400: "Malformed JSON.",
+        413: "Body larger than `KCURVE_MAX_BODY_BYTES`, or more points than `KCURVE_MAX_POINTS`.",
+        415: "The body is not `application/json`.",
+        422: "Invalid field (named by `errors[].pointer`), unknown option or family, degenerate input.",
+        503: "Saturated: every solve slot and queue place is taken (see `Retry-After`).",
+        504: "The solve took longer than `KCURVE_REQUEST_TIMEOUT` seconds.",
+    }.items()
+}
+
+
+def require_json(request: Request) -> None:
+    """Dependency: answer 415 before the body is parsed unless it is JSON."""
+    ctype = request.headers.get("content-type", "")
+    main = ctype.split(";")[0].strip().lower()
+    if main != "application/json" and not (main.startswith("application/") and main.endswith("+json")):
+        raise UnsupportedMediaType(f"the body must be application/json, got {ctype or 'no content type'}",
+                                   field="content-type")  # fmt: skip
+
+
+@router.post(
+    "/curves",
+    summary="Fit a κ-curve through points",
+    response_model=CurveResponse,
+    responses=PROBLEMS,
+    dependencies=[Depends(require_json)],
+)
+async def fit_curve(body: CurveRequest, request: Request) -> JSONResponse:
+    """Fit the curve and return its segments, SVG, diagnostics and warm-start state."""
+    runtime: Runtime = request.app.state.runtime
+    limit = runtime.settings.max_points
+    if len(body.points) > limit:
+        raise LimitExceeded(f'"points" has {len(body.points)} items; the limit is {limit}',
+                            limit=limit, actual=len(body.points), field="points")  # fmt: skip
+    if not runtime.slots.try_acquire():
+        raise Saturated("every solve slot is busy; retry shortly", retry_after=runtime.settings.retry_after)
+    kwargs = body.to_solver()
+    future: Future[dict[str, Any]] = runtime.executor.submit(_solve, kwargs)
+    future.add_done_callback(lambda _: runtime.slots.release_threadsafe())
+    try:
+        result = await asyncio.wait_for(asyncio.wrap_future(future), timeout=runtime.settings.request_timeout)
+    except TimeoutError as exc:
+        raise SolveTimeout(
+            f"the solve took longer than {runtime.settings.request_timeout} s", limit=runtime.settings.request_timeout
+        ) from exc
+    return JSONResponse(result)
+
+
+def _solve(kwargs: dict[str, Any]) -> dict[str, Any]:
+    return solver.fit(**kwargs).to_json()

@@ -1,0 +1,183 @@
+"""Request and response models; the one place HTTP data becomes solver input and back."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from solver import FAMILIES, PLANNED_FAMILIES
+
+Number = Annotated[float, Field(allow_inf_nan=False)]
+Coordinate = Annotated[float, Field(allow_inf_nan=False, ge=-1e12, le=1e12)]
+Point = Annotated[list[Coordinate], Field(min_length=2, max_length=2, description="[x, y]")]
+
+STRICT = ConfigDict(strict=True, extra="forbid")
+
+
+class KappaOptions(BaseModel):
+    """Options of the κ family. Unknown names are rejected."""
+
+    model_config = STRICT
+
+    tolerance: Annotated[float, Field(gt=0, lt=1e-3, allow_inf_nan=False)] = Field(
+        1e-12, description="Convergence threshold on the change of c, λ, t per step (unit box)."
+    )
+    max_iterations: Annotated[int, Field(ge=1, le=20_000)] = Field(
+        5000, description="Cap on plain plus Newton steps; reaching it is reported in diagnostics."
+    )
+    method: Literal["newton", "plain"] = Field(
+        "newton", description="`newton` (exact, default) or `plain` (the paper's Algorithm 1, for comparison)."
+    )
+    samples: Annotated[int, Field(ge=4, le=256)] = Field(
+        64, description="Samples of |κ| per segment for the diagnostics."
+    )
+
+
+class StateIn(BaseModel):
+    """Warm-start state from a previous response's `state`."""
+
+    model_config = STRICT
+
+    version: Literal[1] = 1
+    closed: bool
+    controls: list[Point]
+    ratios: list[Number]
+    parameters: list[Number]
+
+
+class CurveRequest(BaseModel):
+    """Body of `POST /v1/curves`."""
+
+    model_config = STRICT
+
+    points: list[Point] = Field(description="Input points [x, y], in order; y down or up, as you like.")
+    closed: bool = Field(False, description="Closed curve (one segment per point) or open.")
+    family: str = Field("kappa", description="Curve family; only `kappa` is available so far.")
+    options: KappaOptions = Field(default_factory=KappaOptions)
+    state: StateIn | None = Field(None, description="Warm start (send back the last response's `state`).")
+
+    @field_validator("family")
+    @classmethod
+    def _known_family(cls, v: str) -> str:
+        if v in FAMILIES:
+            return v
+        if v in PLANNED_FAMILIES:
+            raise ValueError(f"family {v!r} is not available yet; available: {list(FAMILIES)}")
+        raise ValueError(f"unknown family {v!r}; available: {list(FAMILIES)}")
+
+    def to_solver(self) -> dict[str, Any]:
+        """Keyword arguments of :func:`solver.fit`."""
+        return {
+            "points": self.points,
+            "closed": self.closed,
+            "family": self.family,
+            "state": self.state.model_dump() if self.state is not None else None,
+            **self.options.model_dump(),
+        }
+
+
+# ---- responses (documentation models: the route returns the solver's JSON directly) ----
+
+
+class SegmentOut(BaseModel):
+    type: Literal["quadratic", "line"]
+    points: list[list[float]] = Field(description="Control points; a line has its two ends.")
+
+
+class SvgOut(BaseModel):
+    path: str = Field(description="Path data with absolute commands (M, Q, L, Z).")
+    document: str = Field(description="A standalone SVG document drawing the curve.")
+
+
+class PeakOut(BaseModel):
+    u: float = Field(description="Global parameter: segment index + local t.")
+    location: list[float]
+    curvature: float
+    point: int | None = Field(description="Input point index the peak sits on, or null.")
+    distance: float = Field(description="Distance to the nearest input point / bounding-box diagonal.")
+
+
+class JoinOut(BaseModel):
+    index: int = Field(description="Join between segment `index` and the next.")
+    location: list[float]
+    g1_angle: float = Field(description="Tangent angle jump, radians.")
+    curvature_before: float
+    curvature_after: float
+    mismatch: float = Field(description="Relative |κ| mismatch.")
+    inflection: bool
+
+
+class PointReportOut(BaseModel):
+    index: int
+    segment: int
+    t: float
+    curvature: float = Field(description="Signed curvature: positive turns counter-clockwise with y up.")
+    error: float = Field(description="Distance from the curve at t to the point.")
+    local_max: bool
+    boundary: bool = Field(description="t is at 0 or 1: a boundary solution (the point sits on a join).")
+    merged_into: int | None
+
+
+class DiagnosticsOut(BaseModel):
+    converged: bool
+    status: Literal["converged", "max-iterations"]
+    iterations: int
+    plain_iterations: int
+    newton_iterations: int
+    residuals: dict[str, float] = Field(description="interpolation, vertex, curvature (unit box).")
+    max_interpolation_error: float
+    max_interpolation_error_relative: float
+    max_g1_angle: float
+    max_curvature_mismatch: float
+    inflections: list[int]
+    boundary_points: list[int]
+    peaks: list[PeakOut]
+    off_point_peaks: list[PeakOut]
+    joins: list[JoinOut]
+    points: list[PointReportOut]
+    merged: list[int]
+    warm_start: str
+    straight: bool
+    notes: list[str]
+
+
+class StateOut(BaseModel):
+    version: Literal[1]
+    closed: bool
+    controls: list[list[float]]
+    ratios: list[float]
+    parameters: list[float]
+
+
+class CurveResponse(BaseModel):
+    """Body of a successful `POST /v1/curves`."""
+
+    family: str
+    closed: bool
+    segments: list[SegmentOut]
+    svg: SvgOut
+    diagnostics: DiagnosticsOut
+    state: StateOut | None
+
+
+class ProblemOut(BaseModel):
+    """RFC 9457 problem details, with kcurve's extension members."""
+
+    model_config = ConfigDict(extra="allow")
+
+    type: str
+    title: str
+    status: int
+    detail: str
+    instance: str | None = None
+    errors: list[dict[str, str]] | None = Field(None, description="Field errors: JSON `pointer` and `detail`.")
+    indices: list[int] | None = None
+    limit: float | None = None
+    actual: float | None = None
+    field: str | None = None
+    retry_after: int | None = None
+
+
+class Health(BaseModel):
+    status: Literal["ok", "ready", "starting"]

@@ -1,0 +1,36 @@
+"""Service configuration from ``KCURVE_*`` environment variables (pydantic-settings)."""
+
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    """Every knob of the service, with its unit; the defaults are the documented limits."""
+
+    model_config = SettingsConfigDict(env_prefix="KCURVE_", extra="ignore")
+
+    host: str = Field("0.0.0.0", description="Listen address.")
+    port: int = Field(8080, ge=1, le=65535, description="Listen port.")
+    workers: int = Field(1, ge=1, le=64, description="uvicorn worker processes.")
+    log_level: str = Field("info", description="uvicorn log level.")
+    max_points: int = Field(10_000, ge=3, le=1_000_000, description="Most points in one request.")
+    max_body_bytes: int = Field(8 * 1024 * 1024, ge=1024, description="Largest request body, bytes.")
+    max_concurrency: int = Field(
+        default_factory=lambda: max(1, os.cpu_count() or 1), ge=1, le=256,
+        description="Solves running at once (threads).",
+    )  # fmt: skip
+    max_queue: int = Field(16, ge=0, le=10_000, description="Solves that may wait for a slot.")
+    request_timeout: float = Field(20.0, gt=0, description="Seconds a solve may take before 504.")
+    retry_after: int = Field(1, ge=0, description="Retry-After seconds sent with 503.")
+    warmup: bool = Field(True, description="Compile and run one solve before /readyz says ready.")
+
+
+@lru_cache(maxsize=1)
+def get_settings() -> Settings:
+    """The process-wide settings, read once from the environment."""
+    return Settings()

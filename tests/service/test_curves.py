@@ -1,0 +1,172 @@
+import json
+
+import httpx
+import numpy as np
+import pytest
+
+from tests.service.live import start_server, stop_server
+
+pytestmark = pytest.mark.live
+
+EXAMPLE = {"points": [[-1, 0], [0, 1], [1, 0], [2, 1]]}
+
+
+def assert_problem(resp, status, kind, pointer=None):
+    assert resp.status_code == status, resp.text
+    assert resp.headers["content-type"].startswith("application/problem+json")
+    body = resp.json()
+    assert body["status"] == status
+    assert body["type"].endswith("/" + kind)
+    assert body["title"] and body["detail"]
+    assert body["instance"].startswith("urn:kcurve:request:")
+    if pointer is not None:
+        assert pointer in [e["pointer"] for e in body["errors"]], body
+    return body
+
+
+def test_fit_returns_segments_svg_diagnostics_and_state(client):
+    resp = client.post("/v1/curves", json=EXAMPLE)
+    assert resp.status_code == 200
+    body = resp.json()
+    mid = body["segments"][0]["points"][1]
+    assert abs(mid[0] + 0.08187) < 5e-6 and abs(mid[1] - 1.71183) < 5e-6
+    assert body["svg"]["path"].startswith("M -1 0 Q")
+    d = body["diagnostics"]
+    assert d["converged"] and d["off_point_peaks"] == []
+    assert [p["point"] for p in d["peaks"]] == [1, 2]
+    assert body["state"]["version"] == 1
+
+
+def test_warm_start_state_round_trips_through_the_api(client):
+    first = client.post("/v1/curves", json=EXAMPLE).json()
+    moved = {"points": [[-1, 0], [0, 1.05], [1, 0], [2, 1]], "state": first["state"]}
+    body = client.post("/v1/curves", json=moved).json()
+    assert body["diagnostics"]["warm_start"] == "used"
+    assert body["diagnostics"]["converged"]
+
+
+def test_closed_curve_through_the_api(client):
+    body = client.post("/v1/curves", json={"points": [[0, 0], [2, 0], [2, 1], [0, 2]], "closed": True}).json()
+    assert len(body["segments"]) == 4
+    assert body["svg"]["path"].endswith("Z")
+
+
+def test_request_id_is_echoed_and_named_in_problems(client):
+    resp = client.post("/v1/curves", json={"points": [[0, 0]]}, headers={"X-Request-ID": "abc-123"})
+    assert resp.headers["x-request-id"] == "abc-123"
+    assert resp.json()["instance"] == "urn:kcurve:request:abc-123"
+
+
+def test_malformed_json_is_a_400_problem(client):
+    resp = client.post("/v1/curves", content=b'{"points": [[1, 2],', headers={"content-type": "application/json"})
+    assert_problem(resp, 400, "malformed-json", "/")
+
+
+def test_closed_zero_is_not_a_boolean(client):
+    resp = client.post("/v1/curves", json={**EXAMPLE, "closed": 0})
+    assert_problem(resp, 422, "validation-error", "/closed")
+
+
+@pytest.mark.parametrize("bad", ["NaN", "Infinity", "-Infinity", "1e400"])
+def test_non_finite_numbers_are_rejected_with_the_field(client, bad):
+    raw = '{"points": [[0, 0], [1, %s], [2, 0]]}' % bad
+    resp = client.post("/v1/curves", content=raw.encode(), headers={"content-type": "application/json"})
+    assert_problem(resp, 422, "validation-error", "/points/1/1")
+
+
+def test_string_coordinate_is_a_type_error(client):
+    resp = client.post("/v1/curves", json={"points": [[0, 0], [1, "2"]]})
+    assert_problem(resp, 422, "validation-error", "/points/1/1")
+
+
+def test_unknown_option_is_rejected_by_name(client):
+    resp = client.post("/v1/curves", json={**EXAMPLE, "options": {"tolerence": 1e-9}})
+    assert_problem(resp, 422, "validation-error", "/options/tolerence")
+
+
+def test_unknown_top_level_field_is_rejected(client):
+    resp = client.post("/v1/curves", json={**EXAMPLE, "colour": "red"})
+    assert_problem(resp, 422, "validation-error", "/colour")
+
+
+def test_planned_family_gets_a_clear_422(client):
+    body = assert_problem(client.post("/v1/curves", json={**EXAMPLE, "family": "rational"}), 422,
+                          "validation-error", "/family")  # fmt: skip
+    assert "not available yet" in body["detail"]
+
+
+def test_too_few_points(client):
+    assert_problem(client.post("/v1/curves", json={"points": [[0, 0]]}), 422, "invalid-points", "/points")
+    assert_problem(client.post("/v1/curves", json={"points": [[0, 0], [1, 1]], "closed": True}), 422,
+                   "invalid-points", "/points")  # fmt: skip
+
+
+def test_degenerate_input_names_the_indices(client):
+    body = assert_problem(client.post("/v1/curves", json={"points": [[0, 0], [2, 0], [1, 0]]}), 422,
+                          "degenerate-input", "/points")  # fmt: skip
+    assert body["indices"] == [1]
+
+
+def test_wrong_media_type_is_415(client):
+    resp = client.post("/v1/curves", content=json.dumps(EXAMPLE), headers={"content-type": "text/plain"})
+    assert_problem(resp, 415, "unsupported-media-type")
+
+
+def test_unknown_route_is_a_404_problem(client):
+    assert_problem(client.get("/v2/nothing"), 404, "not-found")
+
+
+def test_health_and_readiness(client):
+    assert client.get("/healthz").json() == {"status": "ok"}
+    assert client.get("/readyz").json() == {"status": "ready"}
+
+
+def test_ten_thousand_points_are_accepted_and_one_more_is_413(client):
+    n = 10_001
+    ang = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    pts = np.c_[np.cos(ang), np.sin(ang)].round(6).tolist()
+    body = assert_problem(client.post("/v1/curves", json={"points": pts, "closed": True}), 413, "limit-exceeded")
+    assert body["limit"] == 10_000 and body["actual"] == n
+
+
+def test_small_limits_are_configurable():
+    proc, url = start_server({"KCURVE_MAX_POINTS": "5", "KCURVE_MAX_BODY_BYTES": "2048",
+                              "KCURVE_MAX_CONCURRENCY": "1", "KCURVE_MAX_QUEUE": "0"})  # fmt: skip
+    try:
+        with httpx.Client(base_url=url, timeout=30) as c:
+            pts = [[i, (i % 2) * 1.0] for i in range(6)]
+            body = assert_problem(c.post("/v1/curves", json={"points": pts}), 413, "limit-exceeded")
+            assert body["limit"] == 5
+            big = {"points": [[0.123456789, 0.987654321]] * 200}
+            body = assert_problem(c.post("/v1/curves", json=big), 413, "limit-exceeded")
+            assert body["limit"] == 2048
+            schema = c.get("/openapi.json").json()
+            assert schema["components"]["schemas"]["CurveRequest"]["properties"]["points"]["maxItems"] == 5
+    finally:
+        stop_server(proc)
+
+
+def test_saturation_answers_503_with_retry_after_and_timeouts_504():
+    import concurrent.futures
+
+    proc, url = start_server({"KCURVE_MAX_CONCURRENCY": "1", "KCURVE_MAX_QUEUE": "0",
+                              "KCURVE_REQUEST_TIMEOUT": "0.3", "KCURVE_RETRY_AFTER": "2"})  # fmt: skip
+    n = 3000
+    rng = np.random.default_rng(0)
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    r = 1 + 0.02 * np.sin(n / 4 * a) + 0.005 * rng.uniform(-1, 1, n)
+    slow = {"points": np.c_[r * np.cos(a), r * np.sin(a)].tolist(), "closed": True}
+    try:
+        with httpx.Client(base_url=url, timeout=60) as c, concurrent.futures.ThreadPoolExecutor(4) as pool:
+            futures = [pool.submit(c.post, "/v1/curves", json=slow) for _ in range(4)]
+            codes = sorted(f.result().status_code for f in futures)
+            resps = [f.result() for f in futures]
+        assert 504 in codes and 503 in codes, codes
+        for resp in resps:
+            if resp.status_code == 503:
+                assert resp.headers["retry-after"] == "2"
+                assert_problem(resp, 503, "saturated")
+            if resp.status_code == 504:
+                assert_problem(resp, 504, "timeout")
+    finally:
+        stop_server(proc)
