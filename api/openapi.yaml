@@ -224,6 +224,11 @@ components:
             type: integer
           type: array
           title: Inflections
+        straight_joins:
+          items:
+            type: integer
+          type: array
+          title: Straight Joins
         boundary_points:
           items:
             type: integer
@@ -278,6 +283,7 @@ components:
       - max_g1_angle
       - max_curvature_mismatch
       - inflections
+      - straight_joins
       - boundary_points
       - peaks
       - off_point_peaks
@@ -329,6 +335,10 @@ components:
         inflection:
           type: boolean
           title: Inflection
+        straight:
+          type: boolean
+          title: Straight
+          description: 'One side is straight (collinear input): G1 only.'
       type: object
       required:
       - index
@@ -338,6 +348,7 @@ components:
       - curvature_after
       - mismatch
       - inflection
+      - straight
       title: JoinOut
     KappaOptions:
       properties:

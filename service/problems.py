@@ -149,7 +149,10 @@ async def on_http_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, StarletteHTTPException)
     kinds = {404: ("not-found", "Not found"), 405: ("method-not-allowed", "Method not allowed")}
     kind, title = kinds.get(exc.status_code, ("http-error", "HTTP error"))
-    return problem(request, exc.status_code, kind, title, str(exc.detail))
+    resp = problem(request, exc.status_code, kind, title, str(exc.detail))
+    for name, value in (exc.headers or {}).items():
+        resp.headers[name] = value
+    return resp
 
 
 async def on_unexpected(request: Request, exc: Exception) -> JSONResponse:

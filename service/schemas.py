@@ -106,6 +106,7 @@ class JoinOut(BaseModel):
     curvature_after: float
     mismatch: float = Field(description="Relative |κ| mismatch.")
     inflection: bool
+    straight: bool = Field(description="One side is straight (collinear input): G1 only.")
 
 
 class PointReportOut(BaseModel):
@@ -131,6 +132,7 @@ class DiagnosticsOut(BaseModel):
     max_g1_angle: float
     max_curvature_mismatch: float
     inflections: list[int]
+    straight_joins: list[int]
     boundary_points: list[int]
     peaks: list[PeakOut]
     off_point_peaks: list[PeakOut]

@@ -85,6 +85,7 @@ class Join:
     curvature_after: float
     mismatch: float
     inflection: bool
+    straight: bool
 
 
 @dataclass(frozen=True, slots=True)
@@ -109,6 +110,8 @@ class Diagnostics:
     (max |c_i(t_i) − P_i|), ``vertex`` (max |t_i − clip(t̃_i, 0, 1)|, t̃_i the vertex
     parameter of eq. 4.5) and ``curvature`` (max relative |κ| mismatch at joins).
     Everything else is measured on the returned segments in input units.
+    ``max_curvature_mismatch`` covers the curved joins; ``straight_joins`` are the ends of
+    straight stretches (collinear input), where |κ| steps from 0 and the join is G1 only.
     """
 
     converged: bool
@@ -122,6 +125,7 @@ class Diagnostics:
     max_g1_angle: float
     max_curvature_mismatch: float
     inflections: list[int]
+    straight_joins: list[int]
     boundary_points: list[int]
     peaks: list[Peak]
     off_point_peaks: list[Peak]

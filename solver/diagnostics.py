@@ -162,8 +162,12 @@ def find_peaks(
     return peaks
 
 
-def measure_joins(controls: FloatArray, closed: bool) -> list[Join]:
-    """G1 angle (radians), |κ| on both sides and their relative mismatch at every join."""
+def measure_joins(controls: FloatArray, closed: bool, scale: float = 1.0) -> list[Join]:
+    """G1 angle (radians), |κ| on both sides and their relative mismatch at every join.
+
+    A join with one side straight (|κ| below ``FLAT_CURVATURE / scale``) is flagged
+    ``straight``: a collinear run of input is straight and meets curved segments G1 only.
+    """
     m = len(controls)
     count = m if closed else m - 1
     if count <= 0:
@@ -182,8 +186,10 @@ def measure_joins(controls: FloatArray, closed: bool) -> list[Join]:
     mismatch = np.where(np.isfinite(mismatch), mismatch, 1.0)
     loc = controls[idx, -1]
     joins = []
+    flat = FLAT_CURVATURE / scale
     for j in range(count):
         infl = bool(k_end[j] * k_start[j] < 0.0)
+        straight = bool(min(a[j], b[j]) <= flat < big[j])
         joins.append(
             Join(
                 index=int(j),
@@ -193,6 +199,7 @@ def measure_joins(controls: FloatArray, closed: bool) -> list[Join]:
                 curvature_after=float(k_start[j]),
                 mismatch=float(mismatch[j]),
                 inflection=infl,
+                straight=straight,
             )
         )
     return joins

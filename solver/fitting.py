@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from solver import bezier, kappa, local_global
+from solver import bezier, local_global
 from solver.curve import Curve, CurveState, Diagnostics
 from solver.diagnostics import find_peaks, measure_joins, point_reports
 from solver.errors import DegenerateCurveError, InvalidOptionError, NonFiniteResultError
@@ -219,9 +219,7 @@ def _solve_kappa(
         c, lam, t = init
         warmup, switch = 0, np.inf
     status, iters, plain, newton, _, _ = local_global.solve(
-        kappa.basis, kappa.local_parameter, kappa.join_areas, kappa.join_ratio,
-        kappa.point_rows, kappa.join_row,
-        m, closed, c, lam, t,
+        local_global.KAPPA, m, closed, c, lam, t,
         warmup, switch, opts.newton_attempt, opts.halvings,
         opts.method == "newton", opts.tolerance, opts.residual_tolerance, opts.max_iterations,
     )  # fmt: skip
@@ -272,7 +270,7 @@ def _residuals(ctrl: FloatArray, pts: FloatArray, seg: IntArray, t: FloatArray, 
     vertex_t = np.where(dd > 0.0, np.sum((q0 - c) * d, axis=1) / safe, own)  # eq. 4.5
     vertex = float(np.max(np.abs(own - np.clip(vertex_t, 0.0, 1.0))))
     joins = measure_joins(ctrl, closed)
-    curv = max((j.mismatch for j in joins), default=0.0)
+    curv = max((j.mismatch for j in joins if not j.straight), default=0.0)
     return {"interpolation": interp, "vertex": vertex, "curvature": curv}
 
 
@@ -300,7 +298,7 @@ def _assemble(
         residuals = _residuals(solved.controls, merged.points, solved.seg_of_point, solved.t_of_point, closed)
     peaks = find_peaks(ctrl, closed, distinct, solved.seg_of_point, solved.t_of_point,
                        opts.samples, frame.scale, opts.peak_tolerance, kept_input)  # fmt: skip
-    joins = measure_joins(ctrl, closed) if solved.kinds[0] != "line" else []
+    joins = measure_joins(ctrl, closed, frame.scale) if solved.kinds[0] != "line" else []
     reports, errors = point_reports(ctrl, distinct, solved.seg_of_point, solved.t_of_point, peaks,
                                     merged.source, merged.dropped, solved.boundary, kept_input)  # fmt: skip
     diag = frame.scale * float(np.hypot(*(merged.points.max(axis=0) - merged.points.min(axis=0))))
@@ -320,8 +318,9 @@ def _assemble(
         max_interpolation_error=max_err,
         max_interpolation_error_relative=max_err / diag if diag > 0 else 0.0,
         max_g1_angle=max((j.g1_angle for j in joins), default=0.0),
-        max_curvature_mismatch=max((j.mismatch for j in joins), default=0.0),
+        max_curvature_mismatch=max((j.mismatch for j in joins if not j.straight), default=0.0),
         inflections=[j.index for j in joins if j.inflection],
+        straight_joins=[j.index for j in joins if j.straight],
         boundary_points=sorted(int(kept_input[b]) for b in solved.boundary),
         peaks=peaks,
         off_point_peaks=[p for p in peaks if p.point is None],

@@ -3,7 +3,8 @@
 A family is a set of compiled primitives (see :mod:`solver.kappa` for the contract):
 ``basis(t)``, ``local_parameter(q0, p, q1)``, ``join_areas``/``join_ratio`` for the plain
 local steps of [YAN21, Algorithm 1], and ``point_rows``/``join_row`` for the residuals
-and Jacobians of the coupled system. The loop, the convergence test, the open/closed
+and Jacobians of the coupled system, reached through the ``fam_*`` dispatchers below (a
+new family adds one branch to each). The loop, the convergence test, the open/closed
 handling, the active set on t and the linear solves live here once.
 
 Unknowns, per interior point k (0-based, n of them): the middle control point c_k, the
@@ -37,8 +38,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from solver import kappa
 from solver.points import FloatArray
 from solver.tridiagonal import band_factor_solve, solve_cyclic_tridiagonal, solve_tridiagonal
+
+#: Family codes: the primitives :func:`fam_point` and its siblings dispatch to. (Numba can
+#: take compiled functions as arguments, but its on-disk cache then keys on dispatcher
+#: objects and breaks when a module is imported twice; an integer dispatch caches cleanly.)
+KAPPA = 0
 
 #: Status codes returned by :func:`solve`.
 CONVERGED = 0
@@ -68,6 +75,42 @@ KKT_SLACK = 1e-9
 TO_BOUNDARY = 0.95
 MAX_DT = 0.25
 MAX_DC = 0.5
+
+
+@njit(cache=True)
+def fam_basis(family: int, t: float) -> tuple[float, float, float]:
+    """Interpolation weights of the family (dispatch; one branch per family)."""
+    return kappa.basis(t)
+
+
+@njit(cache=True)
+def fam_local(family: int, q0x: float, q0y: float, px: float, py: float, q1x: float, q1y: float) -> float:
+    """Plain local step for t_k."""
+    return kappa.local_parameter(q0x, q0y, px, py, q1x, q1y)
+
+
+@njit(cache=True)
+def fam_areas(family: int, cm, c0, cp, cpp) -> tuple[float, float]:
+    """Plain local step for λ_k, first half: the triangle measures."""
+    return kappa.join_areas(cm, c0, cp, cpp)
+
+
+@njit(cache=True)
+def fam_ratio(family: int, s0: float, s1: float, lm: float, lp: float) -> float:
+    """Plain local step for λ_k, second half."""
+    return kappa.join_ratio(s0, s1, lm, lp)
+
+
+@njit(cache=True)
+def fam_point(family: int, cm, c0, cp, lm, l0, t, p, res, jac, jac_t) -> tuple[float, float]:
+    """Point rows: residual, Jacobian, vertex parameter and scale."""
+    return kappa.point_rows(cm, c0, cp, lm, l0, t, p, res, jac, jac_t)
+
+
+@njit(cache=True)
+def fam_join(family: int, cm, c0, cp, cpp, lm, l0, lp, jac) -> tuple[float, float]:
+    """Join row: residual, Jacobian and scale."""
+    return kappa.join_row(cm, c0, cp, cpp, lm, l0, lp, jac)
 
 
 @njit(cache=True)
@@ -101,8 +144,7 @@ def pad(points: FloatArray, c: FloatArray, lam: FloatArray, closed: bool) -> tup
 
 @njit(cache=True)
 def plain_step(
-    fam_basis, fam_local, fam_areas, fam_ratio,
-    points: FloatArray, closed: bool, c: FloatArray, lam: FloatArray, t: FloatArray,
+    family: int, points: FloatArray, closed: bool, c: FloatArray, lam: FloatArray, t: FloatArray,
 ) -> float:  # fmt: skip
     """One iteration of [YAN21, Algorithm 1] in place; returns the largest change of c, λ, t."""
     n = c.shape[0]
@@ -117,14 +159,14 @@ def plain_step(
         q1x = (1.0 - l0) * cp[k + 1, 0] + l0 * cp[k + 2, 0]
         q1y = (1.0 - l0) * cp[k + 1, 1] + l0 * cp[k + 2, 1]
         p = points[k + off]
-        tk = fam_local(q0x, q0y, p[0], p[1], q1x, q1y)
+        tk = fam_local(family, q0x, q0y, p[0], p[1], q1x, q1y)
         change = max(change, abs(tk - t[k]) * np.hypot(q1x - q0x, q1y - q0y))
         t[k] = tk
     new_lam = lam.copy()
     last = n if closed else n - 1
     for k in range(last):
-        s0, s1 = fam_areas(cp[k], cp[k + 1], cp[k + 2], cp[k + 3])
-        new_lam[k] = fam_ratio(s0, s1, lp[k], lp[k + 2])
+        s0, s1 = fam_areas(family, cp[k], cp[k + 1], cp[k + 2], cp[k + 3])
+        new_lam[k] = fam_ratio(family, s0, s1, lp[k], lp[k + 2])
     for k in range(n):
         edge = np.hypot(cp[k + 2, 0] - cp[k + 1, 0], cp[k + 2, 1] - cp[k + 1, 1])
         change = max(change, abs(new_lam[k] - lam[k]) * edge)
@@ -136,7 +178,7 @@ def plain_step(
     for k in range(n):
         lm = lam[k - 1] if (closed or k > 0) else 0.0
         l0 = lam[k]
-        a, b, e = fam_basis(t[k])
+        a, b, e = fam_basis(family, t[k])
         lower[k] = a * (1.0 - lm)
         diag[k] = a * lm + b + e * (1.0 - l0)
         upper[k] = e * l0
@@ -177,7 +219,7 @@ def block_positions(n: int, closed: bool) -> np.ndarray:
 
 @njit(cache=True)
 def merit(
-    fam_point, fam_join, points: FloatArray, closed: bool,
+    family: int, points: FloatArray, closed: bool,
     c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray,
 ) -> float:  # fmt: skip
     """Squared residual norm: interpolation rows in unit-box units, free vertex rows as the
@@ -195,7 +237,7 @@ def merit(
     jrow = np.empty(12)
     total = 0.0
     for k in range(n):
-        _, scale = fam_point(cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t)
+        _, scale = fam_point(family, cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t)
         total += res[0] * res[0] + res[1] * res[1]
         if active[k] == 0:
             phi = res[2] / scale if scale > 0.0 else 0.0
@@ -206,7 +248,7 @@ def merit(
         total += phi * phi
     last = n if closed else n - 1
     for k in range(last):
-        r, s = fam_join(cp[k], cp[k + 1], cp[k + 2], cp[k + 3], lp[k], lp[k + 1], lp[k + 2], jrow)
+        r, s = fam_join(family, cp[k], cp[k + 1], cp[k + 2], cp[k + 3], lp[k], lp[k + 1], lp[k + 2], jrow)
         r = r / s if s > 0.0 else r
         total += r * r
     return total
@@ -214,7 +256,7 @@ def merit(
 
 @njit(cache=True)
 def newton_step(
-    fam_point, fam_join, points: FloatArray, closed: bool,
+    family: int, points: FloatArray, closed: bool,
     c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray, halvings: int,
     zone: float, freeze: bool,
 ) -> tuple[bool, float, bool]:  # fmt: skip
@@ -257,7 +299,7 @@ def newton_step(
     r = np.empty(2)
     changed = False
     for k in range(n):
-        vertex, _ = fam_point(cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t)
+        vertex, _ = fam_point(family, cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t)
         if freeze:
             new_active[k] = active[k]
         elif vertex <= 0.0 and t[k] <= zone:
@@ -294,7 +336,7 @@ def newton_step(
                         band[rpos + i, bpos + loc - (rpos + i) + kl] += v
     last = n if closed else n - 1
     for k in range(last):
-        rv, scale = fam_join(cp[k], cp[k + 1], cp[k + 2], cp[k + 3], lp[k], lp[k + 1], lp[k + 2], jrow)
+        rv, scale = fam_join(family, cp[k], cp[k + 1], cp[k + 2], cp[k + 3], lp[k], lp[k + 1], lp[k + 2], jrow)
         w = 1.0 / scale if scale > 0.0 else 1.0
         row = 3 * pos[k] + 2
         rhs[row, 0] = -rv * w
@@ -354,7 +396,7 @@ def newton_step(
             dc[k, 0] *= MAX_DC * edge / size
             dc[k, 1] *= MAX_DC * edge / size
     alpha = 1.0
-    f0 = merit(fam_point, fam_join, points, closed, c, lam, t, new_active)
+    f0 = merit(family, points, closed, c, lam, t, new_active)
     c1 = np.empty_like(c)
     l1 = np.empty_like(lam)
     t1 = np.empty_like(t)
@@ -364,7 +406,7 @@ def newton_step(
             c1[k, 1] = c[k, 1] + alpha * dc[k, 1]
             l1[k] = lam[k] + alpha * dl[k]
             t1[k] = min(1.0, max(0.0, t[k] + alpha * dt[k]))
-        f1 = merit(fam_point, fam_join, points, closed, c1, l1, t1, new_active)
+        f1 = merit(family, points, closed, c1, l1, t1, new_active)
         noise = alpha == 1.0 and f0 < NEAR and f1 <= NOISE_GROWTH * f0
         if np.isfinite(f1) and (f1 <= (1.0 - ARMIJO * alpha) * f0 or noise):
             change = 0.0
@@ -386,7 +428,7 @@ def newton_step(
 
 @njit(cache=True)
 def release_violations(
-    fam_point, points: FloatArray, closed: bool,
+    family: int, points: FloatArray, closed: bool,
     c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray,
 ) -> int:  # fmt: skip
     """Free the active points whose vertex has come back inside [0, 1]; return how many.
@@ -405,7 +447,7 @@ def release_violations(
     for k in range(n):
         if active[k] == 0:
             continue
-        vertex, _ = fam_point(cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t)
+        vertex, _ = fam_point(family, cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t)
         if (active[k] < 0 and vertex > KKT_SLACK) or (active[k] > 0 and vertex < 1.0 - KKT_SLACK):
             active[k] = 0
             count += 1
@@ -414,8 +456,7 @@ def release_violations(
 
 @njit(cache=True)
 def solve(
-    fam_basis, fam_local, fam_areas, fam_ratio, fam_point, fam_join,
-    points: FloatArray, closed: bool, c: FloatArray, lam: FloatArray, t: FloatArray,
+    family: int, points: FloatArray, closed: bool, c: FloatArray, lam: FloatArray, t: FloatArray,
     warmup: int, switch: float, attempt_steps: int, halvings: int,
     newton: bool, tol: float, res_tol: float, max_iter: int,
 ) -> tuple[int, int, int, int, float, float]:  # fmt: skip
@@ -423,7 +464,8 @@ def solve(
 
     Parameters
     ----------
-    fam_* : compiled family primitives (see module docstring)
+    family : int
+        Which family's primitives to use (``KAPPA``; see :func:`fam_point`).
     points : (m, 2) float64 array
         Unit-box input points; open: P_0 … P_{n+1}, closed: P_1 … P_n.
     closed : bool
@@ -468,14 +510,14 @@ def solve(
     while steps < max_iter:
         ran = 0
         while steps < max_iter and (ran < budget or (attempt == 0 and change > switch) or not newton):
-            change = plain_step(fam_basis, fam_local, fam_areas, fam_ratio, points, closed, c, lam, t)
+            change = plain_step(family, points, closed, c, lam, t)
             plain += 1
             steps += 1
             ran += 1
             if not np.isfinite(change):
                 return NON_FINITE, steps, plain, newton_steps, change, f
             if not newton and change < tol:
-                f = merit(fam_point, fam_join, points, closed, c, lam, t, active)
+                f = merit(family, points, closed, c, lam, t, active)
                 return CONVERGED, steps, plain, newton_steps, change, f
         if steps >= max_iter:
             break
@@ -490,13 +532,13 @@ def solve(
                 break
             freeze = step >= FREEZE_AFTER
             ok, change, changed = newton_step(
-                fam_point, fam_join, points, closed, c, lam, t, active, halvings, zone, freeze
+                family, points, closed, c, lam, t, active, halvings, zone, freeze
             )
             newton_steps += 1
             steps += 1
-            f = merit(fam_point, fam_join, points, closed, c, lam, t, active)
+            f = merit(family, points, closed, c, lam, t, active)
             if ok and not changed and f < res_tol and change < tol:
-                if release_violations(fam_point, points, closed, c, lam, t, active) == 0:
+                if release_violations(family, points, closed, c, lam, t, active) == 0:
                     done = True
                     break
             if not ok:
@@ -508,5 +550,5 @@ def solve(
         t[:] = t_save
         attempt += 1
         budget = max(2 * budget, 8)
-    f = merit(fam_point, fam_join, points, closed, c, lam, t, active)
+    f = merit(family, points, closed, c, lam, t, active)
     return MAX_ITERATIONS, steps, plain, newton_steps, change, f

@@ -1,0 +1,27 @@
+"""Property-based contract testing of the live server with schemathesis (bounded examples)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.live
+
+#: Examples per operation; the production issue raises this to 1,000 cases.
+MAX_EXAMPLES = 150
+
+
+def test_schemathesis_finds_no_server_error_and_no_contract_violation(server, tmp_path):
+    # positive_data_acceptance is excluded on purpose: schema-valid points can still be
+    # geometrically degenerate (all equal, collinear with a reversal) and get a documented 422.
+    cmd = [
+        sys.executable, "-m", "schemathesis.cli", "run", str(ROOT / "api" / "openapi.yaml"),
+        "--url", server, "-n", str(MAX_EXAMPLES), "--seed", "20261213",
+        "--checks", "all", "--exclude-checks", "positive_data_acceptance",
+        "--generation-database", "none", "--request-timeout", "60", "--workers", "2",
+    ]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-2000:]
+    assert "generated" in proc.stdout
