@@ -50,7 +50,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(curves.router)
     app.include_router(health.router)
     problems.install(app)
-    app.add_middleware(RequestContext, max_body_bytes=settings.max_body_bytes)  # type: ignore[arg-type]
+    app.add_middleware(RequestContext, max_body_bytes=settings.max_body_bytes)
     openapi: Any = partial(build_openapi, app, settings)
     app.openapi = openapi  # type: ignore[method-assign]
     return app

@@ -31,6 +31,7 @@ class RequestContext:
         self.max_body_bytes = max_body_bytes
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        """Tag the request, bound its body, pass it on."""
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return

@@ -46,7 +46,9 @@ def build_openapi(app: FastAPI, settings: Settings) -> dict[str, Any]:
     doc["components"]["x-kcurve-limits"] = {
         "max_points": settings.max_points,
         "max_body_bytes": settings.max_body_bytes,
-        "max_concurrency": settings.max_concurrency if settings.max_concurrency != _default_cpu() else "cpu count",
+        "max_concurrency": settings.max_concurrency
+        if settings.max_concurrency != _default_cpu()
+        else "cpu count",
         "max_queue": settings.max_queue,
         "request_timeout_seconds": settings.request_timeout,
         "max_abs_coordinate": 1e12,

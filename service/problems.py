@@ -114,11 +114,13 @@ def problem(request: Request, status: int, kind: str, title: str, detail: str, *
 
 
 async def on_service_error(request: Request, exc: Exception) -> JSONResponse:
+    """Answer a :class:`ServiceError` with its own status and fields."""
     assert isinstance(exc, ServiceError)
     return problem(request, exc.status, exc.kind, exc.title, exc.detail, **exc.fields)
 
 
 async def on_solver_error(request: Request, exc: Exception) -> JSONResponse:
+    """Answer a solver error by the table, naming its field."""
     status, kind, title = next(v for k, v in SOLVER_PROBLEMS.items() if isinstance(exc, k))
     field = getattr(exc, "field", "points")
     extra: dict[str, Any] = {"errors": [{"pointer": "/" + field.replace(".", "/"), "detail": str(exc)}]}
@@ -129,6 +131,7 @@ async def on_solver_error(request: Request, exc: Exception) -> JSONResponse:
 
 
 async def on_validation_error(request: Request, exc: Exception) -> JSONResponse:
+    """Answer malformed JSON 400 and field errors 422, each with its JSON pointer."""
     assert isinstance(exc, RequestValidationError)
     errors = exc.errors()
     if any(e.get("type") == "json_invalid" for e in errors):
@@ -141,11 +144,14 @@ async def on_validation_error(request: Request, exc: Exception) -> JSONResponse:
     for e in errors:
         out.append({"pointer": pointer(tuple(e.get("loc", ()))), "detail": str(e.get("msg", "invalid"))})
     first = out[0] if out else {"pointer": "/", "detail": "invalid request"}
-    detail = f"{first['pointer']}: {first['detail']}" + (f" (and {len(out) - 1} more)" if len(out) > 1 else "")
+    detail = f"{first['pointer']}: {first['detail']}" + (
+        f" (and {len(out) - 1} more)" if len(out) > 1 else ""
+    )
     return problem(request, 422, "validation-error", "Request validation failed", detail, errors=out[:100])
 
 
 async def on_http_error(request: Request, exc: Exception) -> JSONResponse:
+    """Answer routing errors (404, 405 with Allow) as problems."""
     assert isinstance(exc, StarletteHTTPException)
     kinds = {404: ("not-found", "Not found"), 405: ("method-not-allowed", "Method not allowed")}
     kind, title = kinds.get(exc.status_code, ("http-error", "HTTP error"))
@@ -156,6 +162,7 @@ async def on_http_error(request: Request, exc: Exception) -> JSONResponse:
 
 
 async def on_unexpected(request: Request, exc: Exception) -> JSONResponse:
+    """Answer anything else 500, details only in the log."""
     rid = getattr(request.state, "request_id", "unknown")
     log.exception("unhandled error in request %s", rid)
     return problem(request, 500, "internal", "Internal error", f"an internal error occurred (request {rid})")

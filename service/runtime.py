@@ -24,7 +24,9 @@ class Runtime:
     ready: threading.Event = field(default_factory=threading.Event)
 
     def __post_init__(self) -> None:
-        self.executor = ThreadPoolExecutor(max_workers=self.settings.max_concurrency, thread_name_prefix="solve")
+        self.executor = ThreadPoolExecutor(
+            max_workers=self.settings.max_concurrency, thread_name_prefix="solve"
+        )
         self.slots = SolveSlots(self.settings.max_concurrency, self.settings.max_queue)
 
     def warm_up(self) -> None:

@@ -27,7 +27,8 @@ class KappaOptions(BaseModel):
         5000, description="Cap on plain plus Newton steps; reaching it is reported in diagnostics."
     )
     method: Literal["newton", "plain"] = Field(
-        "newton", description="`newton` (exact, default) or `plain` (the paper's Algorithm 1, for comparison)."
+        "newton",
+        description="`newton` (exact, default) or `plain` (the paper's Algorithm 1, for comparison).",
     )
     samples: Annotated[int, Field(ge=4, le=256)] = Field(
         64, description="Samples of |κ| per segment for the diagnostics."
@@ -81,16 +82,22 @@ class CurveRequest(BaseModel):
 
 
 class SegmentOut(BaseModel):
+    """One Bézier segment."""
+
     type: Literal["quadratic", "line"]
     points: list[list[float]] = Field(description="Control points; a line has its two ends.")
 
 
 class SvgOut(BaseModel):
+    """The curve as SVG."""
+
     path: str = Field(description="Path data with absolute commands (M, Q, L, Z).")
     document: str = Field(description="A standalone SVG document drawing the curve.")
 
 
 class PeakOut(BaseModel):
+    """A local maximum of |κ| found by sampling the returned curve."""
+
     u: float = Field(description="Global parameter: segment index + local t.")
     location: list[float]
     curvature: float
@@ -99,6 +106,8 @@ class PeakOut(BaseModel):
 
 
 class JoinOut(BaseModel):
+    """Continuity measured at one join."""
+
     index: int = Field(description="Join between segment `index` and the next.")
     location: list[float]
     g1_angle: float = Field(description="Tangent angle jump, radians.")
@@ -110,6 +119,8 @@ class JoinOut(BaseModel):
 
 
 class PointReportOut(BaseModel):
+    """What the curve does at one input point."""
+
     index: int
     segment: int
     t: float
@@ -121,6 +132,8 @@ class PointReportOut(BaseModel):
 
 
 class DiagnosticsOut(BaseModel):
+    """How the solve went and what the returned curve satisfies, measured on it."""
+
     converged: bool
     status: Literal["converged", "max-iterations"]
     iterations: int
@@ -145,6 +158,8 @@ class DiagnosticsOut(BaseModel):
 
 
 class StateOut(BaseModel):
+    """Warm-start state to send back with the next request."""
+
     version: Literal[1]
     closed: bool
     controls: list[list[float]]
@@ -173,7 +188,9 @@ class ProblemOut(BaseModel):
     status: int
     detail: str
     instance: str | None = None
-    errors: list[dict[str, str]] | None = Field(None, description="Field errors: JSON `pointer` and `detail`.")
+    errors: list[dict[str, str]] | None = Field(
+        None, description="Field errors: JSON `pointer` and `detail`."
+    )
     indices: list[int] | None = None
     limit: float | None = None
     actual: float | None = None
@@ -182,4 +199,6 @@ class ProblemOut(BaseModel):
 
 
 class Health(BaseModel):
+    """Liveness or readiness."""
+
     status: Literal["ok", "ready", "starting"]

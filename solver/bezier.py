@@ -46,13 +46,15 @@ def evaluate(controls: FloatArray, t: FloatArray) -> FloatArray:
     points : (m, s, 2) float64 array
     """
     b = bernstein(controls.shape[1] - 1, t)
-    return np.einsum("msj,mjd->msd", b, controls)
+    out: FloatArray = np.einsum("msj,mjd->msd", b, controls)
+    return out
 
 
 def derivative(controls: FloatArray) -> FloatArray:
     """Control points of the hodograph: ``k·(P_{j+1} − P_j)``, shape (m, k, 2)."""
     k = controls.shape[1] - 1
-    return k * np.diff(controls, axis=1)
+    out: FloatArray = k * np.diff(controls, axis=1)
+    return out
 
 
 def cross(a: FloatArray, b: FloatArray) -> FloatArray:

@@ -148,8 +148,7 @@ def _closed_form(m: FloatArray, closed: bool, opts: Options, diag: float) -> _So
     if not (np.all(steps > 0) or np.all(steps < 0)):
         bad = int(np.flatnonzero(np.sign(steps[1:]) != np.sign(steps[:-1]))[0]) + 1
         raise DegenerateCurveError(
-            f'"points" are collinear and reverse direction at index {bad}: a κ-curve would need '
-            "a cusp there",
+            f'"points" are collinear and reverse direction at index {bad}: a κ-curve would need a cusp there',
             indices=[bad],
         )
     n = len(m) - 2
@@ -182,7 +181,11 @@ def _initial_guess(
         raise InvalidOptionError('"state" arrays must have equal lengths', field="state")
     if len(state.controls) != n:
         return None, f"ignored: the state has {len(state.controls)} unknowns, this input needs {n}"
-    arrays = {"state.controls": state.controls, "state.ratios": state.ratios, "state.parameters": state.parameters}
+    arrays = {
+        "state.controls": state.controls,
+        "state.ratios": state.ratios,
+        "state.parameters": state.parameters,
+    }
     for name, arr in arrays.items():
         if not np.all(np.isfinite(arr)):
             raise InvalidOptionError(f'"{name}" must be finite', field=name)
@@ -194,8 +197,10 @@ def _initial_guess(
     lam = state.ratios.copy()
     if not closed:
         lam[-1] = 1.0
-    lam = np.where(lam >= 1.0, 1.0 - 1e-6, lam) if closed else np.concatenate(
-        [np.minimum(lam[:-1], 1.0 - 1e-6), lam[-1:]]
+    lam = (
+        np.where(lam >= 1.0, 1.0 - 1e-6, lam)
+        if closed
+        else np.concatenate([np.minimum(lam[:-1], 1.0 - 1e-6), lam[-1:]])
     )
     return (c.copy(), lam, state.parameters.copy()), "used"
 
@@ -258,7 +263,9 @@ def quadratic_controls(m: FloatArray, closed: bool, c: FloatArray, lam: FloatArr
     return ctrl
 
 
-def _residuals(ctrl: FloatArray, pts: FloatArray, seg: IntArray, t: FloatArray, closed: bool) -> dict[str, float]:
+def _residuals(
+    ctrl: FloatArray, pts: FloatArray, seg: IntArray, t: FloatArray, closed: bool
+) -> dict[str, float]:
     """Residuals of the three solved conditions, in the unit box."""
     on = bezier.evaluate(ctrl[seg], t[:, None])[:, 0]
     interp = float(np.max(np.hypot(*(on - pts).T)))

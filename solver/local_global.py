@@ -222,8 +222,10 @@ def merit(
     family: int, points: FloatArray, closed: bool,
     c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray,
 ) -> float:  # fmt: skip
-    """Squared residual norm: interpolation rows in unit-box units, free vertex rows as the
-    cosine B/scale (see ``point_rows``), active ones as t − bound, join rows made dimensionless.
+    """Squared residual norm of the coupled conditions.
+
+    Interpolation rows in unit-box units, free vertex rows as the cosine B/scale (see
+    ``point_rows``), active ones as t − bound, join rows made dimensionless.
 
     ``active`` fixes the form of each vertex row during one line search: 0 free,
     −1 at t = 0, +1 at t = 1.
@@ -237,7 +239,9 @@ def merit(
     jrow = np.empty(12)
     total = 0.0
     for k in range(n):
-        _, scale = fam_point(family, cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t)
+        _, scale = fam_point(
+            family, cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t
+        )
         total += res[0] * res[0] + res[1] * res[1]
         if active[k] == 0:
             phi = res[2] / scale if scale > 0.0 else 0.0
@@ -299,7 +303,9 @@ def newton_step(
     r = np.empty(2)
     changed = False
     for k in range(n):
-        vertex, _ = fam_point(family, cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t)
+        vertex, _ = fam_point(
+            family, cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t
+        )
         if freeze:
             new_active[k] = active[k]
         elif vertex <= 0.0 and t[k] <= zone:
@@ -336,7 +342,9 @@ def newton_step(
                         band[rpos + i, bpos + loc - (rpos + i) + kl] += v
     last = n if closed else n - 1
     for k in range(last):
-        rv, scale = fam_join(family, cp[k], cp[k + 1], cp[k + 2], cp[k + 3], lp[k], lp[k + 1], lp[k + 2], jrow)
+        rv, scale = fam_join(
+            family, cp[k], cp[k + 1], cp[k + 2], cp[k + 3], lp[k], lp[k + 1], lp[k + 2], jrow
+        )
         w = 1.0 / scale if scale > 0.0 else 1.0
         row = 3 * pos[k] + 2
         rhs[row, 0] = -rv * w
@@ -447,7 +455,9 @@ def release_violations(
     for k in range(n):
         if active[k] == 0:
             continue
-        vertex, _ = fam_point(family, cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t)
+        vertex, _ = fam_point(
+            family, cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t
+        )
         if (active[k] < 0 and vertex > KKT_SLACK) or (active[k] > 0 and vertex < 1.0 - KKT_SLACK):
             active[k] = 0
             count += 1

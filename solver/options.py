@@ -84,7 +84,9 @@ class Options:
         for name in positive:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | float) or not 0.0 < float(v) < 1.0:
-                raise InvalidOptionError(f'option "{name}" must be a number in (0, 1)', field=f"options.{name}")
+                raise InvalidOptionError(
+                    f'option "{name}" must be a number in (0, 1)', field=f"options.{name}"
+                )
         ranges = {"max_iterations": (1, 100_000), "warmup": (0, 10_000), "newton_attempt": (1, 1000),
                   "halvings": (0, 60), "samples": (4, 4096)}  # fmt: skip
         for name, (lo, hi) in ranges.items():

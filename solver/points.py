@@ -51,7 +51,7 @@ def as_points(points: Any, closed: bool) -> Points:
     bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
     if bad.size:
         raise InvalidPointsError(
-            f'"points" must be finite; rows {bad[:10].tolist()} are not', indices=bad[:100]
+            f'"points" must be finite; rows {bad[:10].tolist()} are not', indices=bad[:100].tolist()
         )
     need = MIN_POINTS_CLOSED if closed else MIN_POINTS_OPEN
     if arr.shape[0] < need:

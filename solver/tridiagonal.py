@@ -94,9 +94,7 @@ def band_factor_solve(band: FloatArray, kl: int, ku: int, rhs: FloatArray) -> bo
 
 
 @njit(cache=True)
-def solve_tridiagonal(
-    lower: FloatArray, diag: FloatArray, upper: FloatArray, rhs: FloatArray
-) -> FloatArray:
+def solve_tridiagonal(lower: FloatArray, diag: FloatArray, upper: FloatArray, rhs: FloatArray) -> FloatArray:
     """Solve a tridiagonal system for several right-hand sides.
 
     Row i reads ``lower[i]·x[i-1] + diag[i]·x[i] + upper[i]·x[i+1] = rhs[i]``;

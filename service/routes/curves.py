@@ -61,7 +61,8 @@ async def fit_curve(body: CurveRequest, request: Request) -> JSONResponse:
         result = await asyncio.wait_for(asyncio.wrap_future(future), timeout=runtime.settings.request_timeout)
     except TimeoutError as exc:
         raise SolveTimeout(
-            f"the solve took longer than {runtime.settings.request_timeout} s", limit=runtime.settings.request_timeout
+            f"the solve took longer than {runtime.settings.request_timeout} s",
+            limit=runtime.settings.request_timeout,
         ) from exc
     return JSONResponse(result)
 

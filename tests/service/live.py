@@ -52,5 +52,3 @@ def stop_server(proc: subprocess.Popen[bytes]) -> None:
         proc.kill()
         proc.wait()
     Path(proc.log_path).unlink(missing_ok=True)  # type: ignore[attr-defined]
-
-

@@ -58,7 +58,9 @@ def test_request_id_is_echoed_and_named_in_problems(client):
 
 
 def test_malformed_json_is_a_400_problem(client):
-    resp = client.post("/v1/curves", content=b'{"points": [[1, 2],', headers={"content-type": "application/json"})
+    resp = client.post(
+        "/v1/curves", content=b'{"points": [[1, 2],', headers={"content-type": "application/json"}
+    )
     assert_problem(resp, 400, "malformed-json", "/")
 
 
@@ -69,7 +71,7 @@ def test_closed_zero_is_not_a_boolean(client):
 
 @pytest.mark.parametrize("bad", ["NaN", "Infinity", "-Infinity", "1e400"])
 def test_non_finite_numbers_are_rejected_with_the_field(client, bad):
-    raw = '{"points": [[0, 0], [1, %s], [2, 0]]}' % bad
+    raw = '{"points": [[0, 0], [1, ' + bad + "], [2, 0]]}"
     resp = client.post("/v1/curves", content=raw.encode(), headers={"content-type": "application/json"})
     assert_problem(resp, 422, "validation-error", "/points/1/1")
 
@@ -125,7 +127,9 @@ def test_ten_thousand_points_are_accepted_and_one_more_is_413(client):
     n = 10_001
     ang = np.linspace(0, 2 * np.pi, n, endpoint=False)
     pts = np.c_[np.cos(ang), np.sin(ang)].round(6).tolist()
-    body = assert_problem(client.post("/v1/curves", json={"points": pts, "closed": True}), 413, "limit-exceeded")
+    body = assert_problem(
+        client.post("/v1/curves", json={"points": pts, "closed": True}), 413, "limit-exceeded"
+    )
     assert body["limit"] == 10_000 and body["actual"] == n
 
 

@@ -5,9 +5,9 @@ from solver import bezier
 from solver.kappa import join_areas, join_ratio, join_row, point_rows
 
 
-def segment(c_prev, c, c_next, l_prev, l):
-    q0 = (1 - l_prev) * c_prev + l_prev * c
-    q1 = (1 - l) * c + l * c_next
+def segment(c_prev, c, c_next, lam_prev, lam):
+    q0 = (1 - lam_prev) * c_prev + lam_prev * c
+    q1 = (1 - lam) * c + lam * c_next
     return np.array([q0, c, q1])
 
 
@@ -47,7 +47,9 @@ def numeric_jacobian(f, x, h=1e-7):
 def test_point_rows_jacobian_matches_finite_differences(seed):
     rng = np.random.default_rng(seed)
     p = rng.uniform(-1, 1, 2)
-    x0 = np.concatenate([rng.uniform(-1, 1, 2), [0.3], rng.uniform(-1, 1, 2), [0.6], rng.uniform(-1, 1, 2), [0.0, 0.4]])
+    x0 = np.concatenate(
+        [rng.uniform(-1, 1, 2), [0.3], rng.uniform(-1, 1, 2), [0.6], rng.uniform(-1, 1, 2), [0.0, 0.4]]
+    )
 
     def rows(x):
         res, jac, jt = np.empty(3), np.empty((3, 9)), np.empty(3)
@@ -63,8 +65,18 @@ def test_point_rows_jacobian_matches_finite_differences(seed):
 @pytest.mark.parametrize("seed", range(4))
 def test_join_row_jacobian_matches_finite_differences(seed):
     rng = np.random.default_rng(10 + seed)
-    x0 = np.concatenate([rng.uniform(-1, 1, 2), [0.3], rng.uniform(-1, 1, 2), [0.6],
-                         rng.uniform(-1, 1, 2), [0.45], rng.uniform(-1, 1, 2), [0.0]])
+    x0 = np.concatenate(
+        [
+            rng.uniform(-1, 1, 2),
+            [0.3],
+            rng.uniform(-1, 1, 2),
+            [0.6],
+            rng.uniform(-1, 1, 2),
+            [0.45],
+            rng.uniform(-1, 1, 2),
+            [0.0],
+        ]
+    )
 
     def row(x):
         jac = np.empty(12)

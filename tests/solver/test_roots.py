@@ -10,12 +10,7 @@ coord = st.floats(-10, 10, allow_nan=False, allow_infinity=False)
 def eq_5_7(q0, p, q2, t):
     """Power form of eq. 5.7 as printed in the dissertation."""
     d = q2 - q0
-    return (
-        d @ d * t**3
-        + 3 * d @ (q0 - p) * t**2
-        + (3 * q0 - 2 * p - q2) @ (q0 - p) * t
-        - (q0 - p) @ (q0 - p)
-    )
+    return d @ d * t**3 + 3 * d @ (q0 - p) * t**2 + (3 * q0 - 2 * p - q2) @ (q0 - p) * t - (q0 - p) @ (q0 - p)
 
 
 @settings(max_examples=300, deadline=None)

@@ -1,0 +1,53 @@
+# kcurve: the two commands are `make run` (set up .venv and start the service) and
+# `make test` (set up .venv and run every check). Both work on a fresh machine with python3.
+
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+PIP := $(PY) -m pip
+
+.PHONY: run test lint unit bench openapi container-check clean
+
+$(PY):
+	@echo ">> creating $(VENV) with $$($(PYTHON) --version)"
+	$(PYTHON) -m venv $(VENV)
+	$(PIP) install --quiet --upgrade "pip==25.3"
+
+$(VENV)/.runtime: requirements.lock | $(PY)
+	@echo ">> installing runtime dependencies (hash-locked)"
+	$(PIP) install --quiet --require-hashes -r requirements.lock
+	@touch $@
+
+$(VENV)/.dev: requirements.lock requirements-dev.lock $(VENV)/.runtime
+	@echo ">> installing test dependencies (hash-locked)"
+	$(PIP) install --quiet --require-hashes -r requirements.lock -r requirements-dev.lock
+	@touch $@
+
+run: $(VENV)/.runtime
+	@echo ">> starting kcurve on $${KCURVE_HOST:-0.0.0.0}:$${KCURVE_PORT:-8080}"
+	exec $(PY) -m service
+
+lint: $(VENV)/.dev
+	@echo ">> ruff"
+	$(VENV)/bin/ruff check solver service tests bench scripts
+	@echo ">> mypy (strict)"
+	$(VENV)/bin/mypy
+
+unit: $(VENV)/.dev
+	@echo ">> pytest (solver, service against a live server, contract, schemathesis)"
+	$(PY) -m pytest
+
+test: lint unit
+
+bench: $(VENV)/.dev
+	$(PY) bench/solver.py
+
+openapi: $(VENV)/.dev
+	$(PY) scripts/export_openapi.py
+	@git --no-pager diff --stat -- api/openapi.yaml || true
+
+container-check:
+	bash scripts/container-check.sh
+
+clean:
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

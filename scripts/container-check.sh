@@ -1,0 +1,89 @@
+#!/usr/bin/env bash
+# Build the Dockerfile with podman from a locally made Debian base and smoke-test it:
+# /healthz, one /v1/curves call, the HEALTHCHECK, and a clean stop. (../shared/DESIGN.md §5)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+WORK="${KCURVE_CI_WORK:-$PWD/.ci/work}"
+mkdir -p "$WORK"
+export CONTAINERS_CONF="$WORK/containers.conf" CONTAINERS_STORAGE_CONF="$WORK/storage.conf"
+cat > "$CONTAINERS_CONF" <<CONF
+[containers]
+default_ulimits = ["nofile=4096:4096", "nproc=4096:4096"]
+[engine]
+runtime = "runc"
+cgroup_manager = "cgroupfs"
+events_logger = "file"
+CONF
+cat > "$CONTAINERS_STORAGE_CONF" <<CONF
+[storage]
+driver = "vfs"
+runroot = "$WORK/run"
+graphroot = "$WORK/storage"
+CONF
+
+need=()
+for tool in podman runc debootstrap; do command -v "$tool" >/dev/null || need+=("$tool"); done
+if [ ${#need[@]} -gt 0 ]; then
+  echo ">> installing podman, buildah, runc, debootstrap"
+  apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq podman buildah runc debootstrap >/dev/null
+fi
+
+BASE=localhost/kcurve-bookworm-py
+if ! podman image exists "$BASE"; then
+  MIRROR=$(awk '/^URIs:/ {print $2; exit}' /etc/apt/sources.list.d/debian.sources 2>/dev/null || true)
+  MIRROR=${MIRROR:-http://deb.debian.org/debian}
+  echo ">> debootstrap bookworm base from $MIRROR (about 90 s)"
+  rm -rf "$WORK/rootfs"
+  debootstrap --variant=minbase --include=python3,python3-venv,ca-certificates bookworm "$WORK/rootfs" "$MIRROR" >"$WORK/debootstrap.log" 2>&1 \
+    || { tail -20 "$WORK/debootstrap.log"; exit 1; }
+  tar -C "$WORK/rootfs" -c . | podman import - "$BASE" >/dev/null
+  rm -rf "$WORK/rootfs"
+fi
+
+echo ">> podman build"
+podman build --format docker --network host \
+  -v /etc/ssl/certs/ca-certificates.crt:/etc/ssl/certs/ca-certificates.crt:ro \
+  --build-arg BASE="$BASE" -t localhost/kcurve:ci . 2>&1 | tail -5
+
+NAME=kcurve-ci-$$
+PORT=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+cleanup() { podman rm -f "$NAME" >/dev/null 2>&1 || true; }
+trap cleanup EXIT
+echo ">> podman run on 127.0.0.1:$PORT"
+podman run -d --name "$NAME" -p "127.0.0.1:$PORT:8080" localhost/kcurve:ci >/dev/null
+
+ok=""
+for _ in $(seq 1 90); do
+  if curl -fsS "http://127.0.0.1:$PORT/readyz" >/dev/null 2>&1; then ok=1; break; fi
+  sleep 1
+done
+[ -n "$ok" ] || { echo "container never became ready"; podman logs "$NAME" | tail -30; exit 1; }
+echo ">> /healthz: $(curl -fsS "http://127.0.0.1:$PORT/healthz")"
+body=$(curl -fsS -X POST "http://127.0.0.1:$PORT/v1/curves" -H 'content-type: application/json' \
+  -d '{"points": [[-1, 0], [0, 1], [1, 0], [2, 1]]}')
+echo "$body" | python3 -c '
+import json, sys
+d = json.load(sys.stdin)
+mid = d["segments"][0]["points"][1]
+assert d["diagnostics"]["converged"], d["diagnostics"]["status"]
+assert abs(mid[0] + 0.08187) < 1e-5 and abs(mid[1] - 1.71183) < 1e-5, mid
+print(">> /v1/curves: converged, middle control point", mid)'
+status=$(curl -s -o /dev/null -w '%{http_code}' -X POST "http://127.0.0.1:$PORT/v1/curves" -H 'content-type: application/json' -d '{"points": [[0, 0]]}')
+[ "$status" = 422 ] || { echo "bad input answered $status, not 422"; exit 1; }
+echo ">> bad input: 422"
+user=$(podman inspect -f '{{.Config.User}}' "$NAME")
+[ "$user" != "" ] && [ "$user" != "root" ] && [ "$user" != "0" ] || { echo "image runs as root"; exit 1; }
+echo ">> runs as user $user"
+healthy=""
+for _ in $(seq 1 20); do
+  if podman healthcheck run "$NAME" >/dev/null 2>&1; then healthy=1; break; fi
+  sleep 1
+done
+[ -n "$healthy" ] || { echo "HEALTHCHECK did not pass"; exit 1; }
+echo ">> HEALTHCHECK: healthy"
+podman stop -t 20 "$NAME" >/dev/null
+code=$(podman inspect -f '{{.State.ExitCode}}' "$NAME")
+echo ">> stopped with SIGTERM, exit code $code"
+[ "$code" = 0 ] || { echo "non-zero exit after SIGTERM"; podman logs "$NAME" | tail -20; exit 1; }
+echo ">> container check passed"
