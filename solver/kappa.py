@@ -39,14 +39,14 @@ from solver.roots import cubic_root_unit
 FLAT_AREA = 1e-28
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def basis(t: float) -> tuple[float, float, float]:
     """Weights of (Q_{i,0}, c_i, Q_{i,2}) in c_i(t): ``((1−t)², 2t(1−t), t²)`` (eq. 5.1)."""
     s = 1.0 - t
     return s * s, 2.0 * t * s, t * t
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def local_parameter(q0x: float, q0y: float, px: float, py: float, q1x: float, q1y: float) -> float:
     """Return t_i: the unique root in [0, 1] of eq. 5.7 for ends Q_{i,0}, Q_{i,2} and point P_i.
 
@@ -69,13 +69,13 @@ def local_parameter(q0x: float, q0y: float, px: float, py: float, q1x: float, q1
     return cubic_root_unit(-n0, -w, w, n2, guess)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def triangle(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
     """Twice the signed area of (a, b, c): ``(b − a) × (c − b)``."""
     return (bx - ax) * (cy - by) - (by - ay) * (cx - bx)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def join_ratio(s0: float, s1: float, lm: float, lp: float) -> float:
     """λ_i of eq. 5.13 from the triangle areas s0 = |Δ(c_{i−1}, c_i, c_{i+1})|, s1 = |Δ(c_i, …)|."""
     a = math.sqrt(s0 * (1.0 - lm))
@@ -85,7 +85,7 @@ def join_ratio(s0: float, s1: float, lm: float, lp: float) -> float:
     return a / (a + b)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def point_rows(
     cm: FloatArray,
     c0: FloatArray,
@@ -182,7 +182,7 @@ def point_rows(
     return t - res[2] / dd, scale
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def join_row(
     cm: FloatArray,
     c0: FloatArray,
@@ -250,7 +250,7 @@ def join_row(
     return term0 - term1, term0 + term1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def join_areas(cm: FloatArray, c0: FloatArray, cp: FloatArray, cpp: FloatArray) -> tuple[float, float]:
     """Triangle areas |Δ(c_{k−1}, c_k, c_{k+1})| and |Δ(c_k, c_{k+1}, c_{k+2})| of eq. 5.13."""
     d0 = triangle(cm[0], cm[1], c0[0], c0[1], cp[0], cp[1])

@@ -77,37 +77,37 @@ MAX_DT = 0.25
 MAX_DC = 0.5
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fam_basis(family: int, t: float) -> tuple[float, float, float]:
     """Interpolation weights of the family (dispatch; one branch per family)."""
     return kappa.basis(t)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fam_local(family: int, q0x: float, q0y: float, px: float, py: float, q1x: float, q1y: float) -> float:
     """Plain local step for t_k."""
     return kappa.local_parameter(q0x, q0y, px, py, q1x, q1y)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fam_areas(family: int, cm, c0, cp, cpp) -> tuple[float, float]:
     """Plain local step for λ_k, first half: the triangle measures."""
     return kappa.join_areas(cm, c0, cp, cpp)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fam_ratio(family: int, s0: float, s1: float, lm: float, lp: float) -> float:
     """Plain local step for λ_k, second half."""
     return kappa.join_ratio(s0, s1, lm, lp)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fam_point(family: int, cm, c0, cp, lm, l0, t, p, res, jac, jac_t) -> tuple[float, float]:
     """Point rows: residual, Jacobian, vertex parameter and scale."""
     return kappa.point_rows(cm, c0, cp, lm, l0, t, p, res, jac, jac_t)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fam_join(family: int, cm, c0, cp, cpp, lm, l0, lp, jac) -> tuple[float, float]:
     """Join row: residual, Jacobian and scale."""
     return kappa.join_row(cm, c0, cp, cpp, lm, l0, lp, jac)

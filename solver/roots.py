@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from numba import njit
 
-#: Bracket width at which the safeguarded Newton iteration stops (parameter units).
-ROOT_TOL = 1e-16
+#: Step (and bracket width) at which the safeguarded Newton iteration stops, in parameter
+#: units: a few ulps of 1, below which rounding makes the steps noise.
+ROOT_TOL = 4e-16
 #: Iteration cap of the safeguarded Newton iteration; bisection alone needs 54.
 ROOT_MAX_ITER = 100
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cubic_bernstein(b0: float, b1: float, b2: float, b3: float, t: float) -> tuple[float, float]:
     """Value and derivative of ``Σ bₖ·C(3,k)·tᵏ(1−t)³⁻ᵏ`` at ``t``."""
     s = 1.0 - t
