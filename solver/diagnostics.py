@@ -13,7 +13,7 @@ from solver import bezier
 from solver.curve import Join, Peak, PointReport
 from solver.points import FloatArray, IntArray
 
-#: Golden-section steps used to locate a sampled |κ| maximum (shrinks the bracket by 0.618ⁿ).
+#: Bisection steps used to locate a sampled |κ| maximum (the bracket shrinks by 2ⁿ).
 REFINE_STEPS = 60
 #: |κ| below this (in 1 / bounding-box side) counts as straight: no peak is sought there.
 FLAT_CURVATURE = 1e-9
@@ -35,27 +35,45 @@ def _abs_curvature(controls: FloatArray, segs: IntArray, t: FloatArray) -> Float
     return np.where(np.isfinite(k), k, np.finfo(float).max)
 
 
-def _refine(controls: FloatArray, segs: IntArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
-    """Golden-section search for the maximum of |κ| on each bracket, all brackets at once."""
-    g = 0.5 * (np.sqrt(5.0) - 1.0)
+def _kappa_slope(controls: FloatArray, segs: IntArray, t: FloatArray) -> FloatArray:
+    """Sign-carrying derivative of |κ| along each segment (exact, from the hodographs).
+
+    With v = c′, a = c″, j = c‴: κ′ ∝ (v × j)|v|² − 3 (v × a)(v · a) (positive factor
+    1/|v|⁵ dropped), and d|κ|/dt has that sign times sign(κ).
+    """
+    d1 = bezier.derivative(controls[segs])
+    v = bezier.evaluate(d1, t[:, None])[:, 0]
+    d2 = bezier.derivative(d1)
+    acc = bezier.evaluate(d2, t[:, None])[:, 0]
+    if d2.shape[1] > 1:
+        jerk = bezier.evaluate(bezier.derivative(d2), t[:, None])[:, 0]
+    else:
+        jerk = np.zeros_like(v)
+    va = bezier.cross(v, acc)
+    slope = bezier.cross(v, jerk) * np.sum(v * v, axis=1) - 3.0 * va * np.sum(v * acc, axis=1)
+    return np.sign(va) * slope
+
+
+def _refine(
+    controls: FloatArray, segs: IntArray, lo: FloatArray, hi: FloatArray, guess: FloatArray
+) -> FloatArray:
+    """Locate each sampled maximum of |κ| to rounding: bisection on the sign of d|κ|/dt.
+
+    Where the slope does not change sign from + to − over [lo, hi] (a maximum at an end
+    of the bracket, e.g. an open curve's end or a join) the sampled ``guess`` is kept.
+    """
+    g_lo = _kappa_slope(controls, segs, lo)
+    g_hi = _kappa_slope(controls, segs, hi)
+    ok = (g_lo > 0.0) & (g_hi < 0.0)
     a, b = lo.copy(), hi.copy()
-    x1 = b - g * (b - a)
-    x2 = a + g * (b - a)
-    f1 = _abs_curvature(controls, segs, x1)
-    f2 = _abs_curvature(controls, segs, x2)
     for _ in range(REFINE_STEPS):
-        if np.all(b - a <= 1e-15):
+        mid = 0.5 * (a + b)
+        g = _kappa_slope(controls, segs, mid)
+        a = np.where(g > 0.0, mid, a)
+        b = np.where(g > 0.0, b, mid)
+        if np.all(b - a <= 1e-16):
             break
-        right = f1 < f2
-        # keep [x1, b] where f1 < f2, else [a, x2]
-        a = np.where(right, x1, a)
-        b = np.where(right, b, x2)
-        nx1 = np.where(right, x2, b - g * (b - a))
-        nx2 = np.where(right, a + g * (b - a), x1)
-        fn = _abs_curvature(controls, segs, np.where(right, nx2, nx1))
-        f1, f2 = np.where(right, f2, fn), np.where(right, fn, f1)
-        x1, x2 = nx1, nx2
-    return 0.5 * (a + b)
+    return np.where(ok, 0.5 * (a + b), guess)
 
 
 def find_peaks(
@@ -97,8 +115,8 @@ def find_peaks(
     -----
     |κ| is sampled at ``samples`` + 1 uniform parameters per segment plus every t_i; a
     sample above both neighbours (the sequence runs across joins, cyclically when closed;
-    a join counts once, with the larger of its two sides) is refined by golden-section
-    search within its bracket, all candidates at once.
+    a join counts once, with the larger of its two sides) is refined by bisection on the
+    exact sign of d|κ|/dt within its bracket, all candidates at once.
     """
     m = len(controls)
     grid = np.linspace(0.0, 1.0, samples + 1)
@@ -138,9 +156,7 @@ def find_peaks(
     lo = np.where(ts[cand] == 0.0, 0.0, np.minimum(lo, ts[cand]))
     hi = np.where(segs[next_i] == cs, ts[next_i], 1.0)
     hi = np.where(hi < ts[cand], 1.0, hi)
-    t_star = _refine(controls, cs, lo, hi)
-    better = _abs_curvature(controls, cs, t_star) >= values[cand]
-    t_star = np.where(better, t_star, ts[cand])
+    t_star = _refine(controls, cs, lo, hi, ts[cand])
     loc = bezier.evaluate(controls[cs], t_star[:, None])[:, 0]
     kval = bezier.curvature(controls[cs], t_star[:, None])[:, 0]
     kval = np.where(np.isfinite(kval), kval, np.sign(kval) * np.finfo(float).max)

@@ -10,13 +10,15 @@ from tests.conftest import reference_curves
 G2_TOL = 1e-5
 
 
-def assert_kappa_properties(curve, points, interp_tol=1e-9, g2_tol=G2_TOL, vertex_tol=1e-10):
+def assert_kappa_properties(curve, points, interp_tol=1e-9, g2_tol=G2_TOL, vertex_tol=1e-10, peak_tol=1e-9):
     d = curve.diagnostics
     pts = np.asarray(points, float)
     diag = np.hypot(*(pts.max(0) - pts.min(0)))
     assert d.converged, d.status
     assert d.max_interpolation_error <= interp_tol * diag + 4 * np.spacing(np.abs(pts).max())
     assert d.off_point_peaks == []
+    # every peak is located (by bisection on the exact d|κ|/dt) on its input point
+    assert all(p.distance <= peak_tol for p in d.peaks), max(p.distance for p in d.peaks)
     # G1 is exact up to the rounding of the control points themselves (large offsets)
     ctrl = curve.controls
     shortest = np.min(np.hypot(*(ctrl[:, 1] - ctrl[:, 2]).T)) or 1.0
@@ -271,8 +273,9 @@ def test_ten_thousand_points_converge(closed):
     curve = solver.fit(pts, closed, samples=8)
     # Known gap (see README): at this size sliver segments next to the ~2,000 boundary
     # points hold the measured |κ| mismatch near 1e-4 and the vertex residual (in parameter
-    # units, ill-conditioned on slivers) near 1e-4; interpolation and peaks stay exact.
-    assert_kappa_properties(curve, pts, g2_tol=1e-3, vertex_tol=1e-3)
+    # units, ill-conditioned on slivers) near 1e-4, peaks within 1e-8 of their points;
+    # interpolation stays exact and no peak is off a point.
+    assert_kappa_properties(curve, pts, g2_tol=1e-3, vertex_tol=1e-3, peak_tol=1e-6)
     assert len(curve.controls) == (10_000 if closed else 9_998)
 
 
