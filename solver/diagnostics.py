@@ -51,7 +51,8 @@ def _kappa_slope(controls: FloatArray, segs: IntArray, t: FloatArray) -> FloatAr
         jerk = np.zeros_like(v)
     va = bezier.cross(v, acc)
     slope = bezier.cross(v, jerk) * np.sum(v * v, axis=1) - 3.0 * va * np.sum(v * acc, axis=1)
-    return np.sign(va) * slope
+    out: FloatArray = np.sign(va) * slope
+    return out
 
 
 def _refine(
