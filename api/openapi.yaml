@@ -294,6 +294,7 @@ components:
       - straight
       - notes
       title: DiagnosticsOut
+      description: How the solve went and what the returned curve satisfies, measured on it.
     Health:
       properties:
         status:
@@ -307,6 +308,7 @@ components:
       required:
       - status
       title: Health
+      description: Liveness or readiness.
     JoinOut:
       properties:
         index:
@@ -350,6 +352,7 @@ components:
       - inflection
       - straight
       title: JoinOut
+      description: Continuity measured at one join.
     KappaOptions:
       properties:
         tolerance:
@@ -417,6 +420,7 @@ components:
       - point
       - distance
       title: PeakOut
+      description: A local maximum of |κ| found by sampling the returned curve.
     PointReportOut:
       properties:
         index:
@@ -459,6 +463,7 @@ components:
       - boundary
       - merged_into
       title: PointReportOut
+      description: What the curve does at one input point.
     ProblemOut:
       properties:
         type:
@@ -545,6 +550,7 @@ components:
       - type
       - points
       title: SegmentOut
+      description: One Bézier segment.
     StateIn:
       properties:
         version:
@@ -620,6 +626,7 @@ components:
       - ratios
       - parameters
       title: StateOut
+      description: Warm-start state to send back with the next request.
     SvgOut:
       properties:
         path:
@@ -635,6 +642,7 @@ components:
       - path
       - document
       title: SvgOut
+      description: The curve as SVG.
   x-kcurve-limits:
     max_points: 10000
     max_body_bytes: 8388608

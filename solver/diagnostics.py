@@ -13,7 +13,7 @@ from solver import bezier
 from solver.curve import Join, Peak, PointReport
 from solver.points import FloatArray, IntArray
 
-#: Bisection steps used to locate a sampled |κ| maximum (the bracket shrinks by 2ⁿ).
+#: Cap on the root-finding steps that locate a sampled |κ| maximum.
 REFINE_STEPS = 60
 #: |κ| below this (in 1 / bounding-box side) counts as straight: no peak is sought there.
 FLAT_CURVATURE = 1e-9
@@ -35,20 +35,16 @@ def _abs_curvature(controls: FloatArray, segs: IntArray, t: FloatArray) -> Float
     return np.where(np.isfinite(k), k, np.finfo(float).max)
 
 
-def _kappa_slope(controls: FloatArray, segs: IntArray, t: FloatArray) -> FloatArray:
+def _kappa_slope(hodographs: tuple[FloatArray, FloatArray, FloatArray], t: FloatArray) -> FloatArray:
     """Sign-carrying derivative of |κ| along each segment (exact, from the hodographs).
 
     With v = c′, a = c″, j = c‴: κ′ ∝ (v × j)|v|² − 3 (v × a)(v · a) (positive factor
     1/|v|⁵ dropped), and d|κ|/dt has that sign times sign(κ).
     """
-    d1 = bezier.derivative(controls[segs])
+    d1, d2, d3 = hodographs
     v = bezier.evaluate(d1, t[:, None])[:, 0]
-    d2 = bezier.derivative(d1)
     acc = bezier.evaluate(d2, t[:, None])[:, 0]
-    if d2.shape[1] > 1:
-        jerk = bezier.evaluate(bezier.derivative(d2), t[:, None])[:, 0]
-    else:
-        jerk = np.zeros_like(v)
+    jerk = bezier.evaluate(d3, t[:, None])[:, 0] if d3.shape[1] else np.zeros_like(v)
     va = bezier.cross(v, acc)
     slope = bezier.cross(v, jerk) * np.sum(v * v, axis=1) - 3.0 * va * np.sum(v * acc, axis=1)
     out: FloatArray = np.sign(va) * slope
@@ -58,23 +54,39 @@ def _kappa_slope(controls: FloatArray, segs: IntArray, t: FloatArray) -> FloatAr
 def _refine(
     controls: FloatArray, segs: IntArray, lo: FloatArray, hi: FloatArray, guess: FloatArray
 ) -> FloatArray:
-    """Locate each sampled maximum of |κ| to rounding: bisection on the sign of d|κ|/dt.
+    """Locate each sampled maximum of |κ| to rounding: a root of d|κ|/dt in its bracket.
 
-    Where the slope does not change sign from + to − over [lo, hi] (a maximum at an end
-    of the bracket, e.g. an open curve's end or a join) the sampled ``guess`` is kept.
+    The Illinois variant of regula falsi on the exact slope, all brackets at once (about
+    ten steps to 1e-16). Where the slope does not go from + to − over [lo, hi] (a maximum
+    at a bracket end: an open curve's end or a join) the sampled ``guess`` is kept.
     """
-    g_lo = _kappa_slope(controls, segs, lo)
-    g_hi = _kappa_slope(controls, segs, hi)
-    ok = (g_lo > 0.0) & (g_hi < 0.0)
+    d1 = bezier.derivative(controls[segs])
+    d2 = bezier.derivative(d1)
+    d3 = bezier.derivative(d2) if d2.shape[1] > 1 else np.zeros((len(segs), 0, 2))
+    hodo = (d1, d2, d3)
     a, b = lo.copy(), hi.copy()
+    ga = _kappa_slope(hodo, a)
+    gb = _kappa_slope(hodo, b)
+    ok = (ga > 0.0) & (gb < 0.0)
+    ga = np.where(ok, ga, 1.0)
+    gb = np.where(ok, gb, -1.0)
+    side = np.zeros(len(a))
+    x_old = np.full(len(a), np.inf)
     for _ in range(REFINE_STEPS):
-        mid = 0.5 * (a + b)
-        g = _kappa_slope(controls, segs, mid)
-        a = np.where(g > 0.0, mid, a)
-        b = np.where(g > 0.0, b, mid)
-        if np.all(b - a <= 1e-16):
+        x = b - gb * (b - a) / (gb - ga)
+        x = np.where((x > a) & (x < b), x, 0.5 * (a + b))
+        gx = _kappa_slope(hodo, x)
+        pos = gx > 0.0
+        # Illinois: halve the stale end's value when the same side moves twice
+        gb = np.where(pos & (side > 0), 0.5 * gb, gb)
+        ga = np.where(~pos & (side < 0), 0.5 * ga, ga)
+        a, ga = np.where(pos, x, a), np.where(pos, gx, ga)
+        b, gb = np.where(pos, b, x), np.where(pos, gb, gx)
+        side = np.where(pos, 1.0, -1.0)
+        if np.all((b - a <= 4e-16) | (np.abs(x - x_old) <= 4e-16) | (gx == 0.0) | ~ok):
             break
-    return np.where(ok, 0.5 * (a + b), guess)
+        x_old = x
+    return np.where(ok, np.where(b - a <= 4e-16, 0.5 * (a + b), x), guess)
 
 
 def find_peaks(
@@ -116,8 +128,8 @@ def find_peaks(
     -----
     |κ| is sampled at ``samples`` + 1 uniform parameters per segment plus every t_i; a
     sample above both neighbours (the sequence runs across joins, cyclically when closed;
-    a join counts once, with the larger of its two sides) is refined by bisection on the
-    exact sign of d|κ|/dt within its bracket, all candidates at once.
+    a join counts once, with the larger of its two sides) is refined to a root of the exact
+    d|κ|/dt within its bracket, all candidates at once.
     """
     m = len(controls)
     grid = np.linspace(0.0, 1.0, samples + 1)

@@ -97,7 +97,7 @@ def fit(
     >>> curve = fit([(-1, 0), (0, 1), (1, 0), (2, 1)])
     >>> curve.diagnostics.converged
     True
-    >>> [round(v, 5) for v in curve.controls[0, 1]]
+    >>> curve.controls[0, 1].round(5).tolist()
     [-0.08187, 1.71183]
     """
     if not isinstance(closed, bool | np.bool_):
