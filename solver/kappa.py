@@ -47,8 +47,13 @@ def basis(t: float) -> tuple[float, float, float]:
 
 
 @njit(cache=True, inline="always")
-def local_parameter(q0x: float, q0y: float, px: float, py: float, q1x: float, q1y: float) -> float:
+def local_parameter(
+    q0x: float, q0y: float, px: float, py: float, q1x: float, q1y: float, guess: float
+) -> float:
     """Return t_i: the unique root in [0, 1] of eq. 5.7 for ends Q_{i,0}, Q_{i,2} and point P_i.
+
+    ``guess`` (the previous t_i, say) starts the root finder; outside (0, 1) the chord
+    ratio |v₀|/(|v₀| + |v₂|) is used instead.
 
     Notes
     -----
@@ -63,9 +68,10 @@ def local_parameter(q0x: float, q0y: float, px: float, py: float, q1x: float, q1
     n0 = v0x * v0x + v0y * v0y
     n2 = v2x * v2x + v2y * v2y
     w = (v0x * v2x + v0y * v2y) / 3.0
-    r0 = math.sqrt(n0)
-    r2 = math.sqrt(n2)
-    guess = r0 / (r0 + r2) if r0 + r2 > 0.0 else 0.5
+    if not 0.0 < guess < 1.0:
+        r0 = math.sqrt(n0)
+        r2 = math.sqrt(n2)
+        guess = r0 / (r0 + r2) if r0 + r2 > 0.0 else 0.5
     return cubic_root_unit(-n0, -w, w, n2, guess)
 
 

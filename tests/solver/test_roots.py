@@ -20,7 +20,7 @@ def test_local_parameter_is_the_unique_root_of_eq_5_7_in_unit_interval(xs):
     scale = max(np.abs(q0 - p).max(), np.abs(q2 - p).max())
     if scale < 1e-3:
         return
-    t = local_parameter(*q0, *p, *q2)
+    t = local_parameter(*q0, *p, *q2, -1.0)
     assert 0.0 <= t <= 1.0
     grid = np.linspace(0, 1, 2001)
     vals = np.array([eq_5_7(q0, p, q2, g) for g in grid])
@@ -33,7 +33,7 @@ def test_local_parameter_is_the_unique_root_of_eq_5_7_in_unit_interval(xs):
 
 def test_local_parameter_makes_p_the_vertex_of_the_parabola():
     q0, p, q2 = np.array([0.0, 0.0]), np.array([1.0, 2.0]), np.array([3.0, 0.5])
-    t = local_parameter(*q0, *p, *q2)
+    t = local_parameter(*q0, *p, *q2, -1.0)
     c = (p - (1 - t) ** 2 * q0 - t**2 * q2) / (2 * t * (1 - t))  # eq. 5.6
     # eq. 5.3: the vertex parameter of (q0, c, q2) equals t
     d = q0 - 2 * c + q2
@@ -41,6 +41,6 @@ def test_local_parameter_makes_p_the_vertex_of_the_parabola():
 
 
 def test_local_parameter_of_collinear_points_is_their_ratio():
-    t = local_parameter(0.0, 0.0, 0.3, 0.0, 1.0, 0.0)
+    t = local_parameter(0.0, 0.0, 0.3, 0.0, 1.0, 0.0, 0.9)
     assert abs(t - 0.3) < 1e-14
-    assert local_parameter(0.0, 0.0, 0.0, 0.0, 1.0, 0.0) == 0.0
+    assert local_parameter(0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.5) == 0.0
