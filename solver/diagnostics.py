@@ -13,8 +13,12 @@ from solver import bezier
 from solver.curve import Join, Peak, PointReport
 from solver.points import FloatArray, IntArray
 
-#: Cap on the root-finding steps that locate a sampled |κ| maximum.
-REFINE_STEPS = 60
+#: Cap on the root-finding steps that locate a sampled |κ| maximum, and the parameter step
+#: below which they stop (near the root d|κ|/dt is rounding noise and steps creep by ulps).
+REFINE_STEPS = 40
+ROOT_STEP = 1e-14
+#: ... or once the slope is this small relative to its values at the bracket ends.
+ROOT_SLOPE = 1e-13
 #: |κ| below this (in 1 / bounding-box side) counts as straight: no peak is sought there.
 FLAT_CURVATURE = 1e-9
 
@@ -70,6 +74,7 @@ def _refine(
     ok = (ga > 0.0) & (gb < 0.0)
     ga = np.where(ok, ga, 1.0)
     gb = np.where(ok, gb, -1.0)
+    noise = ROOT_SLOPE * np.maximum(np.abs(ga), np.abs(gb))
     side = np.zeros(len(a))
     x_old = np.full(len(a), np.inf)
     for _ in range(REFINE_STEPS):
@@ -83,7 +88,7 @@ def _refine(
         a, ga = np.where(pos, x, a), np.where(pos, gx, ga)
         b, gb = np.where(pos, b, x), np.where(pos, gb, gx)
         side = np.where(pos, 1.0, -1.0)
-        if np.all((b - a <= 4e-16) | (np.abs(x - x_old) <= 4e-16) | (gx == 0.0) | ~ok):
+        if np.all((b - a <= 4e-16) | (np.abs(x - x_old) <= ROOT_STEP) | (np.abs(gx) <= noise) | ~ok):
             break
         x_old = x
     return np.where(ok, np.where(b - a <= 4e-16, 0.5 * (a + b), x), guess)
