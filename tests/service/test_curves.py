@@ -144,6 +144,7 @@ def test_small_limits_are_configurable():
             big = {"points": [[0.123456789, 0.987654321]] * 200}
             body = assert_problem(c.post("/v1/curves", json=big), 413, "limit-exceeded")
             assert body["limit"] == 2048
+
             # a chunked body (no Content-Length) is counted while it streams in
             def chunks():
                 for _ in range(10):
