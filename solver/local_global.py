@@ -12,8 +12,8 @@ ratio λ_k of the join between segment k and k+1, and the parameter t_k of P_k o
 segment. Open curves fix c_{−1} = P_0, λ_{−1} = 0, c_n = P_{n+1} and λ_{n−1} = 1
 (../shared/DESIGN.md §3.4); closed curves index cyclically.
 
-Solve strategy
---------------
+Solve strategy (derived here; ``docs/derivations/kappa-newton.md``)
+--------------------------------------------------------------------
 1. A few plain iterations of Algorithm 1 (t by eq. 5.7, λ by eq. 5.13, c by the
    tridiagonal system 5.15/5.16): cheap and globally well behaved, they bring the
    iterate into Newton's basin.
