@@ -530,9 +530,12 @@ def solve(
             ran += 1
             if not np.isfinite(change):
                 return NON_FINITE, steps, plain, newton_steps, change, f
-            if not newton and change < tol:
+            if change < tol:
+                # the plain iteration reached the fixed point by itself (newton or not)
+                active[:] = 0
                 f = merit(family, points, closed, c, lam, t, active)
-                return CONVERGED, steps, plain, newton_steps, change, f
+                if not newton or f < res_tol:
+                    return CONVERGED, steps, plain, newton_steps, change, f
         if steps >= max_iter:
             break
         c_save[:] = c

@@ -9,6 +9,8 @@ from numba import njit
 ROOT_TOL = 4e-16
 #: Iteration cap of the safeguarded Newton iteration; bisection alone needs 54.
 ROOT_MAX_ITER = 100
+#: |f| at or below this multiple of the largest coefficient is a root to working precision.
+ROOT_NOISE = 1e-15
 
 
 @njit(cache=True, inline="always")
@@ -49,9 +51,11 @@ def cubic_root_unit(b0: float, b1: float, b2: float, b3: float, guess: float) ->
     lo = 0.0
     hi = 1.0
     t = min(max(guess, 0.0), 1.0)
+    # below this |f| the value is rounding noise: further steps only creep by ulps
+    floor = ROOT_NOISE * max(abs(b0), abs(b1), abs(b2), abs(b3))
     for _ in range(ROOT_MAX_ITER):
         f, df = cubic_bernstein(b0, b1, b2, b3, t)
-        if f == 0.0:
+        if abs(f) <= floor:
             return t
         if f < 0.0:
             lo = t
