@@ -52,7 +52,7 @@ CONVERGED = 0
 MAX_ITERATIONS = 1
 NON_FINITE = 2
 
-#: Line search: sufficient-decrease constant and the number of halvings tried.
+#: Line search: sufficient-decrease constant (the number of halvings is an argument).
 ARMIJO = 1e-4
 #: Near the solution the residual of sliver segments (a sharp turn at a point makes its
 #: segment ~1e-7 of the box) sits at its rounding floor, where no step can show a decrease:
@@ -60,7 +60,6 @@ ARMIJO = 1e-4
 #: ``NOISE_GROWTH``; convergence is then judged by the step size alone.
 NEAR = 1e-8
 NOISE_GROWTH = 10.0
-MAX_HALVINGS = 30
 #: Newton attempts cycle through rules for when a bound of t becomes active: once t_k is
 #: within the zone of it and its vertex lies beyond. A wide zone (0.2) finds boundary
 #: solutions that the plain iteration approaches at a crawl; no zone (1.0) activates on the
