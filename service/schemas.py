@@ -202,3 +202,17 @@ class Health(BaseModel):
     """Liveness or readiness."""
 
     status: Literal["ok", "ready", "starting"]
+
+
+#: Documented problem responses, by status, shared by the routes (for the OpenAPI document).
+PROBLEMS: dict[int | str, dict[str, Any]] = {
+    code: {"model": ProblemOut, "content": {"application/problem+json": {}}, "description": desc}
+    for code, desc in {
+        400: "Malformed JSON.",
+        413: "Body larger than `KCURVE_MAX_BODY_BYTES`, or more points than `KCURVE_MAX_POINTS`.",
+        415: "The body is not `application/json`.",
+        422: "Invalid field (named by `errors[].pointer`), unknown option or family, degenerate input.",
+        503: "Saturated: every solve slot and queue place is taken (see `Retry-After`).",
+        504: "The solve took longer than `KCURVE_REQUEST_TIMEOUT` seconds.",
+    }.items()
+}

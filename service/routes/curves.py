@@ -12,21 +12,9 @@ from starlette.responses import JSONResponse
 import solver
 from service.problems import LimitExceeded, Saturated, SolveTimeout, UnsupportedMediaType
 from service.runtime import Runtime
-from service.schemas import CurveRequest, CurveResponse, ProblemOut
+from service.schemas import PROBLEMS, CurveRequest, CurveResponse
 
 router = APIRouter(prefix="/v1", tags=["curves"])
-
-PROBLEMS: dict[int | str, dict[str, Any]] = {
-    code: {"model": ProblemOut, "content": {"application/problem+json": {}}, "description": desc}
-    for code, desc in {
-        400: "Malformed JSON.",
-        413: "Body larger than `KCURVE_MAX_BODY_BYTES`, or more points than `KCURVE_MAX_POINTS`.",
-        415: "The body is not `application/json`.",
-        422: "Invalid field (named by `errors[].pointer`), unknown option or family, degenerate input.",
-        503: "Saturated: every solve slot and queue place is taken (see `Retry-After`).",
-        504: "The solve took longer than `KCURVE_REQUEST_TIMEOUT` seconds.",
-    }.items()
-}
 
 
 def require_json(request: Request) -> None:

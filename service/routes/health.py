@@ -5,9 +5,8 @@ from __future__ import annotations
 from fastapi import APIRouter, Request
 
 from service.problems import NotReady
-from service.routes.curves import PROBLEMS
 from service.runtime import Runtime
-from service.schemas import Health
+from service.schemas import PROBLEMS, Health
 
 router = APIRouter(tags=["health"])
 
