@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from solver import bezier
 from solver.points import FloatArray, IntArray
+from solver.segments import SegmentSet
 
 
 @dataclass(frozen=True, slots=True)
@@ -159,6 +159,11 @@ class Curve:
     diagnostics : Diagnostics
     state : CurveState or None
         Warm start for the next solve (None for closed-form curves: lines, straight input).
+    basis : int or None
+        For rational and trigonometric segments, their basis kind (:mod:`solver.bases`);
+        ``controls`` are then (Q₀, c, Q₂) per segment. None for polynomial Bézier segments.
+    shapes : (m,) float64 array or None
+        The weight w (rational) or a (trigonometric, εκ cubic) of each segment.
     """
 
     controls: FloatArray
@@ -170,14 +175,27 @@ class Curve:
     t_of_point: FloatArray
     diagnostics: Diagnostics
     state: CurveState | None
+    basis: int | None = None
+    shapes: FloatArray | None = None
+
+    @property
+    def segment_set(self) -> SegmentSet:
+        """The segments as a :class:`solver.segments.SegmentSet` (evaluation, derivatives)."""
+        return SegmentSet(self.controls, self.basis, self.shapes if self.basis is not None else None)
 
     @property
     def segments(self) -> list[dict[str, Any]]:
-        """Segments as ``{"type", "points"}`` dicts (lines carry their two end points)."""
+        """Segments as ``{"type", "points", ...}`` dicts (lines carry their two end points).
+
+        Rational segments add ``weight``; trigonometric ones and εκ cubics add ``a``.
+        """
         out = []
-        for kind, ctrl in zip(self.kinds, self.controls, strict=True):
+        for i, (kind, ctrl) in enumerate(zip(self.kinds, self.controls, strict=True)):
             pts = ctrl[[0, -1]] if kind == "line" else ctrl
-            out.append({"type": kind, "points": pts.tolist()})
+            seg: dict[str, Any] = {"type": kind, "points": pts.tolist()}
+            if self.shapes is not None and kind in ("rational", "trig", "cubic"):
+                seg["weight" if kind == "rational" else "a"] = float(self.shapes[i])
+            out.append(seg)
         return out
 
     def _split(self, u: FloatArray) -> tuple[IntArray, FloatArray]:
@@ -191,14 +209,13 @@ class Curve:
     def evaluate(self, u: Any) -> FloatArray:
         """Points at global parameters ``u`` ∈ [0, m]; shape ``u.shape + (2,)``."""
         seg, t = self._split(u)
-        flat_s, flat_t = seg.ravel(), t.ravel()
-        pts = bezier.evaluate(self.controls[flat_s], flat_t[:, None])[:, 0]
+        pts = self.segment_set.evaluate(seg.ravel(), t.ravel())
         return pts.reshape(*np.shape(u), 2)
 
     def curvature(self, u: Any) -> FloatArray:
         """Signed curvature at global parameters ``u`` (1 / input units)."""
         seg, t = self._split(u)
-        k = bezier.curvature(self.controls[seg.ravel()], t.ravel()[:, None])[:, 0]
+        k = self.segment_set.curvature(seg.ravel(), t.ravel())
         return k.reshape(np.shape(u))
 
     def to_json(self) -> dict[str, Any]:

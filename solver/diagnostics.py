@@ -12,6 +12,7 @@ import numpy as np
 from solver import bezier
 from solver.curve import Join, Peak, PointReport
 from solver.points import FloatArray, IntArray
+from solver.segments import SegmentSet
 
 #: Cap on the root-finding steps that locate a sampled |κ| maximum, and the parameter step
 #: below which they stop (near the root d|κ|/dt is rounding noise and steps creep by ulps).
@@ -33,54 +34,35 @@ class Measured:
     joins: list[Join]
 
 
-def _abs_curvature(controls: FloatArray, segs: IntArray, t: FloatArray) -> FloatArray:
+def _abs_curvature(ss: SegmentSet, segs: IntArray, t: FloatArray) -> FloatArray:
     """|κ| of segments ``segs`` at parameters ``t`` (both (k,)), cusps as the largest float."""
-    k = np.abs(bezier.curvature(controls[segs], t[:, None])[:, 0])
+    k = np.abs(ss.curvature(segs, t))
     return np.where(np.isfinite(k), k, np.finfo(float).max)
 
 
-def _kappa_slope(hodographs: tuple[FloatArray, FloatArray, FloatArray], t: FloatArray) -> FloatArray:
-    """Sign-carrying derivative of |κ| along each segment (exact, from the hodographs).
-
-    With v = c′, a = c″, j = c‴: κ′ ∝ (v × j)|v|² − 3 (v × a)(v · a) (positive factor
-    1/|v|⁵ dropped), and d|κ|/dt has that sign times sign(κ).
-    """
-    d1, d2, d3 = hodographs
-    v = bezier.evaluate(d1, t[:, None])[:, 0]
-    acc = bezier.evaluate(d2, t[:, None])[:, 0]
-    jerk = bezier.evaluate(d3, t[:, None])[:, 0] if d3.shape[1] else np.zeros_like(v)
-    va = bezier.cross(v, acc)
-    slope = bezier.cross(v, jerk) * np.sum(v * v, axis=1) - 3.0 * va * np.sum(v * acc, axis=1)
-    out: FloatArray = np.sign(va) * slope
-    return out
-
-
-def _refine(
-    controls: FloatArray, segs: IntArray, lo: FloatArray, hi: FloatArray, guess: FloatArray
-) -> FloatArray:
+def _refine(ss: SegmentSet, segs: IntArray, lo: FloatArray, hi: FloatArray, guess: FloatArray) -> FloatArray:
     """Locate each sampled maximum of |κ| to rounding: a root of d|κ|/dt in its bracket.
 
-    The Illinois variant of regula falsi on the exact slope, all brackets at once (about
-    ten steps to 1e-16). Where the slope does not go from + to − over [lo, hi] (a maximum
-    at a bracket end: an open curve's end or a join) the sampled ``guess`` is kept.
+    The Illinois variant of regula falsi on the exact slope (:meth:`SegmentSet.kappa_slope`:
+    κ′ ∝ (v × j)|v|² − 3 (v × a)(v · a) with v, a, j the first three derivatives), all
+    brackets at once (about ten steps to 1e-16). Where the slope does not go from + to −
+    over [lo, hi] (a maximum at a bracket end: an open curve's end or a join) the sampled
+    ``guess`` is kept.
     """
-    d1 = bezier.derivative(controls[segs])
-    d2 = bezier.derivative(d1)
-    d3 = bezier.derivative(d2) if d2.shape[1] > 1 else np.zeros((len(segs), 0, 2))
-    hodo = (d1, d2, d3)
     a, b = lo.copy(), hi.copy()
-    ga = _kappa_slope(hodo, a)
-    gb = _kappa_slope(hodo, b)
+    ga = ss.kappa_slope(segs, a)
+    gb = ss.kappa_slope(segs, b)
     ok = (ga > 0.0) & (gb < 0.0)
     ga = np.where(ok, ga, 1.0)
     gb = np.where(ok, gb, -1.0)
     noise = ROOT_SLOPE * np.maximum(np.abs(ga), np.abs(gb))
     side = np.zeros(len(a))
     x_old = np.full(len(a), np.inf)
+    x = 0.5 * (a + b)
     for _ in range(REFINE_STEPS):
         x = b - gb * (b - a) / (gb - ga)
         x = np.where((x > a) & (x < b), x, 0.5 * (a + b))
-        gx = _kappa_slope(hodo, x)
+        gx = ss.kappa_slope(segs, x)
         pos = gx > 0.0
         # Illinois: halve the stale end's value when the same side moves twice
         gb = np.where(pos & (side > 0), 0.5 * gb, gb)
@@ -95,7 +77,7 @@ def _refine(
 
 
 def find_peaks(
-    controls: FloatArray,
+    ss: SegmentSet,
     closed: bool,
     points: FloatArray,
     seg_of_point: IntArray,
@@ -109,7 +91,7 @@ def find_peaks(
 
     Parameters
     ----------
-    controls : (m, k + 1, 2) float64 array
+    ss : SegmentSet
     closed : bool
     points : (n, 2) float64 array
         Input points (distinct).
@@ -136,7 +118,7 @@ def find_peaks(
     a join counts once, with the larger of its two sides) is refined to a root of the exact
     d|κ|/dt within its bracket, all candidates at once.
     """
-    m = len(controls)
+    m = len(ss)
     grid = np.linspace(0.0, 1.0, samples + 1)
     segs = np.concatenate([np.repeat(np.arange(m), samples + 1), seg_of_point])
     ts = np.concatenate([np.tile(grid, m), t_of_point])
@@ -145,7 +127,7 @@ def find_peaks(
     dup = np.zeros(len(ts), dtype=bool)
     dup[1:] = (segs[1:] == segs[:-1]) & (ts[1:] == ts[:-1])
     segs, ts = segs[~dup], ts[~dup]
-    values = _abs_curvature(controls, segs, ts)
+    values = _abs_curvature(ss, segs, ts)
     # one sample per join: the start of segment s+1 absorbs the end of segment s
     ends = np.flatnonzero(ts == 1.0)
     starts = ends + 1
@@ -174,9 +156,9 @@ def find_peaks(
     lo = np.where(ts[cand] == 0.0, 0.0, np.minimum(lo, ts[cand]))
     hi = np.where(segs[next_i] == cs, ts[next_i], 1.0)
     hi = np.where(hi < ts[cand], 1.0, hi)
-    t_star = _refine(controls, cs, lo, hi, ts[cand])
-    loc = bezier.evaluate(controls[cs], t_star[:, None])[:, 0]
-    kval = bezier.curvature(controls[cs], t_star[:, None])[:, 0]
+    t_star = _refine(ss, cs, lo, hi, ts[cand])
+    loc = ss.evaluate(cs, t_star)
+    kval = ss.curvature(cs, t_star)
     kval = np.where(np.isfinite(kval), kval, np.sign(kval) * np.finfo(float).max)
     diag = scale * np.sqrt(2.0)
     peaks: list[Peak] = []
@@ -196,29 +178,29 @@ def find_peaks(
     return peaks
 
 
-def measure_joins(controls: FloatArray, closed: bool, scale: float = 1.0) -> list[Join]:
+def measure_joins(ss: SegmentSet, closed: bool, scale: float = 1.0) -> list[Join]:
     """G1 angle (radians), |κ| on both sides and their relative mismatch at every join.
 
     A join with one side straight (|κ| below ``FLAT_CURVATURE / scale``) is flagged
     ``straight``: a collinear run of input is straight and meets curved segments G1 only.
     """
-    m = len(controls)
+    m = len(ss)
     count = m if closed else m - 1
     if count <= 0:
         return []
     idx = np.arange(count)
     nxt = (idx + 1) % m
-    d_end = bezier.tangent(controls[idx], np.ones((count, 1)))[:, 0]
-    d_start = bezier.tangent(controls[nxt], np.zeros((count, 1)))[:, 0]
-    k_end = bezier.curvature(controls[idx], np.ones((count, 1)))[:, 0]
-    k_start = bezier.curvature(controls[nxt], np.zeros((count, 1)))[:, 0]
+    d_end = ss.tangent(idx, np.ones(count))
+    d_start = ss.tangent(nxt, np.zeros(count))
+    k_end = ss.curvature(idx, np.ones(count))
+    k_start = ss.curvature(nxt, np.zeros(count))
     angle = np.abs(np.arctan2(bezier.cross(d_end, d_start), np.sum(d_end * d_start, axis=1)))
     a, b = np.abs(k_end), np.abs(k_start)
     big = np.maximum(a, b)
     with np.errstate(invalid="ignore", divide="ignore"):
         mismatch = np.where(big > 0.0, np.abs(a - b) / big, 0.0)
     mismatch = np.where(np.isfinite(mismatch), mismatch, 1.0)
-    loc = controls[idx, -1]
+    loc = ss.controls[idx, -1]
     joins = []
     flat = FLAT_CURVATURE / scale
     for j in range(count):
@@ -240,7 +222,7 @@ def measure_joins(controls: FloatArray, closed: bool, scale: float = 1.0) -> lis
 
 
 def point_reports(
-    controls: FloatArray,
+    ss: SegmentSet,
     points: FloatArray,
     seg_of_point: IntArray,
     t_of_point: FloatArray,
@@ -257,9 +239,9 @@ def point_reports(
     them back to the input index it kept, and ``boundary`` holds the distinct points whose
     t sits at a bound (boundary solutions, DESIGN.md §3.9).
     """
-    on = bezier.evaluate(controls[seg_of_point], t_of_point[:, None])[:, 0]
+    on = ss.evaluate(seg_of_point, t_of_point)
     errors = np.hypot(*(on - points).T)
-    kappa = bezier.curvature(controls[seg_of_point], t_of_point[:, None])[:, 0]
+    kappa = ss.curvature(seg_of_point, t_of_point)
     peak_points = {p.point for p in peaks if p.point is not None}
     dropped_set = set(dropped)
     reports = []

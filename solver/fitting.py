@@ -17,16 +17,37 @@ from typing import Any
 
 import numpy as np
 
-from solver import bezier, local_global
+from solver import bases, generic, kappa, local_global, rational
 from solver.curve import Curve, CurveState, Diagnostics
 from solver.diagnostics import find_peaks, measure_joins, point_reports
 from solver.errors import DegenerateCurveError, InvalidOptionError, NonFiniteResultError
 from solver.options import Options
 from solver.points import FloatArray, Frame, IntArray, Merged, as_points, merge_duplicates
+from solver.segments import BASIS_TYPES, SegmentSet
 
-FAMILIES = ("kappa",)
+FAMILIES = ("kappa", "rational", "epsilon", "epsilon-trig")
 #: Names of families that are planned but not available yet (a clear error, not "unknown").
-PLANNED_FAMILIES = ("rational", "epsilon", "epsilon-trig", "hermite")
+PLANNED_FAMILIES = ("hermite",)
+#: The basis kind each family solves with (κ keeps its own hand-reduced primitives).
+FAMILY_CODES = {"kappa": local_global.KAPPA, "epsilon": bases.EPSILON, "epsilon-trig": bases.TRIG,
+                "rational": bases.RATIONAL}  # fmt: skip
+#: Family parameters (per point, or one value for all) each family accepts.
+FAMILY_PARAMETERS: dict[str, tuple[str, ...]] = {
+    "kappa": (), "epsilon": ("a",), "epsilon-trig": ("a",), "rational": ("weights", "tension"),
+}  # fmt: skip
+#: Range [lo, hi) of the shape parameter a and its default ([MIU21] §3 and §4): a = 2/3 is
+#: the κ-curve (cubic), a = 1/2 the linear trigonometric curve.
+A_RANGE = {"epsilon": (2.0 / 3.0, 1.0), "epsilon-trig": (0.5, 1.0)}
+A_DEFAULT = {"epsilon": 2.0 / 3.0, "epsilon-trig": 0.75}
+#: Rational weight rules ([YAN21] §6.3); explicit per-point weights are also accepted.
+WEIGHT_RULES = {"unit": rational.FIXED, "half-angle": rational.HALF_ANGLE,
+                "min-eccentricity": rational.MIN_ECCENTRICITY, "clamped": rational.CLAMPED}  # fmt: skip
+#: Largest explicit weight and tension accepted (beyond it a segment is its control polygon).
+MAX_WEIGHT = 1e6
+
+#: Largest vertex residual (parameter units) a converged curve may show: beyond it a point
+#: sits at a curvature minimum, not a maximum.
+VERTEX_SLACK = 1e-8
 
 _STATUS = {
     local_global.CONVERGED: "converged",
@@ -50,6 +71,85 @@ class _Solved:
     newton: int = 0
     state: tuple[FloatArray, FloatArray, FloatArray] | None = None
     straight: bool = False
+    code: int = local_global.KAPPA
+    shapes: FloatArray | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class FamilySpec:
+    """A family's parameters resolved per input point."""
+
+    name: str
+    code: int
+    mode: int
+    shape: FloatArray  # per input point: a, or the weight (ignored for automatic weights)
+    tension: FloatArray  # per input point: μ of eq. 6.8
+
+
+def _per_point(name: str, value: Any, n: int, lo: float, hi: float, hi_open: bool) -> FloatArray:
+    """A scalar or a length-n list of numbers in [lo, hi) (or [lo, hi]), as an (n,) array."""
+    field = f"options.{name}"
+    if isinstance(value, bool) or not isinstance(value, int | float | list | tuple | np.ndarray):
+        raise InvalidOptionError(f'option "{name}" must be a number or a list of numbers', field=field)
+    arr = np.asarray(value, dtype=object)
+    if arr.ndim == 0:
+        values = [value] * n
+    elif arr.ndim == 1:
+        if len(arr) != n:
+            raise InvalidOptionError(
+                f'option "{name}" has {len(arr)} values for {n} points', field=field
+            )
+        values = list(arr)
+    else:
+        raise InvalidOptionError(f'option "{name}" must be a number or a flat list', field=field)
+    out = np.empty(n)
+    bound = ")" if hi_open else "]"
+    for i, v in enumerate(values):
+        where = field if arr.ndim == 0 else f"{field}[{i}]"
+        if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
+            raise InvalidOptionError(f'option "{name}" must hold numbers', field=where)
+        f = float(v)
+        if not np.isfinite(f) or f < lo or f > hi or (hi_open and f >= hi):
+            raise InvalidOptionError(f'option "{name}" values must lie in [{lo:.6g}, {hi:.6g}{bound}',
+                                     field=where)  # fmt: skip
+        out[i] = f
+    return out
+
+
+def family_spec(family: str, n: int, params: dict[str, Any]) -> FamilySpec:
+    """Validate the family parameters for ``n`` input points (unknown ones are rejected)."""
+    allowed = FAMILY_PARAMETERS[family]
+    for key in params:
+        if key not in allowed:
+            raise InvalidOptionError(
+                f'option "{key}" does not apply to family "{family}"; it takes {list(allowed) or "none"}',
+                field=f"options.{key}",
+            )
+    code = FAMILY_CODES[family]
+    ones = np.ones(n)
+    if family in A_RANGE:
+        lo, hi = A_RANGE[family]
+        a = _per_point("a", params.get("a", A_DEFAULT[family]), n, lo, hi, True)
+        return FamilySpec(family, code, rational.FIXED, a, ones)
+    if family == "rational":
+        rule = params.get("weights", "clamped")
+        if isinstance(rule, str):
+            if rule not in WEIGHT_RULES:
+                raise InvalidOptionError(f'option "weights" must be one of {list(WEIGHT_RULES)} or a list of '
+                                         "positive numbers", field="options.weights")  # fmt: skip
+            mode = WEIGHT_RULES[rule]
+            shape = ones.copy()
+        else:
+            mode = rational.FIXED
+            shape = _per_point("weights", rule, n, 1e-300, MAX_WEIGHT, False)
+            if np.any(shape <= 0.0):
+                bad = int(np.flatnonzero(shape <= 0.0)[0])
+                raise InvalidOptionError('option "weights" values must be positive', field=f"options.weights[{bad}]")
+        if "tension" in params and mode != rational.CLAMPED:
+            raise InvalidOptionError('option "tension" applies to weights "clamped" only', field="options.tension")
+        tension = _per_point("tension", params.get("tension", 1.0), n, 1e-6, MAX_WEIGHT, False)
+        return FamilySpec(family, code, mode, shape, tension)
+    return FamilySpec(family, code, rational.FIXED, ones, ones)
 
 
 def fit(
@@ -69,8 +169,12 @@ def fit(
     closed : bool
         Closed curve (one segment per point) or open (the first and last points are the
         ends; one segment per interior point).
-    family : {"kappa"}
-        Curve family.
+    family : {"kappa", "rational", "epsilon", "epsilon-trig"}
+        Curve family. Its parameters are passed as keyword options: ``a`` (εκ-curves: one
+        value or one per point, in [2/3, 1) for ``epsilon``, [1/2, 1) for ``epsilon-trig``),
+        ``weights`` (rational: ``"unit"``, ``"half-angle"``, ``"min-eccentricity"``,
+        ``"clamped"`` or one positive weight per point) and ``tension`` (μ of the clamped
+        weights). Per-point values of an open curve's two end points are not used.
     state : CurveState or dict, optional
         Warm start from a previous result's ``state`` (while a point is dragged). A state
         for another point count or closedness is ignored and the diagnostics say so.
@@ -109,8 +213,10 @@ def fit(
                 f'family "{family}" is not available yet; available: {list(FAMILIES)}', field="family"
             )
         raise InvalidOptionError(f'unknown family "{family}"; available: {list(FAMILIES)}', field="family")
+    params = {k: options.pop(k) for k in list(options) if k in ("a", "weights", "tension")}
     opts = Options.from_kwargs(**options)
     pts = as_points(points, closed)
+    spec = family_spec(family, len(pts), params)
     frame = Frame.of(pts)
     unit = frame.to_unit(pts)
     box = unit.max(axis=0) - unit.min(axis=0)
@@ -121,7 +227,7 @@ def fit(
     solved = _closed_form(merged.points, closed, opts, diag)
     if solved is None:
         init, warm_note = _initial_guess(merged.points, closed, frame, state)
-        solved = _solve_kappa(merged.points, closed, opts, init)
+        solved = _solve_family(merged.points, closed, opts, init, spec, kept_input)
     elif state is not None:
         warm_note = "ignored: this input has a closed-form solution"
     return _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note)
@@ -205,14 +311,19 @@ def _initial_guess(
     return (c.copy(), lam, state.parameters.copy()), "used"
 
 
-def _solve_kappa(
+def _solve_family(
     m: FloatArray,
     closed: bool,
     opts: Options,
     init: tuple[FloatArray, FloatArray, FloatArray] | None,
+    spec: FamilySpec,
+    kept_input: IntArray,
 ) -> _Solved:
-    """Stage 4 for the κ family: unknowns (c, λ, t) through the shared skeleton."""
+    """Stage 4: unknowns (c, λ, t) of any three-point family through the shared skeleton."""
     n = len(m) if closed else len(m) - 2
+    off = 0 if closed else 1
+    shape = spec.shape[kept_input][off : off + n].copy()
+    mu = spec.tension[kept_input][off : off + n].copy()
     if init is None:
         c = (m if closed else m[1:-1]).copy()
         lam = np.full(n, 0.5)
@@ -223,14 +334,29 @@ def _solve_kappa(
     else:
         c, lam, t = init
         warmup, switch = 0, np.inf
+    start = (c.copy(), lam.copy(), t.copy(), shape.copy())
     status, iters, plain, newton, _, _ = local_global.solve(
-        local_global.KAPPA, m, closed, c, lam, t,
+        spec.code, spec.mode, shape, mu, m, closed, c, lam, t,
         warmup, switch, opts.newton_attempt, opts.halvings,
-        opts.method == "newton", opts.tolerance, opts.residual_tolerance, opts.max_iterations,
+        opts.method == "newton", opts.tolerance, opts.residual_tolerance, opts.max_iterations, 0.0,
     )  # fmt: skip
+    if status != local_global.CONVERGED and spec.mode != rational.FIXED and opts.method == "newton":
+        # automatic weights can make the solution set a manifold (co-circular input): retry
+        # with Levenberg–Marquardt steps, which converge to it where Newton's J is singular
+        c, lam, t, shape = (x.copy() for x in start)
+        status, iters2, plain2, newton2, _, _ = local_global.solve(
+            spec.code, spec.mode, shape, mu, m, closed, c, lam, t,
+            warmup, switch, opts.newton_attempt, opts.halvings,
+            True, opts.tolerance, opts.residual_tolerance, opts.max_iterations, 1.0,
+        )  # fmt: skip
+        iters, plain, newton = iters + iters2, plain + plain2, newton + newton2
     if not (np.all(np.isfinite(c)) and np.all(np.isfinite(lam)) and np.all(np.isfinite(t))):
-        raise NonFiniteResultError("the κ-curve solve produced non-finite numbers", field="points")
+        raise NonFiniteResultError(f"the {spec.name} solve produced non-finite numbers", field="points")
     ctrl = quadratic_controls(m, closed, c, lam)
+    if spec.mode != rational.FIXED:
+        for k in range(n):  # the weights of the returned segments, from their rule
+            q0, ck, q2 = ctrl[k]
+            shape[k] = rational.weight(spec.mode, mu[k], *(q0 - ck), *(q2 - ck))[0]
     if closed:
         seg = np.arange(n)
         tt = t.copy()
@@ -240,7 +366,7 @@ def _solve_kappa(
     off = 0 if closed else 1
     boundary = {int(k + off) for k in np.flatnonzero((t <= 0.0) | (t >= 1.0))}
     return _Solved(ctrl, ("quadratic",) * n, seg, tt, boundary, _STATUS[int(status)],
-                   int(iters), int(plain), int(newton), (c, lam, t))  # fmt: skip
+                   int(iters), int(plain), int(newton), (c, lam, t), code=spec.code, shapes=shape)  # fmt: skip
 
 
 def quadratic_controls(m: FloatArray, closed: bool, c: FloatArray, lam: FloatArray) -> FloatArray:
@@ -263,20 +389,54 @@ def quadratic_controls(m: FloatArray, closed: bool, c: FloatArray, lam: FloatArr
     return ctrl
 
 
+def _output_segments(solved: _Solved, ctrl3: FloatArray) -> tuple[FloatArray, tuple[str, ...], int | None, FloatArray | None]:  # noqa: E501
+    """Segments as returned: controls, kinds, basis kind (None: polynomial) and shapes.
+
+    εκ cubics become ordinary cubic Béziers (Q₀, (1−a)Q₀ + a·c, a·c + (1−a)Q₂, Q₂), exactly
+    ([MIU21] eq. 2); rational and trigonometric segments keep (Q₀, c, Q₂) and their basis.
+    """
+    if solved.straight or solved.code == local_global.KAPPA:
+        return ctrl3, solved.kinds, None, None
+    assert solved.shapes is not None
+    m = len(ctrl3)
+    if solved.code == bases.EPSILON:
+        a = solved.shapes[:, None]
+        q0, c, q2 = ctrl3[:, 0], ctrl3[:, 1], ctrl3[:, 2]
+        cubic = np.stack([q0, (1.0 - a) * q0 + a * c, a * c + (1.0 - a) * q2, q2], axis=1)
+        return cubic, ("cubic",) * m, None, solved.shapes
+    return ctrl3, (BASIS_TYPES[solved.code],) * m, solved.code, solved.shapes
+
+
 def _residuals(
-    ctrl: FloatArray, pts: FloatArray, seg: IntArray, t: FloatArray, closed: bool
+    solved: _Solved, ss: SegmentSet, pts: FloatArray, closed: bool
 ) -> dict[str, float]:
-    """Residuals of the three solved conditions, in the unit box."""
-    on = bezier.evaluate(ctrl[seg], t[:, None])[:, 0]
+    """Residuals of the three solved conditions, in the unit box.
+
+    ``vertex`` is max |t_i − clip(t̃_i, 0, 1)| with t̃_i the Newton estimate of the |κ|
+    maximum of segment i from the family's own vertex condition (eq. 4.5 for κ, the
+    h-function of :mod:`solver.generic` otherwise).
+    """
+    seg, t = solved.seg_of_point, solved.t_of_point
+    on = ss.evaluate(seg, t)
     interp = float(np.max(np.hypot(*(on - pts).T)))
-    q0, c, q1 = ctrl[:, 0], ctrl[:, 1], ctrl[:, 2]
-    d = q0 - 2.0 * c + q1
-    dd = np.sum(d * d, axis=1)
-    own = t[np.arange(len(ctrl)) + (0 if closed else 1)]
-    safe = np.where(dd > 0.0, dd, 1.0)
-    vertex_t = np.where(dd > 0.0, np.sum((q0 - c) * d, axis=1) / safe, own)  # eq. 4.5
-    vertex = float(np.max(np.abs(own - np.clip(vertex_t, 0.0, 1.0))))
-    joins = measure_joins(ctrl, closed)
+    vertex = 0.0
+    res = np.empty(3)
+    jac = np.empty((3, 9))
+    jac_t = np.empty(3)
+    off = 0 if closed else 1
+    ctrl = solved.controls
+    for k in range(len(ctrl)):
+        q0, c, q2 = ctrl[k, 0].copy(), ctrl[k, 1].copy(), ctrl[k, 2].copy()
+        tk = float(t[k + off])
+        p = pts[k + off]
+        if solved.code == local_global.KAPPA:
+            vt, _ = kappa.point_rows(q0, c, q2, 0.0, 1.0, tk, p, res, jac, jac_t)
+        else:
+            assert solved.shapes is not None
+            vt, _ = generic.point_rows(solved.code, float(solved.shapes[k]), q0, c, q2, 0.0, 1.0, tk, p,
+                                       res, jac, jac_t)  # fmt: skip
+        vertex = max(vertex, abs(tk - min(1.0, max(0.0, vt))))
+    joins = measure_joins(ss, closed)
     curv = max((j.mismatch for j in joins if not j.straight), default=0.0)
     return {"interpolation": interp, "vertex": vertex, "curvature": curv}
 
@@ -293,20 +453,23 @@ def _assemble(
     warm_note: str,
 ) -> Curve:
     """Stage 5: input coordinates, measured diagnostics, warm-start state."""
-    ctrl = frame.from_unit(solved.controls)
+    unit_ctrl, kinds, basis, shapes = _output_segments(solved, solved.controls)
+    ctrl = frame.from_unit(unit_ctrl)
     if not np.all(np.isfinite(ctrl)):
         raise NonFiniteResultError("the curve has non-finite control points", field="points")
+    ss_unit = SegmentSet(unit_ctrl, basis, shapes if basis is not None else None)
+    ss = SegmentSet(ctrl, basis, shapes if basis is not None else None)
     distinct = frame.from_unit(merged.points)
     if solved.straight:
         residuals = {"interpolation": 0.0, "vertex": 0.0, "curvature": 0.0}
-        on = bezier.evaluate(solved.controls[solved.seg_of_point], solved.t_of_point[:, None])[:, 0]
+        on = ss_unit.evaluate(solved.seg_of_point, solved.t_of_point)
         residuals["interpolation"] = float(np.max(np.hypot(*(on - merged.points).T)))
     else:
-        residuals = _residuals(solved.controls, merged.points, solved.seg_of_point, solved.t_of_point, closed)
-    peaks = find_peaks(ctrl, closed, distinct, solved.seg_of_point, solved.t_of_point,
+        residuals = _residuals(solved, ss_unit, merged.points, closed)
+    peaks = find_peaks(ss, closed, distinct, solved.seg_of_point, solved.t_of_point,
                        opts.samples, frame.scale, opts.peak_tolerance, kept_input)  # fmt: skip
-    joins = measure_joins(ctrl, closed, frame.scale) if solved.kinds[0] != "line" else []
-    reports, errors = point_reports(ctrl, distinct, solved.seg_of_point, solved.t_of_point, peaks,
+    joins = measure_joins(ss, closed, frame.scale) if kinds[0] != "line" else []
+    reports, errors = point_reports(ss, distinct, solved.seg_of_point, solved.t_of_point, peaks,
                                     merged.source, merged.dropped, solved.boundary, kept_input)  # fmt: skip
     diag = frame.scale * float(np.hypot(*(merged.points.max(axis=0) - merged.points.min(axis=0))))
     max_err = float(errors.max()) if len(errors) else 0.0
@@ -315,9 +478,15 @@ def _assemble(
         notes.append(f"merged coincident neighbours: input indices {merged.dropped}")
     if solved.straight:
         notes.append("the points are collinear: the curve is straight and has no curvature maxima")
+    status = solved.status
+    if status == "converged" and residuals["vertex"] > VERTEX_SLACK:
+        # the conditions hold but some t_i sits at a minimum of |κ| (possible for weights
+        # below 1 and the trigonometric basis): not the curve that was asked for
+        status = "curvature-minimum"
+        notes.append("some points sit at a minimum of |κ| on their segment (see points[].local_max)")
     diagnostics = Diagnostics(
-        converged=solved.status == "converged",
-        status=solved.status,
+        converged=status == "converged",
+        status=status,
         iterations=solved.iterations,
         plain_iterations=solved.plain,
         newton_iterations=solved.newton,
@@ -344,4 +513,4 @@ def _assemble(
         state = CurveState(closed=closed, controls=frame.from_unit(c), ratios=lam.copy(), parameters=t.copy())
     seg_in = solved.seg_of_point[merged.source]
     t_in = solved.t_of_point[merged.source]
-    return Curve(ctrl, solved.kinds, closed, family, pts, seg_in, t_in, diagnostics, state)
+    return Curve(ctrl, kinds, closed, family, pts, seg_in, t_in, diagnostics, state, basis, shapes)

@@ -39,14 +39,14 @@ from solver.roots import cubic_root_unit
 FLAT_AREA = 1e-28
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def basis(t: float) -> tuple[float, float, float]:
     """Weights of (Q_{i,0}, c_i, Q_{i,2}) in c_i(t): ``((1−t)², 2t(1−t), t²)`` (eq. 5.1)."""
     s = 1.0 - t
     return s * s, 2.0 * t * s, t * t
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def local_parameter(
     q0x: float, q0y: float, px: float, py: float, q1x: float, q1y: float, guess: float
 ) -> float:
@@ -75,23 +75,29 @@ def local_parameter(
     return cubic_root_unit(-n0, -w, w, n2, guess)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def triangle(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
     """Twice the signed area of (a, b, c): ``(b − a) × (c − b)``."""
     return (bx - ax) * (cy - by) - (by - ay) * (cx - bx)
 
 
-@njit(cache=True, inline="always")
-def join_ratio(s0: float, s1: float, lm: float, lp: float) -> float:
-    """λ_i of eq. 5.13 from the triangle areas s0 = |Δ(c_{i−1}, c_i, c_{i+1})|, s1 = |Δ(c_i, …)|."""
-    a = math.sqrt(s0 * (1.0 - lm))
-    b = math.sqrt(s1 * lp)
+@njit(cache=True, inline="always", error_model="numpy")
+def join_ratio(s0: float, s1: float, lm: float, lp: float, fe: float, fs: float) -> float:
+    """λ_i of eq. 5.13 from the triangle areas s0 = |Δ(c_{i−1}, c_i, c_{i+1})|, s1 = |Δ(c_i, …)|.
+
+    ``fe`` and ``fs`` are the end factors of the two segments (|κ| per unit of
+    det/edge³ at the end of segment i and the start of segment i+1; 1 for κ-curves, see
+    :func:`solver.bases.end_factor`): eq. 10 of [MIU21] and eq. 6.14 of [YAN21] are this
+    formula with factors (1−a)/a² and 1/w².
+    """
+    a = math.sqrt(fe * s0 * (1.0 - lm))
+    b = math.sqrt(fs * s1 * lp)
     if a + b <= math.sqrt(FLAT_AREA):
         return 0.5
     return a / (a + b)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def point_rows(
     cm: FloatArray,
     c0: FloatArray,
@@ -188,7 +194,7 @@ def point_rows(
     return t - res[2] / dd, scale
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def join_row(
     cm: FloatArray,
     c0: FloatArray,
@@ -197,6 +203,8 @@ def join_row(
     lm: float,
     l0: float,
     lp: float,
+    fe: float,
+    fs: float,
     jac: FloatArray,
 ) -> tuple[float, float]:
     """Residual and Jacobian of the |κ| condition at join k (eq. 5.12, cleared of fractions).
@@ -229,13 +237,13 @@ def join_row(
         return l0 - 0.5, 1.0
     g0 = 1.0 - lm
     h0 = 1.0 - l0
-    term0 = g0 * s0 * h0 * h0
-    term1 = lp * s1 * l0 * l0
-    jac[2] = -s0 * h0 * h0
-    jac[5] = -2.0 * g0 * s0 * h0 - 2.0 * lp * s1 * l0
-    jac[8] = -s1 * l0 * l0
-    al = g0 * h0 * h0 * np.sign(d0)
-    be = lp * l0 * l0 * np.sign(d1)
+    term0 = fe * g0 * s0 * h0 * h0
+    term1 = fs * lp * s1 * l0 * l0
+    jac[2] = -fe * s0 * h0 * h0
+    jac[5] = -2.0 * fe * g0 * s0 * h0 - 2.0 * fs * lp * s1 * l0
+    jac[8] = -fs * s1 * l0 * l0
+    al = fe * g0 * h0 * h0 * np.sign(d0)
+    be = fs * lp * l0 * l0 * np.sign(d1)
     # ∂Δ(a,b,c)/∂a = (−(c−b)_y, (c−b)_x), ∂/∂c = (−(b−a)_y, (b−a)_x), ∂/∂b = −∂/∂a − ∂/∂c
     ax0 = -(cp[1] - c0[1])
     ay0 = cp[0] - c0[0]
@@ -256,7 +264,7 @@ def join_row(
     return term0 - term1, term0 + term1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def join_areas(cm: FloatArray, c0: FloatArray, cp: FloatArray, cpp: FloatArray) -> tuple[float, float]:
     """Triangle areas |Δ(c_{k−1}, c_k, c_{k+1})| and |Δ(c_k, c_{k+1}, c_{k+2})| of eq. 5.13."""
     d0 = triangle(cm[0], cm[1], c0[0], c0[1], cp[0], cp[1])

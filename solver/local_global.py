@@ -38,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from solver import kappa
+from solver import bases, generic, kappa, rational
 from solver.points import FloatArray
 from solver.tridiagonal import band_factor_solve, solve_cyclic_tridiagonal, solve_tridiagonal
 
@@ -78,45 +78,79 @@ MAX_DT = 0.25
 MAX_DC = 0.5
 
 
-@njit(cache=True, inline="always")
-def fam_basis(family: int, t: float) -> tuple[float, float, float]:
+@njit(cache=True, inline="always", error_model="numpy")
+def fam_weight(family: int, mode: int, sk: float, mu: float, q0x: float, q0y: float, cx: float, cy: float,
+               q2x: float, q2y: float) -> float:  # fmt: skip
+    """The shape parameter of a segment: ``sk`` as given, or a rational weight from its geometry."""
+    if family != bases.RATIONAL or mode == rational.FIXED:
+        return sk
+    return rational.weight(mode, mu, q0x - cx, q0y - cy, q2x - cx, q2y - cy)[0]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def fam_basis(family: int, t: float, sk: float, buf: np.ndarray) -> tuple[float, float, float]:
     """Interpolation weights of the family (dispatch; one branch per family)."""
-    return kappa.basis(t)
+    if family == KAPPA:
+        return kappa.basis(t)
+    bases.series(family, t, sk, buf)
+    return buf[0, 0], buf[1, 0], buf[2, 0]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def fam_local(
-    family: int, q0x: float, q0y: float, px: float, py: float, q1x: float, q1y: float, guess: float
+    family: int, sk: float, q0x: float, q0y: float, px: float, py: float, q1x: float, q1y: float, guess: float
 ) -> float:
     """Plain local step for t_k, starting from ``guess``."""
-    return kappa.local_parameter(q0x, q0y, px, py, q1x, q1y, guess)
+    if family == KAPPA:
+        return kappa.local_parameter(q0x, q0y, px, py, q1x, q1y, guess)
+    return generic.local_parameter(family, sk, q0x, q0y, px, py, q1x, q1y, guess)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def fam_areas(family: int, cm, c0, cp, cpp) -> tuple[float, float]:
     """Plain local step for λ_k, first half: the triangle measures."""
     return kappa.join_areas(cm, c0, cp, cpp)
 
 
-@njit(cache=True, inline="always")
-def fam_ratio(family: int, s0: float, s1: float, lm: float, lp: float) -> float:
+@njit(cache=True, inline="always", error_model="numpy")
+def fam_factor(family: int, sk: float, at_end: bool, buf: np.ndarray) -> float:
+    """End factor of a segment (:func:`solver.bases.end_factor`); 1 for κ (a common 1/2 dropped)."""
+    if family == KAPPA:
+        return 1.0
+    return 2.0 * bases.end_factor(family, sk, at_end, buf)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def fam_ratio(family: int, s0: float, s1: float, lm: float, lp: float, fe: float, fs: float) -> float:
     """Plain local step for λ_k, second half."""
-    return kappa.join_ratio(s0, s1, lm, lp)
+    return kappa.join_ratio(s0, s1, lm, lp, fe, fs)
 
 
-@njit(cache=True, inline="always")
-def fam_point(family: int, cm, c0, cp, lm, l0, t, p, res, jac, jac_t) -> tuple[float, float]:
+@njit(cache=True, inline="always", error_model="numpy")
+def fam_point(family: int, mode: int, sk: float, mu: float, cm, c0, cp, lm, l0, t, p, res, jac,
+              jac_t) -> tuple[float, float]:  # fmt: skip
     """Point rows: residual, Jacobian, vertex parameter and scale."""
-    return kappa.point_rows(cm, c0, cp, lm, l0, t, p, res, jac, jac_t)
+    if family == KAPPA:
+        return kappa.point_rows(cm, c0, cp, lm, l0, t, p, res, jac, jac_t)
+    if family == bases.RATIONAL and mode != rational.FIXED:
+        return rational.point_rows_auto(mode, mu, cm, c0, cp, lm, l0, t, p, res, jac, jac_t)
+    return generic.point_rows(family, sk, cm, c0, cp, lm, l0, t, p, res, jac, jac_t)
 
 
-@njit(cache=True, inline="always")
-def fam_join(family: int, cm, c0, cp, cpp, lm, l0, lp, jac) -> tuple[float, float]:
+@njit(cache=True, inline="always", error_model="numpy")
+def fam_join(family: int, mode: int, s0: float, s1: float, mu0: float, mu1: float, cm, c0, cp, cpp,
+             lm, l0, lp, jac, buf) -> tuple[float, float]:  # fmt: skip
     """Join row: residual, Jacobian and scale."""
-    return kappa.join_row(cm, c0, cp, cpp, lm, l0, lp, jac)
+    if family == KAPPA:
+        return kappa.join_row(cm, c0, cp, cpp, lm, l0, lp, 1.0, 1.0, jac)
+    if family == bases.RATIONAL and mode != rational.FIXED:
+        return rational.join_row_auto(mode, mu0, mu1, cm, c0, cp, cpp, lm, l0, lp, jac)
+    fe = fam_factor(family, s0, True, buf)
+    fs = fam_factor(family, s1, False, buf)
+    return kappa.join_row(cm, c0, cp, cpp, lm, l0, lp, fe, fs, jac)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pad(points: FloatArray, c: FloatArray, lam: FloatArray, closed: bool) -> tuple[FloatArray, FloatArray]:
     """Padded middles ``cp[j] = c_{j−1}`` (j = 0 … n+2) and ratios ``lp[j] = λ_{j−1}`` (j = 0 … n+1)."""
     n = c.shape[0]
@@ -145,14 +179,20 @@ def pad(points: FloatArray, c: FloatArray, lam: FloatArray, closed: bool) -> tup
     return cp, lp
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plain_step(
-    family: int, points: FloatArray, closed: bool, c: FloatArray, lam: FloatArray, t: FloatArray,
+    family: int, mode: int, shape: FloatArray, mu: FloatArray, points: FloatArray, closed: bool,
+    c: FloatArray, lam: FloatArray, t: FloatArray,
 ) -> float:  # fmt: skip
-    """One iteration of [YAN21, Algorithm 1] in place; returns the largest change of c, λ, t."""
+    """One iteration of [YAN21, Algorithm 1] (Algorithm 2 for rational weights) in place.
+
+    Automatic rational weights are updated first from the current segments (into
+    ``shape``), then t, λ and c as for κ. Returns the largest change of c, λ, t.
+    """
     n = c.shape[0]
     off = 0 if closed else 1
     change = 0.0
+    buf = np.empty((3, 5))
     cp, lp = pad(points, c, lam, closed)
     for k in range(n):
         lm = lp[k]
@@ -161,15 +201,18 @@ def plain_step(
         q0y = (1.0 - lm) * cp[k, 1] + lm * cp[k + 1, 1]
         q1x = (1.0 - l0) * cp[k + 1, 0] + l0 * cp[k + 2, 0]
         q1y = (1.0 - l0) * cp[k + 1, 1] + l0 * cp[k + 2, 1]
+        shape[k] = fam_weight(family, mode, shape[k], mu[k], q0x, q0y, cp[k + 1, 0], cp[k + 1, 1], q1x, q1y)
         p = points[k + off]
-        tk = fam_local(family, q0x, q0y, p[0], p[1], q1x, q1y, t[k])
+        tk = fam_local(family, shape[k], q0x, q0y, p[0], p[1], q1x, q1y, t[k])
         change = max(change, abs(tk - t[k]) * np.hypot(q1x - q0x, q1y - q0y))
         t[k] = tk
     new_lam = lam.copy()
     last = n if closed else n - 1
     for k in range(last):
         s0, s1 = fam_areas(family, cp[k], cp[k + 1], cp[k + 2], cp[k + 3])
-        new_lam[k] = fam_ratio(family, s0, s1, lp[k], lp[k + 2])
+        fe = fam_factor(family, shape[k], True, buf)
+        fs = fam_factor(family, shape[(k + 1) % n], False, buf)
+        new_lam[k] = fam_ratio(family, s0, s1, lp[k], lp[k + 2], fe, fs)
     for k in range(n):
         edge = np.hypot(cp[k + 2, 0] - cp[k + 1, 0], cp[k + 2, 1] - cp[k + 1, 1])
         change = max(change, abs(new_lam[k] - lam[k]) * edge)
@@ -181,7 +224,7 @@ def plain_step(
     for k in range(n):
         lm = lam[k - 1] if (closed or k > 0) else 0.0
         l0 = lam[k]
-        a, b, e = fam_basis(family, t[k])
+        a, b, e = fam_basis(family, t[k], shape[k], buf)
         lower[k] = a * (1.0 - lm)
         diag[k] = a * lm + b + e * (1.0 - l0)
         upper[k] = e * l0
@@ -198,7 +241,7 @@ def plain_step(
     return change
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def block_positions(n: int, closed: bool) -> np.ndarray:
     """Band position of each block: identity when open, 0, n−1, 1, n−2, … when closed."""
     pos = np.empty(n, dtype=np.int64)
@@ -220,9 +263,9 @@ def block_positions(n: int, closed: bool) -> np.ndarray:
     return pos
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def merit(
-    family: int, points: FloatArray, closed: bool,
+    family: int, mode: int, shape: FloatArray, mu: FloatArray, points: FloatArray, closed: bool,
     c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray,
 ) -> float:  # fmt: skip
     """Squared residual norm of the coupled conditions.
@@ -240,11 +283,13 @@ def merit(
     jac = np.empty((3, 9))
     jac_t = np.empty(3)
     jrow = np.empty(12)
+    buf = np.empty((3, 5))
     total = 0.0
     for k in range(n):
         _, scale = fam_point(
-            family, cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t
-        )
+            family, mode, shape[k], mu[k], cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k],
+            points[k + off], res, jac, jac_t,
+        )  # fmt: skip
         total += res[0] * res[0] + res[1] * res[1]
         if active[k] == 0:
             phi = res[2] / scale if scale > 0.0 else 0.0
@@ -255,17 +300,57 @@ def merit(
         total += phi * phi
     last = n if closed else n - 1
     for k in range(last):
-        r, s = fam_join(family, cp[k], cp[k + 1], cp[k + 2], cp[k + 3], lp[k], lp[k + 1], lp[k + 2], jrow)
+        k1 = (k + 1) % n
+        r, s = fam_join(family, mode, shape[k], shape[k1], mu[k], mu[k1], cp[k], cp[k + 1], cp[k + 2],
+                        cp[k + 3], lp[k], lp[k + 1], lp[k + 2], jrow, buf)  # fmt: skip
         r = r / s if s > 0.0 else r
         total += r * r
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def damped_normal(
+    band: FloatArray, kl: int, ku: int, rhs: FloatArray, damping: float
+) -> tuple[FloatArray, FloatArray]:
+    """Levenberg–Marquardt system (JᵀJ + μI)δ = Jᵀ(−r) of a banded J, μ = ``damping``·|r|.
+
+    Used where the solution is not isolated (co-circular input with automatic rational
+    weights: every set of joins on the circle solves the system, so J is singular there).
+    With μ proportional to the residual the step converges quadratically to the solution
+    set under a local error bound (Yamashita & Fukushima, 2001). ``band`` holds J as
+    :func:`solver.tridiagonal.band_factor_solve` expects it; the result has bandwidths
+    kl + ku on both sides and the storage that solver needs.
+    """
+    nv = band.shape[0]
+    w = kl + ku
+    out = np.zeros((nv, 3 * w + 1))
+    g = np.zeros((nv, 1))
+    norm = 0.0
+    for i in range(nv):
+        norm += rhs[i, 0] * rhs[i, 0]
+    mu = damping * np.sqrt(norm)
+    for i in range(nv):
+        lo = max(0, i - kl)
+        hi = min(nv - 1, i + ku)
+        for j in range(lo, hi + 1):
+            a = band[i, j - i + kl]
+            if a == 0.0:
+                continue
+            g[j, 0] += a * rhs[i, 0]
+            for k in range(lo, hi + 1):
+                b = band[i, k - i + kl]
+                if b != 0.0:
+                    out[j, k - j + w] += a * b
+    for j in range(nv):
+        out[j, w] += mu
+    return out, g
+
+
+@njit(cache=True, error_model="numpy")
 def newton_step(
-    family: int, points: FloatArray, closed: bool,
+    family: int, mode: int, shape: FloatArray, mu: FloatArray, points: FloatArray, closed: bool,
     c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray, halvings: int,
-    zone: float, freeze: bool,
+    zone: float, freeze: bool, damping: float,
 ) -> tuple[bool, float, bool]:  # fmt: skip
     """One semismooth Newton step with backtracking, in place.
 
@@ -298,6 +383,7 @@ def newton_step(
     jac = np.empty((3, 9))
     jac_t = np.empty(3)
     jrow = np.empty(12)
+    buf = np.empty((3, 5))
     # back-substitution data for δt_k = base[k] + Σ coef[k, :]·δy(blocks k−1, k, k+1)
     base = np.zeros(n)
     coef = np.zeros((n, 9))
@@ -307,10 +393,15 @@ def newton_step(
     changed = False
     for k in range(n):
         vertex, _ = fam_point(
-            family, cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t
-        )
+            family, mode, shape[k], mu[k], cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k],
+            points[k + off], res, jac, jac_t,
+        )  # fmt: skip
         if freeze:
             new_active[k] = active[k]
+        elif jac_t[2] <= 0.0 and (vertex < 0.0 or vertex > 1.0):
+            # not a maximum of |κ| wherever t lies: only an end of the segment can be; an
+            # end once chosen is kept (both ends are maxima, and flipping chatters)
+            new_active[k] = active[k] if active[k] != 0 else (-1 if vertex < 0.0 else 1)
         elif vertex <= 0.0 and t[k] <= zone:
             new_active[k] = -1
         elif vertex >= 1.0 and t[k] >= 1.0 - zone:
@@ -345,9 +436,9 @@ def newton_step(
                         band[rpos + i, bpos + loc - (rpos + i) + kl] += v
     last = n if closed else n - 1
     for k in range(last):
-        rv, scale = fam_join(
-            family, cp[k], cp[k + 1], cp[k + 2], cp[k + 3], lp[k], lp[k + 1], lp[k + 2], jrow
-        )
+        k1 = (k + 1) % n
+        rv, scale = fam_join(family, mode, shape[k], shape[k1], mu[k], mu[k1], cp[k], cp[k + 1],
+                             cp[k + 2], cp[k + 3], lp[k], lp[k + 1], lp[k + 2], jrow, buf)  # fmt: skip
         w = 1.0 / scale if scale > 0.0 else 1.0
         row = 3 * pos[k] + 2
         rhs[row, 0] = -rv * w
@@ -365,6 +456,9 @@ def newton_step(
         row = 3 * pos[n - 1] + 2
         band[row, kl] = 1.0
         rhs[row, 0] = 1.0 - lam[n - 1]
+    if damping > 0.0:
+        band, rhs = damped_normal(band, kl, ku, rhs, damping)
+        kl = ku = kl + ku
     if not band_factor_solve(band, kl, ku, rhs):
         return False, 0.0, changed
     dy = rhs[:, 0]
@@ -407,7 +501,7 @@ def newton_step(
             dc[k, 0] *= MAX_DC * edge / size
             dc[k, 1] *= MAX_DC * edge / size
     alpha = 1.0
-    f0 = merit(family, points, closed, c, lam, t, new_active)
+    f0 = merit(family, mode, shape, mu, points, closed, c, lam, t, new_active)
     c1 = np.empty_like(c)
     l1 = np.empty_like(lam)
     t1 = np.empty_like(t)
@@ -417,7 +511,7 @@ def newton_step(
             c1[k, 1] = c[k, 1] + alpha * dc[k, 1]
             l1[k] = lam[k] + alpha * dl[k]
             t1[k] = min(1.0, max(0.0, t[k] + alpha * dt[k]))
-        f1 = merit(family, points, closed, c1, l1, t1, new_active)
+        f1 = merit(family, mode, shape, mu, points, closed, c1, l1, t1, new_active)
         noise = alpha == 1.0 and f0 < NEAR and f1 <= NOISE_GROWTH * f0
         if np.isfinite(f1) and (f1 <= (1.0 - ARMIJO * alpha) * f0 or noise):
             change = 0.0
@@ -437,9 +531,9 @@ def newton_step(
     return False, 0.0, changed
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def release_violations(
-    family: int, points: FloatArray, closed: bool,
+    family: int, mode: int, shape: FloatArray, mu: FloatArray, points: FloatArray, closed: bool,
     c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray,
 ) -> int:  # fmt: skip
     """Free the active points whose vertex has come back inside [0, 1]; return how many.
@@ -459,26 +553,35 @@ def release_violations(
         if active[k] == 0:
             continue
         vertex, _ = fam_point(
-            family, cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k], points[k + off], res, jac, jac_t
-        )
+            family, mode, shape[k], mu[k], cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k],
+            points[k + off], res, jac, jac_t,
+        )  # fmt: skip
         if (active[k] < 0 and vertex > KKT_SLACK) or (active[k] > 0 and vertex < 1.0 - KKT_SLACK):
             active[k] = 0
             count += 1
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve(
-    family: int, points: FloatArray, closed: bool, c: FloatArray, lam: FloatArray, t: FloatArray,
+    family: int, mode: int, shape: FloatArray, mu: FloatArray,
+    points: FloatArray, closed: bool, c: FloatArray, lam: FloatArray, t: FloatArray,
     warmup: int, switch: float, attempt_steps: int, halvings: int,
-    newton: bool, tol: float, res_tol: float, max_iter: int,
+    newton: bool, tol: float, res_tol: float, max_iter: int, damping: float,
 ) -> tuple[int, int, int, int, float, float]:  # fmt: skip
     """Drive plain and Newton steps on (c, λ, t) in place until convergence.
 
     Parameters
     ----------
     family : int
-        Which family's primitives to use (``KAPPA``; see :func:`fam_point`).
+        Which family's primitives to use (``KAPPA`` or a basis kind of :mod:`solver.bases`;
+        see :func:`fam_point`).
+    mode : int
+        Rational weights: ``rational.FIXED`` (``shape`` as given) or an automatic rule.
+    shape : (n,) float64 array
+        Per-point shape parameter (a, or the weight w); automatic weights are written back.
+    mu : (n,) float64 array
+        Per-point tension μ of the clamped rational weights (eq. 6.8).
     points : (m, 2) float64 array
         Unit-box input points; open: P_0 … P_{n+1}, closed: P_1 … P_n.
     closed : bool
@@ -503,6 +606,8 @@ def solve(
         Squared-residual threshold that must hold too.
     max_iter : int
         Cap on the total number of steps, plain and Newton.
+    damping : float
+        0 for Newton steps; > 0 for Levenberg–Marquardt steps (:func:`damped_normal`).
 
     Returns
     -------
@@ -523,7 +628,7 @@ def solve(
     while steps < max_iter:
         ran = 0
         while steps < max_iter and (ran < budget or (attempt == 0 and change > switch) or not newton):
-            change = plain_step(family, points, closed, c, lam, t)
+            change = plain_step(family, mode, shape, mu, points, closed, c, lam, t)
             plain += 1
             steps += 1
             ran += 1
@@ -532,7 +637,7 @@ def solve(
             if change < tol:
                 # the plain iteration reached the fixed point by itself (newton or not)
                 active[:] = 0
-                f = merit(family, points, closed, c, lam, t, active)
+                f = merit(family, mode, shape, mu, points, closed, c, lam, t, active)
                 if not newton or f < res_tol:
                     return CONVERGED, steps, plain, newton_steps, change, f
         if steps >= max_iter:
@@ -548,13 +653,14 @@ def solve(
                 break
             freeze = step >= FREEZE_AFTER
             ok, change, changed = newton_step(
-                family, points, closed, c, lam, t, active, halvings, zone, freeze
-            )
+                family, mode, shape, mu, points, closed, c, lam, t, active, halvings, zone, freeze,
+                damping,
+            )  # fmt: skip
             newton_steps += 1
             steps += 1
-            f = merit(family, points, closed, c, lam, t, active)
+            f = merit(family, mode, shape, mu, points, closed, c, lam, t, active)
             if ok and not changed and f < res_tol and change < tol:
-                if release_violations(family, points, closed, c, lam, t, active) == 0:
+                if release_violations(family, mode, shape, mu, points, closed, c, lam, t, active) == 0:
                     done = True
                     break
             if not ok:
@@ -566,5 +672,5 @@ def solve(
         t[:] = t_save
         attempt += 1
         budget = max(2 * budget, 8)
-    f = merit(family, points, closed, c, lam, t, active)
+    f = merit(family, mode, shape, mu, points, closed, c, lam, t, active)
     return MAX_ITERATIONS, steps, plain, newton_steps, change, f

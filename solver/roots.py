@@ -13,7 +13,7 @@ ROOT_MAX_ITER = 100
 ROOT_NOISE = 1e-15
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def cubic_bernstein(b0: float, b1: float, b2: float, b3: float, t: float) -> tuple[float, float]:
     """Value and derivative of ``Σ bₖ·C(3,k)·tᵏ(1−t)³⁻ᵏ`` at ``t``."""
     s = 1.0 - t
@@ -22,7 +22,7 @@ def cubic_bernstein(b0: float, b1: float, b2: float, b3: float, t: float) -> tup
     return f, df
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cubic_root_unit(b0: float, b1: float, b2: float, b3: float, guess: float) -> float:
     """Return the root in [0, 1] of a cubic in Bernstein form with ``b0 <= 0 <= b3``.
 

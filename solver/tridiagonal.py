@@ -23,7 +23,7 @@ from solver.points import FloatArray
 PIVOT_TOL = 1e-300
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def band_factor_solve(band: FloatArray, kl: int, ku: int, rhs: FloatArray) -> bool:
     """Solve a banded system in place by Gaussian elimination with partial pivoting.
 
@@ -93,7 +93,7 @@ def band_factor_solve(band: FloatArray, kl: int, ku: int, rhs: FloatArray) -> bo
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_tridiagonal(lower: FloatArray, diag: FloatArray, upper: FloatArray, rhs: FloatArray) -> FloatArray:
     """Solve a tridiagonal system for several right-hand sides.
 
@@ -129,7 +129,7 @@ def solve_tridiagonal(lower: FloatArray, diag: FloatArray, upper: FloatArray, rh
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_cyclic_tridiagonal(
     lower: FloatArray, diag: FloatArray, upper: FloatArray, rhs: FloatArray
 ) -> FloatArray:

@@ -187,7 +187,7 @@ def test_unknown_option_and_planned_family_are_rejected_by_name():
         solver.fit([(0, 0), (1, 1), (2, 0)], bogus=1)
     assert info.value.field == "options.bogus"
     with pytest.raises(InvalidOptionError, match="not available yet"):
-        solver.fit([(0, 0), (1, 1), (2, 0)], family="rational")
+        solver.fit([(0, 0), (1, 1), (2, 0)], family="hermite")
     with pytest.raises(InvalidOptionError, match="unknown family"):
         solver.fit([(0, 0), (1, 1), (2, 0)], family="spline")
     with pytest.raises(InvalidOptionError, match="tolerance"):
