@@ -108,6 +108,85 @@ paths:
                 $ref: '#/components/schemas/ProblemOut'
 components:
   schemas:
+    CurveOptions:
+      properties:
+        a:
+          anyOf:
+          - type: number
+          - items:
+              type: number
+            type: array
+          - type: 'null'
+          title: A
+          description: 'εκ-curves: the shape parameter per point. `epsilon`: [2/3, 1), default 2/3 (the
+            κ-curve); `epsilon-trig`: [1/2, 1), default 0.75. Larger a raises |κ| at the point.'
+        weights:
+          anyOf:
+          - type: string
+            enum:
+            - unit
+            - half-angle
+            - min-eccentricity
+            - clamped
+          - items:
+              type: number
+              exclusiveMinimum: 0.0
+            type: array
+          - type: 'null'
+          title: Weights
+          description: '`rational`: a weight rule (default `clamped`, eq. 6.8; `unit` is the κ-curve;
+            `half-angle`, `min-eccentricity` reproduce circles) or one positive weight per point.'
+        tension:
+          anyOf:
+          - type: number
+            exclusiveMinimum: 0.0
+          - items:
+              type: number
+              exclusiveMinimum: 0.0
+            type: array
+          - type: 'null'
+          title: Tension
+          description: '`rational` with `clamped` weights: the tension μ per point (default 1).'
+        tolerance:
+          type: number
+          exclusiveMaximum: 0.001
+          exclusiveMinimum: 0.0
+          title: Tolerance
+          description: Convergence threshold on the change of c, λ, t per step (unit box).
+          default: 1.0e-12
+        max_iterations:
+          type: integer
+          maximum: 20000.0
+          minimum: 1.0
+          title: Max Iterations
+          description: Cap on plain plus Newton steps; reaching it is reported in diagnostics.
+          default: 5000
+        method:
+          type: string
+          enum:
+          - newton
+          - plain
+          title: Method
+          description: '`newton` (exact, default) or `plain` (the paper''s Algorithm 1, for comparison).'
+          default: newton
+        samples:
+          type: integer
+          maximum: 256.0
+          minimum: 4.0
+          title: Samples
+          description: Samples of |κ| per segment for the diagnostics.
+          default: 64
+      additionalProperties: false
+      type: object
+      title: CurveOptions
+      description: 'Numerical options of every family, and the family parameters. Unknown names are rejected.
+
+
+        Family parameters apply to their family only (sending `a` with `kappa` is a 422) and take
+
+        one value for every point or a list with one value per input point (an open curve''s two
+
+        end points own no segment, so their values are not used).'
     CurveRequest:
       properties:
         points:
@@ -135,15 +214,26 @@ components:
         family:
           type: string
           title: Family
-          description: Curve family; only `kappa` is available so far.
+          description: 'Curve family: `kappa` (quadratic κ-curves), `rational` (rational quadratic, reproduces
+            circles), `epsilon` (εκ-curves, cubic Bernstein), `epsilon-trig` (εκ-curves, generalized trigonometric
+            basis).'
           default: kappa
         options:
-          $ref: '#/components/schemas/KappaOptions'
+          $ref: '#/components/schemas/CurveOptions'
         state:
           anyOf:
           - $ref: '#/components/schemas/StateIn'
           - type: 'null'
           description: Warm start (send back the last response's `state`).
+        output:
+          type: string
+          enum:
+          - native
+          - cubic
+          title: Output
+          description: '`native`: each family''s own segments; `cubic`: cubic Béziers only (exact for
+            κ and εκ cubics, within a reported `diagnostics.cubic_error` for rational and trig).'
+          default: native
       additionalProperties: false
       type: object
       required:
@@ -191,6 +281,8 @@ components:
           enum:
           - converged
           - max-iterations
+          - non-finite
+          - curvature-minimum
           title: Status
         iterations:
           type: integer
@@ -270,6 +362,12 @@ components:
             type: string
           type: array
           title: Notes
+        cubic_error:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Cubic Error
+          description: 'With `output: cubic`: largest approximation error.'
       type: object
       required:
       - converged
@@ -353,41 +451,6 @@ components:
       - straight
       title: JoinOut
       description: Continuity measured at one join.
-    KappaOptions:
-      properties:
-        tolerance:
-          type: number
-          exclusiveMaximum: 0.001
-          exclusiveMinimum: 0.0
-          title: Tolerance
-          description: Convergence threshold on the change of c, λ, t per step (unit box).
-          default: 1.0e-12
-        max_iterations:
-          type: integer
-          maximum: 20000.0
-          minimum: 1.0
-          title: Max Iterations
-          description: Cap on plain plus Newton steps; reaching it is reported in diagnostics.
-          default: 5000
-        method:
-          type: string
-          enum:
-          - newton
-          - plain
-          title: Method
-          description: '`newton` (exact, default) or `plain` (the paper''s Algorithm 1, for comparison).'
-          default: newton
-        samples:
-          type: integer
-          maximum: 256.0
-          minimum: 4.0
-          title: Samples
-          description: Samples of |κ| per segment for the diagnostics.
-          default: 64
-      additionalProperties: false
-      type: object
-      title: KappaOptions
-      description: Options of the κ family. Unknown names are rejected.
     PeakOut:
       properties:
         u:
@@ -535,6 +598,9 @@ components:
           type: string
           enum:
           - quadratic
+          - cubic
+          - rational
+          - trig
           - line
           title: Type
         points:
@@ -544,13 +610,32 @@ components:
             type: array
           type: array
           title: Points
-          description: Control points; a line has its two ends.
+          description: 'Control points: a line has its two ends, quadratic/rational/trig segments (Q0,
+            c, Q2), cubics four points.'
+        weight:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Weight
+          description: '`rational`: the weight w of c (standard form).'
+        segment:
+          anyOf:
+          - type: integer
+          - type: 'null'
+          title: Segment
+          description: 'With `output: cubic`: the native segment this cubic comes from.'
+        a:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: A
+          description: '`trig`: the basis parameter a of eq. 17; `cubic` of `epsilon`: the εκ a.'
       type: object
       required:
       - type
       - points
       title: SegmentOut
-      description: One Bézier segment.
+      description: 'One segment: a Bézier curve, or a rational / trigonometric segment with its parameter.'
     StateIn:
       properties:
         version:

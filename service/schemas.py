@@ -15,10 +15,33 @@ Point = Annotated[list[Coordinate], Field(min_length=2, max_length=2, descriptio
 STRICT = ConfigDict(strict=True, extra="forbid")
 
 
-class KappaOptions(BaseModel):
-    """Options of the κ family. Unknown names are rejected."""
+PositiveNumber = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+WeightRule = Literal["unit", "half-angle", "min-eccentricity", "clamped"]
+
+
+class CurveOptions(BaseModel):
+    """Numerical options of every family, and the family parameters. Unknown names are rejected.
+
+    Family parameters apply to their family only (sending `a` with `kappa` is a 422) and take
+    one value for every point or a list with one value per input point (an open curve's two
+    end points own no segment, so their values are not used).
+    """
 
     model_config = STRICT
+
+    a: Number | list[Number] | None = Field(
+        None,
+        description="εκ-curves: the shape parameter per point. `epsilon`: [2/3, 1), default 2/3 "
+        "(the κ-curve); `epsilon-trig`: [1/2, 1), default 0.75. Larger a raises |κ| at the point.",
+    )
+    weights: WeightRule | list[PositiveNumber] | None = Field(
+        None,
+        description="`rational`: a weight rule (default `clamped`, eq. 6.8; `unit` is the κ-curve; "
+        "`half-angle`, `min-eccentricity` reproduce circles) or one positive weight per point.",
+    )
+    tension: PositiveNumber | list[PositiveNumber] | None = Field(
+        None, description="`rational` with `clamped` weights: the tension μ per point (default 1)."
+    )
 
     tolerance: Annotated[float, Field(gt=0, lt=1e-3, allow_inf_nan=False)] = Field(
         1e-12, description="Convergence threshold on the change of c, λ, t per step (unit box)."
@@ -54,9 +77,19 @@ class CurveRequest(BaseModel):
 
     points: list[Point] = Field(description="Input points [x, y], in order; y down or up, as you like.")
     closed: bool = Field(False, description="Closed curve (one segment per point) or open.")
-    family: str = Field("kappa", description="Curve family; only `kappa` is available so far.")
-    options: KappaOptions = Field(default_factory=KappaOptions)
+    family: str = Field(
+        "kappa",
+        description="Curve family: `kappa` (quadratic κ-curves), `rational` (rational quadratic, "
+        "reproduces circles), `epsilon` (εκ-curves, cubic Bernstein), `epsilon-trig` (εκ-curves, "
+        "generalized trigonometric basis).",
+    )
+    options: CurveOptions = Field(default_factory=CurveOptions)
     state: StateIn | None = Field(None, description="Warm start (send back the last response's `state`).")
+    output: Literal["native", "cubic"] = Field(
+        "native",
+        description="`native`: each family's own segments; `cubic`: cubic Béziers only (exact for "
+        "κ and εκ cubics, within a reported `diagnostics.cubic_error` for rational and trig).",
+    )
 
     @field_validator("family")
     @classmethod
@@ -74,7 +107,8 @@ class CurveRequest(BaseModel):
             "closed": self.closed,
             "family": self.family,
             "state": self.state.model_dump() if self.state is not None else None,
-            **self.options.model_dump(),
+            "output": self.output,
+            **self.options.model_dump(exclude_none=True),
         }
 
 
@@ -82,10 +116,18 @@ class CurveRequest(BaseModel):
 
 
 class SegmentOut(BaseModel):
-    """One Bézier segment."""
+    """One segment: a Bézier curve, or a rational / trigonometric segment with its parameter."""
 
-    type: Literal["quadratic", "line"]
-    points: list[list[float]] = Field(description="Control points; a line has its two ends.")
+    type: Literal["quadratic", "cubic", "rational", "trig", "line"]
+    points: list[list[float]] = Field(
+        description="Control points: a line has its two ends, quadratic/rational/trig segments "
+        "(Q0, c, Q2), cubics four points."
+    )
+    weight: float | None = Field(None, description="`rational`: the weight w of c (standard form).")
+    segment: int | None = Field(None, description="With `output: cubic`: the native segment this cubic comes from.")
+    a: float | None = Field(
+        None, description="`trig`: the basis parameter a of eq. 17; `cubic` of `epsilon`: the εκ a."
+    )
 
 
 class SvgOut(BaseModel):
@@ -135,7 +177,7 @@ class DiagnosticsOut(BaseModel):
     """How the solve went and what the returned curve satisfies, measured on it."""
 
     converged: bool
-    status: Literal["converged", "max-iterations"]
+    status: Literal["converged", "max-iterations", "non-finite", "curvature-minimum"]
     iterations: int
     plain_iterations: int
     newton_iterations: int
@@ -155,6 +197,7 @@ class DiagnosticsOut(BaseModel):
     warm_start: str
     straight: bool
     notes: list[str]
+    cubic_error: float | None = Field(None, description="With `output: cubic`: largest approximation error.")
 
 
 class StateOut(BaseModel):

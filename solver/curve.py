@@ -218,11 +218,14 @@ class Curve:
         k = self.segment_set.curvature(seg.ravel(), t.ravel())
         return k.reshape(np.shape(u))
 
-    def to_json(self) -> dict[str, Any]:
-        """JSON-ready dict: segments, svg, diagnostics, state (see ``api/openapi.yaml``)."""
+    def to_json(self, output: str = "native") -> dict[str, Any]:
+        """JSON-ready dict: segments, svg, diagnostics, state (see ``api/openapi.yaml``).
+
+        ``output="cubic"``: every segment as cubic Béziers (:mod:`solver.export.cubic`).
+        """
         from solver.export.json import curve_to_json
 
-        return curve_to_json(self)
+        return curve_to_json(self, output)
 
     def to_svg(self, document: bool = True) -> str:
         """SVG document (or only the path data with ``document=False``)."""

@@ -46,8 +46,9 @@ WEIGHT_RULES = {"unit": rational.FIXED, "half-angle": rational.HALF_ANGLE,
 MAX_WEIGHT = 1e6
 
 #: Largest vertex residual (parameter units) a converged curve may show: beyond it a point
-#: sits at a curvature minimum, not a maximum.
-VERTEX_SLACK = 1e-8
+#: sits at a curvature minimum, not a maximum (those show residuals of 0.1–1; sliver
+#: segments of converged 10,000-point κ-curves reach 1e-4, see README limitations).
+VERTEX_SLACK = 1e-3
 
 _STATUS = {
     local_global.CONVERGED: "converged",

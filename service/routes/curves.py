@@ -56,4 +56,5 @@ async def fit_curve(body: CurveRequest, request: Request) -> JSONResponse:
 
 
 def _solve(kwargs: dict[str, Any]) -> dict[str, Any]:
-    return solver.fit(**kwargs).to_json()
+    output = kwargs.pop("output", "native")
+    return solver.fit(**kwargs).to_json(output)

@@ -11,18 +11,32 @@ if TYPE_CHECKING:
     from solver.curve import Curve
 
 
-def curve_to_json(curve: Curve) -> dict[str, Any]:
-    """Segments, SVG, diagnostics and state of ``curve`` as plain Python values."""
+def curve_to_json(curve: Curve, output: str = "native") -> dict[str, Any]:
+    """Segments, SVG, diagnostics and state of ``curve`` as plain Python values.
+
+    ``output="cubic"`` returns every segment as cubic Béziers (exact for lines, quadratics
+    and cubics, within :mod:`solver.export.cubic`'s tolerance otherwise) and reports the
+    achieved error in ``diagnostics.cubic_error`` (input units).
+    """
     diag = asdict(curve.diagnostics)
     for peak in diag["peaks"] + diag["off_point_peaks"]:
         peak["location"] = list(peak["location"])
     for join in diag["joins"]:
         join["location"] = list(join["location"])
+    segments = curve.segments
+    cubic = output == "cubic"
+    if cubic:
+        from solver.export.cubic import to_cubics
+
+        pieces, worst = to_cubics(curve)
+        segments = [{"type": "cubic", "points": cb.tolist(), "segment": i}
+                    for i, cubics in enumerate(pieces) for cb in cubics]  # fmt: skip
+        diag["cubic_error"] = worst
     return {
         "family": curve.family,
         "closed": curve.closed,
-        "segments": curve.segments,
-        "svg": {"path": path_data(curve), "document": svg_document(curve)},
+        "segments": segments,
+        "svg": {"path": path_data(curve, cubic_only=cubic), "document": svg_document(curve, cubic_only=cubic)},
         "diagnostics": diag,
         "state": curve.state.to_json() if curve.state is not None else None,
     }

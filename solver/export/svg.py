@@ -6,6 +6,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from solver.points import FloatArray
+
 if TYPE_CHECKING:
     from solver.curve import Curve
 
@@ -19,22 +21,60 @@ def number(v: float) -> str:
     return r[:-2] if r.endswith(".0") else r
 
 
-def path_data(curve: Curve) -> str:
-    """``d`` attribute: ``M`` then one ``Q`` (quadratic) or ``L`` (line) per segment, ``Z`` if closed."""
+def elliptical_arc(q0: FloatArray, c: FloatArray, q2: FloatArray, w: float) -> tuple[float, float, float, int, int]:
+    """SVG arc parameters (rx, ry, x-axis rotation in degrees, large-arc, sweep) of a rational
+    quadratic (q0, c, q2) with weight 0 < w < 1, which is exactly an arc of an ellipse.
+
+    With M = (q0 + q2)/2 the centre is (M − w²c)/(1 − w²), the shoulder point
+    S = (M + w·c)/(1 + w) ends one conjugate semi-diameter u = S − centre, and the other is
+    v = (q2 − q0)/(2√(1 − w²)); the axes are the singular vectors of [u v]. A segment with
+    w > 0 is less than half the ellipse, so large-arc is 0; the sweep follows the turn.
+    """
+    mid = 0.5 * (q0 + q2)
+    centre = (mid - w * w * c) / (1.0 - w * w)
+    u = (mid + w * c) / (1.0 + w) - centre
+    v = (q2 - q0) / (2.0 * np.sqrt(1.0 - w * w))
+    left, radii, _ = np.linalg.svd(np.column_stack([u, v]))
+    angle = float(np.degrees(np.arctan2(left[1, 0], left[0, 0])))
+    turn = (c[0] - q0[0]) * (q2[1] - c[1]) - (c[1] - q0[1]) * (q2[0] - c[0])
+    return float(radii[0]), float(radii[1]), angle, 0, 1 if turn > 0 else 0
+
+
+def path_data(curve: Curve, cubic_only: bool = False) -> str:
+    """``d`` attribute: ``M``, then per segment ``L`` (line), ``Q`` (quadratic, rational w = 1),
+    ``C`` (cubic), ``A`` (rational w < 1, exact), or cubics within the tolerance of
+    :mod:`solver.export.cubic` (rational w > 1, trigonometric); ``Z`` if closed.
+    With ``cubic_only`` every segment is written as ``C``.
+    """
+    from solver.export.cubic import default_tolerance, segment_cubics
+
     c = curve.controls
     parts = [f"M {number(c[0, 0, 0])} {number(c[0, 0, 1])}"]
-    for kind, seg in zip(curve.kinds, c, strict=True):
+    tol = None
+    for i, (kind, seg) in enumerate(zip(curve.kinds, c, strict=True)):
         end = f"{number(seg[-1, 0])} {number(seg[-1, 1])}"
-        if kind == "line":
+        w = float(curve.shapes[i]) if curve.shapes is not None else 1.0
+        if kind == "line" and not cubic_only:
             parts.append(f"L {end}")
-        else:
+        elif (kind == "quadratic" or (kind == "rational" and w == 1.0)) and not cubic_only:
             parts.append(f"Q {number(seg[1, 0])} {number(seg[1, 1])} {end}")
+        elif kind == "cubic" and not cubic_only:
+            parts.append(f"C {number(seg[1, 0])} {number(seg[1, 1])} {number(seg[2, 0])} {number(seg[2, 1])} {end}")
+        elif kind == "rational" and w < 1.0 and not cubic_only:
+            rx, ry, rot, large, sweep = elliptical_arc(seg[0], seg[1], seg[2], w)
+            parts.append(f"A {number(rx)} {number(ry)} {number(rot)} {large} {sweep} {end}")
+        else:
+            if tol is None:
+                tol = default_tolerance(curve)
+            cubics, _ = segment_cubics(curve, i, tol)
+            for cb in cubics:
+                parts.append("C " + " ".join(f"{number(x)} {number(y)}" for x, y in cb[1:]))
     if curve.closed:
         parts.append("Z")
     return " ".join(parts)
 
 
-def svg_document(curve: Curve, stroke_width: float | None = None) -> str:
+def svg_document(curve: Curve, stroke_width: float | None = None, cubic_only: bool = False) -> str:
     """A standalone SVG document drawing the curve (stroked, unfilled) in input coordinates."""
     flat = curve.controls.reshape(-1, 2)
     lo = flat.min(axis=0)
@@ -47,6 +87,6 @@ def svg_document(curve: Curve, stroke_width: float | None = None) -> str:
     return (
         '<svg xmlns="http://www.w3.org/2000/svg" '
         f'viewBox="{number(x)} {number(y)} {number(w)} {number(h)}">'
-        f'<path d="{path_data(curve)}" fill="none" stroke="black" stroke-width="{number(sw)}"/>'
+        f'<path d="{path_data(curve, cubic_only)}" fill="none" stroke="black" stroke-width="{number(sw)}"/>'
         "</svg>"
     )

@@ -92,7 +92,7 @@ def test_unknown_top_level_field_is_rejected(client):
 
 
 def test_planned_family_gets_a_clear_422(client):
-    body = assert_problem(client.post("/v1/curves", json={**EXAMPLE, "family": "rational"}), 422,
+    body = assert_problem(client.post("/v1/curves", json={**EXAMPLE, "family": "hermite"}), 422,
                           "validation-error", "/family")  # fmt: skip
     assert "not available yet" in body["detail"]
 

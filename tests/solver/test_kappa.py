@@ -17,7 +17,7 @@ def test_eq_5_13_makes_curvature_magnitude_continuous_at_the_join(seed):
     cm, c0, cp, cpp = rng.uniform(-1, 1, size=(4, 2))
     lm, lp = rng.uniform(0.1, 0.9, size=2)
     s0, s1 = join_areas(cm, c0, cp, cpp)
-    lam = join_ratio(s0, s1, lm, lp)
+    lam = join_ratio(s0, s1, lm, lp, 1.0, 1.0)
     assert 0 < lam < 1
     left = segment(cm, c0, cp, lm, lam)
     right = segment(c0, cp, cpp, lam, lp)
@@ -30,7 +30,7 @@ def test_eq_5_13_makes_curvature_magnitude_continuous_at_the_join(seed):
 def test_eq_5_13_on_a_straight_stretch_is_one_half():
     p = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])
     s0, s1 = join_areas(*p)
-    assert join_ratio(s0, s1, 0.5, 0.5) == 0.5
+    assert join_ratio(s0, s1, 0.5, 0.5, 1.0, 1.0) == 0.5
 
 
 def numeric_jacobian(f, x, h=1e-7):
@@ -80,7 +80,7 @@ def test_join_row_jacobian_matches_finite_differences(seed):
 
     def row(x):
         jac = np.empty(12)
-        r, _ = join_row(x[0:2], x[3:5], x[6:8], x[9:11], x[2], x[5], x[8], jac)
+        r, _ = join_row(x[0:2], x[3:5], x[6:8], x[9:11], x[2], x[5], x[8], 1.0, 1.0, jac)
         return np.array([r]), jac.copy()
 
     _, jac = row(x0)
