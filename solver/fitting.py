@@ -50,6 +50,9 @@ MAX_WEIGHT = 1e6
 #: segments of converged 10,000-point κ-curves reach 1e-4, see README limitations).
 VERTEX_SLACK = 1e-3
 
+#: Relative variation of |κ| below which a segment counts as an arc of constant curvature.
+CONSTANT_CURVATURE = 1e-8
+
 _STATUS = {
     local_global.CONVERGED: "converged",
     local_global.MAX_ITERATIONS: "max-iterations",
@@ -436,7 +439,13 @@ def _residuals(
             assert solved.shapes is not None
             vt, _ = generic.point_rows(solved.code, float(solved.shapes[k]), q0, c, q2, 0.0, 1.0, tk, p,
                                        res, jac, jac_t)  # fmt: skip
-        vertex = max(vertex, abs(tk - min(1.0, max(0.0, vt))))
+        miss = abs(tk - min(1.0, max(0.0, vt)))
+        if miss > 0.0 and solved.code != local_global.KAPPA:
+            # an arc of constant |κ| (a circle) has every parameter as a maximum: h ≡ 0
+            kk = np.abs(ss.curvature(np.full(9, k), np.linspace(0.0, 1.0, 9)))
+            if np.ptp(kk) <= CONSTANT_CURVATURE * float(np.max(kk)):
+                miss = 0.0
+        vertex = max(vertex, miss)
     joins = measure_joins(ss, closed)
     curv = max((j.mismatch for j in joins if not j.straight), default=0.0)
     return {"interpolation": interp, "vertex": vertex, "curvature": curv}

@@ -183,3 +183,32 @@ def test_saturation_answers_503_with_retry_after_and_timeouts_504():
                 assert_problem(resp, 504, "timeout")
     finally:
         stop_server(proc)
+
+
+@pytest.mark.parametrize(
+    ("family", "options", "kind"),
+    [("epsilon", {"a": 0.8}, "cubic"), ("epsilon-trig", {"a": [0.7, 0.8, 0.9, 0.7, 0.8, 0.7]}, "trig"),
+     ("rational", {"weights": "clamped", "tension": 1.2}, "rational"), ("rational", {"weights": [2.0] * 6}, "rational")],
+)  # fmt: skip
+def test_every_family_is_reachable(client, family, options, kind):
+    pts = [[0, 0], [1, 0.2], [2, 1.5], [1.2, 2.2], [0.1, 1.8], [-0.5, 1.0]]
+    resp = client.post("/v1/curves", json={"points": pts, "closed": True, "family": family, "options": options})
+    assert resp.status_code == 200, resp.text
+    body = resp.json()
+    assert body["family"] == family
+    assert {s["type"] for s in body["segments"]} == {kind}
+    assert body["diagnostics"]["max_interpolation_error"] < 1e-9
+    cubic = client.post("/v1/curves", json={"points": pts, "closed": True, "family": family, "options": options,
+                                            "output": "cubic"}).json()  # fmt: skip
+    assert {s["type"] for s in cubic["segments"]} == {"cubic"}
+    assert cubic["diagnostics"]["cubic_error"] < 1e-5
+
+
+def test_family_options_are_checked_by_name(client):
+    pts = [[0, 0], [1, 0.2], [2, 1.5], [1.2, 2.2]]
+    body = {"points": pts, "closed": True, "family": "epsilon", "options": {"a": [0.7, 0.7, 1.5, 0.7]}}
+    assert_problem(client.post("/v1/curves", json=body), 422, "invalid-option", "/options/a/2")
+    body = {"points": pts, "closed": True, "family": "kappa", "options": {"a": 0.7}}
+    assert_problem(client.post("/v1/curves", json=body), 422, "invalid-option", "/options/a")
+    body = {"points": pts, "closed": True, "family": "rational", "options": {"weights": "round"}}
+    assert_problem(client.post("/v1/curves", json=body), 422, "validation-error")

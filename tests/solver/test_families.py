@@ -1,0 +1,188 @@
+"""The κ family beyond κ: εκ (cubic, trigonometric) and rational curves, measured on the output."""
+
+import json
+
+import numpy as np
+import pytest
+
+import solver
+from solver import bases, generic
+from solver.errors import InvalidOptionError
+from solver.export.cubic import to_cubics
+from solver.export.svg import elliptical_arc
+from tests.conftest import SHARED
+
+SHAPE = [(0, 0), (1, 0.2), (2, 1.5), (1.2, 2.2), (0.1, 1.8), (-0.5, 1.0)]
+U = np.linspace(0.0, 6.0, 601)
+
+
+def assert_family_properties(curve, points, g2_tol=1e-9):
+    """Interpolation, |κ| maxima only at the input points, G1 everywhere, G2 except at inflections."""
+    d = curve.diagnostics
+    assert d.converged, (d.status, d.notes)
+    pts = np.asarray(points, float)
+    diag = np.hypot(*np.ptp(pts, axis=0))
+    assert d.max_interpolation_error <= 1e-9 * diag
+    assert d.off_point_peaks == []
+    assert d.max_g1_angle <= 1e-9
+    assert d.max_curvature_mismatch <= g2_tol
+    for j in d.joins:
+        if not j.inflection:
+            assert np.sign(j.curvature_before) == np.sign(j.curvature_after)
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_identities_reproduce_kappa(closed):
+    kappa = solver.fit(SHAPE, closed)
+    for family, opts in [("epsilon", {"a": 2 / 3}), ("epsilon", {}), ("rational", {"weights": "unit"}),
+                         ("rational", {"weights": [1.0] * len(SHAPE)})]:  # fmt: skip
+        other = solver.fit(SHAPE, closed, family, **opts)
+        m = len(kappa.controls)
+        u = np.linspace(0.0, m, 50 * m + 1)
+        assert np.max(np.abs(other.evaluate(u) - kappa.evaluate(u))) <= 1e-12, (family, opts)
+
+
+@pytest.mark.parametrize(("family", "a"), [("epsilon", 0.75), ("epsilon", 0.95), ("epsilon-trig", 0.75),
+                                           ("epsilon-trig", 0.9)])  # fmt: skip
+@pytest.mark.parametrize("closed", [True, False])
+def test_epsilon_families_keep_the_kappa_properties(family, a, closed):
+    curve = solver.fit(SHAPE, closed, family, a=a)
+    assert_family_properties(curve, SHAPE)
+
+
+def test_larger_a_raises_curvature_at_its_point():
+    base = solver.fit(SHAPE, True, "epsilon")
+    for family, lo in [("epsilon", 2 / 3), ("epsilon-trig", 0.6)]:
+        low = solver.fit(SHAPE, True, family, a=lo)
+        for i in range(len(SHAPE)):
+            a = [lo] * len(SHAPE)
+            a[i] = 0.95
+            sharp = solver.fit(SHAPE, True, family, a=a)
+            assert sharp.diagnostics.converged
+            k_low = abs(low.diagnostics.points[i].curvature)
+            k_high = abs(sharp.diagnostics.points[i].curvature)
+            assert k_high > 1.2 * k_low, (family, i)
+    assert base.diagnostics.converged
+
+
+def test_trig_vertex_condition_matches_sampled_curvature():
+    """The t_i condition (with the |r′|² factor the public code drops) is the sampled peak."""
+    rng = np.random.default_rng(7)
+    b = np.empty((3, 5))
+    for _ in range(50):
+        q0, c, q2 = rng.uniform(-1, 1, (3, 2))
+        a = rng.uniform(0.5, 0.95)
+        t = np.linspace(0.0, 1.0, 20001)
+        ss = solver.segments.SegmentSet(np.array([[q0, c, q2]]), bases.TRIG, np.array([a]))
+        k = np.abs(ss.curvature(np.zeros(len(t), dtype=np.int64), t))
+        i = int(np.argmax(k))
+        if i in (0, len(t) - 1):
+            continue
+        res, jac, jt = np.empty(3), np.empty((3, 9)), np.empty(3)
+        # h at the sampled peak is ~0 and changes sign there, from − to +
+        h = []
+        for tt in (t[i - 1], t[i + 1]):
+            generic.point_rows(bases.TRIG, a, q0, c, q2, 0.0, 1.0, tt, q0, res, jac, jt)
+            h.append(res[2])
+        assert h[0] < 0.0 < h[1]
+
+
+def test_circle_is_reproduced_by_rational_weights():
+    rng = np.random.default_rng(3)
+    for rule in ("clamped", "min-eccentricity", "half-angle"):
+        for n in (5, 7, 9):
+            gaps = rng.uniform(0.5, 1.5, n)
+            ang = np.cumsum(gaps) / gaps.sum() * 2 * np.pi
+            if np.max(np.diff(np.concatenate([ang, [ang[0] + 2 * np.pi]]))) > 2 * np.pi / 3:
+                continue
+            pts = np.column_stack([3 + 2 * np.cos(ang), -1 + 2 * np.sin(ang)])
+            curve = solver.fit(pts, True, "rational", weights=rule)
+            assert curve.diagnostics.converged, (rule, n)
+            m = len(curve.controls)
+            on = curve.evaluate(np.linspace(0, m, 200 * m + 1))
+            radial = np.hypot(on[:, 0] - 3, on[:, 1] + 1) - 2
+            assert np.max(np.abs(radial)) <= 1e-9 * 2, (rule, n, np.max(np.abs(radial)))
+
+
+def test_rational_weights_change_sharpness_and_keep_properties():
+    soft = solver.fit(SHAPE, True, "rational", weights=[0.8] * 6)
+    hard = solver.fit(SHAPE, True, "rational", weights=[2.0] * 6)
+    for c in (hard,):
+        assert_family_properties(c, SHAPE)
+    assert soft.diagnostics.converged or soft.diagnostics.status == "curvature-minimum"
+    k_hard = max(abs(p.curvature) for p in hard.diagnostics.points)
+    k_unit = max(abs(p.curvature) for p in solver.fit(SHAPE, True).diagnostics.points)
+    assert k_hard > k_unit
+
+
+def test_elliptical_arc_is_the_rational_segment():
+    """SVG arc parameters (F.6.5 of the SVG spec) trace the same conic as the segment."""
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        q0, c, q2 = rng.uniform(-1, 1, (3, 2))
+        w = rng.uniform(0.1, 0.95)
+        rx, ry, rot, large, sweep = elliptical_arc(q0, c, q2, w)
+        ss = solver.segments.SegmentSet(np.array([[q0, c, q2]]), bases.RATIONAL, np.array([w]))
+        pts = ss.evaluate(np.zeros(11, dtype=np.int64), np.linspace(0, 1, 11))
+        phi = np.radians(rot)
+        rot_m = np.array([[np.cos(phi), np.sin(phi)], [-np.sin(phi), np.cos(phi)]])
+        # the centre is the same as in elliptical_arc; points satisfy the ellipse equation
+        mid = 0.5 * (q0 + q2)
+        centre = (mid - w * w * c) / (1 - w * w)
+        local = (pts - centre) @ rot_m.T
+        assert np.allclose((local[:, 0] / rx) ** 2 + (local[:, 1] / ry) ** 2, 1.0, atol=1e-9)
+        assert large == 0
+
+
+def test_cubic_output_is_exact_for_polynomials_and_bounded_otherwise():
+    for family, opts in [("kappa", {}), ("epsilon", {"a": 0.8}), ("epsilon-trig", {"a": 0.7}),
+                         ("rational", {"weights": [1.7] * 6})]:  # fmt: skip
+        curve = solver.fit(SHAPE, True, family, **opts)
+        pieces, err = to_cubics(curve)
+        size = float(np.max(np.ptp(curve.controls.reshape(-1, 2), axis=0)))
+        if family in ("kappa", "epsilon"):
+            assert err == 0.0
+        assert err <= 1e-6 * size
+        body = curve.to_json("cubic")
+        assert all(s["type"] == "cubic" for s in body["segments"])
+        assert " Q " not in body["svg"]["path"] and " A " not in body["svg"]["path"]
+        for i, cubics in enumerate(pieces):
+            assert np.allclose(cubics[0][0], curve.controls[i, 0])
+            assert np.allclose(cubics[-1][-1], curve.controls[i, -1])
+
+
+def test_per_point_options_are_checked():
+    with pytest.raises(InvalidOptionError) as info:
+        solver.fit(SHAPE, True, "epsilon", a=[0.7] * 5)
+    assert info.value.field == "options.a"
+    with pytest.raises(InvalidOptionError) as info:
+        solver.fit(SHAPE, True, "epsilon", a=[0.7, 0.7, 1.0, 0.7, 0.7, 0.7])
+    assert info.value.field == "options.a[2]"
+    with pytest.raises(InvalidOptionError) as info:
+        solver.fit(SHAPE, True, "epsilon-trig", a=0.4)
+    assert info.value.field == "options.a"
+    with pytest.raises(InvalidOptionError, match="does not apply"):
+        solver.fit(SHAPE, True, "kappa", a=0.7)
+    with pytest.raises(InvalidOptionError, match="clamped"):
+        solver.fit(SHAPE, True, "rational", weights="unit", tension=2.0)
+    with pytest.raises(InvalidOptionError) as info:
+        solver.fit(SHAPE, True, "rational", weights=[1, 1, -1, 1, 1, 1])
+    assert info.value.field == "options.weights[2]"
+
+
+def _per_point_a_files():
+    for name in ("zwfz-multi-epsilon-ClosedEkcurveKTM1.json", "zwfz-multi-epsilon-OpenEkcurveKTM2.json",
+                 "zwfz-multi-epsilon-bearpts.json", "zwfz-multi-epsilon-birdpts.json"):  # fmt: skip
+        for curve in json.loads((SHARED / "reference-shapes" / name).read_text())["curves"]:
+            if "a" in curve and len(curve["points"]) >= 3:
+                yield name, curve
+
+
+def test_reference_shapes_with_per_point_a():
+    count = 0
+    for name, ref in _per_point_a_files():
+        a = np.clip(np.asarray(ref["a"], float), 2 / 3, 0.999)
+        curve = solver.fit(ref["points"], ref["closed"], "epsilon", a=a.tolist())
+        assert_family_properties(curve, ref["points"], g2_tol=1e-7)
+        count += 1
+    assert count > 0
