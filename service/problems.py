@@ -123,7 +123,11 @@ async def on_solver_error(request: Request, exc: Exception) -> JSONResponse:
     """Answer a solver error by the table, naming its field."""
     status, kind, title = next(v for k, v in SOLVER_PROBLEMS.items() if isinstance(exc, k))
     field = getattr(exc, "field", "points")
-    extra: dict[str, Any] = {"errors": [{"pointer": "/" + field.replace("[", ".").replace("]", "").replace(".", "/"), "detail": str(exc)}]}
+    extra: dict[str, Any] = {
+        "errors": [
+            {"pointer": "/" + field.replace("[", ".").replace("]", "").replace(".", "/"), "detail": str(exc)}
+        ]
+    }
     indices = getattr(exc, "indices", [])
     if indices:
         extra["indices"] = indices

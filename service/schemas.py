@@ -124,7 +124,9 @@ class SegmentOut(BaseModel):
         "(Q0, c, Q2), cubics four points."
     )
     weight: float | None = Field(None, description="`rational`: the weight w of c (standard form).")
-    segment: int | None = Field(None, description="With `output: cubic`: the native segment this cubic comes from.")
+    segment: int | None = Field(
+        None, description="With `output: cubic`: the native segment this cubic comes from."
+    )
     a: float | None = Field(
         None, description="`trig`: the basis parameter a of eq. 17; `cubic` of `epsilon`: the εκ a."
     )

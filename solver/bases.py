@@ -46,9 +46,7 @@ RATIONAL = 3
 #: Number of Taylor terms kept (value and four derivatives).
 ORDER = 5
 #: Binomial coefficients C(k, j) for k < ORDER (Leibniz rule).
-_BINOM = np.array(
-    [[1.0, 0, 0, 0, 0], [1, 1, 0, 0, 0], [1, 2, 1, 0, 0], [1, 3, 3, 1, 0], [1, 4, 6, 4, 1]]
-)
+_BINOM = np.array([[1.0, 0, 0, 0, 0], [1, 1, 0, 0, 0], [1, 2, 1, 0, 0], [1, 3, 3, 1, 0], [1, 4, 6, 4, 1]])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -178,4 +176,5 @@ def end_factor(kind: int, s: float, at_end: bool, buf: np.ndarray) -> float:
     series(kind, t, s, buf)
     wv = buf[0, 1] * buf[2, 2] - buf[2, 1] * buf[0, 2]
     d = buf[2, 1] if at_end else buf[0, 1]
-    return abs(wv) / abs(d * d * d)
+    out: float = abs(wv) / abs(d * d * d)
+    return out

@@ -100,9 +100,7 @@ def _per_point(name: str, value: Any, n: int, lo: float, hi: float, hi_open: boo
         values = [value] * n
     elif arr.ndim == 1:
         if len(arr) != n:
-            raise InvalidOptionError(
-                f'option "{name}" has {len(arr)} values for {n} points', field=field
-            )
+            raise InvalidOptionError(f'option "{name}" has {len(arr)} values for {n} points', field=field)
         values = list(arr)
     else:
         raise InvalidOptionError(f'option "{name}" must be a number or a flat list', field=field)
@@ -148,9 +146,13 @@ def family_spec(family: str, n: int, params: dict[str, Any]) -> FamilySpec:
             shape = _per_point("weights", rule, n, 1e-300, MAX_WEIGHT, False)
             if np.any(shape <= 0.0):
                 bad = int(np.flatnonzero(shape <= 0.0)[0])
-                raise InvalidOptionError('option "weights" values must be positive', field=f"options.weights[{bad}]")
+                raise InvalidOptionError(
+                    'option "weights" values must be positive', field=f"options.weights[{bad}]"
+                )
         if "tension" in params and mode != rational.CLAMPED:
-            raise InvalidOptionError('option "tension" applies to weights "clamped" only', field="options.tension")
+            raise InvalidOptionError(
+                'option "tension" applies to weights "clamped" only', field="options.tension"
+            )
         tension = _per_point("tension", params.get("tension", 1.0), n, 1e-6, MAX_WEIGHT, False)
         return FamilySpec(family, code, mode, shape, tension)
     return FamilySpec(family, code, rational.FIXED, ones, ones)
@@ -393,7 +395,9 @@ def quadratic_controls(m: FloatArray, closed: bool, c: FloatArray, lam: FloatArr
     return ctrl
 
 
-def _output_segments(solved: _Solved, ctrl3: FloatArray) -> tuple[FloatArray, tuple[str, ...], int | None, FloatArray | None]:  # noqa: E501
+def _output_segments(
+    solved: _Solved, ctrl3: FloatArray
+) -> tuple[FloatArray, tuple[str, ...], int | None, FloatArray | None]:  # noqa: E501
     """Segments as returned: controls, kinds, basis kind (None: polynomial) and shapes.
 
     εκ cubics become ordinary cubic Béziers (Q₀, (1−a)Q₀ + a·c, a·c + (1−a)Q₂, Q₂), exactly
@@ -411,9 +415,7 @@ def _output_segments(solved: _Solved, ctrl3: FloatArray) -> tuple[FloatArray, tu
     return ctrl3, (BASIS_TYPES[solved.code],) * m, solved.code, solved.shapes
 
 
-def _residuals(
-    solved: _Solved, ss: SegmentSet, pts: FloatArray, closed: bool
-) -> dict[str, float]:
+def _residuals(solved: _Solved, ss: SegmentSet, pts: FloatArray, closed: bool) -> dict[str, float]:
     """Residuals of the three solved conditions, in the unit box.
 
     ``vertex`` is max |t_i − clip(t̃_i, 0, 1)| with t̃_i the Newton estimate of the |κ|

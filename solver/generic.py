@@ -39,7 +39,9 @@ ROOT_WIDTH = 4e-16
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _h_terms(b: np.ndarray, e0x: float, e0y: float, e2x: float, e2y: float) -> tuple[float, float, float, float, float, float, float, float]:  # noqa: E501
+def _h_terms(
+    b: np.ndarray, e0x: float, e0y: float, e2x: float, e2y: float
+) -> tuple[float, float, float, float, float, float, float, float]:  # noqa: E501
     """r′, r″ components, ρ and h for the basis series ``b`` and edges e₀, e₂."""
     r1x = b[0, 1] * e0x + b[2, 1] * e2x
     r1y = b[0, 1] * e0y + b[2, 1] * e2y

@@ -46,7 +46,9 @@ TINY = 1e-100
 
 
 @njit(cache=True, error_model="numpy")
-def weight(mode: int, mu: float, e0x: float, e0y: float, e2x: float, e2y: float) -> tuple[float, float, float, float, float]:  # noqa: E501
+def weight(
+    mode: int, mu: float, e0x: float, e0y: float, e2x: float, e2y: float
+) -> tuple[float, float, float, float, float]:  # noqa: E501
     """Weight of a segment and its gradient by (e₀, e₂): ``(w, ∂w/∂e₀ₓ, ∂w/∂e₀ᵧ, ∂w/∂e₂ₓ, ∂w/∂e₂ᵧ)``."""
     dx = e2x - e0x
     dy = e2y - e0y
@@ -88,7 +90,7 @@ def weight(mode: int, mu: float, e0x: float, e0y: float, e2x: float, e2y: float)
 @njit(cache=True, inline="always", error_model="numpy")
 def weight_chain(mode: int, mu: float, cm: np.ndarray, c0: np.ndarray, cp: np.ndarray, lm: float,
                  l0: float, grad: np.ndarray) -> float:  # fmt: skip
-    """w of the segment (Q₀ = (1−λₘ)cₘ + λₘc₀, c₀, Q₂ = (1−λ₀)c₀ + λ₀c_p) and ∂w into ``grad``.
+    """W of the segment (Q₀ = (1−λₘ)cₘ + λₘc₀, c₀, Q₂ = (1−λ₀)c₀ + λ₀c_p) and ∂w into ``grad``.
 
     ``grad`` (8,) is ordered (cₘ, λₘ, c₀, λ₀, c_p) like a point row's Jacobian.
     """

@@ -40,7 +40,9 @@ class SegmentSet:
     def __len__(self) -> int:
         return len(self.controls)
 
-    def derivatives(self, segs: IntArray, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    def derivatives(
+        self, segs: IntArray, t: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Point and first three derivatives of segments ``segs`` at ``t`` (both (k,)); each (k, 2)."""
         segs = np.asarray(segs, dtype=np.int64)
         t = np.asarray(t, dtype=np.float64)

@@ -40,7 +40,13 @@ def _elevate(ctrl: FloatArray) -> FloatArray:
 
 def _cubic_points(c: FloatArray, t: FloatArray) -> FloatArray:
     s = 1.0 - t
-    return (s**3)[:, None] * c[0] + (3 * s * s * t)[:, None] * c[1] + (3 * s * t * t)[:, None] * c[2] + (t**3)[:, None] * c[3]
+    out: FloatArray = (
+        (s**3)[:, None] * c[0]
+        + (3 * s * s * t)[:, None] * c[1]
+        + (3 * s * t * t)[:, None] * c[2]
+        + (t**3)[:, None] * c[3]
+    )
+    return out
 
 
 def segment_cubics(curve: Curve, index: int, tolerance: float) -> tuple[list[FloatArray], float]:

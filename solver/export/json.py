@@ -36,7 +36,10 @@ def curve_to_json(curve: Curve, output: str = "native") -> dict[str, Any]:
         "family": curve.family,
         "closed": curve.closed,
         "segments": segments,
-        "svg": {"path": path_data(curve, cubic_only=cubic), "document": svg_document(curve, cubic_only=cubic)},
+        "svg": {
+            "path": path_data(curve, cubic_only=cubic),
+            "document": svg_document(curve, cubic_only=cubic),
+        },
         "diagnostics": diag,
         "state": curve.state.to_json() if curve.state is not None else None,
     }

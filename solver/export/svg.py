@@ -21,9 +21,12 @@ def number(v: float) -> str:
     return r[:-2] if r.endswith(".0") else r
 
 
-def elliptical_arc(q0: FloatArray, c: FloatArray, q2: FloatArray, w: float) -> tuple[float, float, float, int, int]:
-    """SVG arc parameters (rx, ry, x-axis rotation in degrees, large-arc, sweep) of a rational
-    quadratic (q0, c, q2) with weight 0 < w < 1, which is exactly an arc of an ellipse.
+def elliptical_arc(
+    q0: FloatArray, c: FloatArray, q2: FloatArray, w: float
+) -> tuple[float, float, float, int, int]:
+    """SVG arc parameters (rx, ry, rotation in degrees, large-arc, sweep) of a rational segment.
+
+    The segment (q0, c, q2) with weight 0 < w < 1 is exactly an arc of an ellipse.
 
     With M = (q0 + q2)/2 the centre is (M − w²c)/(1 − w²), the shoulder point
     S = (M + w·c)/(1 + w) ends one conjugate semi-diameter u = S − centre, and the other is
@@ -41,9 +44,11 @@ def elliptical_arc(q0: FloatArray, c: FloatArray, q2: FloatArray, w: float) -> t
 
 
 def path_data(curve: Curve, cubic_only: bool = False) -> str:
-    """``d`` attribute: ``M``, then per segment ``L`` (line), ``Q`` (quadratic, rational w = 1),
-    ``C`` (cubic), ``A`` (rational w < 1, exact), or cubics within the tolerance of
-    :mod:`solver.export.cubic` (rational w > 1, trigonometric); ``Z`` if closed.
+    """``d`` attribute: ``M``, one command per segment, ``Z`` if closed.
+
+    Per segment: ``L`` (line), ``Q`` (quadratic, rational w = 1), ``C`` (cubic), ``A``
+    (rational w < 1, exact), or cubics within the tolerance of :mod:`solver.export.cubic`
+    (rational w > 1, trigonometric).
     With ``cubic_only`` every segment is written as ``C``.
     """
     from solver.export.cubic import default_tolerance, segment_cubics
@@ -59,7 +64,9 @@ def path_data(curve: Curve, cubic_only: bool = False) -> str:
         elif (kind == "quadratic" or (kind == "rational" and w == 1.0)) and not cubic_only:
             parts.append(f"Q {number(seg[1, 0])} {number(seg[1, 1])} {end}")
         elif kind == "cubic" and not cubic_only:
-            parts.append(f"C {number(seg[1, 0])} {number(seg[1, 1])} {number(seg[2, 0])} {number(seg[2, 1])} {end}")
+            parts.append(
+                f"C {number(seg[1, 0])} {number(seg[1, 1])} {number(seg[2, 0])} {number(seg[2, 1])} {end}"
+            )
         elif kind == "rational" and w < 1.0 and not cubic_only:
             rx, ry, rot, large, sweep = elliptical_arc(seg[0], seg[1], seg[2], w)
             parts.append(f"A {number(rx)} {number(ry)} {number(rot)} {large} {sweep} {end}")

@@ -192,7 +192,9 @@ def test_saturation_answers_503_with_retry_after_and_timeouts_504():
 )  # fmt: skip
 def test_every_family_is_reachable(client, family, options, kind):
     pts = [[0, 0], [1, 0.2], [2, 1.5], [1.2, 2.2], [0.1, 1.8], [-0.5, 1.0]]
-    resp = client.post("/v1/curves", json={"points": pts, "closed": True, "family": family, "options": options})
+    resp = client.post(
+        "/v1/curves", json={"points": pts, "closed": True, "family": family, "options": options}
+    )
     assert resp.status_code == 200, resp.text
     body = resp.json()
     assert body["family"] == family

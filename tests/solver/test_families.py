@@ -68,7 +68,6 @@ def test_larger_a_raises_curvature_at_its_point():
 def test_trig_vertex_condition_matches_sampled_curvature():
     """The t_i condition (with the |r′|² factor the public code drops) is the sampled peak."""
     rng = np.random.default_rng(7)
-    b = np.empty((3, 5))
     for _ in range(50):
         q0, c, q2 = rng.uniform(-1, 1, (3, 2))
         a = rng.uniform(0.5, 0.95)
@@ -180,7 +179,7 @@ def _per_point_a_files():
 
 def test_reference_shapes_with_per_point_a():
     count = 0
-    for name, ref in _per_point_a_files():
+    for _name, ref in _per_point_a_files():
         a = np.clip(np.asarray(ref["a"], float), 2 / 3, 0.999)
         curve = solver.fit(ref["points"], ref["closed"], "epsilon", a=a.tolist())
         assert_family_properties(curve, ref["points"], g2_tol=1e-7)
