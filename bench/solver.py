@@ -168,6 +168,38 @@ def main() -> None:
             sys.stdout.flush()
     print("\n'vs spiro' > 1 means kcurve's converged solve is faster than libspiro's; targets are the"
           " issue's per-n budgets for a converged closed or open solve.")  # fmt: skip
+    family_table(budget)
+
+
+#: The family rows: name, parameters (the κ row is the baseline of the same run).
+FAMILY_ROWS = [("kappa", {}), ("epsilon", {"a": 0.8}), ("epsilon-trig", {"a": 0.75}),
+               ("rational", {"weights": "unit"}), ("rational", {"weights": "clamped"}),
+               ("rational", {"weights": 1.5})]  # fmt: skip
+
+
+def family_table(budget: float) -> None:
+    """One row per family at n = 10, 50, 200 (closed design curves): whole-fit time and residuals."""
+    print("\nfamilies (closed design curves; fit µs = whole call incl. diagnostics, vs κ = time ratio)")
+    head = (f"{'family':>13} {'params':>20} {'n':>4} | {'fit µs':>10} {'vs κ':>6} {'iters':>6} {'status':>18} "
+            f"{'interp':>8} {'vertex':>8} {'|κ| mis':>8} {'off-peaks':>9}")  # fmt: skip
+    print(head)
+    print("-" * len(head))
+    for n in (10, 50, 200):
+        pts = design_curve(n, True)
+        base = None
+        for family, params in FAMILY_ROWS:
+            kw = {k: ([v] * n if k == "weights" and isinstance(v, float) else v) for k, v in params.items()}
+            curve = solver.fit(pts, True, family, samples=16, **kw)
+            d = curve.diagnostics
+            us = median_us(
+                lambda f=family, k=kw, p=pts: solver.fit(p, True, f, samples=16, **k), budget, min_runs=1
+            )
+            base = us if base is None else base
+            label = ",".join(f"{k}={v}" for k, v in params.items()) or "-"
+            print(f"{family:>13} {label:>20} {n:>4} | {us:>10.1f} {us / base:>5.1f}x {d.iterations:>6} "
+                  f"{d.status:>18} {d.residuals['interpolation']:>8.1e} {d.residuals['vertex']:>8.1e} "
+                  f"{d.max_curvature_mismatch:>8.1e} {len(d.off_point_peaks):>9}")  # fmt: skip
+            sys.stdout.flush()
 
 
 if __name__ == "__main__":
