@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from solver import bases, generic, kappa, local_global, rational
+from solver import bases, local_global, rational
 from solver.curve import Curve, CurveState, Diagnostics
 from solver.diagnostics import find_peaks, measure_joins, point_reports
 from solver.errors import DegenerateCurveError, InvalidOptionError, NonFiniteResultError
@@ -425,29 +425,19 @@ def _residuals(solved: _Solved, ss: SegmentSet, pts: FloatArray, closed: bool) -
     seg, t = solved.seg_of_point, solved.t_of_point
     on = ss.evaluate(seg, t)
     interp = float(np.max(np.hypot(*(on - pts).T)))
-    vertex = 0.0
-    res = np.empty(3)
-    jac = np.empty((3, 9))
-    jac_t = np.empty(3)
     off = 0 if closed else 1
-    ctrl = solved.controls
-    for k in range(len(ctrl)):
-        q0, c, q2 = ctrl[k, 0].copy(), ctrl[k, 1].copy(), ctrl[k, 2].copy()
-        tk = float(t[k + off])
-        p = pts[k + off]
-        if solved.code == local_global.KAPPA:
-            vt, _ = kappa.point_rows(q0, c, q2, 0.0, 1.0, tk, p, res, jac, jac_t)
-        else:
-            assert solved.shapes is not None
-            vt, _ = generic.point_rows(solved.code, float(solved.shapes[k]), q0, c, q2, 0.0, 1.0, tk, p,
-                                       res, jac, jac_t)  # fmt: skip
-        miss = abs(tk - min(1.0, max(0.0, vt)))
-        if miss > 0.0 and solved.code != local_global.KAPPA:
-            # an arc of constant |κ| (a circle) has every parameter as a maximum: h ≡ 0
-            kk = np.abs(ss.curvature(np.full(9, k), np.linspace(0.0, 1.0, 9)))
-            if np.ptp(kk) <= CONSTANT_CURVATURE * float(np.max(kk)):
-                miss = 0.0
-        vertex = max(vertex, miss)
+    m = len(solved.controls)
+    shapes = solved.shapes if solved.shapes is not None else np.ones(m)
+    miss = local_global.vertex_misses(solved.code, solved.controls, t[off : off + m].copy(),
+                                      pts[off : off + m].copy(), shapes)  # fmt: skip
+    suspect = np.flatnonzero(miss > 0.0) if solved.code != local_global.KAPPA else np.zeros(0, dtype=np.int64)
+    if len(suspect):
+        # an arc of constant |κ| (a circle) has every parameter as a maximum: h ≡ 0 there
+        grid = np.linspace(0.0, 1.0, 9)
+        k = np.abs(ss.curvature(np.repeat(suspect, 9), np.tile(grid, len(suspect)))).reshape(-1, 9)
+        flat = np.ptp(k, axis=1) <= CONSTANT_CURVATURE * np.max(k, axis=1)
+        miss[suspect[flat]] = 0.0
+    vertex = float(np.max(miss)) if m else 0.0
     joins = measure_joins(ss, closed)
     curv = max((j.mismatch for j in joins if not j.straight), default=0.0)
     return {"interpolation": interp, "vertex": vertex, "curvature": curv}

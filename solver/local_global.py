@@ -309,6 +309,24 @@ def merit(
 
 
 @njit(cache=True, error_model="numpy")
+def vertex_misses(
+    family: int, ctrl: FloatArray, t: FloatArray, p: FloatArray, shape: FloatArray
+) -> FloatArray:
+    """|t_k − clip(t̃_k, 0, 1)| per segment (Q₀, c, Q₂) = ``ctrl[k]``, t̃_k its vertex estimate."""
+    m = ctrl.shape[0]
+    out = np.empty(m)
+    res = np.empty(3)
+    jac = np.empty((3, 9))
+    jac_t = np.empty(3)
+    for k in range(m):
+        # λ = 0 and 1 make the point rows' joins the segment's own ends
+        vt, _ = fam_point(family, 0, shape[k], 1.0, ctrl[k, 0], ctrl[k, 1], ctrl[k, 2], 0.0, 1.0, t[k],
+                          p[k], res, jac, jac_t)  # fmt: skip
+        out[k] = abs(t[k] - min(1.0, max(0.0, vt)))
+    return out
+
+
+@njit(cache=True, error_model="numpy")
 def damped_normal(
     band: FloatArray, kl: int, ku: int, rhs: FloatArray, damping: float
 ) -> tuple[FloatArray, FloatArray]:

@@ -8,7 +8,7 @@ from the Taylor series of their basis (:mod:`solver.bases`). Both are exact.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -36,6 +36,15 @@ class SegmentSet:
     controls: FloatArray
     basis: int | None = None
     shapes: FloatArray | None = None
+    _hodographs: tuple[FloatArray, FloatArray, FloatArray] | None = field(default=None, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.basis is None:  # hodograph control points, once for every evaluation
+            n = len(self.controls)
+            d1 = bezier.derivative(self.controls)
+            d2 = bezier.derivative(d1) if d1.shape[1] > 1 else np.zeros((n, 0, 2))
+            d3 = bezier.derivative(d2) if d2.shape[1] > 1 else np.zeros((n, 0, 2))
+            object.__setattr__(self, "_hodographs", (d1, d2, d3))
 
     def __len__(self) -> int:
         return len(self.controls)
@@ -47,16 +56,13 @@ class SegmentSet:
         segs = np.asarray(segs, dtype=np.int64)
         t = np.asarray(t, dtype=np.float64)
         ctrl = self.controls[segs]
-        if self.basis is None:
-            d1 = bezier.derivative(ctrl)
-            d2 = bezier.derivative(d1) if d1.shape[1] > 1 else np.zeros((len(segs), 0, 2))
-            d3 = bezier.derivative(d2) if d2.shape[1] > 1 else np.zeros((len(segs), 0, 2))
+        if self._hodographs is not None:
             tt = t[:, None]
             out = [bezier.evaluate(ctrl, tt)[:, 0]]
-            for d in (d1, d2, d3):
-                out.append(bezier.evaluate(d, tt)[:, 0] if d.shape[1] else np.zeros((len(segs), 2)))
+            for d in self._hodographs:
+                out.append(bezier.evaluate(d[segs], tt)[:, 0] if d.shape[1] else np.zeros((len(segs), 2)))
             return out[0], out[1], out[2], out[3]
-        assert self.shapes is not None
+        assert self.shapes is not None and self.basis is not None
         b = bases.series_many(self.basis, t, self.shapes[segs])
         res = [np.einsum("kj,kjd->kd", b[:, :, order], ctrl) for order in range(4)]
         return res[0], res[1], res[2], res[3]
