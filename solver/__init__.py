@@ -1,15 +1,37 @@
-"""kcurve solver: κ-curves and their family, numpy in, :class:`Curve` out. No HTTP here."""
+"""kcurve solver: κ-curves and their family, numpy in, :class:`Curve` out. No HTTP here.
 
-from solver.curve import Curve, CurveState, Diagnostics, Join, Peak, PointReport
-from solver.errors import (
+Compiled kernels are cached on disk by numba, which checks only the timestamp of the file
+that defines a function, not of the modules whose functions it inlines; so, unless
+``NUMBA_CACHE_DIR`` is set (the container sets it for its baked cache), the cache lives in a
+directory named by a hash of every solver source, and editing any of them starts afresh.
+"""
+
+import hashlib
+import os
+from pathlib import Path
+
+
+def _cache_dir() -> str:
+    here = Path(__file__).resolve().parent
+    digest = hashlib.sha1()
+    for src in sorted(here.glob("*.py")):
+        digest.update(src.name.encode())
+        digest.update(src.read_bytes())
+    return str(here.parent / ".numba-cache" / digest.hexdigest()[:16])
+
+
+os.environ.setdefault("NUMBA_CACHE_DIR", _cache_dir())
+
+from solver.curve import Curve, CurveState, Diagnostics, Join, Peak, PointReport  # noqa: E402
+from solver.errors import (  # noqa: E402
     DegenerateCurveError,
     InvalidOptionError,
     InvalidPointsError,
     NonFiniteResultError,
     SolverError,
 )
-from solver.fitting import FAMILIES, PLANNED_FAMILIES, fit
-from solver.options import Options
+from solver.fitting import FAMILIES, PLANNED_FAMILIES, fit  # noqa: E402
+from solver.options import Options  # noqa: E402
 
 __all__ = [
     "FAMILIES",

@@ -33,6 +33,8 @@ from numba import njit
 
 from solver.bases import series
 
+#: Relative size of h′ below which a segment counts as having constant |κ| (a circle arc).
+FLAT_SLOPE = 1e-9
 #: Regula-falsi cap and stop width of :func:`local_parameter`.
 ROOT_STEPS = 80
 ROOT_WIDTH = 4e-16
@@ -186,6 +188,12 @@ def point_rows(kind: int, s: float, cm: np.ndarray, c0: np.ndarray, cp: np.ndarr
     jac[2, 7] = l0 * g2y
     jac_t[2] = r2x * r2x + r2y * r2y + r1x * r3x + r1y * r3y - drho * rr - 2.0 * rho * ra
     scale = math.sqrt(rr) * (math.sqrt(r2x * r2x + r2y * r2y) + abs(rho) * math.sqrt(rr))
+    # |h′| at rounding level of its terms: |κ| is constant along the segment (a circular
+    # arc), every t is a (weak) maximum, and t is left where it is (no bound is implied)
+    size = r2x * r2x + r2y * r2y + abs(r1x * r3x + r1y * r3y) + abs(drho) * rr + abs(2.0 * rho * ra)
+    if abs(jac_t[2]) <= FLAT_SLOPE * size:
+        jac_t[2] = 0.0
+        return t, scale
     if jac_t[2] > 0.0:
         return t - h / jac_t[2], scale
     # h′ <= 0: t is no curvature maximum (a minimum of |κ| when h′ < 0, possible for the

@@ -581,6 +581,36 @@ def release_violations(
 
 
 @njit(cache=True, error_model="numpy")
+def infer_active(
+    family: int, mode: int, shape: FloatArray, mu: FloatArray, points: FloatArray, closed: bool,
+    c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray,
+) -> None:  # fmt: skip
+    """Set ``active`` from the iterate: the points at a bound whose vertex lies beyond it.
+
+    −1 where t_k = 0 and the vertex t̃_k <= 0, +1 where t_k = 1 and t̃_k >= 1 (a boundary
+    solution, as :func:`release_violations` accepts), else 0.
+    """
+    n = c.shape[0]
+    off = 0 if closed else 1
+    cp, lp = pad(points, c, lam, closed)
+    res = np.empty(3)
+    jac = np.empty((3, 9))
+    jac_t = np.empty(3)
+    for k in range(n):
+        active[k] = 0
+        if 0.0 < t[k] < 1.0:
+            continue
+        vertex, _ = fam_point(
+            family, mode, shape[k], mu[k], cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k],
+            points[k + off], res, jac, jac_t,
+        )  # fmt: skip
+        if t[k] <= 0.0 and vertex <= KKT_SLACK:
+            active[k] = -1
+        elif t[k] >= 1.0 and vertex >= 1.0 - KKT_SLACK:
+            active[k] = 1
+
+
+@njit(cache=True, error_model="numpy")
 def solve(
     family: int, mode: int, shape: FloatArray, mu: FloatArray,
     points: FloatArray, closed: bool, c: FloatArray, lam: FloatArray, t: FloatArray,
@@ -653,8 +683,9 @@ def solve(
             if not np.isfinite(change):
                 return NON_FINITE, steps, plain, newton_steps, change, f
             if change < tol:
-                # the plain iteration reached the fixed point by itself (newton or not)
-                active[:] = 0
+                # the plain iteration reached the fixed point by itself (newton or not); its
+                # points at t = 0 or 1 are judged as bounds when their vertex lies beyond
+                infer_active(family, mode, shape, mu, points, closed, c, lam, t, active)
                 f = merit(family, mode, shape, mu, points, closed, c, lam, t, active)
                 if not newton or f < res_tol:
                     return CONVERGED, steps, plain, newton_steps, change, f

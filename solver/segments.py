@@ -36,7 +36,9 @@ class SegmentSet:
     controls: FloatArray
     basis: int | None = None
     shapes: FloatArray | None = None
-    _hodographs: tuple[FloatArray, FloatArray, FloatArray] | None = field(default=None, init=False, repr=False)
+    _hodographs: tuple[FloatArray, FloatArray, FloatArray] | None = field(
+        default=None, init=False, repr=False
+    )
 
     def __post_init__(self) -> None:
         if self.basis is None:  # hodograph control points, once for every evaluation
