@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from solver import bezier
 from solver.curve import Join, Peak, PointReport
@@ -20,6 +21,8 @@ REFINE_STEPS = 40
 ROOT_STEP = 1e-14
 #: ... or once the slope is this small relative to its values at the bracket ends.
 ROOT_SLOPE = 1e-13
+#: A segment whose |κ| varies by less than this (relative) is an arc of constant curvature.
+CONSTANT = 1e-8
 #: |κ| below this (in 1 / bounding-box side) counts as straight: no peak is sought there.
 FLAT_CURVATURE = 1e-9
 
@@ -147,6 +150,13 @@ def find_peaks(
         left = np.concatenate([[-1.0], values[:-1]])
         right = np.concatenate([values[1:], [-1.0]])
     cand = np.flatnonzero((values > left) & (values >= right) & (values > FLAT_CURVATURE / scale))
+    # on an arc of constant |κ| (a circle) samples differ by ulps: a plateau, not a row of peaks
+    top = np.zeros(m)
+    low = np.full(m, np.inf)
+    np.maximum.at(top, segs, values)
+    np.minimum.at(low, segs, values)
+    constant = top - low <= CONSTANT * top
+    cand = cand[~constant[segs[cand]]]
     if cand.size == 0:
         return []
     cs = segs[cand]
@@ -221,8 +231,33 @@ def measure_joins(ss: SegmentSet, closed: bool, scale: float = 1.0) -> list[Join
     return joins
 
 
+def plateau_maxima(ss: SegmentSet, closed: bool, seg_of_point: IntArray) -> npt.NDArray[np.bool_]:
+    """Per point: whether its segment is an arc of constant |κ| that no neighbour exceeds.
+
+    Such a point is a weak local maximum of |κ| (a circle's points all are); the peak
+    search, which looks for strict maxima, cannot see it.
+    """
+    m = len(ss)
+    grid = np.linspace(0.0, 1.0, 9)
+    segs = np.arange(m)
+    k = np.abs(ss.curvature(np.repeat(segs, 9), np.tile(grid, m))).reshape(m, 9)
+    top = np.max(k, axis=1)
+    flat = (np.ptp(k, axis=1) <= CONSTANT * top) & (top > 0.0)
+    ok = flat.copy()
+    for s in np.flatnonzero(flat):
+        for nb, t in (((s - 1) % m, 0.99), ((s + 1) % m, 0.01)):
+            if not closed and ((s == 0 and t == 0.99) or (s == m - 1 and t == 0.01)):
+                continue  # an open curve's end has no neighbour
+            near = float(np.abs(ss.curvature(np.array([nb]), np.array([t])))[0])
+            if near > top[s] * (1.0 + CONSTANT):
+                ok[s] = False
+    out: npt.NDArray[np.bool_] = ok[seg_of_point]
+    return out
+
+
 def point_reports(
     ss: SegmentSet,
+    closed: bool,
     points: FloatArray,
     seg_of_point: IntArray,
     t_of_point: FloatArray,
@@ -243,6 +278,7 @@ def point_reports(
     errors = np.hypot(*(on - points).T)
     kappa = ss.curvature(seg_of_point, t_of_point)
     peak_points = {p.point for p in peaks if p.point is not None}
+    plateau = plateau_maxima(ss, closed, seg_of_point)
     dropped_set = set(dropped)
     reports = []
     for i, j in enumerate(merged_source.tolist()):
@@ -255,7 +291,7 @@ def point_reports(
                 t=t,
                 curvature=k if np.isfinite(k) else float(np.sign(k) * np.finfo(float).max),
                 error=float(errors[j]),
-                local_max=int(kept_input[j]) in peak_points,
+                local_max=int(kept_input[j]) in peak_points or bool(plateau[j]),
                 boundary=j in boundary,
                 merged_into=int(kept_input[j]) if i in dropped_set else None,
             )

@@ -471,7 +471,7 @@ def _assemble(
     peaks = find_peaks(ss, closed, distinct, solved.seg_of_point, solved.t_of_point,
                        opts.samples, frame.scale, opts.peak_tolerance, kept_input)  # fmt: skip
     joins = measure_joins(ss, closed, frame.scale) if kinds[0] != "line" else []
-    reports, errors = point_reports(ss, distinct, solved.seg_of_point, solved.t_of_point, peaks,
+    reports, errors = point_reports(ss, closed, distinct, solved.seg_of_point, solved.t_of_point, peaks,
                                     merged.source, merged.dropped, solved.boundary, kept_input)  # fmt: skip
     diag = frame.scale * float(np.hypot(*(merged.points.max(axis=0) - merged.points.min(axis=0))))
     max_err = float(errors.max()) if len(errors) else 0.0
@@ -486,6 +486,11 @@ def _assemble(
         # below 1 and the trigonometric basis): not the curve that was asked for
         status = "curvature-minimum"
         notes.append("some points sit at a minimum of |κ| on their segment (see points[].local_max)")
+    ends = {0, len(pts) - 1} if not closed else set()
+    flat = [r.index for r in reports if not r.local_max and r.index not in ends and r.merged_into is None]
+    if flat and not solved.straight:
+        notes.append(f"input points {flat} are not local maxima of |κ| on the returned curve (a boundary "
+                     "solution or an arc of constant |κ| between larger maxima); see points[].local_max")  # fmt: skip
     diagnostics = Diagnostics(
         converged=status == "converged",
         status=status,

@@ -101,6 +101,9 @@ def test_circle_is_reproduced_by_rational_weights():
             on = curve.evaluate(np.linspace(0, m, 200 * m + 1))
             radial = np.hypot(on[:, 0] - 3, on[:, 1] + 1) - 2
             assert np.max(np.abs(radial)) <= 1e-9 * 2, (rule, n, np.max(np.abs(radial)))
+            # constant |κ|: every point is a (weak) maximum, and rounding makes no peaks
+            assert curve.diagnostics.off_point_peaks == []
+            assert all(p.local_max for p in curve.diagnostics.points)
 
 
 def test_rational_weights_change_sharpness_and_keep_properties():
