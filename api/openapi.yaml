@@ -147,6 +147,15 @@ components:
           - type: 'null'
           title: Tension
           description: '`rational` with `clamped` weights: the tension μ per point (default 1).'
+        corners:
+          anyOf:
+          - items:
+              type: boolean
+            type: array
+          - type: 'null'
+          title: Corners
+          description: 'Every family: one flag per input point; `true` makes the point sharp (a corner,
+            G0): the curve restarts there and the pieces between corners are fitted as open curves.'
         tolerance:
           type: number
           exclusiveMaximum: 0.001
@@ -368,6 +377,12 @@ components:
           - type: 'null'
           title: Cubic Error
           description: 'With `output: cubic`: largest approximation error.'
+        corners:
+          items:
+            type: integer
+          type: array
+          title: Corners
+          description: Input points made corners.
       type: object
       required:
       - converged
@@ -439,6 +454,11 @@ components:
           type: boolean
           title: Straight
           description: 'One side is straight (collinear input): G1 only.'
+        corner:
+          type: boolean
+          title: Corner
+          description: 'A corner point (G0): not counted in the G1/G2 maxima.'
+          default: false
       type: object
       required:
       - index

@@ -42,6 +42,11 @@ class CurveOptions(BaseModel):
     tension: PositiveNumber | list[PositiveNumber] | None = Field(
         None, description="`rational` with `clamped` weights: the tension μ per point (default 1)."
     )
+    corners: list[bool] | None = Field(
+        None,
+        description="Every family: one flag per input point; `true` makes the point sharp (a corner, "
+        "G0): the curve restarts there and the pieces between corners are fitted as open curves.",
+    )
 
     tolerance: Annotated[float, Field(gt=0, lt=1e-3, allow_inf_nan=False)] = Field(
         1e-12, description="Convergence threshold on the change of c, λ, t per step (unit box)."
@@ -160,6 +165,7 @@ class JoinOut(BaseModel):
     mismatch: float = Field(description="Relative |κ| mismatch.")
     inflection: bool
     straight: bool = Field(description="One side is straight (collinear input): G1 only.")
+    corner: bool = Field(False, description="A corner point (G0): not counted in the G1/G2 maxima.")
 
 
 class PointReportOut(BaseModel):
@@ -200,6 +206,7 @@ class DiagnosticsOut(BaseModel):
     straight: bool
     notes: list[str]
     cubic_error: float | None = Field(None, description="With `output: cubic`: largest approximation error.")
+    corners: list[int] = Field(default_factory=list, description="Input points made corners.")
 
 
 class StateOut(BaseModel):

@@ -86,6 +86,7 @@ class Join:
     mismatch: float
     inflection: bool
     straight: bool
+    corner: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -135,6 +136,7 @@ class Diagnostics:
     warm_start: str
     straight: bool = False
     notes: list[str] = field(default_factory=list)
+    corners: list[int] = field(default_factory=list)
 
 
 @dataclass(frozen=True, slots=True)

@@ -220,9 +220,16 @@ def fit(
             )
         raise InvalidOptionError(f'unknown family "{family}"; available: {list(FAMILIES)}', field="family")
     params = {k: options.pop(k) for k in list(options) if k in ("a", "weights", "tension")}
+    corners = options.pop("corners", None)
     opts = Options.from_kwargs(**options)
     pts = as_points(points, closed)
     spec = family_spec(family, len(pts), params)
+    if corners is not None:
+        from solver.corners import corner_indices, fit_with_corners
+
+        sharp = corner_indices(corners, len(pts), closed)
+        if sharp:
+            return fit_with_corners(pts, closed, family, sharp, params, options)
     frame = Frame.of(pts)
     unit = frame.to_unit(pts)
     box = unit.max(axis=0) - unit.min(axis=0)

@@ -214,3 +214,15 @@ def test_family_options_are_checked_by_name(client):
     assert_problem(client.post("/v1/curves", json=body), 422, "invalid-option", "/options/a")
     body = {"points": pts, "closed": True, "family": "rational", "options": {"weights": "round"}}
     assert_problem(client.post("/v1/curves", json=body), 422, "validation-error")
+
+
+def test_corners_through_the_api(client):
+    pts = [[0, 0], [1, 0.2], [2, 1.5], [1.2, 2.2], [0.1, 1.8], [-0.5, 1.0]]
+    opts = {"corners": [False, False, True, False, False, False], "a": 0.8}
+    body = client.post(
+        "/v1/curves", json={"points": pts, "closed": True, "family": "epsilon", "options": opts}
+    ).json()
+    assert body["diagnostics"]["corners"] == [2]
+    assert [j["index"] for j in body["diagnostics"]["joins"] if j["corner"]] == [4]
+    bad = {"points": pts, "closed": True, "options": {"corners": [True]}}
+    assert_problem(client.post("/v1/curves", json=bad), 422, "invalid-option", "/options/corners")

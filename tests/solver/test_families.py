@@ -188,3 +188,37 @@ def test_reference_shapes_with_per_point_a():
         assert_family_properties(curve, ref["points"], g2_tol=1e-7)
         count += 1
     assert count > 0
+
+
+@pytest.mark.parametrize("family", ["kappa", "epsilon", "epsilon-trig", "rational"])
+@pytest.mark.parametrize("closed", [True, False])
+def test_corners_restart_the_curve(family, closed):
+    opts = {"rational": {"weights": [1.5] * 6}}.get(family, {})
+    flags = [False, False, True, False, False, False]
+    curve = solver.fit(SHAPE, closed, family, corners=flags, **opts)
+    d = curve.diagnostics
+    assert d.converged and d.corners == [2]
+    assert d.max_interpolation_error <= 1e-12
+    corner = [j for j in d.joins if j.corner]
+    assert len(corner) == 1
+    # G0 at the corner, and the corner is the input point itself
+    assert np.allclose(corner[0].location, SHAPE[2], atol=1e-12)
+    m = len(curve.controls)
+    left = curve.evaluate(np.array([corner[0].index + 1 - 1e-12]))
+    right = curve.evaluate(np.array([(corner[0].index + 1) % m]))
+    assert np.allclose(left, right, atol=1e-9)
+    # the tangent is free to turn there (G0 only), and smooth everywhere else
+    assert corner[0].g1_angle > 1e-3
+    assert d.max_g1_angle <= 1e-9 and d.max_curvature_mismatch <= 1e-9
+    assert d.off_point_peaks == []
+
+
+def test_corner_flags_are_checked():
+    with pytest.raises(InvalidOptionError) as info:
+        solver.fit(SHAPE, True, corners=[True, False])
+    assert info.value.field == "options.corners"
+    with pytest.raises(InvalidOptionError) as info:
+        solver.fit(SHAPE, True, corners=[False, 1, False, False, False, False])
+    assert info.value.field == "options.corners[1]"
+    plain = solver.fit(SHAPE, False, corners=[True, False, False, False, False, True])
+    assert plain.diagnostics.corners == [] and len(plain.controls) == 4
