@@ -10,14 +10,13 @@ joins at corners are reported with ``corner: true`` and left out of the G1 and G
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from solver import bases
 from solver.curve import Curve, Diagnostics
-from solver.diagnostics import find_peaks, measure_joins, point_reports
+from solver.diagnostics import measure_curve
 from solver.errors import InvalidOptionError
 from solver.points import FloatArray
 from solver.segments import SegmentSet
@@ -148,22 +147,12 @@ def fit_with_corners(
     ctrl_all = np.array(controls)
     shape_arr = np.array(shapes)
     ss = SegmentSet(ctrl_all, basis, shape_arr if basis is not None else None)
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    scale = float(np.max(hi - lo)) or 1.0
-    opts_samples = int(options.get("samples", 64))
-    tol = float(options.get("peak_tolerance", 1e-6))
-    labels = np.arange(n)
-    peaks = find_peaks(ss, closed, points, seg_of_point, t_of_point, opts_samples, scale, tol, labels)
-    joins = [replace(jn, corner=jn.index in corner_joins) for jn in measure_joins(ss, closed, scale)]
     ds = [p.diagnostics for p in parts]
-    boundary = {
-        int(idx[b]) for idx, d in zip(pieces(n, closed, corners), ds, strict=True) for b in d.boundary_points
-    }
-    reports, errors = point_reports(
-        ss, closed, points, seg_of_point, t_of_point, peaks, labels, [], boundary, labels
-    )
-    smooth = [jn for jn in joins if not jn.corner]
-    diag_len = float(np.hypot(*(hi - lo)))
+    spans = pieces(n, closed, corners)
+    boundary = frozenset(int(idx[b]) for idx, d in zip(spans, ds, strict=True) for b in d.boundary_points)
+    measured = measure_curve(ss, closed, points, seg_of_point, t_of_point, int(options.get("samples", 64)),
+                             float(options.get("peak_tolerance", 1e-6)), corner_joins=frozenset(corner_joins),
+                             boundary=boundary)  # fmt: skip
     notes = [f"corners at input points {corners}: the curve restarts there (G0)"]
     for j, d in enumerate(ds):
         notes.extend(f"piece {j}: {note}" for note in d.notes)
@@ -175,24 +164,12 @@ def fit_with_corners(
         plain_iterations=sum(d.plain_iterations for d in ds),
         newton_iterations=sum(d.newton_iterations for d in ds),
         residuals={key: max(d.residuals[key] for d in ds) for key in ds[0].residuals},
-        max_interpolation_error=float(errors.max()),
-        max_interpolation_error_relative=float(errors.max()) / diag_len if diag_len > 0 else 0.0,
-        max_g1_angle=max((jn.g1_angle for jn in smooth), default=0.0),
-        max_curvature_mismatch=max((jn.mismatch for jn in smooth if not jn.straight), default=0.0),
-        inflections=[jn.index for jn in smooth if jn.inflection],
-        straight_joins=[jn.index for jn in smooth if jn.straight],
-        boundary_points=sorted(boundary),
-        peaks=peaks,
-        off_point_peaks=[p for p in peaks if p.point is None],
-        joins=joins,
-        points=reports,
-        merged=sorted(
-            {int(idx[m]) for idx, d in zip(pieces(n, closed, corners), ds, strict=True) for m in d.merged}
-        ),
+        merged=sorted({int(idx[m]) for idx, d in zip(spans, ds, strict=True) for m in d.merged}),
         warm_start="ignored: warm starts are per piece and not kept for curves with corners",
         straight=all(d.straight for d in ds),
         notes=notes,
         corners=list(corners),
+        **measured,  # type: ignore[arg-type]
     )
     return Curve(ctrl_all, tuple(kinds), closed, family, points, seg_of_point, t_of_point, diagnostics, None,
                  basis, shape_arr)  # fmt: skip

@@ -5,7 +5,7 @@ Nothing here trusts the solver: the curve is re-evaluated from its control point
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -297,3 +297,47 @@ def point_reports(
             )
         )
     return reports, errors
+
+
+def measure_curve(
+    ss: SegmentSet,
+    closed: bool,
+    points: FloatArray,
+    seg_of_point: IntArray,
+    t_of_point: FloatArray,
+    samples: int,
+    peak_tolerance: float,
+    *,
+    corner_joins: frozenset[int] = frozenset(),
+    boundary: frozenset[int] = frozenset(),
+) -> dict[str, object]:
+    """Every measured field of :class:`solver.curve.Diagnostics` for a curve assembled from parts.
+
+    Used where a curve is built from separately solved pieces (corners, Hermite spans): the
+    peaks, joins and per-point reports are measured on the joined segments, in input units;
+    joins listed in ``corner_joins`` are flagged and left out of the G1/G2 maxima.
+    """
+    n = len(points)
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    scale = float(np.max(hi - lo)) or 1.0
+    labels = np.arange(n)
+    peaks = find_peaks(ss, closed, points, seg_of_point, t_of_point, samples, scale, peak_tolerance, labels)
+    joins = [replace(jn, corner=jn.index in corner_joins) for jn in measure_joins(ss, closed, scale)]
+    reports, errors = point_reports(ss, closed, points, seg_of_point, t_of_point, peaks, labels, [], set(boundary),
+                                    labels)  # fmt: skip
+    smooth = [jn for jn in joins if not jn.corner]
+    diag_len = float(np.hypot(*(hi - lo)))
+    worst = float(errors.max()) if len(errors) else 0.0
+    return {
+        "max_interpolation_error": worst,
+        "max_interpolation_error_relative": worst / diag_len if diag_len > 0 else 0.0,
+        "max_g1_angle": max((jn.g1_angle for jn in smooth), default=0.0),
+        "max_curvature_mismatch": max((jn.mismatch for jn in smooth if not jn.straight), default=0.0),
+        "inflections": [jn.index for jn in smooth if jn.inflection],
+        "straight_joins": [jn.index for jn in smooth if jn.straight],
+        "boundary_points": sorted(boundary),
+        "peaks": peaks,
+        "off_point_peaks": [p for p in peaks if p.point is None],
+        "joins": joins,
+        "points": reports,
+    }
