@@ -147,6 +147,30 @@ components:
           - type: 'null'
           title: Tension
           description: '`rational` with `clamped` weights: the tension μ per point (default 1).'
+        tangents:
+          anyOf:
+          - items:
+              anyOf:
+              - type: number
+              - type: 'null'
+            type: array
+          - type: 'null'
+          title: Tangents
+          description: '`hermite`: one tangent per point, the angle of the direction of travel in radians
+            (atan2(dy, dx) in your coordinates), or null for the κ-curve''s; null at an open curve''s
+            ends.'
+        curvatures:
+          anyOf:
+          - items:
+              anyOf:
+              - type: number
+                exclusiveMinimum: 0.0
+              - type: 'null'
+            type: array
+          - type: 'null'
+          title: Curvatures
+          description: '`hermite`: one curvature magnitude per point (1 / your units; the turn keeps the
+            κ-curve''s side), or null for the κ-curve''s; null at an open curve''s ends.'
         corners:
           anyOf:
           - items:
@@ -225,7 +249,7 @@ components:
           title: Family
           description: 'Curve family: `kappa` (quadratic κ-curves), `rational` (rational quadratic, reproduces
             circles), `epsilon` (εκ-curves, cubic Bernstein), `epsilon-trig` (εκ-curves, generalized trigonometric
-            basis).'
+            basis), `hermite` (cubic, per-point tangent and curvature).'
           default: kappa
         options:
           $ref: '#/components/schemas/CurveOptions'
@@ -292,6 +316,7 @@ components:
           - max-iterations
           - non-finite
           - curvature-minimum
+          - unreachable
           title: Status
         iterations:
           type: integer

@@ -174,7 +174,7 @@ def main() -> None:
 #: The family rows: name, parameters (the κ row is the baseline of the same run).
 FAMILY_ROWS = [("kappa", {}), ("epsilon", {"a": 0.8}), ("epsilon-trig", {"a": 0.75}),
                ("rational", {"weights": "unit"}), ("rational", {"weights": "clamped"}),
-               ("rational", {"weights": 1.5})]  # fmt: skip
+               ("rational", {"weights": 1.5}), ("hermite", {})]  # fmt: skip
 
 
 def family_table(budget: float) -> None:

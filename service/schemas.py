@@ -42,6 +42,16 @@ class CurveOptions(BaseModel):
     tension: PositiveNumber | list[PositiveNumber] | None = Field(
         None, description="`rational` with `clamped` weights: the tension μ per point (default 1)."
     )
+    tangents: list[Number | None] | None = Field(
+        None,
+        description="`hermite`: one tangent per point, the angle of the direction of travel in radians "
+        "(atan2(dy, dx) in your coordinates), or null for the κ-curve's; null at an open curve's ends.",
+    )
+    curvatures: list[PositiveNumber | None] | None = Field(
+        None,
+        description="`hermite`: one curvature magnitude per point (1 / your units; the turn keeps the "
+        "κ-curve's side), or null for the κ-curve's; null at an open curve's ends.",
+    )
     corners: list[bool] | None = Field(
         None,
         description="Every family: one flag per input point; `true` makes the point sharp (a corner, "
@@ -86,7 +96,7 @@ class CurveRequest(BaseModel):
         "kappa",
         description="Curve family: `kappa` (quadratic κ-curves), `rational` (rational quadratic, "
         "reproduces circles), `epsilon` (εκ-curves, cubic Bernstein), `epsilon-trig` (εκ-curves, "
-        "generalized trigonometric basis).",
+        "generalized trigonometric basis), `hermite` (cubic, per-point tangent and curvature).",
     )
     options: CurveOptions = Field(default_factory=CurveOptions)
     state: StateIn | None = Field(None, description="Warm start (send back the last response's `state`).")
@@ -185,7 +195,7 @@ class DiagnosticsOut(BaseModel):
     """How the solve went and what the returned curve satisfies, measured on it."""
 
     converged: bool
-    status: Literal["converged", "max-iterations", "non-finite", "curvature-minimum"]
+    status: Literal["converged", "max-iterations", "non-finite", "curvature-minimum", "unreachable"]
     iterations: int
     plain_iterations: int
     newton_iterations: int

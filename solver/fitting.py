@@ -25,16 +25,19 @@ from solver.options import Options
 from solver.points import FloatArray, Frame, IntArray, Merged, as_points, merge_duplicates
 from solver.segments import BASIS_TYPES, SegmentSet
 
-FAMILIES = ("kappa", "rational", "epsilon", "epsilon-trig")
+FAMILIES = ("kappa", "rational", "epsilon", "epsilon-trig", "hermite")
 #: Names of families that are planned but not available yet (a clear error, not "unknown").
-PLANNED_FAMILIES = ("hermite",)
+PLANNED_FAMILIES: tuple[str, ...] = ()
 #: The basis kind each family solves with (κ keeps its own hand-reduced primitives).
 FAMILY_CODES = {"kappa": local_global.KAPPA, "epsilon": bases.EPSILON, "epsilon-trig": bases.TRIG,
                 "rational": bases.RATIONAL}  # fmt: skip
 #: Family parameters (per point, or one value for all) each family accepts.
 FAMILY_PARAMETERS: dict[str, tuple[str, ...]] = {
     "kappa": (), "epsilon": ("a",), "epsilon-trig": ("a",), "rational": ("weights", "tension"),
+    "hermite": ("tangents", "curvatures"),
 }  # fmt: skip
+#: Every family parameter name (the other options are numerical, :class:`Options`).
+FAMILY_OPTION_NAMES = frozenset(name for names in FAMILY_PARAMETERS.values() for name in names)
 #: Range [lo, hi) of the shape parameter a and its default ([MIU21] §3 and §4): a = 2/3 is
 #: the κ-curve (cubic), a = 1/2 the linear trigonometric curve.
 A_RANGE = {"epsilon": (2.0 / 3.0, 1.0), "epsilon-trig": (0.5, 1.0)}
@@ -127,8 +130,10 @@ def family_spec(family: str, n: int, params: dict[str, Any]) -> FamilySpec:
                 f'option "{key}" does not apply to family "{family}"; it takes {list(allowed) or "none"}',
                 field=f"options.{key}",
             )
-    code = FAMILY_CODES[family]
     ones = np.ones(n)
+    if family == "hermite":  # solved per span by solver.hermite; its parameters are checked there
+        return FamilySpec(family, local_global.KAPPA, rational.FIXED, ones, ones)
+    code = FAMILY_CODES[family]
     if family in A_RANGE:
         lo, hi = A_RANGE[family]
         a = _per_point("a", params.get("a", A_DEFAULT[family]), n, lo, hi, True)
@@ -175,12 +180,15 @@ def fit(
     closed : bool
         Closed curve (one segment per point) or open (the first and last points are the
         ends; one segment per interior point).
-    family : {"kappa", "rational", "epsilon", "epsilon-trig"}
+    family : {"kappa", "rational", "epsilon", "epsilon-trig", "hermite"}
         Curve family. Its parameters are passed as keyword options: ``a`` (εκ-curves: one
         value or one per point, in [2/3, 1) for ``epsilon``, [1/2, 1) for ``epsilon-trig``),
         ``weights`` (rational: ``"unit"``, ``"half-angle"``, ``"min-eccentricity"``,
         ``"clamped"`` or one positive weight per point) and ``tension`` (μ of the clamped
-        weights). Per-point values of an open curve's two end points are not used.
+        weights), ``tangents`` and ``curvatures`` (Hermite: per point an angle in radians of
+        the direction of travel, and a curvature magnitude, or None for the κ-curve's value;
+        :mod:`solver.hermite`). Per-point values of an open curve's two end points are not
+        used (Hermite: must be None there).
     state : CurveState or dict, optional
         Warm start from a previous result's ``state`` (while a point is dragged). A state
         for another point count or closedness is ignored and the diagnostics say so.
@@ -219,7 +227,7 @@ def fit(
                 f'family "{family}" is not available yet; available: {list(FAMILIES)}', field="family"
             )
         raise InvalidOptionError(f'unknown family "{family}"; available: {list(FAMILIES)}', field="family")
-    params = {k: options.pop(k) for k in list(options) if k in ("a", "weights", "tension")}
+    params = {k: options.pop(k) for k in list(options) if k in FAMILY_OPTION_NAMES}
     corners = options.pop("corners", None)
     opts = Options.from_kwargs(**options)
     pts = as_points(points, closed)
@@ -230,6 +238,10 @@ def fit(
         sharp = corner_indices(corners, len(pts), closed)
         if sharp:
             return fit_with_corners(pts, closed, family, sharp, params, options)
+    if family == "hermite":
+        from solver.hermite import fit_hermite
+
+        return fit_hermite(pts, closed, params, options, state)
     frame = Frame.of(pts)
     unit = frame.to_unit(pts)
     box = unit.max(axis=0) - unit.min(axis=0)

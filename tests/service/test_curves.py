@@ -91,10 +91,10 @@ def test_unknown_top_level_field_is_rejected(client):
     assert_problem(resp, 422, "validation-error", "/colour")
 
 
-def test_planned_family_gets_a_clear_422(client):
-    body = assert_problem(client.post("/v1/curves", json={**EXAMPLE, "family": "hermite"}), 422,
+def test_unknown_family_gets_a_clear_422(client):
+    body = assert_problem(client.post("/v1/curves", json={**EXAMPLE, "family": "bspline"}), 422,
                           "validation-error", "/family")  # fmt: skip
-    assert "not available yet" in body["detail"]
+    assert "unknown family" in body["detail"] and "hermite" in body["detail"]
 
 
 def test_too_few_points(client):
@@ -226,3 +226,17 @@ def test_corners_through_the_api(client):
     assert [j["index"] for j in body["diagnostics"]["joins"] if j["corner"]] == [4]
     bad = {"points": pts, "closed": True, "options": {"corners": [True]}}
     assert_problem(client.post("/v1/curves", json=bad), 422, "invalid-option", "/options/corners")
+
+
+def test_hermite_through_the_api(client):
+    pts = [[0, 0], [1, 0.2], [2, 1.5], [1.2, 2.2], [0.1, 1.8], [-0.5, 1.0]]
+    plain = client.post("/v1/curves", json={"points": pts, "closed": True, "family": "hermite"}).json()
+    assert plain["diagnostics"]["converged"] and {s["type"] for s in plain["segments"]} == {"cubic"}
+    k = abs(plain["diagnostics"]["points"][3]["curvature"]) * 1.1
+    opts = {"curvatures": [None, None, None, k, None, None]}
+    body = client.post(
+        "/v1/curves", json={"points": pts, "closed": True, "family": "hermite", "options": opts}
+    ).json()
+    assert abs(abs(body["diagnostics"]["points"][3]["curvature"]) - k) <= 1e-9 * k
+    bad = {"points": pts, "closed": True, "family": "hermite", "options": {"tangents": [0.0]}}
+    assert_problem(client.post("/v1/curves", json=bad), 422, "invalid-option", "/options/tangents")

@@ -1,6 +1,7 @@
 """The κ family beyond κ: εκ (cubic, trigonometric) and rational curves, measured on the output."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -222,3 +223,107 @@ def test_corner_flags_are_checked():
     assert info.value.field == "options.corners[1]"
     plain = solver.fit(SHAPE, False, corners=[True, False, False, False, False, True])
     assert plain.diagnostics.corners == [] and len(plain.controls) == 4
+
+
+def _project(curve, q, u0):
+    """Parameter of the point of ``curve`` nearest to q, by Newton from u0 (for exact comparisons)."""
+    m = len(curve.controls)
+    u = u0
+    for _ in range(30):
+        seg = min(int(u), m - 1)
+        t = u - seg
+        p, d1, d2, _ = curve.segment_set.derivatives(np.array([seg]), np.array([t]))
+        r = p[0] - q
+        g = r @ d1[0]
+        h = d1[0] @ d1[0] + r @ d2[0]
+        u = min(max(u - g / h, 0.0), float(m))
+    return u
+
+
+def _distance_to(curve, other, samples=40):
+    """Largest distance from points sampled on ``other`` to ``curve`` (projection, not sampling)."""
+    dense = np.linspace(0.0, len(curve.controls), 4001)
+    ref = curve.evaluate(dense)
+    worst = 0.0
+    for q in other.evaluate(np.linspace(0.0, len(other.controls), samples * len(other.controls) + 1)):
+        u = _project(curve, q, dense[int(np.argmin(np.hypot(*(ref - q).T)))])
+        worst = max(worst, float(np.hypot(*(curve.evaluate(np.array([u]))[0] - q))))
+    return worst
+
+
+def _unit(angle):
+    return np.array([np.cos(angle), np.sin(angle)])
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_hermite_without_overrides_is_the_kappa_curve(closed):
+    kappa = solver.fit(SHAPE, closed)
+    curve = solver.fit(SHAPE, closed, "hermite")
+    assert curve.diagnostics.converged
+    assert set(curve.kinds) == {"cubic"}
+    assert _distance_to(kappa, curve) <= 1e-12
+    assert _distance_to(curve, kappa) <= 1e-12
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_hermite_honours_tangent_and_curvature_overrides(closed):
+    kappa = solver.fit(SHAPE, closed)
+    base = solver.fit(SHAPE, closed, "hermite")
+    p = base.diagnostics.points[2]
+    d = base.segment_set.tangent(np.array([p.segment]), np.array([p.t]))[0]
+    angle = float(np.arctan2(d[1], d[0])) + 0.03
+    tangents = [None, None, angle, None, None, None]
+    curve = solver.fit(SHAPE, closed, "hermite", tangents=tangents)
+    dg = curve.diagnostics
+    assert dg.converged, dg.notes
+    q = dg.points[2]
+    got = curve.segment_set.tangent(np.array([q.segment]), np.array([q.t]))[0]
+    assert np.allclose(got / np.hypot(*got), _unit(angle), atol=1e-12)
+    assert q.curvature == pytest.approx(kappa.diagnostics.points[2].curvature, rel=1e-9)
+    assert (
+        dg.max_interpolation_error <= 1e-12 and dg.max_g1_angle <= 1e-9 and dg.max_curvature_mismatch <= 1e-9
+    )
+    assert dg.off_point_peaks == []
+    # a sharper point (one the construction can reach: §7.6 limits the region, see below)
+    k = 3 if closed else 2
+    target = 1.1 * abs(kappa.diagnostics.points[k].curvature)
+    curvatures = [None] * 6
+    curvatures[k] = target
+    sharper = solver.fit(SHAPE, closed, "hermite", curvatures=curvatures)
+    assert sharper.diagnostics.converged, sharper.diagnostics.notes
+    assert abs(sharper.diagnostics.points[k].curvature) == pytest.approx(target, rel=1e-9)
+    assert sharper.diagnostics.max_curvature_mismatch <= 1e-9
+    assert sharper.diagnostics.off_point_peaks == []
+    # locality: the pieces of spans that do not touch point k are the κ-curve's
+    seg = [r.segment for r in sharper.diagnostics.points]
+    touched = set(range(seg[k - 1], seg[k + 1]))
+    for i in sorted(set(range(len(sharper.controls))) - touched):
+        piece = replace(sharper, controls=sharper.controls[i : i + 1], kinds=("cubic",), closed=False)
+        assert _distance_to(kappa, piece) <= 1e-12, i
+
+
+def test_hermite_reports_what_it_cannot_honour():
+    base = solver.fit(SHAPE, False, "hermite")
+    p = base.diagnostics.points[2]
+    d = base.segment_set.tangent(np.array([p.segment]), np.array([p.t]))[0]
+    curve = solver.fit(SHAPE, False, "hermite", tangents=[None, None, float(np.arctan2(d[1], d[0])) + 0.15, None,
+                                                          None, None])  # fmt: skip
+    dg = curve.diagnostics
+    assert not dg.converged and dg.status == "unreachable"
+    assert any("input points 1 and 2" in note for note in dg.notes)
+    with pytest.raises(InvalidOptionError) as info:
+        solver.fit(SHAPE, False, "hermite", tangents=[0.0, None, None, None, None, None])
+    assert info.value.field == "options.tangents[0]"
+    with pytest.raises(InvalidOptionError) as info:
+        solver.fit(SHAPE, True, "hermite", curvatures=[None, -1.0, None, None, None, None])
+    assert info.value.field == "options.curvatures[1]"
+    with pytest.raises(InvalidOptionError) as info:
+        solver.fit(SHAPE, True, "hermite", tangents=[None] * 5)
+    assert info.value.field == "options.tangents"
+
+
+def test_hermite_with_a_corner():
+    curve = solver.fit(SHAPE, True, "hermite", corners=[False, False, True, False, False, False])
+    d = curve.diagnostics
+    assert d.converged and d.corners == [2]
+    assert d.max_interpolation_error <= 1e-12 and d.max_curvature_mismatch <= 1e-9

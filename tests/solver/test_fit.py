@@ -182,12 +182,10 @@ def test_too_few_points_for_a_closed_curve():
         solver.fit([(0, 0), (1, 1)], closed=True)
 
 
-def test_unknown_option_and_planned_family_are_rejected_by_name():
+def test_unknown_option_and_family_are_rejected_by_name():
     with pytest.raises(InvalidOptionError, match="bogus") as info:
         solver.fit([(0, 0), (1, 1), (2, 0)], bogus=1)
     assert info.value.field == "options.bogus"
-    with pytest.raises(InvalidOptionError, match="not available yet"):
-        solver.fit([(0, 0), (1, 1), (2, 0)], family="hermite")
     with pytest.raises(InvalidOptionError, match="unknown family"):
         solver.fit([(0, 0), (1, 1), (2, 0)], family="spline")
     with pytest.raises(InvalidOptionError, match="tolerance"):

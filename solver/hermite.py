@@ -1,0 +1,310 @@
+"""Cubic Hermite κ-curves [YAN21, ch. 4.3–4.4 and 7]: tangent and curvature control per point.
+
+Every input point P_i gets a tangent direction T_i and a curvature k_i; those not given
+take the values of the κ-curve through the same points ([YAN21] §7.4), so an input with no
+overrides reproduces the κ-curve. The curve between P_i and P_{i+1} (a *span*) is two
+primitives meeting at a join Q₂ (Algorithm 4): with
+
+    Q₁ = P_i + a·T_i,   Q₃ = P_{i+1} − b·T_{i+1},   Q₂ = (1 − λ)·Q₁ + λ·Q₃,
+
+the left primitive is the *hybrid* curve of (P_i, Q₁, Q₂) and the right one that of
+(P_{i+1}, Q₃, Q₂) traversed backwards. A hybrid (§4.4) is the quadratic of its three points
+when (Q₂ − Q₁)·(Q₁ − Q₀) >= |Q₁ − Q₀|² (its vertex is at or before Q₀, so |κ| falls
+monotonically from Q₀) and otherwise the restricted cubic of eq. 4.14, whose |κ| also falls
+from Q₀ over a larger region (−2a <= x <= 4a in the frame of §4.3.3); on the boundary the
+two coincide. Three conditions fix (a, b, λ): κ at P_i is k_i, κ at P_{i+1} is k_{i+1}, and
+|κ| is continuous at Q₂ (eq. 7.2/7.3). They are solved per span, locally, by a bounded
+least-squares Newton (scipy) from the κ-curve's own values.
+
+An open curve's first and last spans have one primitive each (the κ-curve's end pieces):
+the one from P_1 backwards to P_0 with b the only unknown, likewise at the other end; the
+ends take the tangent the primitive gives them.
+
+Inputs the construction cannot honour (§7.6: no a, b > 0 and λ ∈ (0, 1) meet the three
+conditions, or a primitive leaves its monotone region) are reported in the diagnostics,
+naming the points of the span, with ``converged: false``; the curve returned is the best
+the span could do, never a silently different one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from solver.curve import Curve
+from solver.diagnostics import measure_curve
+from solver.errors import InvalidOptionError
+from solver.points import FloatArray, Frame
+from solver.segments import SegmentSet
+
+#: Relative residual (curvatures times the chord) below which a span counts as solved.
+SPAN_TOLERANCE = 1e-10
+#: Samples per primitive for the monotone-curvature check, and its relative slack.
+MONOTONE_SAMPLES = 65
+MONOTONE_SLACK = 1e-9
+#: Restarts of a span solve: arms a = b = f·chord with λ = ½.
+RESTARTS = (1.0 / 3.0, 0.5, 0.2, 1.0)
+#: Lower bound of a, b (relative to the chord) and distance of λ from 0 and 1.
+MIN_ARM = 1e-9
+
+
+def hybrid(q0: FloatArray, q1: FloatArray, q2: FloatArray) -> FloatArray:
+    """Cubic control points (4, 2) of the hybrid primitive of (q0, q1, q2) (§4.4, eq. 4.14)."""
+    e = q1 - q0
+    ee = float(e @ e)
+    c2 = (2.0 * q1 + q2) / 3.0
+    if float((q2 - q1) @ e) >= ee or ee == 0.0:
+        return np.array([q0, q0 + 2.0 / 3.0 * (q1 - q0), q2 + 2.0 / 3.0 * (q1 - q2), q2])  # the quadratic
+    c1 = q0 + 0.5 * float((c2 - q0) @ e) / ee * e
+    return np.array([q0, c1, c2, q2])
+
+
+def end_curvatures(c: FloatArray) -> tuple[float, float]:
+    """Signed curvature of a cubic Bézier at t = 0 and t = 1 (2/3·(d₀ × d₁)/|d₀|³)."""
+    d0, d1, d2 = c[1] - c[0], c[2] - c[1], c[3] - c[2]
+    k0 = 2.0 / 3.0 * float(d0[0] * d1[1] - d0[1] * d1[0]) / float(np.hypot(*d0)) ** 3
+    k1 = 2.0 / 3.0 * float(d1[0] * d2[1] - d1[1] * d2[0]) / float(np.hypot(*d2)) ** 3
+    return k0, k1
+
+
+def span_pieces(
+    p0: FloatArray, t0: FloatArray, p1: FloatArray, t1: FloatArray, x: FloatArray
+) -> tuple[FloatArray, FloatArray]:  # noqa: E501
+    """The span's two cubics (forward order) for x = (a, b, λ)."""
+    a, b, lam = x
+    q1 = p0 + a * t0
+    q3 = p1 - b * t1
+    q2 = (1.0 - lam) * q1 + lam * q3
+    return hybrid(p0, q1, q2), hybrid(p1, q3, q2)[::-1].copy()
+
+
+def _span_residual(x: FloatArray, p0: FloatArray, t0: FloatArray, k0: float, p1: FloatArray, t1: FloatArray,
+                   k1: float, chord: float) -> FloatArray:  # fmt: skip
+    left, right = span_pieces(p0, t0, p1, t1, x)
+    kl0, kl1 = end_curvatures(left)
+    kr0, kr1 = end_curvatures(right)
+    return np.array([(kl0 - k0) * chord, (kr1 - k1) * chord, (abs(kl1) - abs(kr0)) * chord])
+
+
+def _end_piece(p_in: FloatArray, t_in: FloatArray, p_end: FloatArray, b: float, at_start: bool) -> FloatArray:
+    """The single primitive of an open curve's end span, forward order."""
+    if at_start:  # from P_0 to P_1: the hybrid of (P_1, P_1 − b·T_1, P_0) reversed
+        return hybrid(p_in, p_in - b * t_in, p_end)[::-1].copy()
+    return hybrid(p_in, p_in + b * t_in, p_end)
+
+
+def _end_residual(x: FloatArray, p_in: FloatArray, t_in: FloatArray, p_end: FloatArray, k: float, chord: float,
+                  at_start: bool) -> FloatArray:  # fmt: skip
+    """Curvature residual at the input point of an open curve's end primitive."""
+    piece = _end_piece(p_in, t_in, p_end, float(x[0]), at_start)
+    kk = end_curvatures(piece)[1 if at_start else 0]
+    return np.array([(kk - k) * chord])
+
+
+def monotone(c: FloatArray, from_start: bool) -> bool:
+    """Whether |κ| of cubic ``c`` falls monotonically away from its start (or its end)."""
+    ss = SegmentSet(c[None])
+    t = np.linspace(0.0, 1.0, MONOTONE_SAMPLES)
+    k = np.abs(ss.curvature(np.zeros(MONOTONE_SAMPLES, dtype=np.int64), t))
+    if not np.all(np.isfinite(k)):
+        return False
+    step = np.diff(k if from_start else k[::-1])
+    return bool(np.all(step <= MONOTONE_SLACK * float(np.max(k))))
+
+
+def _per_point(name: str, value: Any, n: int, positive: bool) -> list[float | None]:
+    """A length-n list of numbers or nulls (None: take the κ-curve's value)."""
+    field = f"options.{name}"
+    if not isinstance(value, list | tuple | np.ndarray) or len(value) != n:
+        raise InvalidOptionError(
+            f'option "{name}" must be a list of {n} numbers or nulls, one per point', field=field
+        )
+    out: list[float | None] = []
+    for i, v in enumerate(value):
+        if v is None:
+            out.append(None)
+            continue
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, int | float | np.integer | np.floating)
+            or not np.isfinite(v)
+        ):
+            raise InvalidOptionError(
+                f'option "{name}" must hold finite numbers or nulls', field=f"{field}[{i}]"
+            )
+        if positive and not float(v) > 0.0:
+            raise InvalidOptionError(f'option "{name}" values must be positive (a curvature magnitude)',
+                                     field=f"{field}[{i}]")  # fmt: skip
+        out.append(float(v))
+    return out
+
+
+def fit_hermite(points: FloatArray, closed: bool, params: dict[str, Any], options: dict[str, Any],
+                state: Any) -> Curve:  # fmt: skip
+    """Fit the Hermite family (see the module notes); ``params`` holds ``tangents``/``curvatures``."""
+    from solver.fitting import fit
+
+    n = len(points)
+    tangents = _per_point("tangents", params["tangents"], n, False) if "tangents" in params else [None] * n
+    curvatures = (
+        _per_point("curvatures", params["curvatures"], n, True) if "curvatures" in params else [None] * n
+    )
+    if not closed:
+        for name, vals in (("tangents", tangents), ("curvatures", curvatures)):
+            for i in (0, n - 1):
+                if vals[i] is not None:
+                    raise InvalidOptionError(f'option "{name}": the ends of an open curve take the value of their '
+                                             "end piece; give null there", field=f"options.{name}[{i}]")  # fmt: skip
+    base = fit(points, closed, "kappa", state=state, **options)
+    if base.diagnostics.straight or base.diagnostics.merged:
+        if any(v is not None for v in tangents + curvatures):
+            raise InvalidOptionError("tangent and curvature overrides need distinct, non-collinear points",
+                                     field="options.tangents")  # fmt: skip
+        return replace(base, family="hermite")
+    frame = Frame.of(points)
+    unit_pts = frame.to_unit(points)
+    ss = SegmentSet(frame.to_unit(base.controls))
+    segs, ts = base.segment_of_point, base.t_of_point
+    tan = ss.tangent(segs, ts)
+    tan = tan / np.hypot(tan[:, 0], tan[:, 1])[:, None]
+    kap = ss.curvature(segs, ts)
+    t_dir = tan.copy()
+    k_val = kap.copy()
+    for i in range(n):
+        angle, size = tangents[i], curvatures[i]
+        if angle is not None:
+            t_dir[i] = (np.cos(angle), np.sin(angle))
+        if size is not None:
+            k_val[i] = np.sign(kap[i]) * size * frame.scale
+    ctrl_q = ss.controls
+
+    def sub(seg: int, t0: float, t1: float) -> FloatArray:
+        """Control points of quadratic segment ``seg`` restricted to [t0, t1] (blossoms)."""
+        a, b, c = ctrl_q[seg]
+
+        def blossom(u: float, v: float) -> FloatArray:
+            out: FloatArray = (1 - u) * (1 - v) * a + ((1 - u) * v + u * (1 - v)) * b + u * v * c
+            return out
+
+        return np.array([blossom(t0, t0), blossom(t0, t1), blossom(t1, t1)])
+
+    span_count = n if closed else n - 1
+    cubics: list[FloatArray] = []
+    first_piece = np.zeros(n, dtype=np.int64)
+    failures: list[str] = []
+    worst = 0.0
+    iterations = 0
+    overridden = [i for i in range(n) if tangents[i] is not None or curvatures[i] is not None]
+    for i in range(span_count):
+        j = (i + 1) % n
+        first_piece[i] = len(cubics)
+        p0, p1 = unit_pts[i], unit_pts[j]
+        chord = float(np.hypot(*(p1 - p0)))
+        if i not in overridden and j not in overridden:
+            # both ends keep the κ-curve's tangent and curvature: its own pieces of the span
+            # are the span's solution (quadratic hybrids, §7.4), including those of boundary
+            # solutions, where one piece has zero length and is dropped
+            for seg, t0, t1 in ((segs[i], ts[i], 1.0), (segs[j], 0.0, ts[j])):
+                if (not closed and ((i == 0 and t1 == 1.0) or (j == n - 1 and t0 == 0.0))) or t1 - t0 <= 0.0:
+                    continue
+                q = sub(int(seg), float(t0), float(t1))
+                cubics.append(
+                    np.array([q[0], q[0] + 2.0 / 3.0 * (q[1] - q[0]), q[2] + 2.0 / 3.0 * (q[1] - q[2]), q[2]])
+                )
+            continue
+        if not closed and i == 0:  # first end span: one primitive, unknown b
+            guess = sub(int(segs[j]), 0.0, float(ts[j]))
+            b0 = float(np.hypot(*(guess[1] - p1))) or chord / 3.0
+
+            sol = least_squares(_end_residual, [b0], args=(p1, t_dir[j], p0, float(k_val[j]), chord, True),
+                                bounds=([MIN_ARM * chord], [np.inf]), xtol=1e-15, ftol=1e-15, gtol=1e-15)  # fmt: skip
+            piece = _end_piece(p1, t_dir[j], p0, float(sol.x[0]), True)
+            resid = float(np.max(np.abs(sol.fun)))
+            iterations += int(sol.nfev)
+            ok = monotone(piece, from_start=False)
+            cubics.append(piece)
+        elif not closed and i == n - 2:  # last end span
+            guess = sub(int(segs[i]), float(ts[i]), 1.0)
+            b0 = float(np.hypot(*(guess[1] - p0))) or chord / 3.0
+
+            sol = least_squares(_end_residual, [b0], args=(p0, t_dir[i], p1, float(k_val[i]), chord, False),
+                                bounds=([MIN_ARM * chord], [np.inf]), xtol=1e-15, ftol=1e-15, gtol=1e-15)  # fmt: skip
+            piece = _end_piece(p0, t_dir[i], p1, float(sol.x[0]), False)
+            resid = float(np.max(np.abs(sol.fun)))
+            iterations += int(sol.nfev)
+            ok = monotone(piece, from_start=True)
+            cubics.append(piece)
+        else:
+            left = sub(int(segs[i]), float(ts[i]), 1.0)
+            right = sub(int(segs[j]), 0.0, float(ts[j]))
+            a0 = float(np.hypot(*(left[1] - p0)))
+            b0 = float(np.hypot(*(right[1] - p1)))
+            span = float(np.hypot(*(right[1] - left[1])))
+            lam0 = float(np.hypot(*(left[2] - left[1]))) / span if span > 0 else 0.5
+            if not (a0 > MIN_ARM * chord and b0 > MIN_ARM * chord and MIN_ARM < lam0 < 1 - MIN_ARM):
+                a0, b0, lam0 = chord / 3.0, chord / 3.0, 0.5  # a κ boundary solution: start afresh
+            args = (p0, t_dir[i], float(k_val[i]), p1, t_dir[j], float(k_val[j]), chord)
+            box = ([MIN_ARM * chord, MIN_ARM * chord, MIN_ARM], [np.inf, np.inf, 1 - MIN_ARM])
+            sol = None
+            ok = False
+            # the κ-curve's own arms first; the system may have several roots (eq. 7.2 is a
+            # cubic in λ) and only those whose pieces keep |κ| monotone are the curve asked
+            # for, so other starts are tried until one gives such a root
+            starts = [
+                [a0, b0, lam0],
+                *([f * chord, f * chord, lam] for lam in (0.5, 0.25, 0.75) for f in RESTARTS),
+            ]
+            for start in starts:
+                trial = least_squares(
+                    _span_residual, start, args=args, bounds=box, xtol=1e-15, ftol=1e-15, gtol=1e-15
+                )
+                iterations += int(trial.nfev)
+                solved = float(np.max(np.abs(trial.fun))) <= SPAN_TOLERANCE
+                lp, rp = span_pieces(p0, t_dir[i], p1, t_dir[j], trial.x)
+                good = solved and monotone(lp, from_start=True) and monotone(rp, from_start=False)
+                if sol is None or good or (not ok and trial.cost < sol.cost):
+                    sol, ok = trial, good
+                if good:
+                    break
+            assert sol is not None
+            lp, rp = span_pieces(p0, t_dir[i], p1, t_dir[j], sol.x)
+            resid = float(np.max(np.abs(sol.fun)))
+            cubics.extend([lp, rp])
+        worst = max(worst, resid)
+        if resid > SPAN_TOLERANCE or not ok:
+            why = (
+                "no arms a, b > 0 and join λ in (0, 1) meet the tangents and curvatures"
+                if resid > SPAN_TOLERANCE
+                else "|κ| would not fall monotonically from the points (outside the primitive's valid region)"
+            )
+            failures.append(f"span between input points {i} and {j}: {why} (residual {resid:.1e})")
+    controls = frame.from_unit(np.array(cubics))
+    seg_of_point = first_piece.copy()
+    t_of_point = np.zeros(n)
+    if not closed:
+        seg_of_point[n - 1] = len(cubics) - 1
+        t_of_point[n - 1] = 1.0
+    joined = SegmentSet(controls)
+    measured = measure_curve(joined, closed, points, seg_of_point, t_of_point, int(options.get("samples", 64)),
+                             float(options.get("peak_tolerance", 1e-6)))  # fmt: skip
+    d0 = base.diagnostics
+    notes = [*d0.notes, *failures]
+    if overridden:
+        notes.append(f"tangent or curvature set at input points {overridden}; the rest take the κ-curve's")
+    status = "unreachable" if failures else d0.status
+    diagnostics = replace(
+        d0,
+        converged=status == "converged",
+        status=status,
+        iterations=d0.iterations + iterations,
+        residuals={**d0.residuals, "hermite": worst},
+        notes=notes,
+        **measured,  # type: ignore[arg-type]
+    )
+    kinds = ("cubic",) * len(cubics)
+    return Curve(
+        controls, kinds, closed, "hermite", points, seg_of_point, t_of_point, diagnostics, base.state
+    )
