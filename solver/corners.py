@@ -16,7 +16,7 @@ import numpy as np
 
 from solver import bases
 from solver.curve import Curve, Diagnostics
-from solver.diagnostics import measure_curve
+from solver.diagnostics import OFF_POINT_NOTE, measure_curve, off_point_notes
 from solver.errors import InvalidOptionError
 from solver.points import FloatArray
 from solver.segments import SegmentSet
@@ -155,7 +155,8 @@ def fit_with_corners(
                              boundary=boundary)  # fmt: skip
     notes = [f"corners at input points {corners}: the curve restarts there (G0)"]
     for j, d in enumerate(ds):
-        notes.extend(f"piece {j}: {note}" for note in d.notes)
+        notes.extend(f"piece {j}: {note}" for note in d.notes if OFF_POINT_NOTE not in note)
+    notes.extend(off_point_notes(measured["peaks"]))  # type: ignore[arg-type]
     status = next((d.status for d in ds if d.status != "converged"), "converged")
     diagnostics = Diagnostics(
         converged=status == "converged",

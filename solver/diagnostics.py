@@ -299,6 +299,16 @@ def point_reports(
     return reports, errors
 
 
+#: Start of the note that reports maxima of |κ| away from the input points.
+OFF_POINT_NOTE = "local maxima of |κ| are not at input points"
+
+
+def off_point_notes(peaks: list[Peak]) -> list[str]:
+    """The note naming how many |κ| maxima are off the input points (empty if none)."""
+    off = sum(1 for p in peaks if p.point is None)
+    return [f"{off} {OFF_POINT_NOTE} (see off_point_peaks)"] if off else []
+
+
 def measure_curve(
     ss: SegmentSet,
     closed: bool,

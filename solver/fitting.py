@@ -19,7 +19,7 @@ import numpy as np
 
 from solver import bases, local_global, rational
 from solver.curve import Curve, CurveState, Diagnostics
-from solver.diagnostics import find_peaks, measure_joins, point_reports
+from solver.diagnostics import find_peaks, measure_joins, off_point_notes, point_reports
 from solver.errors import DegenerateCurveError, InvalidOptionError, NonFiniteResultError
 from solver.options import Options
 from solver.points import FloatArray, Frame, IntArray, Merged, as_points, merge_duplicates
@@ -505,6 +505,7 @@ def _assemble(
         # below 1 and the trigonometric basis): not the curve that was asked for
         status = "curvature-minimum"
         notes.append("some points sit at a minimum of |κ| on their segment (see points[].local_max)")
+    notes.extend(off_point_notes(peaks))
     ends = {0, len(pts) - 1} if not closed else set()
     flat = [r.index for r in reports if not r.local_max and r.index not in ends and r.merged_into is None]
     if flat and not solved.straight:

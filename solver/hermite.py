@@ -35,7 +35,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from solver.curve import Curve
-from solver.diagnostics import measure_curve
+from solver.diagnostics import OFF_POINT_NOTE, measure_curve, off_point_notes
 from solver.errors import InvalidOptionError
 from solver.points import FloatArray, Frame
 from solver.segments import SegmentSet
@@ -207,8 +207,13 @@ def fit_hermite(points: FloatArray, closed: bool, params: dict[str, Any], option
             # both ends keep the κ-curve's tangent and curvature: its own pieces of the span
             # are the span's solution (quadratic hybrids, §7.4), including those of boundary
             # solutions, where one piece has zero length and is dropped
-            for seg, t0, t1 in ((segs[i], ts[i], 1.0), (segs[j], 0.0, ts[j])):
-                if (not closed and ((i == 0 and t1 == 1.0) or (j == n - 1 and t0 == 0.0))) or t1 - t0 <= 0.0:
+            halves = []
+            if closed or i > 0:  # the piece from P_i (an open curve's start has none)
+                halves.append((segs[i], ts[i], 1.0))
+            if closed or j < n - 1:  # the piece into P_j (an open curve's end has none)
+                halves.append((segs[j], 0.0, ts[j]))
+            for seg, t0, t1 in halves:
+                if t1 - t0 <= 0.0:
                     continue
                 q = sub(int(seg), float(t0), float(t1))
                 cubics.append(
@@ -289,9 +294,11 @@ def fit_hermite(points: FloatArray, closed: bool, params: dict[str, Any], option
         t_of_point[n - 1] = 1.0
     joined = SegmentSet(controls)
     measured = measure_curve(joined, closed, points, seg_of_point, t_of_point, int(options.get("samples", 64)),
-                             float(options.get("peak_tolerance", 1e-6)))  # fmt: skip
+                             float(options.get("peak_tolerance", 1e-6)),
+                             boundary=frozenset(base.diagnostics.boundary_points))  # fmt: skip
     d0 = base.diagnostics
-    notes = [*d0.notes, *failures]
+    notes = [note for note in d0.notes if OFF_POINT_NOTE not in note] + failures
+    notes.extend(off_point_notes(measured["peaks"]))  # type: ignore[arg-type]
     if overridden:
         notes.append(f"tangent or curvature set at input points {overridden}; the rest take the κ-curve's")
     status = "unreachable" if failures else d0.status
