@@ -762,15 +762,22 @@ components:
         path:
           type: string
           title: Path
-          description: Path data with absolute commands (M, Q, L, Z).
+          description: Path data with absolute commands (M, L, Q, C, A, Z).
         document:
           type: string
           title: Document
           description: A standalone SVG document drawing the curve.
+        max_error:
+          type: number
+          title: Max Error
+          description: 'Largest distance (your units) between the path and the exact segments: 0 for κ,
+            εκ cubics and rational w <= 1 (Q and exact A arcs); trig and rational w > 1 are cubics within
+            1e-6 of the curve''s size.'
       type: object
       required:
       - path
       - document
+      - max_error
       title: SvgOut
       description: The curve as SVG.
   x-kcurve-limits:

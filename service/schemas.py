@@ -150,8 +150,13 @@ class SegmentOut(BaseModel):
 class SvgOut(BaseModel):
     """The curve as SVG."""
 
-    path: str = Field(description="Path data with absolute commands (M, Q, L, Z).")
+    path: str = Field(description="Path data with absolute commands (M, L, Q, C, A, Z).")
     document: str = Field(description="A standalone SVG document drawing the curve.")
+    max_error: float = Field(
+        description="Largest distance (your units) between the path and the exact segments: 0 for κ, εκ "
+        "cubics and rational w <= 1 (Q and exact A arcs); trig and rational w > 1 are cubics within "
+        "1e-6 of the curve's size."
+    )
 
 
 class PeakOut(BaseModel):

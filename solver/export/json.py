@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict
 from typing import TYPE_CHECKING, Any
 
-from solver.export.svg import path_data, svg_document
+from solver.export.svg import approximation_error, path_data, svg_document
 
 if TYPE_CHECKING:
     from solver.curve import Curve
@@ -39,6 +39,7 @@ def curve_to_json(curve: Curve, output: str = "native") -> dict[str, Any]:
         "svg": {
             "path": path_data(curve, cubic_only=cubic),
             "document": svg_document(curve, cubic_only=cubic),
+            "max_error": approximation_error(curve, cubic_only=cubic),
         },
         "diagnostics": diag,
         "state": curve.state.to_json() if curve.state is not None else None,

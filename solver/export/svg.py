@@ -81,6 +81,24 @@ def path_data(curve: Curve, cubic_only: bool = False) -> str:
     return " ".join(parts)
 
 
+def approximated(curve: Curve, index: int) -> bool:
+    """Whether the native path writes segment ``index`` as approximating cubics (trig, w > 1)."""
+    kind = curve.kinds[index]
+    return kind == "trig" or (kind == "rational" and curve.shapes is not None and curve.shapes[index] > 1.0)
+
+
+def approximation_error(curve: Curve, cubic_only: bool = False) -> float:
+    """Largest distance between the path's cubics and the segments they stand for (0: exact)."""
+    from solver.export.cubic import default_tolerance, segment_cubics
+
+    tol = default_tolerance(curve)
+    worst = 0.0
+    for i in range(len(curve.kinds)):
+        if approximated(curve, i) or (cubic_only and curve.kinds[i] == "rational"):
+            worst = max(worst, segment_cubics(curve, i, tol)[1])
+    return worst
+
+
 def svg_document(curve: Curve, stroke_width: float | None = None, cubic_only: bool = False) -> str:
     """A standalone SVG document drawing the curve (stroked, unfilled) in input coordinates."""
     flat = curve.controls.reshape(-1, 2)
