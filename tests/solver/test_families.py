@@ -327,3 +327,12 @@ def test_hermite_with_a_corner():
     d = curve.diagnostics
     assert d.converged and d.corners == [2]
     assert d.max_interpolation_error <= 1e-12 and d.max_curvature_mismatch <= 1e-9
+
+
+def test_svg_reports_its_approximation_error():
+    exact = solver.fit(SHAPE, True, "rational", weights=[0.9] * 6).to_json()
+    assert " A " in exact["svg"]["path"] and exact["svg"]["max_error"] == 0.0
+    trig = solver.fit(SHAPE, True, "epsilon-trig").to_json()
+    size = float(np.ptp(np.asarray(SHAPE), axis=0).max())
+    assert 0.0 < trig["svg"]["max_error"] <= 1e-6 * size * 1.5
+    assert solver.fit(SHAPE, True).to_json()["svg"]["max_error"] == 0.0
