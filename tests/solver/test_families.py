@@ -336,3 +336,36 @@ def test_svg_reports_its_approximation_error():
     size = float(np.ptp(np.asarray(SHAPE), axis=0).max())
     assert 0.0 < trig["svg"]["max_error"] <= 1e-6 * size * 1.5
     assert solver.fit(SHAPE, True).to_json()["svg"]["max_error"] == 0.0
+
+
+def _reference_curves():
+    for path in sorted((SHARED / "reference-shapes").glob("*.json")):
+        yield from json.loads(path.read_text())["curves"]
+
+
+@pytest.mark.parametrize(
+    ("family", "opts", "must_converge", "off_allowed"),
+    [("epsilon", {"a": 0.9}, 1.0, 0), ("epsilon-trig", {}, 1.0, 1), ("rational", {"weights": 1.5}, 1.0, 0),
+     ("hermite", {}, 1.0, 0), ("rational", {}, 0.9, 4)],
+)  # fmt: skip
+def test_every_reference_shape_in_every_family(family, opts, must_converge, off_allowed):
+    """All published point sets: properties on every converged curve; the measured share that
+    converges (clamped rational weights: 90 of 97, see README) and off-point maxima are bounded."""
+    seen = converged = off = 0
+    for ref in _reference_curves():
+        n = len(ref["points"])
+        kw = {k: [v] * n if isinstance(v, float) and k == "weights" else v for k, v in opts.items()}
+        curve = solver.fit(ref["points"], ref["closed"], family, **kw)
+        d = curve.diagnostics
+        seen += 1
+        if not d.converged:
+            assert d.status in ("max-iterations", "curvature-minimum"), d.status
+            continue
+        converged += 1
+        size = float(np.ptp(np.asarray(ref["points"], float), axis=0).max())
+        assert d.max_interpolation_error <= 1e-9 * size
+        assert d.max_g1_angle <= 1e-9 and d.max_curvature_mismatch <= 1e-6
+        off += bool(d.off_point_peaks)
+    assert seen >= 90
+    assert converged >= must_converge * seen, (converged, seen)
+    assert off <= off_allowed
