@@ -116,6 +116,7 @@ components:
           - items:
               type: number
             type: array
+            maxItems: 10000
           - type: 'null'
           title: A
           description: 'εκ-curves: the shape parameter per point. `epsilon`: [2/3, 1), default 2/3 (the
@@ -132,6 +133,7 @@ components:
               type: number
               exclusiveMinimum: 0.0
             type: array
+            maxItems: 10000
           - type: 'null'
           title: Weights
           description: '`rational`: a weight rule (default `clamped`, eq. 6.8; `unit` is the κ-curve;
@@ -144,6 +146,7 @@ components:
               type: number
               exclusiveMinimum: 0.0
             type: array
+            maxItems: 10000
           - type: 'null'
           title: Tension
           description: '`rational` with `clamped` weights: the tension μ per point (default 1).'
@@ -154,6 +157,7 @@ components:
               - type: number
               - type: 'null'
             type: array
+            maxItems: 10000
           - type: 'null'
           title: Tangents
           description: '`hermite`: one tangent per point, the angle of the direction of travel in radians
@@ -167,6 +171,7 @@ components:
                 exclusiveMinimum: 0.0
               - type: 'null'
             type: array
+            maxItems: 10000
           - type: 'null'
           title: Curvatures
           description: '`hermite`: one curvature magnitude per point (1 / your units; the turn keeps the
@@ -176,6 +181,7 @@ components:
           - items:
               type: boolean
             type: array
+            maxItems: 10000
           - type: 'null'
           title: Corners
           description: 'Every family: one flag per input point; `true` makes the point sharp (a corner,

@@ -35,6 +35,11 @@ def build_openapi(app: FastAPI, settings: Settings) -> dict[str, Any]:
         f" At least 2 (open) or 3 (closed), at most {settings.max_points} (`KCURVE_MAX_POINTS`);"
         " more is answered 413. Coordinates are finite and within ±1e12."
     )
+    # per-point option arrays hold one value per input point, so the point limit bounds them
+    for prop in schemas["CurveOptions"]["properties"].values():
+        for variant in prop.get("anyOf", [prop]):
+            if variant.get("type") == "array":
+                variant["maxItems"] = settings.max_points
     for name in ("HTTPValidationError", "ValidationError"):
         schemas.pop(name, None)
     for path in doc["paths"].values():
