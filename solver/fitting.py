@@ -48,6 +48,8 @@ WEIGHT_RULES = {"unit": rational.FIXED, "half-angle": rational.HALF_ANGLE,
 #: Largest explicit weight and tension accepted (beyond it a segment is its control polygon).
 MAX_WEIGHT = 1e6
 
+#: Above this many unknown points the least-squares fallback works on a sparse Jacobian (LSMR).
+DENSE_LSQ_POINTS = 60
 #: Largest vertex residual (parameter units) a converged curve may show: beyond it a point
 #: sits at a curvature minimum, not a maximum (those show residuals of 0.1–1; sliver
 #: segments of converged 10,000-point κ-curves reach 1e-4, see README limitations).
@@ -365,6 +367,12 @@ def _solve_family(
         warmup, switch, opts.newton_attempt, opts.halvings,
         opts.method == "newton", opts.tolerance, opts.residual_tolerance, opts.max_iterations, 0.0,
     )  # fmt: skip
+    if status != local_global.CONVERGED and spec.code != local_global.KAPPA and opts.method == "newton":
+        # bases that allow curvature minima inside a segment (weights below 1, the trig basis
+        # at small a) leave the active set on t without a consistent Newton path: bounded least
+        # squares on the complementarity form finds the solution from where Newton stopped
+        status, extra = _least_squares_fallback(spec.code, spec.mode, shape, mu, m, closed, c, lam, t, opts)
+        iters += extra
     if status != local_global.CONVERGED and spec.mode != rational.FIXED and opts.method == "newton":
         # automatic weights can make the solution set a manifold (co-circular input): retry
         # with Levenberg–Marquardt steps, which converge to it where Newton's J is singular
@@ -392,6 +400,54 @@ def _solve_family(
     boundary = {int(k + off) for k in np.flatnonzero((t <= 0.0) | (t >= 1.0))}
     return _Solved(ctrl, ("quadratic",) * n, seg, tt, boundary, _STATUS[int(status)],
                    int(iters), int(plain), int(newton), (c, lam, t), code=spec.code, shapes=shape)  # fmt: skip
+
+
+def _least_squares_fallback(
+    code: int, mode: int, shape: FloatArray, mu: FloatArray, m: FloatArray, closed: bool,
+    c: FloatArray, lam: FloatArray, t: FloatArray, opts: Options,
+) -> tuple[int, int]:  # fmt: skip
+    """Bounded least squares on all conditions, then a Newton polish.
+
+    This is [YAN21] §6.5 (the energy of eq. 6.22) with the weights substituted and the vertex
+    rows in complementarity form (:func:`solver.local_global.dense_system`).
+
+    Updates (c, λ, t) in place when it finds a solution; returns the status and the work done.
+    """
+    from scipy.optimize import least_squares
+    from scipy.sparse import csr_matrix
+
+    n = len(c)
+    vs, js = local_global.row_scales(code, mode, shape, mu, m, closed, c, lam, t)
+
+    def unpack(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        X = x.reshape(n, 4)
+        return np.ascontiguousarray(X[:, :2]), np.ascontiguousarray(X[:, 2]), np.ascontiguousarray(X[:, 3])
+
+    def fun(x: FloatArray) -> FloatArray:
+        f: FloatArray = local_global.dense_system(code, mode, shape, mu, m, closed, *unpack(x), vs, js)[0]
+        return f
+
+    large = n > DENSE_LSQ_POINTS
+
+    def jac(x: FloatArray) -> Any:
+        j = local_global.dense_system(code, mode, shape, mu, m, closed, *unpack(x), vs, js)[1]
+        return csr_matrix(j) if large else j
+
+    lo = np.tile([-np.inf, -np.inf, 1e-12, 0.0], n)
+    hi = np.tile([np.inf, np.inf, 1.0 - 1e-12, 1.0], n)
+    if not closed:
+        lo[4 * (n - 1) + 2], hi[4 * (n - 1) + 2] = 1.0 - 1e-12, 1.0
+    x0 = np.column_stack([c, np.clip(lam, lo[2::4], hi[2::4]), np.clip(t, 0.0, 1.0)]).ravel()
+    sol = least_squares(fun, x0, jac=jac, bounds=(lo, hi), method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                        max_nfev=200, tr_solver="lsmr" if large else "exact")  # fmt: skip
+    c1, l1, t1 = unpack(sol.x)
+    status, iters, *_ = local_global.solve(
+        code, mode, shape, mu, m, closed, c1, l1, t1, 0, np.inf, opts.newton_attempt, opts.halvings, True,
+        opts.tolerance, opts.residual_tolerance, min(opts.max_iterations, 500), 1.0,
+    )  # fmt: skip
+    if status == local_global.CONVERGED:
+        c[:], lam[:], t[:] = c1, l1, t1
+    return int(status), int(sol.nfev) + int(iters)
 
 
 def quadratic_controls(m: FloatArray, closed: bool, c: FloatArray, lam: FloatArray) -> FloatArray:

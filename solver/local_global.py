@@ -309,6 +309,103 @@ def merit(
 
 
 @njit(cache=True, error_model="numpy")
+def dense_system(
+    family: int, mode: int, shape: FloatArray, mu: FloatArray, points: FloatArray, closed: bool,
+    c: FloatArray, lam: FloatArray, t: FloatArray, vscale: FloatArray, jscale: FloatArray,
+) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """All conditions as one residual vector F(x) and its Jacobian, x = (c_k, λ_k, t_k) per point.
+
+    The vertex rows are t_k − clip(t_k − s_k·h_k, 0, 1) with a fixed s_k = ``vscale[k]``: zero
+    where h_k = 0 inside, and at a bound exactly when |κ| falls from it into the segment (the
+    complementarity form of the boundary solutions); join rows are scaled by the fixed
+    ``jscale``. With fixed scales every row's Jacobian is exact, as least squares needs. For the
+    fallback of automatic rational weights; dense, for the sizes it is used at.
+    """
+    n = c.shape[0]
+    off = 0 if closed else 1
+    cp, lp = pad(points, c, lam, closed)
+    res = np.empty(3)
+    jac = np.empty((3, 9))
+    jac_t = np.empty(3)
+    jrow = np.empty(12)
+    buf = np.empty((3, 5))
+    rows = 4 * n
+    f = np.zeros(rows)
+    jm = np.zeros((rows, rows))
+    for k in range(n):
+        vertex, _ = fam_point(family, mode, shape[k], mu[k], cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k],
+                              points[k + off], res, jac, jac_t)  # fmt: skip
+        r0 = 4 * k
+        for i in range(2):
+            f[r0 + i] = res[i]
+            jm[r0 + i, 4 * k + 3] = jac_t[i]
+        moved = t[k] - vscale[k] * res[2]
+        inside = 0.0 < moved < 1.0
+        f[r0 + 2] = t[k] - min(1.0, max(0.0, moved))
+        jm[r0 + 2, 4 * k + 3] = vscale[k] * jac_t[2] if inside else 1.0
+        for blk in range(3):
+            b = k - 1 + blk
+            if not closed and (b < 0 or b >= n):
+                continue
+            col = 4 * (b % n)
+            for loc in range(3):
+                for i in range(2):
+                    jm[r0 + i, col + loc] += jac[i, 3 * blk + loc]
+                if inside:
+                    jm[r0 + 2, col + loc] += vscale[k] * jac[2, 3 * blk + loc]
+    last = n if closed else n - 1
+    for k in range(last):
+        k1 = (k + 1) % n
+        rv, scale = fam_join(family, mode, shape[k], shape[k1], mu[k], mu[k1], cp[k], cp[k + 1], cp[k + 2],
+                             cp[k + 3], lp[k], lp[k + 1], lp[k + 2], jrow, buf)  # fmt: skip
+        w = jscale[k]
+        row = 4 * k + 3
+        f[row] = rv * w
+        for blk in range(4):
+            b = k - 1 + blk
+            if not closed and (b < 0 or b >= n):
+                continue
+            col = 4 * (b % n)
+            for loc in range(3):
+                jm[row, col + loc] += jrow[3 * blk + loc] * w
+    if not closed:
+        row = 4 * (n - 1) + 3
+        f[row] = lam[n - 1] - 1.0
+        jm[row, 4 * (n - 1) + 2] = 1.0
+    return f, jm
+
+
+@njit(cache=True, error_model="numpy")
+def row_scales(
+    family: int, mode: int, shape: FloatArray, mu: FloatArray, points: FloatArray, closed: bool,
+    c: FloatArray, lam: FloatArray, t: FloatArray,
+) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """Fixed row scales for :func:`dense_system` at the iterate: 1/h′ (or 1/scale²) and 1/scale."""
+    n = c.shape[0]
+    off = 0 if closed else 1
+    cp, lp = pad(points, c, lam, closed)
+    res = np.empty(3)
+    jac = np.empty((3, 9))
+    jac_t = np.empty(3)
+    jrow = np.empty(12)
+    buf = np.empty((3, 5))
+    vs = np.ones(n)
+    js = np.ones(n)
+    for k in range(n):
+        _, scale = fam_point(family, mode, shape[k], mu[k], cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k],
+                             points[k + off], res, jac, jac_t)  # fmt: skip
+        if jac_t[2] > 0.0:
+            vs[k] = 1.0 / jac_t[2]
+        elif scale > 0.0:
+            vs[k] = 1.0 / (scale * scale)
+        k1 = (k + 1) % n
+        _, sc = fam_join(family, mode, shape[k], shape[k1], mu[k], mu[k1], cp[k], cp[k + 1], cp[k + 2], cp[k + 3],
+                         lp[k], lp[k + 1], lp[k + 2], jrow, buf)  # fmt: skip
+        js[k] = 1.0 / sc if sc > 0.0 else 1.0
+    return vs, js
+
+
+@njit(cache=True, error_model="numpy")
 def vertex_misses(
     family: int, ctrl: FloatArray, t: FloatArray, p: FloatArray, shape: FloatArray
 ) -> FloatArray:

@@ -82,6 +82,12 @@ def test_rational_explicit_weights_on_random_closed_input(pts, data):
 
 
 @SETTINGS
+@given(star_polygons().map(unit))
+def test_rational_clamped_weights_on_random_closed_input(pts):
+    check("rational-clamped", solver.fit(pts, True, "rational"), pts)
+
+
+@SETTINGS
 @given(monotone_paths())
 def test_hermite_on_random_open_input(pts):
     curve = solver.fit(pts, False, "hermite")
@@ -95,14 +101,18 @@ def test_hermite_on_random_open_input(pts):
 
 #: Largest share of converged curves with a |κ| maximum off the points, per family (measured
 #: on these inputs; 0 where the basis guarantees one maximum per segment).
-OFF_POINT_SHARE = {"epsilon": 0.0, "epsilon-trig": 0.2, "rational-explicit": 0.0, "hermite": 0.05}
+OFF_POINT_SHARE = {"epsilon": 0.0, "epsilon-trig": 0.2, "rational-explicit": 0.0, "rational-clamped": 0.1,
+                   "hermite": 0.05}  # fmt: skip
 #: Largest share of inputs that may end without converging (they must say so), per family.
-FAILED_SHARE = {"epsilon": 0.05, "epsilon-trig": 0.1, "rational-explicit": 0.05, "hermite": 0.05}
+#: (Automatic rational weights: spiky stars give segments curvature minima, README.)
+FAILED_SHARE = {"epsilon": 0.05, "epsilon-trig": 0.1, "rational-explicit": 0.05, "rational-clamped": 0.1,
+                "hermite": 0.05}  # fmt: skip
 
 
 def test_families_converge_on_random_input_almost_always():
     assert TALLY, "the property tests did not run first"
     for name, (seen, failed, off) in TALLY.items():
         assert seen >= 30, (name, seen)
+        print(f"{name}: {seen} inputs, {failed} not converged, {off} with maxima off the points")
         assert failed <= FAILED_SHARE[name] * seen, (name, failed, seen)
         assert off <= OFF_POINT_SHARE[name] * seen, (name, off, seen)
