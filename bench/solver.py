@@ -77,9 +77,11 @@ def kernel_solver(points: np.ndarray, closed: bool, newton: bool, max_iter: int)
         t = np.full(n, 0.5)
         if not closed:
             lam[-1] = 1.0
+        ones = np.ones(n)
         return local_global.solve(
-            local_global.KAPPA, unit, closed, c, lam, t, opts.warmup, opts.switch, opts.newton_attempt,
-            opts.halvings, newton, opts.tolerance if newton else 0.0, opts.residual_tolerance, max_iter,
+            local_global.KAPPA, 0, ones, ones, unit, closed, c, lam, t, opts.warmup, opts.switch,
+            opts.newton_attempt, opts.halvings, newton, opts.tolerance if newton else 0.0,
+            opts.residual_tolerance, max_iter, 0.0,
         )  # fmt: skip
 
     return run
