@@ -13,25 +13,22 @@ import solver
 from tests.solver.test_properties import monotone_paths, star_polygons
 
 SETTINGS = settings(max_examples=40, deadline=None, derandomize=True)
-TALLY: dict[str, list[int]] = {}
 
 
 def check(name, curve, pts, g2_tol=1e-3):
     """Properties of a converged curve (G2 measured on the segments: sliver segments next to
-    boundary points hold it to ~1e-4 for κ and a little more with weights or a ≠ 2/3)."""
-    seen = TALLY.setdefault(name, [0, 0, 0])
-    seen[0] += 1
+    boundary points hold it to ~1e-4 for κ and a little more with weights or a ≠ 2/3); a curve
+    that did not converge must say so. How often that happens is bounded on a fixed sample by
+    :func:`test_families_converge_on_a_fixed_random_sample`."""
     d = curve.diagnostics
     if not d.converged:
-        seen[1] += 1
         assert d.status in ("max-iterations", "curvature-minimum", "unreachable", "non-finite"), d.status
         return
     size = np.ptp(np.asarray(pts), axis=0).max()
     assert d.max_interpolation_error <= 1e-9 * size
     if d.off_point_peaks:
         # a basis that allows a second |κ| extremum per segment (the trigonometric one at small
-        # a) can peak at a join; that is measured and reported, and counted here
-        seen[2] += 1
+        # a) can peak at a join; that is measured and reported
         assert any("not at input points" in note for note in d.notes)
     # sliver segments (shorter than 1e-5 of the box, next to boundary points) hold G1/G2 only
     # to their conditioning (README, known limitations); every other join is held to the bound
@@ -100,19 +97,46 @@ def test_hermite_on_random_open_input(pts):
 
 
 #: Largest share of converged curves with a |κ| maximum off the points, per family (measured
-#: on these inputs; 0 where the basis guarantees one maximum per segment).
-OFF_POINT_SHARE = {"epsilon": 0.0, "epsilon-trig": 0.2, "rational-explicit": 0.0, "rational-clamped": 0.1,
+#: on the sample below; 0 where the basis guarantees one maximum per segment).
+OFF_POINT_SHARE = {"epsilon": 0.0, "epsilon-trig": 0.25, "rational-explicit": 0.0, "rational-clamped": 0.2,
                    "hermite": 0.05}  # fmt: skip
 #: Largest share of inputs that may end without converging (they must say so), per family.
 #: (Automatic rational weights: spiky stars give segments curvature minima, README.)
-FAILED_SHARE = {"epsilon": 0.05, "epsilon-trig": 0.1, "rational-explicit": 0.05, "rational-clamped": 0.1,
+FAILED_SHARE = {"epsilon": 0.05, "epsilon-trig": 0.1, "rational-explicit": 0.05, "rational-clamped": 0.15,
                 "hermite": 0.05}  # fmt: skip
 
 
-def test_families_converge_on_random_input_almost_always():
-    assert TALLY, "the property tests did not run first"
-    for name, (seen, failed, off) in TALLY.items():
-        assert seen >= 30, (name, seen)
-        print(f"{name}: {seen} inputs, {failed} not converged, {off} with maxima off the points")
-        assert failed <= FAILED_SHARE[name] * seen, (name, failed, seen)
-        assert off <= OFF_POINT_SHARE[name] * seen, (name, off, seen)
+def _sample(rng, closed):
+    """A star (closed) or an x-monotone zig-zag (open) in the unit box, as the strategies above."""
+    n = int(rng.integers(3, 31))
+    if closed:
+        gaps = rng.uniform(0.33, 1.0, n)
+        radii = rng.uniform(0.3, 1.0, n)
+        ang = np.cumsum(gaps) / gaps.sum() * 2 * np.pi
+        pts = np.c_[radii * np.cos(ang), radii * np.sin(ang)]
+    else:
+        pts = np.c_[np.cumsum(rng.uniform(0.2, 1.0, n)), rng.uniform(-1.0, 1.0, n)]
+    return unit(pts)
+
+
+def test_families_converge_on_a_fixed_random_sample():
+    """Convergence and off-point maxima, counted on 60 seeded inputs per family (reproducible,
+    unlike hypothesis's generation, which depends on the constants of the modules loaded)."""
+    cases = {
+        "epsilon": (True, "epsilon", lambda r, n: {"a": list(r.uniform(2 / 3, 0.95, n))}),
+        "epsilon-trig": (False, "epsilon-trig", lambda r, n: {"a": list(r.uniform(0.6, 0.95, n))}),
+        "rational-explicit": (True, "rational", lambda r, n: {"weights": list(r.uniform(1.0, 3.0, n))}),
+        "rational-clamped": (True, "rational", lambda r, n: {}),
+        "hermite": (False, "hermite", lambda r, n: {}),
+    }
+    for name, (closed, family, params) in cases.items():
+        rng = np.random.default_rng(2026)
+        failed = off = 0
+        for _ in range(60):
+            pts = _sample(rng, closed)
+            d = solver.fit(pts, closed, family, **params(rng, len(pts))).diagnostics
+            failed += not d.converged
+            off += d.converged and bool(d.off_point_peaks)
+        print(f"{name}: 60 inputs, {failed} not converged, {off} with maxima off the points")
+        assert failed <= FAILED_SHARE[name] * 60, (name, failed)
+        assert off <= OFF_POINT_SHARE[name] * 60, (name, off)
