@@ -220,27 +220,19 @@ def fit_hermite(points: FloatArray, closed: bool, params: dict[str, Any], option
                     np.array([q[0], q[0] + 2.0 / 3.0 * (q[1] - q[0]), q[2] + 2.0 / 3.0 * (q[1] - q[2]), q[2]])
                 )
             continue
-        if not closed and i == 0:  # first end span: one primitive, unknown b
-            guess = sub(int(segs[j]), 0.0, float(ts[j]))
-            b0 = float(np.hypot(*(guess[1] - p1))) or chord / 3.0
-
-            sol = least_squares(_end_residual, [b0], args=(p1, t_dir[j], p0, float(k_val[j]), chord, True),
-                                bounds=([MIN_ARM * chord], [np.inf]), xtol=1e-15, ftol=1e-15, gtol=1e-15)  # fmt: skip
-            piece = _end_piece(p1, t_dir[j], p0, float(sol.x[0]), True)
+        if not closed and (i == 0 or i == n - 2):  # an end span: one primitive, unknown b
+            at_start = i == 0
+            inner, outer = (j, i) if at_start else (i, j)  # the interior point and the curve's end
+            guess = sub(int(segs[j]), 0.0, float(ts[j])) if at_start else sub(int(segs[i]), float(ts[i]), 1.0)
+            p_in, p_out = unit_pts[inner], unit_pts[outer]
+            b0 = float(np.hypot(*(guess[1] - p_in))) or chord / 3.0
+            sol = least_squares(_end_residual, [b0], args=(p_in, t_dir[inner], p_out, float(k_val[inner]), chord,
+                                at_start), bounds=([MIN_ARM * chord], [np.inf]), xtol=1e-15, ftol=1e-15,
+                                gtol=1e-15)  # fmt: skip
+            piece = _end_piece(p_in, t_dir[inner], p_out, float(sol.x[0]), at_start)
             resid = float(np.max(np.abs(sol.fun)))
             iterations += int(sol.nfev)
-            ok = monotone(piece, from_start=False)
-            cubics.append(piece)
-        elif not closed and i == n - 2:  # last end span
-            guess = sub(int(segs[i]), float(ts[i]), 1.0)
-            b0 = float(np.hypot(*(guess[1] - p0))) or chord / 3.0
-
-            sol = least_squares(_end_residual, [b0], args=(p0, t_dir[i], p1, float(k_val[i]), chord, False),
-                                bounds=([MIN_ARM * chord], [np.inf]), xtol=1e-15, ftol=1e-15, gtol=1e-15)  # fmt: skip
-            piece = _end_piece(p0, t_dir[i], p1, float(sol.x[0]), False)
-            resid = float(np.max(np.abs(sol.fun)))
-            iterations += int(sol.nfev)
-            ok = monotone(piece, from_start=True)
+            ok = monotone(piece, from_start=not at_start)
             cubics.append(piece)
         else:
             left = sub(int(segs[i]), float(ts[i]), 1.0)

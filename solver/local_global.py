@@ -150,6 +150,16 @@ def fam_join(family: int, mode: int, s0: float, s1: float, mu0: float, mu1: floa
     return kappa.join_row(cm, c0, cp, cpp, lm, l0, lp, fe, fs, jac)
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def workspace() -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Scratch arrays of the primitives.
+
+    A point residual (3), its Jacobian (3, 9) and t-column (3), a join row's Jacobian (12)
+    and a basis series (3, 5).
+    """
+    return np.empty(3), np.empty((3, 9)), np.empty(3), np.empty(12), np.empty((3, 5))
+
+
 @njit(cache=True, error_model="numpy")
 def pad(points: FloatArray, c: FloatArray, lam: FloatArray, closed: bool) -> tuple[FloatArray, FloatArray]:
     """Padded middles ``cp[j] = c_{j−1}`` (j = 0 … n+2) and ratios ``lp[j] = λ_{j−1}`` (j = 0 … n+1)."""
@@ -279,11 +289,7 @@ def merit(
     n = c.shape[0]
     off = 0 if closed else 1
     cp, lp = pad(points, c, lam, closed)
-    res = np.empty(3)
-    jac = np.empty((3, 9))
-    jac_t = np.empty(3)
-    jrow = np.empty(12)
-    buf = np.empty((3, 5))
+    res, jac, jac_t, jrow, buf = workspace()
     total = 0.0
     for k in range(n):
         _, scale = fam_point(
@@ -324,11 +330,7 @@ def dense_system(
     n = c.shape[0]
     off = 0 if closed else 1
     cp, lp = pad(points, c, lam, closed)
-    res = np.empty(3)
-    jac = np.empty((3, 9))
-    jac_t = np.empty(3)
-    jrow = np.empty(12)
-    buf = np.empty((3, 5))
+    res, jac, jac_t, jrow, buf = workspace()
     rows = 4 * n
     f = np.zeros(rows)
     jm = np.zeros((rows, rows))
@@ -384,11 +386,7 @@ def row_scales(
     n = c.shape[0]
     off = 0 if closed else 1
     cp, lp = pad(points, c, lam, closed)
-    res = np.empty(3)
-    jac = np.empty((3, 9))
-    jac_t = np.empty(3)
-    jrow = np.empty(12)
-    buf = np.empty((3, 5))
+    res, jac, jac_t, jrow, buf = workspace()
     vs = np.ones(n)
     js = np.ones(n)
     for k in range(n):
@@ -412,9 +410,7 @@ def vertex_misses(
     """|t_k − clip(t̃_k, 0, 1)| per segment (Q₀, c, Q₂) = ``ctrl[k]``, t̃_k its vertex estimate."""
     m = ctrl.shape[0]
     out = np.empty(m)
-    res = np.empty(3)
-    jac = np.empty((3, 9))
-    jac_t = np.empty(3)
+    res, jac, jac_t, _, _ = workspace()
     for k in range(m):
         # λ = 0 and 1 make the point rows' joins the segment's own ends
         vt, _ = fam_point(family, 0, shape[k], 1.0, ctrl[k, 0], ctrl[k, 1], ctrl[k, 2], 0.0, 1.0, t[k],
@@ -494,11 +490,7 @@ def newton_step(
     rhs = np.zeros((nv, 1))
     pos = block_positions(n, closed)
     cp, lp = pad(points, c, lam, closed)
-    res = np.empty(3)
-    jac = np.empty((3, 9))
-    jac_t = np.empty(3)
-    jrow = np.empty(12)
-    buf = np.empty((3, 5))
+    res, jac, jac_t, jrow, buf = workspace()
     # back-substitution data for δt_k = base[k] + Σ coef[k, :]·δy(blocks k−1, k, k+1)
     base = np.zeros(n)
     coef = np.zeros((n, 9))
@@ -660,9 +652,7 @@ def release_violations(
     n = c.shape[0]
     off = 0 if closed else 1
     cp, lp = pad(points, c, lam, closed)
-    res = np.empty(3)
-    jac = np.empty((3, 9))
-    jac_t = np.empty(3)
+    res, jac, jac_t, _, _ = workspace()
     count = 0
     for k in range(n):
         if active[k] == 0:
@@ -690,9 +680,7 @@ def infer_active(
     n = c.shape[0]
     off = 0 if closed else 1
     cp, lp = pad(points, c, lam, closed)
-    res = np.empty(3)
-    jac = np.empty((3, 9))
-    jac_t = np.empty(3)
+    res, jac, jac_t, _, _ = workspace()
     for k in range(n):
         active[k] = 0
         if 0.0 < t[k] < 1.0:
