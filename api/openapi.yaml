@@ -42,20 +42,22 @@ paths:
               schema:
                 $ref: '#/components/schemas/ProblemOut'
         '413':
-          description: Body larger than `KCURVE_MAX_BODY_BYTES`, or more points than `KCURVE_MAX_POINTS`.
+          description: Body larger than `KCURVE_MAX_BODY_BYTES`, more points than `KCURVE_MAX_POINTS`,
+            or an image of more pixels than `KCURVE_MAX_IMAGE_PIXELS` (read from its header, before decoding).
           content:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/ProblemOut'
         '415':
-          description: The body is not `application/json`.
+          description: The body is not of a media type the endpoint takes (JSON; for `/v1/vectorize` an
+            image or multipart form), or an image format or sample type it does not decode.
           content:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/ProblemOut'
         '422':
           description: Invalid field (named by `errors[].pointer`), unknown option or family, degenerate
-            input.
+            input, truncated or corrupt image.
           content:
             application/problem+json:
               schema:
@@ -72,6 +74,225 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/ProblemOut'
+  /v1/vectorize:
+    post:
+      tags:
+      - vectorize
+      summary: Trace a raster sketch and fit κ-curves through its salient points
+      description: Decode (limits checked on the header first), trace, detect salient points, fit, export.
+      operationId: vectorize_image_v1_vectorize_post
+      parameters:
+      - name: mode
+        in: query
+        required: false
+        schema:
+          enum:
+          - outline
+          - centerline
+          - auto
+          type: string
+          description: '`outline`: fill boundaries (holes kept); `centerline`: stroke centrelines; `auto`:
+            per connected component, centreline if its width is even and at most 8% of its size.'
+          default: auto
+          title: Mode
+        description: '`outline`: fill boundaries (holes kept); `centerline`: stroke centrelines; `auto`:
+          per connected component, centreline if its width is even and at most 8% of its size.'
+      - name: threshold
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: integer
+            maximum: 255
+            minimum: 1
+          - type: 'null'
+          description: 'Ink is gray < threshold (8-bit); omitted: Otsu''s threshold.'
+          title: Threshold
+        description: 'Ink is gray < threshold (8-bit); omitted: Otsu''s threshold.'
+      - name: speckle
+        in: query
+        required: false
+        schema:
+          type: integer
+          maximum: 100000
+          minimum: 0
+          description: Ink specks and holes smaller than this (px²) are removed.
+          default: 4
+          title: Speckle
+        description: Ink specks and holes smaller than this (px²) are removed.
+      - name: smoothing
+        in: query
+        required: false
+        schema:
+          type: number
+          maximum: 2.0
+          minimum: 0.05
+          description: Detection scale for salient points, relative to the stroke width measured from
+            the distance transform (the scale is kept within 1.5–4 px).
+          default: 0.33
+          title: Smoothing
+        description: Detection scale for salient points, relative to the stroke width measured from the
+          distance transform (the scale is kept within 1.5–4 px).
+      - name: corner_sensitivity
+        in: query
+        required: false
+        schema:
+          type: number
+          maximum: 1.0
+          minimum: 0.0
+          description: '0: only turns sharper than 100° are corners; 1: turns over 30° are (linear between).'
+          default: 0.5
+          title: Corner Sensitivity
+        description: '0: only turns sharper than 100° are corners; 1: turns over 30° are (linear between).'
+      - name: detector
+        in: query
+        required: false
+        schema:
+          enum:
+          - classical
+          - learned
+          type: string
+          description: 'Salient-point detector: `classical` (scale-space curvature and an integrated-turn
+            test) or `learned` (a small MLP run with onnxruntime; see the README for its availability).'
+          default: classical
+          title: Detector
+        description: 'Salient-point detector: `classical` (scale-space curvature and an integrated-turn
+          test) or `learned` (a small MLP run with onnxruntime; see the README for its availability).'
+      - name: family
+        in: query
+        required: false
+        schema:
+          enum:
+          - kappa
+          - epsilon
+          - epsilon-trig
+          - rational
+          type: string
+          description: Curve family fitted through the salient points (default parameters).
+          default: kappa
+          title: Family
+        description: Curve family fitted through the salient points (default parameters).
+      - name: tolerance
+        in: query
+        required: false
+        schema:
+          type: number
+          maximum: 50.0
+          minimum: 0.1
+          description: 'Largest distance (px) of the traced boundary from the fitted curve: where it strays
+            further, a point is inserted and the path refitted (corner zones excepted).'
+          default: 1.0
+          title: Tolerance
+        description: 'Largest distance (px) of the traced boundary from the fitted curve: where it strays
+          further, a point is inserted and the path refitted (corner zones excepted).'
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/VectorizeResponse'
+        '400':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
+          description: Malformed JSON.
+        '413':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
+          description: Body larger than `KCURVE_MAX_BODY_BYTES`, more points than `KCURVE_MAX_POINTS`,
+            or an image of more pixels than `KCURVE_MAX_IMAGE_PIXELS` (read from its header, before decoding).
+        '415':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
+          description: The body is not of a media type the endpoint takes (JSON; for `/v1/vectorize` an
+            image or multipart form), or an image format or sample type it does not decode.
+        '422':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
+          description: Invalid field (named by `errors[].pointer`), unknown option or family, degenerate
+            input, truncated or corrupt image.
+        '503':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
+          description: 'Saturated: every solve slot and queue place is taken (see `Retry-After`).'
+        '504':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
+          description: The solve took longer than `KCURVE_REQUEST_TIMEOUT` seconds.
+      requestBody:
+        required: true
+        description: 'The image: a multipart form with the file in `image` (option fields may ride along
+          and override the query), or the raw image bytes with an `image/*` content type.'
+        content:
+          multipart/form-data:
+            schema:
+              type: object
+              required:
+              - image
+              properties:
+                image:
+                  type: string
+                  format: binary
+                mode:
+                  type: string
+                  description: Same as the `mode` query parameter.
+                threshold:
+                  type: string
+                  description: Same as the `threshold` query parameter.
+                speckle:
+                  type: string
+                  description: Same as the `speckle` query parameter.
+                smoothing:
+                  type: string
+                  description: Same as the `smoothing` query parameter.
+                corner_sensitivity:
+                  type: string
+                  description: Same as the `corner_sensitivity` query parameter.
+                detector:
+                  type: string
+                  description: Same as the `detector` query parameter.
+                family:
+                  type: string
+                  description: Same as the `family` query parameter.
+                tolerance:
+                  type: string
+                  description: Same as the `tolerance` query parameter.
+          image/png:
+            schema:
+              type: string
+              format: binary
+          image/jpeg:
+            schema:
+              type: string
+              format: binary
+          image/webp:
+            schema:
+              type: string
+              format: binary
+          image/bmp:
+            schema:
+              type: string
+              format: binary
+          image/tiff:
+            schema:
+              type: string
+              format: binary
+          application/octet-stream:
+            schema:
+              type: string
+              format: binary
   /healthz:
     get:
       tags:
@@ -786,6 +1007,208 @@ components:
       - max_error
       title: SvgOut
       description: The curve as SVG.
+    VectorPath:
+      properties:
+        kind:
+          type: string
+          enum:
+          - outline
+          - centerline
+          title: Kind
+        closed:
+          type: boolean
+          title: Closed
+        hole:
+          anyOf:
+          - type: boolean
+          - type: 'null'
+          title: Hole
+          description: 'Outlines: an inner boundary (a hole).'
+        width:
+          anyOf:
+          - type: number
+          - type: 'null'
+          title: Width
+          description: 'Centrelines: the measured stroke width, px.'
+        component:
+          type: integer
+          title: Component
+          description: Connected ink component the path belongs to.
+        points:
+          items:
+            $ref: '#/components/schemas/VectorPoint'
+          type: array
+          title: Points
+        segments:
+          items:
+            additionalProperties: true
+            type: object
+          type: array
+          title: Segments
+          description: Segments as in `/v1/curves`, in image pixels.
+        path:
+          type: string
+          title: Path
+          description: SVG path data of this path.
+        diagnostics:
+          $ref: '#/components/schemas/VectorPathDiagnostics'
+      type: object
+      required:
+      - kind
+      - closed
+      - component
+      - points
+      - segments
+      - path
+      - diagnostics
+      title: VectorPath
+      description: One traced and fitted path.
+    VectorPathDiagnostics:
+      properties:
+        status:
+          type: string
+          title: Status
+        converged:
+          type: boolean
+          title: Converged
+        iterations:
+          type: integer
+          title: Iterations
+        rounds:
+          type: integer
+          title: Rounds
+          description: Fits until every span was within tolerance (or the round limit).
+        max_error:
+          type: number
+          title: Max Error
+          description: Largest distance (px) from a trace sample to the curve.
+        mean_error:
+          type: number
+          title: Mean Error
+          description: Mean distance (px) from the trace samples to the curve.
+        within_tolerance:
+          type: boolean
+          title: Within Tolerance
+        max_interpolation_error:
+          type: number
+          title: Max Interpolation Error
+        max_g1_angle:
+          type: number
+          title: Max G1 Angle
+        max_curvature_mismatch:
+          type: number
+          title: Max Curvature Mismatch
+        trace_samples:
+          type: integer
+          title: Trace Samples
+        notes:
+          items:
+            type: string
+          type: array
+          title: Notes
+      type: object
+      required:
+      - status
+      - converged
+      - iterations
+      - rounds
+      - max_error
+      - mean_error
+      - within_tolerance
+      - max_interpolation_error
+      - max_g1_angle
+      - max_curvature_mismatch
+      - trace_samples
+      - notes
+      title: VectorPathDiagnostics
+      description: The fit of one path, measured on the returned curve against the trace.
+    VectorPoint:
+      properties:
+        index:
+          type: integer
+          title: Index
+          description: Sample index on the trace.
+        position:
+          items:
+            type: number
+          type: array
+          title: Position
+          description: '[x, y] in image pixels (x right, y down, pixel edges).'
+        kind:
+          type: string
+          enum:
+          - corner
+          - curvature-max
+          - endpoint
+          - junction
+          title: Kind
+        score:
+          type: number
+          title: Score
+          description: Detector score in [0, 1] (0 for points inserted for fidelity).
+        inserted:
+          type: boolean
+          title: Inserted
+          description: Inserted by the fidelity loop, not by the detector.
+      type: object
+      required:
+      - index
+      - position
+      - kind
+      - score
+      - inserted
+      title: VectorPoint
+      description: A salient point that became an input point of the fitted curve.
+    VectorizeResponse:
+      properties:
+        image:
+          additionalProperties: true
+          type: object
+          title: Image
+          description: width, height, format, mode, threshold, binary.
+        paths:
+          items:
+            $ref: '#/components/schemas/VectorPath'
+          type: array
+          title: Paths
+        junctions:
+          items:
+            additionalProperties: true
+            type: object
+          type: array
+          title: Junctions
+          description: Junction points centrelines pass through.
+        failed:
+          items:
+            additionalProperties: true
+            type: object
+          type: array
+          title: Failed
+          description: Traces no curve could be fitted to (named, never dropped silently).
+        segments:
+          type: integer
+          title: Segments
+        svg:
+          type: string
+          title: Svg
+          description: 'SVG document: outlines filled even-odd, centrelines stroked with their width.'
+        timings:
+          additionalProperties:
+            type: number
+          type: object
+          title: Timings
+          description: 'Milliseconds per stage: decode, binarize, classify, trace, fit, export.'
+      type: object
+      required:
+      - image
+      - paths
+      - junctions
+      - failed
+      - segments
+      - svg
+      - timings
+      title: VectorizeResponse
+      description: Paths, an SVG document in image coordinates, and per-stage timings (ms).
   x-kcurve-limits:
     max_points: 10000
     max_body_bytes: 8388608
@@ -799,6 +1222,7 @@ components:
   - https://kcurve.dev/problems/degenerate-input
   - https://kcurve.dev/problems/http-error
   - https://kcurve.dev/problems/internal
+  - https://kcurve.dev/problems/invalid-image
   - https://kcurve.dev/problems/invalid-option
   - https://kcurve.dev/problems/invalid-points
   - https://kcurve.dev/problems/limit-exceeded

@@ -13,7 +13,7 @@ from fastapi import FastAPI
 from service import problems
 from service.limits import RequestContext
 from service.openapi import build_openapi
-from service.routes import curves, health
+from service.routes import curves, health, vectorize
 from service.runtime import Runtime
 from service.settings import Settings, get_settings
 
@@ -48,6 +48,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.include_router(curves.router)
+    app.include_router(vectorize.router)
     app.include_router(health.router)
     problems.install(app)
     app.add_middleware(RequestContext, max_body_bytes=settings.max_body_bytes)

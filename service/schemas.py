@@ -276,10 +276,118 @@ PROBLEMS: dict[int | str, dict[str, Any]] = {
     code: {"model": ProblemOut, "content": {"application/problem+json": {}}, "description": desc}
     for code, desc in {
         400: "Malformed JSON.",
-        413: "Body larger than `KCURVE_MAX_BODY_BYTES`, or more points than `KCURVE_MAX_POINTS`.",
-        415: "The body is not `application/json`.",
-        422: "Invalid field (named by `errors[].pointer`), unknown option or family, degenerate input.",
+        413: "Body larger than `KCURVE_MAX_BODY_BYTES`, more points than `KCURVE_MAX_POINTS`, or an image "
+        "of more pixels than `KCURVE_MAX_IMAGE_PIXELS` (read from its header, before decoding).",
+        415: "The body is not of a media type the endpoint takes (JSON; for `/v1/vectorize` an image or "
+        "multipart form), or an image format or sample type it does not decode.",
+        422: "Invalid field (named by `errors[].pointer`), unknown option or family, degenerate input, "
+        "truncated or corrupt image.",
         503: "Saturated: every solve slot and queue place is taken (see `Retry-After`).",
         504: "The solve took longer than `KCURVE_REQUEST_TIMEOUT` seconds.",
     }.items()
 }
+
+
+# ---------------------------------------------------------------------------------------------
+# POST /v1/vectorize
+
+VectorizeMode = Literal["outline", "centerline", "auto"]
+
+
+class VectorizeQuery(BaseModel):
+    """Options of ``POST /v1/vectorize``, as query parameters (or multipart form fields)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    mode: VectorizeMode = Field(
+        "auto",
+        description="`outline`: fill boundaries (holes kept); `centerline`: stroke centrelines; "
+        "`auto`: per connected component, centreline if its width is even and at most 8% of its size.",
+    )
+    threshold: int | None = Field(
+        None, ge=1, le=255, description="Ink is gray < threshold (8-bit); omitted: Otsu's threshold."
+    )
+    speckle: int = Field(
+        4, ge=0, le=100_000, description="Ink specks and holes smaller than this (px²) are removed."
+    )
+    smoothing: float = Field(
+        0.33, ge=0.05, le=2.0, allow_inf_nan=False,
+        description="Detection scale for salient points, relative to the stroke width measured from the "
+        "distance transform (the scale is kept within 1.5–4 px).",
+    )  # fmt: skip
+    corner_sensitivity: float = Field(
+        0.5, ge=0.0, le=1.0, allow_inf_nan=False,
+        description="0: only turns sharper than 100° are corners; 1: turns over 30° are (linear between).",
+    )  # fmt: skip
+    detector: Literal["classical", "learned"] = Field(
+        "classical",
+        description="Salient-point detector: `classical` (scale-space curvature and an integrated-turn test) "
+        "or `learned` (a small MLP run with onnxruntime; see the README for its availability).",
+    )
+    family: Literal["kappa", "epsilon", "epsilon-trig", "rational"] = Field(
+        "kappa", description="Curve family fitted through the salient points (default parameters)."
+    )
+    tolerance: float = Field(
+        1.0, ge=0.1, le=50.0, allow_inf_nan=False,
+        description="Largest distance (px) of the traced boundary from the fitted curve: where it strays "
+        "further, a point is inserted and the path refitted (corner zones excepted).",
+    )  # fmt: skip
+
+
+class VectorPoint(BaseModel):
+    """A salient point that became an input point of the fitted curve."""
+
+    index: int = Field(description="Sample index on the trace.")
+    position: list[float] = Field(description="[x, y] in image pixels (x right, y down, pixel edges).")
+    kind: Literal["corner", "curvature-max", "endpoint", "junction"]
+    score: float = Field(description="Detector score in [0, 1] (0 for points inserted for fidelity).")
+    inserted: bool = Field(description="Inserted by the fidelity loop, not by the detector.")
+
+
+class VectorPathDiagnostics(BaseModel):
+    """The fit of one path, measured on the returned curve against the trace."""
+
+    status: str
+    converged: bool
+    iterations: int
+    rounds: int = Field(description="Fits until every span was within tolerance (or the round limit).")
+    max_error: float = Field(description="Largest distance (px) from a trace sample to the curve.")
+    mean_error: float = Field(description="Mean distance (px) from the trace samples to the curve.")
+    within_tolerance: bool
+    max_interpolation_error: float
+    max_g1_angle: float
+    max_curvature_mismatch: float
+    trace_samples: int
+    notes: list[str]
+
+
+class VectorPath(BaseModel):
+    """One traced and fitted path."""
+
+    kind: Literal["outline", "centerline"]
+    closed: bool
+    hole: bool | None = Field(None, description="Outlines: an inner boundary (a hole).")
+    width: float | None = Field(None, description="Centrelines: the measured stroke width, px.")
+    component: int = Field(description="Connected ink component the path belongs to.")
+    points: list[VectorPoint]
+    segments: list[dict[str, Any]] = Field(description="Segments as in `/v1/curves`, in image pixels.")
+    path: str = Field(description="SVG path data of this path.")
+    diagnostics: VectorPathDiagnostics
+
+
+class VectorizeResponse(BaseModel):
+    """Paths, an SVG document in image coordinates, and per-stage timings (ms)."""
+
+    image: dict[str, Any] = Field(description="width, height, format, mode, threshold, binary.")
+    paths: list[VectorPath]
+    junctions: list[dict[str, Any]] = Field(description="Junction points centrelines pass through.")
+    failed: list[dict[str, Any]] = Field(
+        description="Traces no curve could be fitted to (named, never dropped silently)."
+    )
+    segments: int
+    svg: str = Field(
+        description="SVG document: outlines filled even-odd, centrelines stroked with their width."
+    )
+    timings: dict[str, float] = Field(
+        description="Milliseconds per stage: decode, binarize, classify, trace, fit, export."
+    )

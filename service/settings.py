@@ -24,6 +24,9 @@ class Settings(BaseSettings):
         default_factory=lambda: max(1, os.cpu_count() or 1), ge=1, le=256,
         description="Solves running at once (threads).",
     )  # fmt: skip
+    max_image_pixels: int = Field(16_000_000, ge=1, le=1_000_000_000,
+                                  description="Most pixels (width x height, from the header) in one image.")  # fmt: skip
+    max_paths: int = Field(2_000, ge=1, le=1_000_000, description="Most ink components one image may have.")
     max_queue: int = Field(16, ge=0, le=10_000, description="Solves that may wait for a slot.")
     request_timeout: float = Field(20.0, gt=0, description="Seconds a solve may take before 504.")
     retry_after: int = Field(1, ge=0, description="Retry-After seconds sent with 503.")

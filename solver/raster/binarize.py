@@ -1,0 +1,81 @@
+"""Gray image to ink mask: threshold (Otsu or given), speckle removal, stroke width.
+
+Conventions (as everywhere in :mod:`solver.raster`): ink is dark on a light ground; pixel
+(row r, column c) spans [c, c + 1] × [r, r + 1] in image coordinates (x right, y down), so
+its centre is (c + 0.5, r + 0.5).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+Gray = npt.NDArray[np.uint8]
+Mask = npt.NDArray[np.bool_]
+
+
+def ink_threshold(gray: Gray, threshold: int | None) -> int:
+    """The level T with ink = gray < T: the given one, or Otsu's (cv2) when None."""
+    if threshold is not None:
+        return int(threshold)
+    lo, hi = int(gray.min()), int(gray.max())
+    if lo == hi:
+        return 128
+    otsu, _ = cv2.threshold(gray, 0, 255, cv2.THRESH_BINARY_INV | cv2.THRESH_OTSU)
+    return int(otsu) + 1  # cv2 marks ink where gray <= otsu
+
+
+def edge_level(gray: Gray, level: int) -> float:
+    """The gray level of the ink edge: halfway between the mean ink and mean ground gray.
+
+    For anti-aliased ink this is about the threshold; for binary input (0 and 255, where
+    Otsu's threshold sits next to the ink value) it is the pixel edge, not the ink pixel.
+    """
+    ink = gray < level
+    if not ink.any() or ink.all():
+        return level - 0.5
+    return 0.5 * (float(gray[ink].mean()) + float(gray[~ink].mean()))
+
+
+def binarize(gray: Gray, level: int) -> Mask:
+    """Ink mask ``gray < level``."""
+    return np.asarray(gray < level)
+
+
+def remove_speckles(mask: Mask, min_area: int) -> Mask:
+    """Drop ink components smaller than ``min_area`` pixels and fill holes smaller than it.
+
+    Ink is 8-connected and background 4-connected (the pair that makes outlines and holes
+    of a binary image consistent, as ``cv2.findContours`` sees them).
+    """
+    if min_area <= 1:
+        return mask
+    out = mask.copy()
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(out.astype(np.uint8), connectivity=8)
+    small = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] < min_area)
+    small = small[small != 0]
+    if len(small):
+        out[np.isin(labels, small)] = False
+    n, labels, stats, _ = cv2.connectedComponentsWithStats((~out).astype(np.uint8), connectivity=4)
+    # a background component touching the border is the ground, never a hole
+    touching = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+    holes = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] < min_area)
+    holes = np.setdiff1d(holes[holes != 0], touching)
+    if len(holes):
+        out[np.isin(labels, holes)] = True
+    return out
+
+
+def distance_map(mask: Mask) -> npt.NDArray[np.float32]:
+    """Euclidean distance of each ink pixel centre to the nearest ground pixel centre."""
+    padded = np.pad(mask, 1).astype(np.uint8)
+    dist = cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return np.asarray(dist[1:-1, 1:-1], dtype=np.float32)
+
+
+def skeleton(mask: Mask) -> Mask:
+    """One-pixel-wide skeleton (``skimage.morphology.skeletonize``)."""
+    from skimage.morphology import skeletonize
+
+    return np.asarray(skeletonize(mask), dtype=np.bool_)  # type: ignore[no-untyped-call]

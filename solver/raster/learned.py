@@ -1,0 +1,63 @@
+"""The learned salient-point scorer: an MLP over :func:`solver.raster.salient.features`, in ONNX.
+
+The model file ``solver/raster/models/salient.onnx`` is produced by
+``scripts/train_salient.py`` (scikit-learn, exported with skl2onnx) and run here with
+onnxruntime. :func:`available` says whether this build ships it.
+"""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from solver.points import FloatArray
+from solver.raster import salient
+
+MODEL = Path(__file__).resolve().parent / "models" / "salient.onnx"
+_lock = threading.Lock()
+_session: Any = None
+
+
+def available() -> bool:
+    """True when the model file is present."""
+    return MODEL.is_file()
+
+
+def session() -> Any:
+    """The onnxruntime session (created once, single-threaded: requests run in parallel)."""
+    global _session
+    with _lock:
+        if _session is None:
+            import onnxruntime as ort
+
+            so = ort.SessionOptions()
+            so.intra_op_num_threads = 1
+            so.inter_op_num_threads = 1
+            _session = ort.InferenceSession(str(MODEL), so, providers=["CPUExecutionProvider"])
+        return _session
+
+
+def scores(feats: FloatArray) -> FloatArray:
+    """Class probabilities per sample: columns none, corner, curvature maximum."""
+    sess = session()
+    name = sess.get_inputs()[0].name
+    out = sess.run(None, {name: feats.astype(np.float32)})
+    return np.asarray(out[1], dtype=np.float64)
+
+
+def detect(
+    pts: FloatArray, closed: bool, spacing: float, width: float, sensitivity: float,
+    corner_reach: float | None = None,
+) -> salient.Salient:  # fmt: skip
+    """Salient points by the model's scores, non-maximum suppressed at the detection scale."""
+    scale = salient.base_scale(width)
+    prob = scores(salient.features(pts, closed, spacing, scale))
+    radius = 3 * max(1, int(round(scale / spacing)))
+    score = 1.0 - prob[:, 0]
+    idx = salient.suppress(score, closed, radius, 0.5)
+    corner_floor = 0.5 + 0.4 * (0.5 - sensitivity)
+    kinds = [salient.CORNER if prob[i, 1] >= corner_floor * score[i] else salient.CURVATURE_MAX for i in idx]
+    return salient.Salient(index=idx, kind=kinds, score=score[idx])

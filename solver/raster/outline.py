@@ -1,0 +1,103 @@
+"""Outlines: ``cv2.findContours`` with hierarchy, then a sub-pixel boundary.
+
+Each contour of the ink mask (8-connected ink, outer boundaries and holes from the
+two-level hierarchy) is a chain of boundary pixel centres. It is moved to the sub-pixel
+boundary by searching, along the chain's normal, for the crossing of the threshold level
+in the bilinearly interpolated gray image (for a binary image that is the pixel edge; for
+anti-aliased ink the true edge to a fraction of a pixel), then resampled at uniform
+spacing and smoothed at a small Gaussian scale that removes the staircase of binary input.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from solver.points import FloatArray
+from solver.raster import polyline
+from solver.raster.binarize import Gray, Mask
+
+#: Sample spacing of traced outlines, px.
+SPACING = 0.5
+#: How far along the normal the sub-pixel search looks, px.
+SEARCH = 1.5
+
+
+@dataclass(slots=True)
+class Contour:
+    """A closed traced boundary: ``hole`` for inner boundaries; ``parent`` its outer one."""
+
+    points: FloatArray
+    hole: bool
+    parent: int
+    label: int  # the ink component (outer boundary index) it belongs to
+
+
+def find(mask: Mask) -> tuple[list[FloatArray], list[bool], list[int]]:
+    """Pixel-centre chains, hole flags and parent indices (``cv2.RETR_CCOMP``)."""
+    padded = np.pad(mask, 1).astype(np.uint8)
+    found, hierarchy = cv2.findContours(padded, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    chains: list[FloatArray] = []
+    holes: list[bool] = []
+    parents: list[int] = []
+    if hierarchy is None:
+        return chains, holes, parents
+    for c, h in zip(found, hierarchy[0], strict=True):
+        chains.append(c[:, 0, :].astype(np.float64) - 1.0 + 0.5)
+        holes.append(bool(h[3] >= 0))
+        parents.append(int(h[3]))
+    return chains, holes, parents
+
+
+def gray_at(gray: npt.NDArray[np.float32], pts: FloatArray) -> FloatArray:
+    """Bilinear gray values at image points (pixel centres at half-integers; cv2.remap)."""
+    flat = pts.reshape(-1, 2).astype(np.float32) - np.float32(0.5)
+    n = len(flat)
+    cols = 1024
+    rows = -(-n // cols)
+    pad = np.zeros((rows * cols - n, 2), np.float32)
+    full = np.vstack([flat, pad])
+    mx = np.ascontiguousarray(full[:, 0]).reshape(rows, cols)
+    my = np.ascontiguousarray(full[:, 1]).reshape(rows, cols)
+    vals = cv2.remap(gray, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    return np.asarray(vals, dtype=np.float64).ravel()[:n].reshape(pts.shape[:-1])
+
+
+def subpixel(chain: FloatArray, grayf: npt.NDArray[np.float32], level: float, closed: bool) -> FloatArray:
+    """Move each point along its normal to the nearest crossing of ``level`` (if any)."""
+    if len(chain) < 3:
+        return chain
+    d1, _ = polyline.derivatives(chain, closed, 2.0)
+    norm = np.hypot(d1[:, 0], d1[:, 1])[:, None]
+    normal = np.column_stack([-d1[:, 1], d1[:, 0]]) / np.maximum(norm, 1e-12)
+    steps = np.linspace(-SEARCH, SEARCH, int(round(2 * SEARCH / 0.1)) + 1)
+    probe = chain[:, None, :] + steps[None, :, None] * normal[:, None, :]
+    v = gray_at(grayf, probe) - level
+    sign = np.signbit(v)
+    change = sign[:, 1:] != sign[:, :-1]
+    mid = 0.5 * (steps[1:] + steps[:-1])
+    dist = np.where(change, np.abs(mid)[None, :], np.inf)
+    k = np.argmin(dist, axis=1)
+    ok = np.isfinite(dist[np.arange(len(chain)), k])
+    v0 = v[np.arange(len(chain)), k]
+    v1 = v[np.arange(len(chain)), k + 1]
+    frac = np.where(ok, v0 / np.where(v0 != v1, v0 - v1, 1.0), 0.0)
+    s = np.where(ok, steps[k] + frac * (steps[1] - steps[0]), 0.0)
+    return np.asarray(chain + s[:, None] * normal, dtype=np.float64)
+
+
+def trace(mask: Mask, gray: Gray, edge: float, smoothing_px: float = 0.8) -> list[Contour]:
+    """Every closed boundary of ``mask`` at sub-pixel accuracy, outer ones first per component."""
+    chains, holes, parents = find(mask)
+    grayf = gray.astype(np.float32)
+    out: list[Contour] = []
+    for i, chain in enumerate(chains):
+        pts = subpixel(chain, grayf, edge, True)
+        pts = polyline.resample(pts, True, SPACING)
+        pts = polyline.smooth(pts, True, smoothing_px / SPACING)
+        label = parents[i] if holes[i] else i
+        out.append(Contour(points=pts, hole=holes[i], parent=parents[i], label=label))
+    return out

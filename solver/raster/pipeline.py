@@ -1,0 +1,216 @@
+"""Raster sketch to fitted curves: the stages, per-stage timings, JSON and SVG.
+
+``vectorize(gray, options)`` takes an 8-bit gray image (ink dark) and returns a JSON-ready
+dict: ``paths`` (each with its kind, closed flag, salient points, segments and
+diagnostics), ``svg`` (a document in image coordinates: outlines filled even-odd, so holes
+stay holes; centrelines stroked with their measured width), ``junctions`` and ``timings``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+
+from solver.errors import SolverError
+from solver.export.svg import number, path_data
+from solver.points import FloatArray
+from solver.raster import binarize, centerline, outline, salient
+from solver.raster.fit import FittedPath, fit_polyline
+
+MODES = ("outline", "centerline", "auto")
+DETECTORS = ("classical", "learned")
+
+
+@dataclass(frozen=True, slots=True)
+class VectorizeOptions:
+    """Options of :func:`vectorize` (the HTTP API documents each in ``api/openapi.yaml``)."""
+
+    mode: str = "auto"
+    threshold: int | None = None  # ink = gray < threshold; None: Otsu
+    speckle: int = 4  # px²: ink specks and holes smaller than this are removed
+    smoothing: float = 0.33  # detection scale, × the stroke width (kept within 1.5–4 px)
+    corner_sensitivity: float = 0.5  # 0: only turns over 100° are corners; 1: over 30°
+    detector: str = "classical"
+    family: str = "kappa"
+    tolerance: float = 1.0  # px: largest distance of the trace from the fitted curve
+    max_paths: int = 2000
+
+
+class _Clock:
+    def __init__(self) -> None:
+        self.t = time.perf_counter()
+        self.stages: dict[str, float] = {}
+
+    def lap(self, name: str) -> None:
+        now = time.perf_counter()
+        self.stages[name] = self.stages.get(name, 0.0) + (now - self.t) * 1e3
+        self.t = now
+
+
+def component_width(dist: np.ndarray, skel: np.ndarray) -> tuple[float, float]:
+    """Median and 90th percentile stroke width (px) from the distance map on the skeleton."""
+    vals = dist[skel]
+    if len(vals) == 0:
+        return 1.0, 1.0
+    return float(2.0 * np.median(vals) - 0.5), float(2.0 * np.percentile(vals, 90) - 0.5)
+
+
+def is_stroke(width: float, p90: float, box: tuple[int, int]) -> bool:
+    """``auto`` mode's rule: thin (≤ 8% of the box diagonal) and of even width (p90 ≤ 2.5 × median)."""
+    diag = float(np.hypot(*box))
+    return width <= 0.08 * diag and p90 <= 2.5 * max(width, 1.0)
+
+
+def _detect(
+    pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions, reach: float
+) -> salient.Salient:
+    scale_width = width * opts.smoothing * 3.0
+    if opts.detector == "learned":
+        from solver.raster import learned
+
+        return learned.detect(pts, closed, outline.SPACING, scale_width, opts.corner_sensitivity, reach)
+    return salient.classical(pts, closed, outline.SPACING, scale_width, opts.corner_sensitivity, reach)
+
+
+def _path_json(fp: FittedPath, kind: str, pts: FloatArray, extra: dict[str, Any]) -> dict[str, Any]:
+    curve = fp.curve
+    d = curve.diagnostics
+    where = curve.points
+    points = [
+        {"index": int(i), "position": [float(where[j, 0]), float(where[j, 1])], "kind": k,
+         "score": float(s), "inserted": bool(ins)}
+        for j, (i, k, s, ins) in enumerate(zip(fp.index, fp.kind, fp.score, fp.inserted, strict=True))
+    ]  # fmt: skip
+    return {
+        "kind": kind,
+        "closed": fp.closed,
+        **extra,
+        "points": points,
+        "segments": curve.segments,
+        "path": path_data(curve),
+        "diagnostics": {
+            "status": d.status,
+            "converged": d.converged,
+            "iterations": d.iterations,
+            "rounds": fp.rounds,
+            "max_error": fp.max_error,
+            "mean_error": fp.mean_error,
+            "within_tolerance": fp.within_tolerance,
+            "max_interpolation_error": d.max_interpolation_error,
+            "max_g1_angle": d.max_g1_angle,
+            "max_curvature_mismatch": d.max_curvature_mismatch,
+            "trace_samples": len(pts),
+            "notes": [*fp.notes, *d.notes],
+        },
+    }
+
+
+def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
+         ends: tuple[str, str] = ("endpoint", "endpoint"), zone: float = 3.0) -> FittedPath | None:  # fmt: skip
+    if len(pts) < (4 if closed else 2):
+        return None
+    sal = _detect(pts, closed, width, opts, zone)
+    if not closed:
+        # the ends are salient points of their own kind (a stem ending on a junction)
+        keep = (sal.index > 0) & (sal.index < len(pts) - 1)
+        idx = np.concatenate([[0], sal.index[keep], [len(pts) - 1]])
+        kinds = [ends[0], *[k for k, m in zip(sal.kind, keep, strict=True) if m], ends[1]]
+        score = np.concatenate([[1.0], sal.score[keep], [1.0]])
+        sal = salient.Salient(index=idx.astype(np.int64), kind=kinds, score=score)
+    try:
+        return fit_polyline(pts, closed, sal, spacing=outline.SPACING, family=opts.family,
+                            tolerance=opts.tolerance, corner_zone=zone, max_corner_shift=max(2.5, zone))  # fmt: skip
+    except SolverError:
+        return None
+
+
+def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict[str, Any]:
+    """Trace, detect and fit every path of ``gray`` (uint8, H × W); see the module docstring."""
+    opts = options or VectorizeOptions()
+    clock = _Clock()
+    h, w = gray.shape
+    level = binarize.ink_threshold(gray, opts.threshold)
+    mask = binarize.remove_speckles(binarize.binarize(gray, level), opts.speckle)
+    edge = binarize.edge_level(gray, level)
+    binary = len(np.unique(gray)) <= 2
+    n_comp, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    if n_comp - 1 > opts.max_paths:
+        raise ValueError(f"the image has {n_comp - 1} ink components; the limit is {opts.max_paths}")
+    dist = binarize.distance_map(mask)
+    clock.lap("binarize")
+    comp_mode: dict[int, str] = {}
+    comp_width: dict[int, float] = {}
+    for c in range(1, n_comp):
+        x0, y0, bw, bh = (int(v) for v in stats[c, :4])
+        sub = labels[y0 : y0 + bh, x0 : x0 + bw] == c
+        skel = binarize.skeleton(sub)
+        width, p90 = component_width(dist[y0 : y0 + bh, x0 : x0 + bw], skel)
+        comp_width[c] = max(width, 1.0)
+        if opts.mode == "auto":
+            comp_mode[c] = "centerline" if is_stroke(width, p90, (bw, bh)) else "outline"
+        else:
+            comp_mode[c] = opts.mode
+    clock.lap("classify")
+    paths: list[dict[str, Any]] = []
+    svg_fill: list[str] = []
+    svg_strokes: list[str] = []
+    junctions: list[dict[str, Any]] = []
+    failed: list[dict[str, Any]] = []
+    # outlines: one findContours over the outline components
+    out_mask = np.isin(labels, [c for c, m in comp_mode.items() if m == "outline"])
+    contours = outline.trace(out_mask, gray, edge, 1.5 if binary else 0.8) if out_mask.any() else []
+    strokes: list[tuple[int, centerline.Stroke]] = []
+    for c, m in comp_mode.items():
+        if m != "centerline":
+            continue
+        x0, y0, bw, bh = (int(v) for v in stats[c, :4])
+        pad = 2
+        xa, ya = max(x0 - pad, 0), max(y0 - pad, 0)
+        xb, yb = min(x0 + bw + pad, w), min(y0 + bh + pad, h)
+        sub = labels[ya:yb, xa:xb] == c
+        for s in centerline.trace(sub, gray[ya:yb, xa:xb], edge, comp_width[c]):
+            s.points = s.points + np.array([xa, ya], dtype=np.float64)
+            s.junctions = [(x + xa, y + ya) for x, y in s.junctions]
+            strokes.append((c, s))
+    clock.lap("trace")
+    for ci, cont in enumerate(contours):
+        x, y = np.clip(np.round(cont.points[0] - 0.5).astype(int), 0, [w - 1, h - 1])
+        comp = int(labels[y, x]) or ci
+        width = min(comp_width.get(comp, 10.0), 10.0)
+        fp = _fit(cont.points, True, width, opts)
+        if fp is None:
+            failed.append({"kind": "outline", "samples": len(cont.points)})
+            continue
+        paths.append(_path_json(fp, "outline", cont.points, {"hole": cont.hole, "component": comp}))
+        svg_fill.append(paths[-1]["path"])
+    for comp, s in strokes:
+        fp = _fit(s.points, s.closed, s.width, opts, s.ends, zone=max(3.0, 0.6 * s.width))
+        if fp is None:
+            failed.append({"kind": "centerline", "samples": len(s.points)})
+            continue
+        paths.append(_path_json(fp, "centerline", s.points, {"width": s.width, "component": comp}))
+        svg_strokes.append(f'<path d="{paths[-1]["path"]}" fill="none" stroke="#000" '
+                           f'stroke-width="{number(s.width)}" stroke-linecap="round" stroke-linejoin="round"/>')  # fmt: skip
+        for q in s.junctions:
+            junctions.append({"position": [q[0], q[1]], "component": comp})
+    clock.lap("fit")
+    body = []
+    if svg_fill:
+        body.append(f'<path d="{" ".join(svg_fill)}" fill="#000" fill-rule="evenodd"/>')
+    body.extend(svg_strokes)
+    document = (f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}">'
+                + "".join(body) + "</svg>")  # fmt: skip
+    clock.lap("export")
+    return {
+        "image": {"width": w, "height": h, "threshold": level, "binary": binary},
+        "paths": paths,
+        "junctions": junctions,
+        "failed": failed,
+        "svg": document,
+        "segments": sum(len(p["segments"]) for p in paths),
+        "timings": {k: round(v, 3) for k, v in clock.stages.items()},
+    }

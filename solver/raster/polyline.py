@@ -1,0 +1,111 @@
+"""Polylines sampled along a traced contour or centreline: resampling, smoothing, curvature.
+
+A polyline is an (n, 2) float64 array of (x, y) image coordinates; ``closed`` means the last
+point joins the first. Smoothing is Gaussian in arc length (scipy.ndimage, wrapped for
+closed polylines, edge-held for open ones), so scales are in pixels, not in samples.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+
+from solver.points import FloatArray
+
+
+def arc_length(pts: FloatArray, closed: bool) -> FloatArray:
+    """Cumulative arc length at each point (0 at the first); closed adds the closing chord."""
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    return s
+
+
+def perimeter(pts: FloatArray, closed: bool) -> float:
+    """Total length (closing chord included when closed)."""
+    s = arc_length(pts, closed)
+    return float(s[-1] + (np.hypot(*(pts[0] - pts[-1])) if closed else 0.0))
+
+
+def resample(pts: FloatArray, closed: bool, spacing: float) -> FloatArray:
+    """Points at uniform arc-length spacing (about ``spacing``), ends kept when open."""
+    ring = np.vstack([pts, pts[:1]]) if closed else pts
+    s = arc_length(ring, False)
+    total = float(s[-1])
+    if total <= 0.0:
+        return pts[:1].copy()
+    n = max(int(round(total / spacing)), 3 if closed else 1)
+    if closed:
+        u = np.linspace(0.0, total, n, endpoint=False)
+    else:
+        u = np.linspace(0.0, total, n + 1)
+    keep = np.concatenate([[True], np.diff(s) > 0])
+    x = np.interp(u, s[keep], ring[keep, 0])
+    y = np.interp(u, s[keep], ring[keep, 1])
+    return np.column_stack([x, y])
+
+
+def smooth(pts: FloatArray, closed: bool, sigma_samples: float) -> FloatArray:
+    """Gaussian smoothing of the coordinates with ``sigma_samples`` (in samples)."""
+    if sigma_samples <= 0 or len(pts) < 3:
+        return pts.copy()
+    if closed:
+        return np.asarray(gaussian_filter1d(pts, sigma_samples, axis=0, mode="wrap"), dtype=np.float64)
+    # open: hold the ends (reflect about the end point keeps it in place, to first order)
+    pad = int(np.ceil(4 * sigma_samples))
+    pad = min(pad, len(pts) - 1)
+    head = 2 * pts[0] - pts[pad:0:-1]
+    tail = 2 * pts[-1] - pts[-2 : -pad - 2 : -1]
+    ext = np.vstack([head, pts, tail])
+    out = gaussian_filter1d(ext, sigma_samples, axis=0, mode="nearest")
+    return np.asarray(out[pad : pad + len(pts)], dtype=np.float64)
+
+
+def derivatives(pts: FloatArray, closed: bool, sigma_samples: float) -> tuple[FloatArray, FloatArray]:
+    """First and second derivatives (per sample) of the Gaussian-smoothed coordinates."""
+    mode = "wrap" if closed else "nearest"
+    s = max(sigma_samples, 0.5)
+    d1 = gaussian_filter1d(pts, s, axis=0, order=1, mode=mode)
+    d2 = gaussian_filter1d(pts, s, axis=0, order=2, mode=mode)
+    return np.asarray(d1, dtype=np.float64), np.asarray(d2, dtype=np.float64)
+
+
+def curvature(pts: FloatArray, closed: bool, sigma_samples: float) -> FloatArray:
+    """Signed curvature (1/px; positive turning from +x to +y) at a Gaussian scale."""
+    d1, d2 = derivatives(pts, closed, sigma_samples)
+    num = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    den = np.maximum(np.hypot(d1[:, 0], d1[:, 1]) ** 3, 1e-12)
+    return np.asarray(num / den, dtype=np.float64)
+
+
+def turning(pts: FloatArray, closed: bool, inner: int, outer: int | None = None) -> FloatArray:
+    """Integrated turn (radians, signed) across each point: the tangent change over a window.
+
+    The angle from the chord p[i - outer] → p[i - inner] to the chord p[i + inner] →
+    p[i + outer] (``outer`` defaults to 2 * ``inner``; ``inner = 0`` uses the point itself).
+    Skipping the middle makes the measure blind to how much a corner was rounded by the
+    raster. Open polylines clip the window at the ends (turn 0 at the end points).
+    """
+    if outer is None:
+        outer = 2 * inner
+    n = len(pts)
+    idx = np.arange(n)
+    if closed:
+        a0, a1 = pts[(idx - outer) % n], pts[(idx - inner) % n]
+        b0, b1 = pts[(idx + inner) % n], pts[(idx + outer) % n]
+    else:
+        a0, a1 = pts[np.maximum(idx - outer, 0)], pts[np.maximum(idx - inner, 0)]
+        b0, b1 = pts[np.minimum(idx + inner, n - 1)], pts[np.minimum(idx + outer, n - 1)]
+    a = a1 - a0
+    b = b1 - b0
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    dot = (a * b).sum(axis=1)
+    out = np.arctan2(cross, dot)
+    if not closed:
+        out[(np.hypot(a[:, 0], a[:, 1]) == 0) | (np.hypot(b[:, 0], b[:, 1]) == 0)] = 0.0
+    return np.asarray(out, dtype=np.float64)
+
+
+def signed_area(pts: FloatArray) -> float:
+    """Shoelace area (positive when the ring turns from +x towards +y)."""
+    x, y = pts[:, 0], pts[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))

@@ -1,0 +1,153 @@
+"""Salient points of a traced polyline: corners and curvature maxima.
+
+Two detectors share :func:`features` (curvature and integrated turn at several scales, all
+in pixels relative to the stroke width) and :func:`suppress` (non-maximum suppression):
+
+- ``classical``: Gaussian-smoothed curvature at the detection scale; a point whose turn
+  over a short window passes ``corner_angle`` and is concentrated there (the turn over
+  twice the window adds little) is a corner; other local maxima of |κ| are curvature maxima.
+- ``learned``: a small MLP (``solver/raster/models/salient.onnx``, trained by
+  ``scripts/train_salient.py`` on synthetic sketches it generates) scores every sample as
+  none / corner / curvature maximum from the same features; run with onnxruntime.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from solver.points import FloatArray, IntArray
+from solver.raster import polyline
+
+CORNER = "corner"
+CURVATURE_MAX = "curvature-max"
+ENDPOINT = "endpoint"
+JUNCTION = "junction"
+
+#: Detection scales, multiples of the base scale (px), at which features are computed.
+FEATURE_SCALES = (0.5, 1.0, 2.0, 4.0, 8.0)
+
+
+@dataclass(slots=True)
+class Salient:
+    """Detected points on one polyline: sample indices, kinds and scores in [0, 1]."""
+
+    index: IntArray
+    kind: list[str]
+    score: FloatArray
+
+
+def base_scale(width: float) -> float:
+    """The detection scale unit, px: a third of the stroke width, kept within [1.5, 4]."""
+    return float(np.clip(width / 3.0, 1.5, 4.0))
+
+
+def features(pts: FloatArray, closed: bool, spacing: float, scale: float) -> FloatArray:
+    """Per-sample features, shape (n, 3 * len(FEATURE_SCALES)), dimensionless.
+
+    For each scale σ = f * scale: curvature × σ at Gaussian scale σ, and the integrated
+    turn over ±σ and over ±2σ (radians). Dimensionless so that one model serves every size.
+    """
+    cols = []
+    for f in FEATURE_SCALES:
+        sigma = f * scale
+        k = polyline.curvature(pts, closed, sigma / spacing)
+        w = max(1, int(round(sigma / spacing)))
+        cols.append(k * sigma)
+        cols.append(polyline.turning(pts, closed, w, 2 * w))
+        cols.append(polyline.turning(pts, closed, 2 * w, 4 * w))
+    return np.column_stack(cols).astype(np.float64)
+
+
+def suppress(score: FloatArray, closed: bool, radius: int, floor: float) -> IntArray:
+    """Indices of samples that are the largest score within ±``radius`` and above ``floor``."""
+    n = len(score)
+    if n == 0:
+        return np.zeros(0, np.int64)
+    from scipy.ndimage import maximum_filter1d
+
+    mode = "wrap" if closed else "nearest"
+    size = 2 * radius + 1
+    if closed and size > n:
+        size = n if n % 2 else n - 1
+    peak = maximum_filter1d(score, size=max(size, 1), mode=mode)
+    cand = np.flatnonzero((score >= peak) & (score > floor))
+    # plateaus: keep the first sample of each run of equal maxima
+    keep: list[int] = []
+    for i in cand:
+        if keep and (i - keep[-1]) <= radius and score[keep[-1]] >= score[i]:
+            continue
+        keep.append(int(i))
+    if closed and len(keep) > 1 and (keep[0] + n - keep[-1]) <= radius:
+        if score[keep[-1]] > score[keep[0]]:
+            keep.pop(0)
+        else:
+            keep.pop()
+    return np.asarray(keep, np.int64)
+
+
+def peaks(values: FloatArray, closed: bool, distance: int, height: float, rel_prominence: float) -> IntArray:
+    """Local maxima of ``values`` (scipy.signal.find_peaks) with a height floor.
+
+    Each peak needs a prominence of at least ``rel_prominence`` times its height; closed
+    input wraps around.
+    """
+    from scipy.signal import find_peaks
+
+    n = len(values)
+    if n < 3:
+        return np.zeros(0, np.int64)
+    pad = min(n, 3 * distance + 2) if closed else 0
+    ext = np.concatenate([values[n - pad :], values, values[:pad]]) if closed else values
+    found, props = find_peaks(ext, height=height, distance=max(1, distance), prominence=0.0)
+    keep = props["prominences"] >= rel_prominence * props["peak_heights"]
+    found = found[keep] - pad
+    found = found[(found >= 0) & (found < n)]
+    return np.unique(found).astype(np.int64)
+
+
+def classical(
+    pts: FloatArray,
+    closed: bool,
+    spacing: float,
+    width: float,
+    sensitivity: float,
+    corner_reach: float | None = None,
+) -> Salient:
+    """Curvature maxima and corners by scale-space curvature and an integrated-turn test.
+
+    ``sensitivity`` in [0, 1]: the corner angle is 100° at 0 and 30° at 1 (default 0.5: 65°).
+    A corner's turn across ±(1..2) scales must pass the angle and be concentrated: across
+    ±(2..4) scales it grows by less than a third (an arc's turn would double).
+    ``corner_reach`` (px, default the scale) widens that window where the trace rounds
+    corners over a longer stretch (a centreline, over about a stroke width).
+    """
+    scale = base_scale(width)
+    corner_angle = np.radians(100.0 - 70.0 * sensitivity)
+    w = max(1, int(round(max(scale, corner_reach or 0.0) / spacing)))
+    t_small = polyline.turning(pts, closed, w, 2 * w)
+    t_large = polyline.turning(pts, closed, 2 * w, 4 * w)
+    concentrated = np.abs(t_large) <= 1.35 * np.abs(t_small)
+    corner_score = np.where(concentrated & (np.abs(t_small) >= corner_angle), np.abs(t_small), 0.0)
+    radius = 3 * w
+    corners = suppress(corner_score, closed, radius, 0.0)
+    radius = 3 * max(1, int(round(scale / spacing)))
+    # curvature maxima: prominent |κ| peaks at the detection scale, away from the corners
+    k = polyline.curvature(pts, closed, scale / spacing)
+    ak = np.abs(k)
+    maxima = peaks(ak, closed, radius, height=1.0 / (40.0 * scale), rel_prominence=0.3)
+    if len(corners) and len(maxima):
+        n = len(pts)
+        gap = np.abs(maxima[:, None] - corners[None, :])
+        if closed:
+            gap = np.minimum(gap, n - gap)
+        maxima = maxima[(gap > 2 * radius).all(axis=1)]
+    index = np.concatenate([corners, maxima])
+    kinds = [CORNER] * len(corners) + [CURVATURE_MAX] * len(maxima)
+    score = np.concatenate([
+        np.clip(np.abs(t_small[corners]) / np.pi, 0.0, 1.0),
+        np.clip(ak[maxima] * scale, 0.0, 1.0),
+    ])  # fmt: skip
+    order = np.argsort(index, kind="stable")
+    return Salient(index=index[order], kind=[kinds[i] for i in order], score=score[order])
