@@ -1212,6 +1212,8 @@ components:
   x-kcurve-limits:
     max_points: 10000
     max_body_bytes: 8388608
+    max_image_pixels: 16000000
+    max_paths: 2000
     max_concurrency: cpu count
     max_queue: 16
     request_timeout_seconds: 20.0

@@ -51,6 +51,8 @@ def build_openapi(app: FastAPI, settings: Settings) -> dict[str, Any]:
     doc["components"]["x-kcurve-limits"] = {
         "max_points": settings.max_points,
         "max_body_bytes": settings.max_body_bytes,
+        "max_image_pixels": settings.max_image_pixels,
+        "max_paths": settings.max_paths,
         "max_concurrency": settings.max_concurrency
         if settings.max_concurrency != _default_cpu()
         else "cpu count",

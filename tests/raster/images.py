@@ -1,0 +1,65 @@
+"""Generated test images with known answers (drawn with OpenCV at 8x and downsampled: anti-aliased)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+SS = 8
+
+
+def _canvas(size: int) -> np.ndarray:
+    return np.full((size * SS, size * SS), 255, np.uint8)
+
+
+def _down(img: np.ndarray, size: int) -> np.ndarray:
+    return cv2.resize(img, (size, size), interpolation=cv2.INTER_AREA)
+
+
+def filled_circle(
+    size: int = 200, centre: tuple[float, float] = (100.0, 100.0), radius: float = 60.0
+) -> np.ndarray:
+    """A filled black disc; the true boundary is the circle (pixel-edge coordinates)."""
+    img = _canvas(size)
+    c = (int(round(centre[0] * SS)), int(round(centre[1] * SS)))
+    cv2.circle(img, c, int(round(radius * SS)), 0, -1, cv2.LINE_8)
+    return _down(img, size)
+
+
+def star_points(centre=(150.0, 150.0), outer=110.0, inner=45.0, tips=5) -> np.ndarray:
+    ang = -np.pi / 2 + np.arange(2 * tips) * np.pi / tips
+    r = np.where(np.arange(2 * tips) % 2 == 0, outer, inner)
+    return np.column_stack([centre[0] + r * np.cos(ang), centre[1] + r * np.sin(ang)])
+
+
+def filled_star(size: int = 300, **kw) -> tuple[np.ndarray, np.ndarray]:
+    """A filled star and its 2 * tips corners."""
+    pts = star_points(**kw)
+    img = _canvas(size)
+    cv2.fillPoly(img, [np.round(pts * SS).astype(np.int32)], 0, cv2.LINE_8)
+    return _down(img, size), pts
+
+
+def ring(size: int = 200, centre=(100.0, 100.0), radius: float = 60.0, width: float = 8.0) -> np.ndarray:
+    """A stroked circle (annulus) of the given width; its centreline is the circle."""
+    img = _canvas(size)
+    c = (int(round(centre[0] * SS)), int(round(centre[1] * SS)))
+    cv2.circle(img, c, int(round((radius + width / 2) * SS)), 0, -1, cv2.LINE_8)
+    cv2.circle(img, c, int(round((radius - width / 2) * SS)), 255, -1, cv2.LINE_8)
+    return _down(img, size)
+
+
+def polyline_stroke(size: int, pts: list[tuple[float, float]], width: float) -> np.ndarray:
+    """A stroked open polyline (round caps)."""
+    img = _canvas(size)
+    p = np.round(np.asarray(pts) * SS).astype(np.int32)
+    cv2.polylines(img, [p], False, 0, int(round(width * SS)), cv2.LINE_8)
+    for q in p:
+        cv2.circle(img, tuple(int(v) for v in q), int(round(width * SS / 2)), 0, -1)
+    return _down(img, size)
+
+
+def png(img: np.ndarray) -> bytes:
+    ok, buf = cv2.imencode(".png", img)
+    assert ok
+    return buf.tobytes()

@@ -1,0 +1,185 @@
+"""Each raster stage on generated images with known answers, measured on the fitted output."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from solver.raster import binarize, centerline, salient
+from solver.raster.pipeline import VectorizeOptions, vectorize
+from tests.raster import images
+
+# images.py draws at 8x in OpenCV's pixel-index convention; in pixel-edge coordinates a
+# drawn centre c lies at c + 1/16
+OFFSET = 1.0 / 16.0
+
+
+def sample_segments(segments: list[dict], per: int = 64) -> np.ndarray:
+    out = []
+    t = np.linspace(0.0, 1.0, per)[:, None]
+    for s in segments:
+        c = np.asarray(s["points"], dtype=float)
+        if s["type"] == "line":
+            out.append(c[0] + (c[1] - c[0]) * t)
+        elif s["type"] == "quadratic":
+            out.append((1 - t) ** 2 * c[0] + 2 * t * (1 - t) * c[1] + t**2 * c[2])
+        else:
+            pytest.fail(f"unexpected segment type {s['type']}")
+    return np.vstack(out)
+
+
+def test_a_filled_circle_is_one_closed_path_within_half_a_pixel_of_the_circle():
+    img = images.filled_circle(200, (100.0, 100.0), 60.0)
+    res = vectorize(img, VectorizeOptions(mode="outline"))
+    assert len(res["paths"]) == 1
+    path = res["paths"][0]
+    assert path["closed"] and path["kind"] == "outline" and not path["hole"]
+    assert not [p for p in path["points"] if p["kind"] == "corner"]
+    pts = sample_segments(path["segments"])
+    radial = np.hypot(pts[:, 0] - 100 - OFFSET, pts[:, 1] - 100 - OFFSET) - 60.0
+    assert np.abs(radial).max() < 0.5, np.abs(radial).max()
+    assert path["diagnostics"]["within_tolerance"]
+
+
+def test_a_filled_star_gives_its_ten_corners_as_corner_points():
+    img, corners = images.filled_star(300)
+    res = vectorize(img, VectorizeOptions(mode="outline"))
+    assert len(res["paths"]) == 1
+    found = np.array([p["position"] for p in res["paths"][0]["points"] if p["kind"] == "corner"])
+    assert len(found) == 10
+    d, _ = cKDTree(found).query(corners + OFFSET)
+    assert d.max() < 2.0, d
+    # straight sides between corners: few segments
+    assert res["segments"] <= 20
+
+
+def test_the_reference_star_tips_are_all_corner_points(shared_dir):
+    import cv2
+
+    gray = cv2.imread(str(shared_dir / "raster-samples" / "syn_star_filled.png"), cv2.IMREAD_GRAYSCALE)
+    truth = (
+        np.asarray(
+            json.loads((shared_dir / "raster-samples" / "ground_truth.json").read_text())["syn_star_filled"][
+                "corners"
+            ]
+        )
+        + 0.5
+    )  # fmt: skip  (ground truth: pixel centres at integers)
+    res = vectorize(gray)
+    found = np.array(
+        [p["position"] for path in res["paths"] for p in path["points"] if p["kind"] == "corner"]
+    )
+    d, _ = cKDTree(found).query(truth)
+    assert len(found) == 10 and d.max() < 3.0, (
+        len(found),
+        d,
+    )  # the raster is ~0.5 px fat: tips lie ~2 px out
+
+
+def test_a_ring_is_an_outline_with_a_hole_and_a_closed_centreline():
+    img = images.ring(200, (100.0, 100.0), 60.0, 8.0)
+    outl = vectorize(img, VectorizeOptions(mode="outline"))
+    assert sorted(p["hole"] for p in outl["paths"]) == [False, True]
+    assert 'fill-rule="evenodd"' in outl["svg"]
+    cl = vectorize(img, VectorizeOptions(mode="centerline"))
+    assert len(cl["paths"]) == 1 and cl["paths"][0]["closed"]
+    path = cl["paths"][0]
+    assert abs(path["width"] - 8.0) < 1.0
+    pts = sample_segments(path["segments"])
+    radial = np.hypot(pts[:, 0] - 100 - OFFSET, pts[:, 1] - 100 - OFFSET) - 60.0
+    assert np.abs(radial).max() < 0.5, np.abs(radial).max()
+    assert 'stroke-width="' in cl["svg"]
+    # auto: an even, thin ring is a stroke
+    assert vectorize(img)["paths"][0]["kind"] == "centerline"
+
+
+def test_an_x_crossing_is_two_straight_strokes_and_a_t_keeps_its_bar():
+    x_img = images.polyline_stroke(200, [(20, 20), (180, 180)], 6) & images.polyline_stroke(
+        200, [(180, 20), (20, 180)], 6
+    )
+    res = vectorize(x_img, VectorizeOptions(mode="centerline"))
+    assert len(res["paths"]) == 2
+    for p in res["paths"]:
+        ends = np.array([p["points"][0]["position"], p["points"][-1]["position"]])
+        assert np.hypot(*(ends[1] - ends[0])) > 200  # each passes straight through the crossing
+    assert len(res["junctions"]) == 2  # one crossing, passed by both strokes
+    t_img = images.polyline_stroke(200, [(20, 40), (180, 40)], 6) & images.polyline_stroke(
+        200, [(100, 40), (100, 180)], 6
+    )
+    res = vectorize(t_img, VectorizeOptions(mode="centerline"))
+    assert len(res["paths"]) == 2
+    stem = next(p for p in res["paths"] if "junction" in (p["points"][0]["kind"], p["points"][-1]["kind"]))
+    end = next(q for q in (stem["points"][0], stem["points"][-1]) if q["kind"] == "junction")
+    assert abs(end["position"][1] - (40 + OFFSET)) < 1.5  # the stem ends on the bar's centreline
+
+
+def test_reference_junction_sketch_centrelines_are_within_half_a_pixel(shared_dir):
+    import cv2
+
+    gray = cv2.imread(str(shared_dir / "raster-samples" / "syn_sketch_junctions.png"), cv2.IMREAD_GRAYSCALE)
+    gt = json.loads((shared_dir / "raster-samples" / "ground_truth.json").read_text())["syn_sketch_junctions"]
+    truth = []
+    for line in gt["centerline"]:
+        line = np.asarray(line, float) + 0.5
+        for a, b in zip(line[:-1], line[1:], strict=True):
+            n = max(2, int(np.hypot(*(b - a)) / 0.1))
+            truth.append(a + (b - a) * np.linspace(0, 1, n)[:, None])
+    tree = cKDTree(np.vstack(truth))
+    res = vectorize(gray, VectorizeOptions(mode="centerline"))
+    # T: bar + stem; X: two strokes; V: one stroke with a corner; S: one stroke
+    assert len(res["paths"]) == 6
+    assert sum(p["kind"] == "corner" for path in res["paths"] for p in path["points"]) >= 1
+    dists = np.concatenate([tree.query(sample_segments(p["segments"]))[0] for p in res["paths"]])
+    assert dists.mean() < 0.5, dists.mean()
+
+
+def test_speckles_are_removed_and_holes_smaller_than_speckle_filled():
+    img = images.filled_circle(200, (100.0, 100.0), 50.0)
+    img[10:12, 10:12] = 0  # a 4-px speck
+    img[100:102, 100:102] = 255  # a 4-px hole
+    mask = binarize.remove_speckles(binarize.binarize(img, 128), 5)
+    assert not mask[10:12, 10:12].any() and mask[100:102, 100:102].all()
+    assert len(vectorize(img, VectorizeOptions(mode="outline", speckle=5))["paths"]) == 1
+
+
+def test_fidelity_loop_keeps_every_trace_within_tolerance_on_a_wobbly_shape():
+    t = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    r = 70 + 8 * np.sin(5 * t) + 4 * np.cos(3 * t)
+    pts = np.column_stack([100 + r * np.cos(t), 100 + r * np.sin(t)])
+    import cv2
+
+    img = np.full((1600, 1600), 255, np.uint8)
+    cv2.fillPoly(img, [np.round(pts * 8).astype(np.int32)], 0)
+    img = cv2.resize(img, (200, 200), interpolation=cv2.INTER_AREA)
+    for tol in (0.5, 1.0):
+        res = vectorize(img, VectorizeOptions(mode="outline", tolerance=tol))
+        (path,) = res["paths"]
+        assert path["diagnostics"]["within_tolerance"], path["diagnostics"]
+        assert path["diagnostics"]["max_error"] <= tol
+
+
+def test_classical_detector_finds_curvature_maxima_of_an_ellipse():
+    t = np.linspace(0, 2 * np.pi, 2000, endpoint=False)
+    pts = np.column_stack([100 + 80 * np.cos(t), 100 + 30 * np.sin(t)])
+    from solver.raster import polyline
+
+    pts = polyline.resample(pts, True, 0.5)
+    sal = salient.classical(pts, True, 0.5, 6.0, 0.5)
+    found = pts[sal.index]
+    assert len(found) == 2 and sal.kind == ["curvature-max", "curvature-max"]
+    assert np.allclose(np.sort(np.abs(found[:, 0] - 100)), [80, 80], atol=1.0)
+
+
+def test_an_empty_image_has_no_paths_and_a_valid_svg():
+    res = vectorize(np.full((50, 80), 255, np.uint8))
+    assert res["paths"] == [] and res["svg"].startswith("<svg") and 'viewBox="0 0 80 50"' in res["svg"]
+
+
+def test_strokes_trace_as_open_centrelines_with_endpoints():
+    img = images.polyline_stroke(200, [(20, 100), (180, 100)], 5)
+    mask = binarize.binarize(img, 128)
+    strokes = centerline.trace(mask, img, 127.5, 5.0)
+    assert len(strokes) == 1 and not strokes[0].closed and strokes[0].ends == ("endpoint", "endpoint")

@@ -1,0 +1,149 @@
+"""POST /v1/vectorize against a live server: both body forms, and every bad-image case."""
+
+from __future__ import annotations
+
+import io
+import struct
+import zlib
+
+import cv2
+import numpy as np
+import pytest
+from PIL import Image
+
+from tests.raster import images
+from tests.service.test_curves import assert_problem
+
+pytestmark = pytest.mark.live
+
+
+def encode(img: np.ndarray, fmt: str, mode: str | None = None) -> bytes:
+    im = Image.fromarray(img)
+    if mode:
+        im = im.convert(mode)
+    buf = io.BytesIO()
+    im.save(buf, fmt)
+    return buf.getvalue()
+
+
+def png_header_only(width: int, height: int) -> bytes:
+    """A PNG whose header claims width x height, with one tiny compressed row: a bomb's header."""
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return (
+            struct.pack(">I", len(data))
+            + kind
+            + data
+            + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+        )
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    return (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", ihdr)
+        + chunk(b"IDAT", zlib.compress(b"\0" * 64))
+        + chunk(b"IEND", b"")
+    )
+
+
+STAR, _ = images.filled_star(300)
+
+
+def test_raw_png_body_returns_paths_svg_and_timings(client):
+    resp = client.post("/v1/vectorize", content=images.png(STAR), headers={"content-type": "image/png"})
+    assert resp.status_code == 200, resp.text
+    body = resp.json()
+    assert len(body["paths"]) == 1 and body["paths"][0]["closed"]
+    assert sum(p["kind"] == "corner" for p in body["paths"][0]["points"]) == 10
+    assert body["svg"].startswith("<svg") and 'viewBox="0 0 300 300"' in body["svg"]
+    assert {"decode", "binarize", "trace", "fit", "export"} <= set(body["timings"])
+    assert body["image"]["format"] == "PNG" and body["segments"] == len(body["paths"][0]["segments"])
+
+
+def test_multipart_upload_with_option_fields(client):
+    ring = images.ring(200, (100, 100), 60, 8)
+    files = {"image": ("ring.png", images.png(ring), "image/png")}
+    resp = client.post("/v1/vectorize?mode=outline", files=files, data={"tolerance": "0.5"})
+    assert resp.status_code == 200, resp.text
+    assert sorted(p["hole"] for p in resp.json()["paths"]) == [False, True]
+    resp = client.post("/v1/vectorize", files=files, data={"mode": "centerline"})
+    assert [p["kind"] for p in resp.json()["paths"]] == ["centerline"]
+
+
+@pytest.mark.parametrize(
+    ("fmt", "mode"),
+    [("JPEG", None), ("WEBP", None), ("BMP", None), ("TIFF", None), ("JPEG", "CMYK"), ("TIFF", "CMYK")],
+)
+def test_other_formats_and_cmyk_decode(client, fmt, mode):
+    resp = client.post(
+        "/v1/vectorize", content=encode(STAR, fmt, mode), headers={"content-type": "image/" + fmt.lower()}
+    )
+    assert resp.status_code == 200, resp.text
+    corners = sum(p["kind"] == "corner" for path in resp.json()["paths"] for p in path["points"])
+    assert corners == 10
+
+
+def test_sixteen_bit_png_is_scaled_not_refused(client):
+    deep = STAR.astype(np.uint16) * 257
+    ok, buf = cv2.imencode(".png", deep)
+    resp = client.post("/v1/vectorize", content=buf.tobytes(), headers={"content-type": "image/png"})
+    assert resp.status_code == 200, resp.text
+    assert resp.json()["image"]["mode"].startswith("I;16")
+    assert sum(p["kind"] == "corner" for p in resp.json()["paths"][0]["points"]) == 10
+
+
+def test_alpha_is_composited_over_white(client):
+    # ink drawn only through alpha: black pixels, transparent elsewhere
+    rgba = np.zeros((300, 300, 4), np.uint8)
+    rgba[:, :, 3] = 255 - STAR
+    resp = client.post("/v1/vectorize", content=encode(rgba, "PNG"), headers={"content-type": "image/png"})
+    assert resp.status_code == 200, resp.text
+    assert len(resp.json()["paths"]) == 1
+
+
+def test_image_bomb_header_is_refused_before_decoding(client):
+    resp = client.post(
+        "/v1/vectorize", content=png_header_only(50_000, 50_000), headers={"content-type": "image/png"}
+    )
+    body = assert_problem(resp, 413, "limit-exceeded")
+    assert body["field"] == "image" and body["actual"] == 2_500_000_000
+
+
+def test_bad_images_get_clear_problems(client):
+    png = images.png(STAR)
+    post = lambda data, ctype="image/png": client.post(
+        "/v1/vectorize", content=data, headers={"content-type": ctype}
+    )  # noqa: E731
+    assert assert_problem(post(b""), 422, "invalid-image")["field"] == "image"
+    assert assert_problem(post(b"not an image at all"), 415, "unsupported-media-type")["field"] == "image"
+    assert assert_problem(post(png[: len(png) // 2]), 422, "invalid-image")["field"] == "image"
+    gif = encode(STAR, "GIF")
+    assert assert_problem(post(gif, "image/gif"), 415, "unsupported-media-type")["field"] == "image"
+    assert_problem(post(png, "application/json"), 415, "unsupported-media-type")
+    assert_problem(
+        client.post("/v1/vectorize", files={"other": ("a.png", png, "image/png")}), 422, "invalid-image"
+    )
+
+
+def test_options_are_validated_and_unknown_ones_rejected(client):
+    png = images.png(STAR)
+    post = lambda q: client.post("/v1/vectorize" + q, content=png, headers={"content-type": "image/png"})  # noqa: E731
+    assert_problem(post("?bogus=1"), 422, "validation-error", "/query/bogus")
+    assert_problem(post("?mode=sideways"), 422, "validation-error", "/query/mode")
+    assert_problem(post("?tolerance=nan"), 422, "validation-error", "/query/tolerance")
+    assert_problem(post("?threshold=0"), 422, "validation-error", "/query/threshold")
+    files = {"image": ("a.png", png, "image/png")}
+    assert_problem(
+        client.post("/v1/vectorize", files=files, data={"colour": "red"}), 422, "validation-error", "/colour"
+    )
+
+
+def test_learned_detector_is_refused_by_name_while_its_model_is_not_shipped(client):
+    from solver.raster import learned
+
+    if learned.available():
+        pytest.skip("the model ships in this build")
+    resp = client.post(
+        "/v1/vectorize?detector=learned", content=images.png(STAR), headers={"content-type": "image/png"}
+    )
+    assert_problem(resp, 422, "invalid-option", "/detector")
