@@ -111,9 +111,10 @@ def test_image_bomb_header_is_refused_before_decoding(client):
 
 def test_bad_images_get_clear_problems(client):
     png = images.png(STAR)
-    post = lambda data, ctype="image/png": client.post(
-        "/v1/vectorize", content=data, headers={"content-type": ctype}
-    )  # noqa: E731
+
+    def post(data: bytes, ctype: str = "image/png"):
+        return client.post("/v1/vectorize", content=data, headers={"content-type": ctype})
+
     assert assert_problem(post(b""), 422, "invalid-image")["field"] == "image"
     assert assert_problem(post(b"not an image at all"), 415, "unsupported-media-type")["field"] == "image"
     assert assert_problem(post(png[: len(png) // 2]), 422, "invalid-image")["field"] == "image"
@@ -127,7 +128,10 @@ def test_bad_images_get_clear_problems(client):
 
 def test_options_are_validated_and_unknown_ones_rejected(client):
     png = images.png(STAR)
-    post = lambda q: client.post("/v1/vectorize" + q, content=png, headers={"content-type": "image/png"})  # noqa: E731
+
+    def post(q: str):
+        return client.post("/v1/vectorize" + q, content=png, headers={"content-type": "image/png"})
+
     assert_problem(post("?bogus=1"), 422, "validation-error", "/query/bogus")
     assert_problem(post("?mode=sideways"), 422, "validation-error", "/query/mode")
     assert_problem(post("?tolerance=nan"), 422, "validation-error", "/query/tolerance")
