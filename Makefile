@@ -41,6 +41,7 @@ test: lint unit
 
 bench: $(VENV)/.dev
 	$(PY) bench/solver.py
+	$(PY) bench/vectorize.py
 
 openapi: $(VENV)/.dev
 	$(PY) scripts/export_openapi.py

@@ -1,0 +1,155 @@
+"""Vectorize benchmark: kcurve vs potrace (Debian ``potrace``) and VTracer (PyPI ``vtracer``).
+
+Every tool's SVG is measured by the same code in the same run, on every image of
+../shared/raster-samples/ (outline mode, the mode the other tools have):
+
+- segments: drawing commands in the SVG paths (moves and zero-length closes not counted);
+- IoU of the re-rasterised ink (even-odd, pixel centres) with the image's ink (gray < 128);
+- mean and max boundary distance, px: between the SVG's boundary (sampled every 0.1 px) and
+  the image's sub-pixel iso-contour at gray 127.5 (skimage.measure.find_contours), the mean
+  of the two directed means, and the Hausdorff distance;
+- ms: potrace as a whole process (as a user runs it), VTracer and kcurve in process.
+
+Targets (issue 4): mean boundary within potrace's + 0.05 px with no more segments than
+potrace; kcurve's sk_horse end to end within 25 ms. Run: ``.venv/bin/python bench/vectorize.py``.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+from scipy.spatial import cKDTree
+from skimage.draw import polygon as fill_polygon
+from skimage.measure import find_contours
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+SHARED = Path(os.environ.get("KCURVE_SHARED", ROOT.parent / "shared"))
+SAMPLES = SHARED / "raster-samples"
+
+from solver.raster.pipeline import VectorizeOptions, vectorize  # noqa: E402
+
+
+def svg_rings(svg: str) -> tuple[list[np.ndarray], int]:
+    """Closed rings (each sampled every ~0.1 px) of every path in an SVG, and its segment count."""
+    from svgelements import SVG, Close, Move, Path
+
+    # potrace sizes its page in pt over a viewBox in px: drop the unit so 1 unit = 1 image px
+    svg = re.sub(r'(width|height)="([0-9.]+)pt"', r'\1="\2"', svg)
+    doc = SVG.parse(io.StringIO(svg), reify=True)
+    rings: list[np.ndarray] = []
+    segments = 0
+    for el in doc.elements():
+        if not isinstance(el, Path):
+            continue
+        for sub in el.as_subpaths():
+            pts = []
+            for seg in sub:
+                if isinstance(seg, Move):
+                    continue
+                length = seg.length(error=1e-3)
+                if isinstance(seg, Close) and length < 1e-9:
+                    continue
+                segments += 1
+                n = max(2, int(np.ceil(length / 0.1)))
+                t = np.linspace(0.0, 1.0, n, endpoint=False)
+                pts.append(np.array([[p.x, p.y] for p in (seg.point(v) for v in t)]))
+            if pts:
+                rings.append(np.vstack(pts))
+    return rings, segments
+
+
+def measure(svg: str, gray: np.ndarray) -> dict[str, float]:
+    """Segments, IoU, mean and max boundary distance of an SVG against the image."""
+    rings, segments = svg_rings(svg)
+    h, w = gray.shape
+    mask = np.zeros((h, w), bool)
+    for r in rings:
+        rr, cc = fill_polygon(r[:, 1] - 0.5, r[:, 0] - 0.5, shape=(h, w))
+        part = np.zeros((h, w), bool)
+        part[rr, cc] = True
+        mask ^= part
+    ink = gray < 128
+    iou = float((mask & ink).sum() / max((mask | ink).sum(), 1))
+    ref = [c[:, ::-1] + 0.5 for c in find_contours(np.pad(gray.astype(float), 1, constant_values=255), 127.5)]
+    ref = [c - 1.0 for c in ref]
+    ref_pts = np.vstack([resample(c, 0.1) for c in ref])
+    out_pts = np.vstack(rings) if rings else np.zeros((1, 2))
+    d_out, _ = cKDTree(ref_pts).query(out_pts)
+    d_ref, _ = cKDTree(out_pts).query(ref_pts)
+    return {"segments": segments, "iou": iou, "mean": 0.5 * (d_out.mean() + d_ref.mean()),
+            "max": max(d_out.max(), d_ref.max())}  # fmt: skip
+
+
+def resample(c: np.ndarray, step: float) -> np.ndarray:
+    seg = np.hypot(*np.diff(c, axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    u = np.arange(0.0, s[-1], step)
+    return np.column_stack([np.interp(u, s, c[:, 0]), np.interp(u, s, c[:, 1])])
+
+
+def run_potrace(gray: np.ndarray) -> tuple[str, float]:
+    with tempfile.TemporaryDirectory() as tmp:
+        pbm = Path(tmp) / "in.pbm"
+        out = Path(tmp) / "out.svg"
+        ok, buf = cv2.imencode(".pbm", np.where(gray < 128, 0, 255).astype(np.uint8))
+        pbm.write_bytes(buf.tobytes())
+        t = time.perf_counter()
+        subprocess.run(["potrace", "-s", "-o", str(out), str(pbm)], check=True)
+        ms = (time.perf_counter() - t) * 1e3
+        return out.read_text(), ms
+
+
+def run_vtracer(gray: np.ndarray) -> tuple[str, float]:
+    import vtracer
+
+    ok, buf = cv2.imencode(".png", np.where(gray < 128, 0, 255).astype(np.uint8))
+    t = time.perf_counter()
+    svg = vtracer.convert_raw_image_to_svg(buf.tobytes(), img_format="png", colormode="binary", mode="spline")
+    return svg, (time.perf_counter() - t) * 1e3
+
+
+def run_kcurve(gray: np.ndarray) -> tuple[str, float]:
+    vectorize(gray, VectorizeOptions(mode="outline"))  # warm (numba, caches)
+    t = time.perf_counter()
+    res = vectorize(gray, VectorizeOptions(mode="outline"))
+    return res["svg"], (time.perf_counter() - t) * 1e3
+
+
+def main() -> None:
+    images = sorted(SAMPLES.glob("*.png"))
+    tools = [("kcurve", run_kcurve), ("vtracer", run_vtracer)]
+    if shutil.which("potrace"):
+        tools.insert(0, ("potrace", run_potrace))
+    else:
+        print("potrace not found (apt-get install potrace): its column is missing")
+    print(f"{'image':22} {'tool':8} {'segs':>5} {'IoU':>6} {'mean px':>8} {'max px':>7} {'ms':>7}   vs potrace")
+    for path in images:
+        gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+        base = None
+        for name, fn in tools:
+            svg, ms = fn(gray)
+            m = measure(svg, gray)
+            if name == "potrace":
+                base = m
+                cmp = ""
+            elif base is not None:
+                cmp = (f"segs x{m['segments'] / max(base['segments'], 1):.2f}, "
+                       f"mean {m['mean'] - base['mean']:+.3f} px")  # fmt: skip
+            else:
+                cmp = ""
+            print(f"{path.stem:22} {name:8} {m['segments']:5d} {m['iou']:6.3f} {m['mean']:8.3f} {m['max']:7.2f} {ms:7.1f}   {cmp}")
+
+
+if __name__ == "__main__":
+    main()
