@@ -34,11 +34,27 @@ class Runtime:
         try:
             solver.fit([(-1, 0), (0, 1), (1, 0), (2, 1)])
             solver.fit([(0, 0), (1, 0), (1, 1), (0, 1)], closed=True)
+            self._warm_vectorize()
         except Exception:  # pragma: no cover - logged and left not ready
             log.exception("warm-up solve failed")
             return
         self.ready.set()
         log.info("solver warmed up; ready")
+
+    @staticmethod
+    def _warm_vectorize() -> None:
+        """One small vectorize (a filled square with a hole, a ring stroke): loads every kernel it uses."""
+        import numpy as np
+
+        from solver.raster.pipeline import VectorizeOptions, vectorize
+
+        img = np.full((64, 128), 255, np.uint8)
+        img[8:56, 8:56] = 0
+        img[24:40, 24:40] = 255
+        yy, xx = np.mgrid[0:64, 0:128]
+        r = np.hypot(xx - 96, yy - 32)
+        img[(r > 18) & (r < 22)] = 0
+        vectorize(img, VectorizeOptions(mode="auto"))
 
     def close(self) -> None:
         """Stop accepting work and wait for running solves."""

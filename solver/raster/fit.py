@@ -28,19 +28,43 @@ SAMPLES_PER_PX = 3.0
 
 @dataclass(slots=True)
 class FittedPath:
-    """A fitted path: its curve, the traced samples' distances, and its salient points."""
+    """A fitted path: one curve per piece between corners (one curve if it has none).
 
-    curve: Curve
+    ``index``/``kind``/``score``/``inserted`` describe every input point of the path in
+    order (corners once); ``position`` is where it went in (corners: where their sides meet).
+    """
+
+    curves: list[Curve]
     closed: bool
-    index: IntArray  # sample index of every input point
+    index: IntArray
     kind: list[str]
     score: FloatArray
     inserted: list[bool]
+    position: FloatArray
     rounds: int
     max_error: float
     mean_error: float
     within_tolerance: bool
     notes: list[str] = field(default_factory=list)
+
+    @property
+    def segments(self) -> list[dict[str, Any]]:
+        """Every piece's segments, in path order."""
+        return [s for c in self.curves for s in c.segments]
+
+    def path_data(self) -> str:
+        """SVG path data: one ``M``, every piece's commands, ``Z`` when closed."""
+        from solver.export.svg import path_data
+
+        parts = []
+        for k, c in enumerate(self.curves):
+            d = path_data(c)
+            if d.endswith(" Z"):
+                d = d[:-2]
+            if k:
+                d = d.split(" ", 3)[3] if d.count(" ") >= 3 else ""
+            parts.append(d)
+        return " ".join(p for p in parts if p) + (" Z" if self.closed else "")
 
 
 def sample_curve(curve: Curve) -> FloatArray:
@@ -117,60 +141,25 @@ def _initial(n: int, closed: bool, salient: Salient, spacing: float, max_gap_px:
     return sorted({i % n for i in out})
 
 
-def fit_polyline(
-    pts: FloatArray,
-    closed: bool,
-    salient: Salient,
-    *,
-    spacing: float,
-    family: str = "kappa",
-    family_options: dict[str, Any] | None = None,
-    tolerance: float = 0.5,
-    max_rounds: int = 12,
-    sharpness: FloatArray | None = None,
-    corner_zone: float = 3.0,
-    max_corner_shift: float = 2.5,
-) -> FittedPath:
-    """Fit ``pts`` (uniform ``spacing``) through its salient points; see the module docstring."""
+def _refine(
+    pts: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str, opts: dict[str, Any],
+    tolerance: float, max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int,
+    notes: list[str],
+) -> tuple[Curve, list[int], FloatArray, int]:  # fmt: skip
+    """Fit one piece (``pts`` its samples, ``idx`` its input samples), inserting until within tolerance.
+
+    ``where`` overrides the position of input samples (corner points); ``check`` is 0 where
+    the tolerance is not checked. Returns the curve, the final indices, distances, rounds.
+    """
     n = len(pts)
-    given = {
-        int(i): (k, float(s)) for i, k, s in zip(salient.index, salient.kind, salient.score, strict=True)
-    }
-    perim = polyline.perimeter(pts, closed)
-    idx = _initial(n, closed, salient, spacing, max_gap_px=max(perim / 4.0, 8.0) if closed else np.inf)
-    if sharpness is None:
-        sharpness = np.abs(polyline.curvature(pts, closed, 1.0 / spacing))
-    snap = max(1, int(round(1.0 / spacing)))
-    opts = dict(family_options or {})
-    # corners: at the meeting point of their sides; the rounded trace next to them (within
-    # ``corner_zone`` px) is left out of the tolerance check (not of the reported errors)
-    zone = max(2, int(round(corner_zone / spacing)))
-    at_corner = {
-        int(i): corner_position(pts, int(i), closed, zone, 3 * zone, max_corner_shift)
-        for i, k in zip(salient.index, salient.kind, strict=True) if k == CORNER
-    }  # fmt: skip
-    near_corner = np.zeros(n, bool)
-    for i in at_corner:
-        j = i + np.arange(-zone, zone + 1)
-        near_corner[(j % n) if closed else j[(j >= 0) & (j < n)]] = True
     curve: Curve | None = None
     d = np.zeros(n)
-    rounds = 0
-    notes: list[str] = []
     previous = idx
+    rounds = 0
     for rounds in range(1, max_rounds + 1):
-        corners = [given.get(i, ("", 0.0))[0] == CORNER for i in idx]
-        if not closed:
-            corners[0] = corners[-1] = False
-        kw = dict(opts)
-        if any(corners):
-            kw["corners"] = corners
-        where = pts[idx].copy()
-        for pos, i in enumerate(idx):
-            if i in at_corner:
-                where[pos] = at_corner[i]
+        at = np.array([where[i] for i in idx])
         try:
-            fitted = solver.fit(where, closed=closed, family=family, **kw)
+            fitted = solver.fit(at, closed=closed, family=family, **opts)
         except solver.SolverError as exc:
             if curve is None:
                 raise
@@ -179,7 +168,7 @@ def fit_polyline(
             break
         curve = fitted
         d = distances(curve, pts)
-        d_check = np.where(near_corner, 0.0, d)
+        d_check = d * check
         ring = [*idx, idx[0] + n] if closed else idx
         added: list[int] = []
         for a, b in zip(ring[:-1], ring[1:], strict=True):
@@ -196,21 +185,93 @@ def fit_polyline(
         previous = idx
         idx = sorted({*idx, *added})
     assert curve is not None
+    return curve, idx, d, rounds
+
+
+def fit_polyline(
+    pts: FloatArray,
+    closed: bool,
+    salient: Salient,
+    *,
+    spacing: float,
+    family: str = "kappa",
+    family_options: dict[str, Any] | None = None,
+    tolerance: float = 0.5,
+    max_rounds: int = 12,
+    sharpness: FloatArray | None = None,
+    corner_zone: float = 3.0,
+    max_corner_shift: float = 2.5,
+) -> FittedPath:
+    """Fit ``pts`` (uniform ``spacing``) through its salient points; see the module docstring.
+
+    The pieces between corners are open curves fitted (and refined) independently: a
+    piece that is within tolerance is not refitted when another one is.
+    """
+    n = len(pts)
+    given = {int(i): (k, float(s)) for i, k, s in zip(salient.index, salient.kind, salient.score, strict=True)}
+    perim = polyline.perimeter(pts, closed)
+    if sharpness is None:
+        sharpness = np.abs(polyline.curvature(pts, closed, 1.0 / spacing))
+    snap = max(1, int(round(1.0 / spacing)))
+    opts = dict(family_options or {})
+    # corners: at the meeting point of their sides; the rounded trace next to them (within
+    # ``corner_zone`` px) is left out of the tolerance check (not of the reported errors)
+    zone = max(2, int(round(corner_zone / spacing)))
+    corner_idx = sorted(int(i) for i, k in zip(salient.index, salient.kind, strict=True) if k == CORNER)
+    if not closed:
+        corner_idx = [i for i in corner_idx if 0 < i < n - 1]
+    where = pts.copy()
+    check = np.ones(n)
+    for i in corner_idx:
+        where[i] = corner_position(pts, i, closed, zone, 3 * zone, max_corner_shift)
+        j = i + np.arange(-zone, zone + 1)
+        check[(j % n) if closed else j[(j >= 0) & (j < n)]] = 0.0
+    notes: list[str] = []
+    curves: list[Curve] = []
+    final: list[int] = []
+    dist = np.zeros(n)
+    rounds = 0
+    if not corner_idx:
+        idx = _initial(n, closed, salient, spacing, max_gap_px=max(perim / 4.0, 8.0) if closed else np.inf)
+        curve, idx, dist, rounds = _refine(pts, where, idx, closed, family, opts, tolerance, max_rounds,
+                                           sharpness, check, snap, notes)  # fmt: skip
+        curves, final = [curve], idx
+    else:
+        cuts = corner_idx if closed else [0, *corner_idx, n - 1]
+        bounds = [(cuts[k], cuts[k + 1]) for k in range(len(cuts) - 1)]
+        if closed:
+            bounds.append((cuts[-1], cuts[0] + n))
+        for a, b in bounds:
+            span = np.arange(a, b + 1) % n if closed else np.arange(a, b + 1)
+            local = [0, *[j - a for j in range(a + 1, b) if (j % n) in given and (j % n) not in corner_idx],
+                     b - a]  # fmt: skip
+            if a % n == b % n and len(local) < 4:
+                local += [(b - a) // 3, 2 * (b - a) // 3]  # one corner on a loop: ends coincide
+            sub_pts, sub_where = pts[span], where[span]
+            curve, loc, d, r = _refine(sub_pts, sub_where, sorted(set(local)), False, family, opts, tolerance,
+                                       max_rounds, sharpness[span], check[span], snap, notes)  # fmt: skip
+            curves.append(curve)
+            final.extend(int(span[j]) for j in loc[:-1])
+            dist[span] = d
+            rounds = max(rounds, r)
+        if not closed:
+            final.append(n - 1)
     kinds, scores, inserted = [], [], []
-    for pos, i in enumerate(idx):
+    for pos, i in enumerate(final):
         if i in given:
             k, s = given[i]
             kinds.append(k)
             scores.append(s)
             inserted.append(False)
         else:
-            end = not closed and pos in (0, len(idx) - 1)
+            end = not closed and pos in (0, len(final) - 1)
             kinds.append(ENDPOINT if end else CURVATURE_MAX)
             scores.append(1.0 if end else 0.0)
             inserted.append(not end)
-    max_err = float(d.max()) if n else 0.0
+    max_err = float(dist.max()) if n else 0.0
+    checked = float((dist * check).max()) if n else 0.0
     return FittedPath(
-        curve=curve, closed=closed, index=np.asarray(idx, np.int64), kind=kinds,
-        score=np.asarray(scores), inserted=inserted, rounds=rounds, max_error=max_err,
-        mean_error=float(d.mean()) if n else 0.0, within_tolerance=max_err <= tolerance, notes=notes,
+        curves=curves, closed=closed, index=np.asarray(final, np.int64), kind=kinds, score=np.asarray(scores),
+        inserted=inserted, position=where[np.asarray(final, np.int64)], rounds=rounds, max_error=max_err,
+        mean_error=float(dist.mean()) if n else 0.0, within_tolerance=checked <= tolerance, notes=notes,
     )  # fmt: skip

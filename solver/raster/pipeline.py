@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 from solver.errors import SolverError
-from solver.export.svg import number, path_data
+from solver.export.svg import number
 from solver.points import FloatArray
 from solver.raster import binarize, centerline, outline, salient
 from solver.raster.fit import FittedPath, fit_polyline
@@ -77,34 +77,35 @@ def _detect(
 
 
 def _path_json(fp: FittedPath, kind: str, pts: FloatArray, extra: dict[str, Any]) -> dict[str, Any]:
-    curve = fp.curve
-    d = curve.diagnostics
-    where = curve.points
+    diags = [c.diagnostics for c in fp.curves]
+    order = ("converged", "curvature-minimum", "max-iterations", "non-finite", "unreachable")
+    status = max((d.status for d in diags), key=lambda s: order.index(s) if s in order else len(order))
     points = [
-        {"index": int(i), "position": [float(where[j, 0]), float(where[j, 1])], "kind": k,
-         "score": float(s), "inserted": bool(ins)}
-        for j, (i, k, s, ins) in enumerate(zip(fp.index, fp.kind, fp.score, fp.inserted, strict=True))
+        {"index": int(i), "position": [float(q[0]), float(q[1])], "kind": k, "score": float(s),
+         "inserted": bool(ins)}
+        for i, q, k, s, ins in zip(fp.index, fp.position, fp.kind, fp.score, fp.inserted, strict=True)
     ]  # fmt: skip
+    notes = [*fp.notes, *(n for d in diags for n in d.notes)]
     return {
         "kind": kind,
         "closed": fp.closed,
         **extra,
         "points": points,
-        "segments": curve.segments,
-        "path": path_data(curve),
+        "segments": fp.segments,
+        "path": fp.path_data(),
         "diagnostics": {
-            "status": d.status,
-            "converged": d.converged,
-            "iterations": d.iterations,
+            "status": status,
+            "converged": all(d.converged for d in diags),
+            "iterations": sum(d.iterations for d in diags),
             "rounds": fp.rounds,
             "max_error": fp.max_error,
             "mean_error": fp.mean_error,
             "within_tolerance": fp.within_tolerance,
-            "max_interpolation_error": d.max_interpolation_error,
-            "max_g1_angle": d.max_g1_angle,
-            "max_curvature_mismatch": d.max_curvature_mismatch,
+            "max_interpolation_error": max(d.max_interpolation_error for d in diags),
+            "max_g1_angle": max(d.max_g1_angle for d in diags),
+            "max_curvature_mismatch": max(d.max_curvature_mismatch for d in diags),
             "trace_samples": len(pts),
-            "notes": [*fp.notes, *d.notes],
+            "notes": notes[:20],
         },
     }
 
