@@ -126,6 +126,39 @@ def run_kcurve(gray: np.ndarray) -> tuple[str, float]:
     return res["svg"], (time.perf_counter() - t) * 1e3
 
 
+HELD_OUT = range(200_000, 200_200)
+
+
+def salient_f1() -> None:
+    """Salient-point F1 at 3 px of both detectors on held-out synthetic sketches (never trained on)."""
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import synthetic
+
+    from solver.raster.pipeline import detect, outline_traces
+
+    print(f"\nsalient points on {len(HELD_OUT)} held-out synthetic sketches (seeds {HELD_OUT.start}..{HELD_OUT.stop - 1};"
+          " training uses 0..399), F1 at 3 px:")  # fmt: skip
+    sketches = [synthetic.make(s) for s in HELD_OUT]
+    for detector, target in (("classical", 0.93), ("learned", 0.95)):
+        opts = VectorizeOptions(mode="outline", detector=detector)
+        tp = fp = fn = 0
+        ms = 0.0
+        samples = 0
+        for sk in sketches:
+            found = []
+            for pts, w in outline_traces(sk.image, opts):
+                t = time.perf_counter()
+                found.append(pts[detect(pts, True, w, opts).index])
+                ms += (time.perf_counter() - t) * 1e3
+                samples += len(pts)
+            a, b, c = synthetic.f1(np.vstack(found) if found else np.zeros((0, 2)), sk)
+            tp, fp, fn = tp + a, fp + b, fn + c
+        p, r = tp / max(tp + fp, 1), tp / max(tp + fn, 1)
+        f1 = 2 * p * r / max(p + r, 1e-12)
+        print(f"  {detector:9} precision {p:.3f} recall {r:.3f} F1 {f1:.3f} (target {target}: "
+              f"{'met' if f1 >= target else 'NOT met'}); {ms / samples * 800:.2f} ms per 800 trace samples")  # fmt: skip
+
+
 def main() -> None:
     images = sorted(SAMPLES.glob("*.png"))
     tools = [("kcurve", run_kcurve), ("vtracer", run_vtracer)]
@@ -133,7 +166,9 @@ def main() -> None:
         tools.insert(0, ("potrace", run_potrace))
     else:
         print("potrace not found (apt-get install potrace): its column is missing")
-    print(f"{'image':22} {'tool':8} {'segs':>5} {'IoU':>6} {'mean px':>8} {'max px':>7} {'ms':>7}   vs potrace")
+    print(
+        f"{'image':22} {'tool':8} {'segs':>5} {'IoU':>6} {'mean px':>8} {'max px':>7} {'ms':>7}   vs potrace"
+    )
     for path in images:
         gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
         base = None
@@ -148,7 +183,10 @@ def main() -> None:
                        f"mean {m['mean'] - base['mean']:+.3f} px")  # fmt: skip
             else:
                 cmp = ""
-            print(f"{path.stem:22} {name:8} {m['segments']:5d} {m['iou']:6.3f} {m['mean']:8.3f} {m['max']:7.2f} {ms:7.1f}   {cmp}")
+            print(
+                f"{path.stem:22} {name:8} {m['segments']:5d} {m['iou']:6.3f} {m['mean']:8.3f} {m['max']:7.2f} {ms:7.1f}   {cmp}"
+            )
+    salient_f1()
 
 
 if __name__ == "__main__":

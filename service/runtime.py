@@ -55,6 +55,10 @@ class Runtime:
         r = np.hypot(xx - 96, yy - 32)
         img[(r > 18) & (r < 22)] = 0
         vectorize(img, VectorizeOptions(mode="auto"))
+        from solver.raster import learned
+
+        if learned.available():  # the model loads before /readyz says ready
+            vectorize(img, VectorizeOptions(mode="auto", detector="learned"))
 
     def close(self) -> None:
         """Stop accepting work and wait for running solves."""

@@ -208,7 +208,9 @@ def fit_polyline(
     piece that is within tolerance is not refitted when another one is.
     """
     n = len(pts)
-    given = {int(i): (k, float(s)) for i, k, s in zip(salient.index, salient.kind, salient.score, strict=True)}
+    given = {
+        int(i): (k, float(s)) for i, k, s in zip(salient.index, salient.kind, salient.score, strict=True)
+    }
     perim = polyline.perimeter(pts, closed)
     if sharpness is None:
         sharpness = np.abs(polyline.curvature(pts, closed, 1.0 / spacing))

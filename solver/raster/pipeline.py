@@ -65,9 +65,10 @@ def is_stroke(width: float, p90: float, box: tuple[int, int]) -> bool:
     return width <= 0.08 * diag and p90 <= 2.5 * max(width, 1.0)
 
 
-def _detect(
-    pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions, reach: float
+def detect(
+    pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions, reach: float = 3.0
 ) -> salient.Salient:
+    """Salient points of a trace with the detector ``opts`` names (``reach``: corner window, px)."""
     scale_width = width * opts.smoothing * 3.0
     if opts.detector == "learned":
         from solver.raster import learned
@@ -114,7 +115,7 @@ def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
          ends: tuple[str, str] = ("endpoint", "endpoint"), zone: float = 3.0) -> FittedPath | None:  # fmt: skip
     if len(pts) < (4 if closed else 2):
         return None
-    sal = _detect(pts, closed, width, opts, zone)
+    sal = detect(pts, closed, width, opts, zone)
     if not closed:
         # the ends are salient points of their own kind (a stem ending on a junction)
         keep = (sal.index > 0) & (sal.index < len(pts) - 1)
@@ -127,6 +128,30 @@ def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
                             tolerance=opts.tolerance, corner_zone=zone, max_corner_shift=max(2.5, zone))  # fmt: skip
     except SolverError:
         return None
+
+
+def outline_traces(
+    gray: np.ndarray, options: VectorizeOptions | None = None
+) -> list[tuple[FloatArray, float]]:
+    """The traced outlines of every component and the width ``detect`` takes for them (as ``vectorize``)."""
+    opts = options or VectorizeOptions()
+    level = binarize.ink_threshold(gray, opts.threshold)
+    mask = binarize.remove_speckles(binarize.binarize(gray, level), opts.speckle)
+    edge = binarize.edge_level(gray, level)
+    binary = len(np.unique(gray)) <= 2
+    n_comp, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    dist = binarize.distance_map(mask)
+    widths = {}
+    for c in range(1, n_comp):
+        x0, y0, bw, bh = (int(v) for v in stats[c, :4])
+        skel = binarize.skeleton(labels[y0 : y0 + bh, x0 : x0 + bw] == c)
+        widths[c] = max(component_width(dist[y0 : y0 + bh, x0 : x0 + bw], skel)[0], 1.0)
+    out = []
+    h, w = gray.shape
+    for cont in outline.trace(mask, gray, edge, 1.5 if binary else 0.8):
+        x, y = np.clip(np.round(cont.points[0] - 0.5).astype(int), 0, [w - 1, h - 1])
+        out.append((cont.points, min(widths.get(int(labels[y, x]), 10.0), 10.0)))
+    return out
 
 
 def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict[str, Any]:

@@ -25,6 +25,13 @@ CURVATURE_MAX = "curvature-max"
 ENDPOINT = "endpoint"
 JUNCTION = "junction"
 
+#: A curvature maximum must reach |κ| ≥ 1 / (PEAK_FLOOR × scale) and stand out of its
+#: surroundings by PEAK_PROMINENCE of its height (scipy's prominence).
+PEAK_FLOOR = 10.0
+PEAK_PROMINENCE = 0.6
+#: ... and still be a maximum of at least PERSIST × that floor at twice the scale.
+PERSIST = 1.0
+
 #: Detection scales, multiples of the base scale (px), at which features are computed.
 FEATURE_SCALES = (0.5, 1.0, 2.0, 4.0, 8.0)
 
@@ -136,7 +143,19 @@ def classical(
     # curvature maxima: prominent |κ| peaks at the detection scale, away from the corners
     k = polyline.curvature(pts, closed, scale / spacing)
     ak = np.abs(k)
-    maxima = peaks(ak, closed, radius, height=1.0 / (40.0 * scale), rel_prominence=0.3)
+    floor = 1.0 / (PEAK_FLOOR * scale)
+    maxima = peaks(ak, closed, radius, height=floor, rel_prominence=PEAK_PROMINENCE)
+    # scale-space persistence: a maximum must still be one at twice the scale (noise is not)
+    coarse = np.abs(polyline.curvature(pts, closed, 2.0 * scale / spacing))
+    persist = peaks(coarse, closed, radius, height=PERSIST * floor, rel_prominence=0.0)
+    if len(maxima):
+        if len(persist):
+            gap = np.abs(maxima[:, None] - persist[None, :])
+            if closed:
+                gap = np.minimum(gap, len(pts) - gap)
+            maxima = maxima[(gap <= 2 * w).any(axis=1)]
+        else:
+            maxima = maxima[:0]
     if len(corners) and len(maxima):
         n = len(pts)
         gap = np.abs(maxima[:, None] - corners[None, :])

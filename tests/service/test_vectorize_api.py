@@ -142,12 +142,9 @@ def test_options_are_validated_and_unknown_ones_rejected(client):
     )
 
 
-def test_learned_detector_is_refused_by_name_while_its_model_is_not_shipped(client):
-    from solver.raster import learned
-
-    if learned.available():
-        pytest.skip("the model ships in this build")
+def test_learned_detector_finds_the_star_corners(client):
     resp = client.post(
         "/v1/vectorize?detector=learned", content=images.png(STAR), headers={"content-type": "image/png"}
     )
-    assert_problem(resp, 422, "invalid-option", "/detector")
+    assert resp.status_code == 200, resp.text
+    assert sum(p["kind"] == "corner" for p in resp.json()["paths"][0]["points"]) == 10

@@ -1,0 +1,159 @@
+"""Synthetic sketches with known salient points, for training and for held-out evaluation.
+
+A sketch is a filled closed κ-curve or εκ-curve (random a) through 4–9 random points around a
+centre, some of them corners (one sketch in five: all, a polygon), rendered at 4x and reduced (anti-aliased), then degraded:
+boundary tremor (a smooth random normal offset), blur, gray noise and JPEG artefacts.
+
+Ground truth: the corners, and the curvature maxima, i.e. the curve's own input points
+(a κ-family curve has its |κ| maxima exactly there). A maximum counts only if it is one a
+viewer can see and place: |κ| at least 1/40 px⁻¹, at least twice the smallest |κ| on either
+side before the neighbouring points, and falling to 85% of the peak within 6 px of arc on
+both sides (a broad maximum has no position to within 3 px); a corner only if it turns by
+35° or more; weaker ones
+are ``ignore`` points (a detection near them is neither right nor wrong). Everything is drawn from ``numpy.random.default_rng(seed)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+import solver
+
+SIZE = 256
+SUPER = 4
+
+
+@dataclass(slots=True)
+class Sketch:
+    """An 8-bit gray image and its ground truth, in pixel-edge image coordinates."""
+
+    image: np.ndarray
+    corners: np.ndarray  # (k, 2)
+    maxima: np.ndarray  # (m, 2)
+    ignore: np.ndarray  # (j, 2)
+
+
+def _curve(rng: np.random.Generator) -> tuple[solver.Curve, np.ndarray, np.ndarray]:
+    n = int(rng.integers(4, 10))
+    ang = np.sort(rng.uniform(0, 2 * np.pi, n))
+    # keep the points apart
+    ang = np.linspace(0, 2 * np.pi, n, endpoint=False) + rng.uniform(-0.35, 0.35, n) * (2 * np.pi / n)
+    ang += rng.uniform(0, 2 * np.pi)
+    # alternate outer and inner points (lobes and waists), so that maxima are pronounced
+    rad = np.where(np.arange(n) % 2 == 0, rng.uniform(70, 110, n), rng.uniform(35, 80, n))
+    pts = np.column_stack([SIZE / 2 + rad * np.cos(ang), SIZE / 2 + rad * np.sin(ang)])
+    # one sketch in five is a polygon (every point a corner, straight sides), the rest mix
+    corners = rng.random(n) < (1.0 if rng.random() < 0.2 else 0.3)
+    family = "epsilon" if rng.random() < 0.4 else "kappa"
+    kw = {"a": float(rng.uniform(2 / 3, 0.9))} if family == "epsilon" else {}
+    curve = solver.fit(pts, closed=True, family=family, corners=corners.tolist(), **kw)
+    return curve, pts, corners
+
+
+def _visible_maxima(curve: solver.Curve, pts: np.ndarray, corners: np.ndarray) -> tuple[list[int], list[int]]:
+    m = len(curve.controls)
+    u = np.linspace(0, m, 400 * m, endpoint=False)
+    k = np.abs(curve.curvature(u))
+    xy = curve.evaluate(u)
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(np.vstack([xy, xy[:1]]), axis=0).T))])
+    n = len(pts)
+    near = [int(np.argmin(np.hypot(*(xy - p).T))) for p in pts]
+    good, weak = [], []
+    for i in range(n):
+        if corners[i]:
+            j = near[i]
+            before = xy[j] - xy[(j - 80) % len(u)]
+            after = xy[(j + 80) % len(u)] - xy[j]
+            turn = abs(np.arctan2(before[0] * after[1] - before[1] * after[0], float(before @ after)))
+            if turn < np.radians(35.0):
+                weak.append(i)  # a corner too blunt to see
+            continue
+        j = near[i]
+        a, b = near[(i - 1) % n], near[(i + 1) % n]
+        left = k[np.arange(a, j + (len(u) if j < a else 0)) % len(u)] if a != j else k[[j]]
+        right = k[np.arange(j, b + (len(u) if b < j else 0)) % len(u)] if b != j else k[[j]]
+        peak = float(k[j])
+        # localisable: |κ| falls to 85% of the peak within 6 px of arc on both sides
+        ahead = (arc[:-1] - arc[j]) % arc[-1]
+        behind = (arc[j] - arc[:-1]) % arc[-1]
+        at6 = [k[(off > 5.0) & (off < 7.0)] for off in (ahead, behind)]
+        sharp = all(len(v) and float(v.max()) <= 0.85 * peak for v in at6)
+        if peak >= 1 / 40 and sharp and peak >= 2 * float(left.min()) and peak >= 2 * float(right.min()):
+            good.append(i)
+        else:
+            weak.append(i)
+    return good, weak
+
+
+def make(seed: int) -> Sketch:
+    """One sketch from ``seed`` (reproducible)."""
+    rng = np.random.default_rng(seed)
+    while True:
+        try:
+            curve, pts, corners = _curve(rng)
+        except solver.SolverError:
+            continue
+        if curve.diagnostics.converged:
+            break
+    m = len(curve.controls)
+    u = np.linspace(0, m, 60 * m, endpoint=False)
+    poly = curve.evaluate(u)
+    # tremor: smooth random offset along the normal
+    d = np.gradient(poly, axis=0)
+    normal = np.column_stack([-d[:, 1], d[:, 0]]) / np.maximum(np.hypot(*d.T), 1e-12)[:, None]
+    amp = rng.uniform(0.0, 0.6)
+    freq = rng.integers(3, 12)
+    phase = rng.uniform(0, 2 * np.pi, 2)
+    s = np.linspace(0, 2 * np.pi, len(poly), endpoint=False)
+    wobble = amp * (np.sin(freq * s + phase[0]) + 0.5 * np.sin(2.3 * freq * s + phase[1])) / 1.5
+    poly = poly + wobble[:, None] * normal
+    big = np.full((SIZE * SUPER, SIZE * SUPER), 255, np.uint8)
+    # pixel-edge coordinates: fine pixel index i spans [i, i + 1] / SUPER; cv2 draws with centres at integers
+    cv2.fillPoly(big, [np.round((poly * SUPER - 0.5) * 16).astype(np.int32)], 0, cv2.LINE_AA, shift=4)
+    img = cv2.resize(big, (SIZE, SIZE), interpolation=cv2.INTER_AREA)
+    sigma = rng.uniform(0.0, 1.0)
+    if sigma > 0.2:
+        img = cv2.GaussianBlur(img, (0, 0), sigma)
+    noise = rng.normal(0, rng.uniform(0, 8), img.shape)
+    img = np.clip(img.astype(float) + noise, 0, 255).astype(np.uint8)
+    quality = int(rng.integers(40, 96))
+    ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    img = cv2.imdecode(buf, cv2.IMREAD_GRAYSCALE)
+    good, weak = _visible_maxima(curve, pts, corners)
+    sharp = corners.copy()
+    sharp[weak] = False
+    return Sketch(image=img, corners=pts[sharp], maxima=pts[good], ignore=pts[weak])
+
+
+#: Detections this close (px) to an ``ignore`` point are not judged: ignored maxima are the
+#: broad ones, whose position is not defined to within 3 px (see the sharpness test).
+IGNORE_RADIUS = 8.0
+
+
+def f1(found: np.ndarray, sketch: Sketch, radius: float = 3.0) -> tuple[int, int, int]:
+    """True positives, false positives, false negatives at ``radius`` (greedy nearest matching).
+
+    Unmatched detections within ``IGNORE_RADIUS`` of an ``ignore`` point are not counted.
+    """
+    truth = np.vstack([sketch.corners.reshape(-1, 2), sketch.maxima.reshape(-1, 2)])
+    used = np.zeros(len(truth), bool)
+    tp = fp = 0
+    pairs = sorted(
+        ((float(np.hypot(*(f - t))), i, j) for i, f in enumerate(found) for j, t in enumerate(truth)),
+    )
+    matched = np.zeros(len(found), bool)
+    for dist, i, j in pairs:
+        if dist > radius or matched[i] or used[j]:
+            continue
+        matched[i] = used[j] = True
+        tp += 1
+    for i, f in enumerate(found):
+        if matched[i]:
+            continue
+        if len(sketch.ignore) and np.hypot(*(sketch.ignore - f).T).min() <= IGNORE_RADIUS:
+            continue
+        fp += 1
+    return tp, fp, int((~used).sum())

@@ -1,0 +1,60 @@
+"""Salient points on held-out synthetic sketches, and the learned model's reproducibility."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from solver.raster import learned
+from solver.raster.pipeline import VectorizeOptions, detect, outline_traces
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "scripts"))
+
+import synthetic  # noqa: E402
+
+#: a slice of the bench's held-out seeds (training uses 0..399)
+SEEDS = range(200_000, 200_040)
+
+
+def f1_of(detector: str) -> float:
+    opts = VectorizeOptions(mode="outline", detector=detector)
+    tp = fp = fn = 0
+    for seed in SEEDS:
+        sk = synthetic.make(seed)
+        found = [pts[detect(pts, True, w, opts).index] for pts, w in outline_traces(sk.image, opts)]
+        a, b, c = synthetic.f1(np.vstack(found) if found else np.zeros((0, 2)), sk)
+        tp, fp, fn = tp + a, fp + b, fn + c
+    return 2 * tp / max(2 * tp + fp + fn, 1)
+
+
+@pytest.mark.parametrize(("detector", "bound"), [("classical", 0.9), ("learned", 0.9)])
+def test_salient_f1_at_3px_on_held_out_sketches(detector, bound):
+    # the bench prints the full held-out figure (200 sketches); here a 40-sketch slice
+    assert f1_of(detector) >= bound
+
+
+def test_the_model_ships_and_loads():
+    assert learned.available()
+    assert learned.MODEL.stat().st_size < 64 * 1024
+    probs = learned.scores(np.zeros((3, 15)))
+    assert probs.shape == (3, 3) and np.allclose(probs.sum(axis=1), 1.0, atol=1e-5)
+
+
+def test_the_training_script_rebuilds_the_committed_model_byte_for_byte():
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "train_salient.py"), "--check"],
+        capture_output=True, text=True, timeout=600, cwd=ROOT,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "rebuilt identically" in proc.stdout
+
+
+def test_synthetic_sketches_are_reproducible():
+    a, b = synthetic.make(7), synthetic.make(7)
+    assert np.array_equal(a.image, b.image) and np.array_equal(a.maxima, b.maxima)
+    assert len(a.corners) + len(a.maxima) > 0
