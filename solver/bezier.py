@@ -32,6 +32,24 @@ def bernstein(degree: int, t: FloatArray) -> FloatArray:
     return coef * t**j * (1.0 - t) ** (degree - j)
 
 
+def evaluate_at(controls: FloatArray, t: FloatArray) -> FloatArray:
+    """Point of each segment at its own parameter: controls (k, d + 1, 2), t (k,) -> (k, 2).
+
+    The hot path of diagnostics: an explicit Bernstein sum over the (few) control points,
+    no einsum and no (k, s, d + 1) temporaries.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    d = controls.shape[1] - 1
+    if d < 0:
+        return np.zeros((len(t), 2))
+    s = 1.0 - t
+    out = np.zeros((len(t), 2))
+    for j in range(d + 1):
+        w = comb(d, j) * t**j * s ** (d - j)
+        out += w[:, None] * controls[:, j]
+    return out
+
+
 def evaluate(controls: FloatArray, t: FloatArray) -> FloatArray:
     """Points of Bézier segments.
 

@@ -171,6 +171,7 @@ def fit(
     family: str = "kappa",
     *,
     state: CurveState | dict[str, Any] | None = None,
+    measure: bool = True,
     **options: Any,
 ) -> Curve:
     """Fit a κ-family curve through ``points``.
@@ -194,6 +195,11 @@ def fit(
     state : CurveState or dict, optional
         Warm start from a previous result's ``state`` (while a point is dragged). A state
         for another point count or closedness is ignored and the diagnostics say so.
+    measure : bool
+        False skips the diagnostics measured by dense sampling (peaks, joins, per-point
+        reports stay empty; status, iterations and residuals are kept), for callers that
+        refit in a loop and measure only the curve they keep. Families other than κ and the
+        εκ/rational bases (Hermite, corners) always measure.
     **options
         Fields of :class:`solver.options.Options`.
 
@@ -257,7 +263,7 @@ def fit(
         solved = _solve_family(merged.points, closed, opts, init, spec, kept_input)
     elif state is not None:
         warm_note = "ignored: this input has a closed-form solution"
-    return _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note)
+    return _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, measure)
 
 
 def _closed_form(m: FloatArray, closed: bool, opts: Options, diag: float) -> _Solved | None:
@@ -322,8 +328,9 @@ def _initial_guess(
     for name, arr in arrays.items():
         if not np.all(np.isfinite(arr)):
             raise InvalidOptionError(f'"{name}" must be finite', field=name)
-    if np.any(state.ratios <= 0.0) or np.any(state.ratios > 1.0):
-        raise InvalidOptionError('"state.ratios" must lie in (0, 1]', field="state.ratios")
+    if np.any(state.ratios < 0.0) or np.any(state.ratios > 1.0):
+        # 0 is what a converged solve reports for a join at a vanishing segment end
+        raise InvalidOptionError('"state.ratios" must lie in [0, 1]', field="state.ratios")
     if np.any(state.parameters < 0.0) or np.any(state.parameters > 1.0):
         raise InvalidOptionError('"state.parameters" must lie in [0, 1]', field="state.parameters")
     c = frame.to_unit(state.controls)
@@ -335,6 +342,7 @@ def _initial_guess(
         if closed
         else np.concatenate([np.minimum(lam[:-1], 1.0 - 1e-6), lam[-1:]])
     )
+    lam = np.maximum(lam, 1e-6)
     return (c.copy(), lam, state.parameters.copy()), "used"
 
 
@@ -528,8 +536,9 @@ def _assemble(
     solved: _Solved,
     opts: Options,
     warm_note: str,
+    measure: bool = True,
 ) -> Curve:
-    """Stage 5: input coordinates, measured diagnostics, warm-start state."""
+    """Stage 5: input coordinates, measured diagnostics (unless ``measure`` is False), state."""
     unit_ctrl, kinds, basis, shapes = _output_segments(solved, solved.controls)
     ctrl = frame.from_unit(unit_ctrl)
     if not np.all(np.isfinite(ctrl)):
@@ -543,14 +552,19 @@ def _assemble(
         residuals["interpolation"] = float(np.max(np.hypot(*(on - merged.points).T)))
     else:
         residuals = _residuals(solved, ss_unit, merged.points, closed)
-    peaks = find_peaks(ss, closed, distinct, solved.seg_of_point, solved.t_of_point,
-                       opts.samples, frame.scale, opts.peak_tolerance, kept_input)  # fmt: skip
-    joins = measure_joins(ss, closed, frame.scale) if kinds[0] != "line" else []
-    reports, errors = point_reports(ss, closed, distinct, solved.seg_of_point, solved.t_of_point, peaks,
-                                    merged.source, merged.dropped, solved.boundary, kept_input)  # fmt: skip
+    if measure:
+        peaks = find_peaks(ss, closed, distinct, solved.seg_of_point, solved.t_of_point,
+                           opts.samples, frame.scale, opts.peak_tolerance, kept_input)  # fmt: skip
+        joins = measure_joins(ss, closed, frame.scale) if kinds[0] != "line" else []
+        reports, errors = point_reports(ss, closed, distinct, solved.seg_of_point, solved.t_of_point, peaks,
+                                        merged.source, merged.dropped, solved.boundary, kept_input)  # fmt: skip
+    else:
+        peaks, joins, reports = [], [], []
+        on = ss.evaluate(solved.seg_of_point, solved.t_of_point)
+        errors = np.hypot(*(on - distinct).T)
     diag = frame.scale * float(np.hypot(*(merged.points.max(axis=0) - merged.points.min(axis=0))))
     max_err = float(errors.max()) if len(errors) else 0.0
-    notes: list[str] = []
+    notes: list[str] = [] if measure else ["diagnostics not measured (measure=False)"]
     if merged.dropped:
         notes.append(f"merged coincident neighbours: input indices {merged.dropped}")
     if solved.straight:
@@ -564,7 +578,7 @@ def _assemble(
     notes.extend(off_point_notes(peaks))
     ends = {0, len(pts) - 1} if not closed else set()
     flat = [r.index for r in reports if not r.local_max and r.index not in ends and r.merged_into is None]
-    if flat and not solved.straight:
+    if flat and not solved.straight and measure:
         notes.append(f"input points {flat} are not local maxima of |κ| on the returned curve (a boundary "
                      "solution or an arc of constant |κ| between larger maxima); see points[].local_max")  # fmt: skip
     diagnostics = Diagnostics(

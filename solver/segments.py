@@ -59,10 +59,9 @@ class SegmentSet:
         t = np.asarray(t, dtype=np.float64)
         ctrl = self.controls[segs]
         if self._hodographs is not None:
-            tt = t[:, None]
-            out = [bezier.evaluate(ctrl, tt)[:, 0]]
+            out = [bezier.evaluate_at(ctrl, t)]
             for d in self._hodographs:
-                out.append(bezier.evaluate(d[segs], tt)[:, 0] if d.shape[1] else np.zeros((len(segs), 2)))
+                out.append(bezier.evaluate_at(d[segs], t) if d.shape[1] else np.zeros((len(segs), 2)))
             return out[0], out[1], out[2], out[3]
         assert self.shapes is not None and self.basis is not None
         b = bases.series_many(self.basis, t, self.shapes[segs])

@@ -22,6 +22,11 @@ from solver.points import FloatArray, IntArray
 from solver.raster import polyline
 from solver.raster.salient import CORNER, CURVATURE_MAX, ENDPOINT, Salient
 
+#: An inserted point moves to the sharpest trace sample (|κ| at Gaussian scale SHARP_SIGMA px)
+#: within SNAP px of where the curve strays most.
+SNAP = 1.0
+SHARP_SIGMA = 1.0
+
 #: Curve samples per pixel of length when measuring fidelity.
 SAMPLES_PER_PX = 3.0
 
@@ -156,10 +161,11 @@ def _refine(
     d = np.zeros(n)
     previous = idx
     rounds = 0
+    last_state = None
     for rounds in range(1, max_rounds + 1):
         at = np.array([where[i] for i in idx])
         try:
-            fitted = solver.fit(at, closed=closed, family=family, **opts)
+            fitted = solver.fit(at, closed=closed, family=family, measure=False, **opts)
         except solver.SolverError as exc:
             if curve is None:
                 raise
@@ -167,6 +173,7 @@ def _refine(
             idx = previous
             break
         curve = fitted
+        last_state = fitted.state
         d = distances(curve, pts)
         d_check = d * check
         ring = [*idx, idx[0] + n] if closed else idx
@@ -185,6 +192,10 @@ def _refine(
         previous = idx
         idx = sorted({*idx, *added})
     assert curve is not None
+    # the kept curve is measured (peaks, joins, point reports): the same points again, warm-started
+    curve = solver.fit(
+        np.array([where[i] for i in idx]), closed=closed, family=family, state=last_state, **opts
+    )
     return curve, idx, d, rounds
 
 
@@ -213,8 +224,8 @@ def fit_polyline(
     }
     perim = polyline.perimeter(pts, closed)
     if sharpness is None:
-        sharpness = np.abs(polyline.curvature(pts, closed, 1.0 / spacing))
-    snap = max(1, int(round(1.0 / spacing)))
+        sharpness = np.abs(polyline.curvature(pts, closed, SHARP_SIGMA / spacing))
+    snap = max(1, int(round(SNAP / spacing)))
     opts = dict(family_options or {})
     # corners: at the meeting point of their sides; the rounded trace next to them (within
     # ``corner_zone`` px) is left out of the tolerance check (not of the reported errors)
