@@ -185,6 +185,17 @@ paths:
           title: Tolerance
         description: 'Largest distance (px) of the traced boundary from the fitted curve: where it strays
           further, a point is inserted and the path refitted (corner zones excepted).'
+      - name: simplify
+        in: query
+        required: false
+        schema:
+          type: boolean
+          description: 'After the fit is within tolerance, drop points (least sharp first) while it stays
+            within tolerance: about 15-30% fewer segments, several times slower.'
+          default: false
+          title: Simplify
+        description: 'After the fit is within tolerance, drop points (least sharp first) while it stays
+          within tolerance: about 15-30% fewer segments, several times slower.'
       responses:
         '200':
           description: Successful Response
@@ -269,6 +280,9 @@ paths:
                 tolerance:
                   type: string
                   description: Same as the `tolerance` query parameter.
+                simplify:
+                  type: string
+                  description: Same as the `simplify` query parameter.
           image/png:
             schema:
               type: string

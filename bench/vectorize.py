@@ -10,6 +10,8 @@ Every tool's SVG is measured by the same code in the same run, on every image of
   of the two directed means, and the Hausdorff distance;
 - ms: potrace as a whole process (as a user runs it), VTracer and kcurve in process.
 
+``kcurve`` runs with the defaults (tolerance 1 px); ``kcurve-s`` adds ``simplify``.
+
 Targets (issue 4): mean boundary within potrace's + 0.05 px with no more segments than
 potrace; kcurve's sk_horse end to end within 25 ms. Run: ``.venv/bin/python bench/vectorize.py``.
 """
@@ -119,14 +121,63 @@ def run_vtracer(gray: np.ndarray) -> tuple[str, float]:
     return svg, (time.perf_counter() - t) * 1e3
 
 
-def run_kcurve(gray: np.ndarray) -> tuple[str, float]:
-    vectorize(gray, VectorizeOptions(mode="outline"))  # warm (numba, caches)
+def run_kcurve(gray: np.ndarray, simplify: bool = False) -> tuple[str, float]:
+    opts = VectorizeOptions(mode="outline", simplify=simplify)
+    vectorize(gray, opts)  # warm (numba, caches)
     t = time.perf_counter()
-    res = vectorize(gray, VectorizeOptions(mode="outline"))
+    res = vectorize(gray, opts)
     return res["svg"], (time.perf_counter() - t) * 1e3
 
 
+def run_kcurve_simplified(gray: np.ndarray) -> tuple[str, float]:
+    return run_kcurve(gray, simplify=True)
+
+
 HELD_OUT = range(200_000, 200_200)
+
+
+def _sample(segments: list[dict]) -> np.ndarray:
+    t = np.linspace(0.0, 1.0, 64)[:, None]
+    out = []
+    for s in segments:
+        c = np.asarray(s["points"], dtype=float)
+        if len(c) == 2:
+            out.append(c[0] + (c[1] - c[0]) * t)
+        else:
+            out.append((1 - t) ** 2 * c[0] + 2 * t * (1 - t) * c[1] + t**2 * c[2])
+    return np.vstack(out)
+
+
+def centerlines() -> None:
+    """Centreline mode against the ground-truth centrelines (which put pixel centres at integers: +0.5)."""
+    import json
+
+    truth = json.loads((SAMPLES / "ground_truth.json").read_text())
+    print(
+        "\ncentrelines (mode=centerline) against ground truth; distance of the fitted curve to the true centreline:"
+    )
+    for name in ("syn_sketch_junctions", "syn_wobbly_loop", "syn_circles"):
+        gt = truth[name]
+        if "centerline" in gt:
+            lines = [np.asarray(c, float) + 0.5 for c in gt["centerline"]]
+        else:  # circles: [[cx, cy], r, width]
+            a = np.linspace(0, 2 * np.pi, 2000)
+            lines = [
+                np.column_stack([cx + 0.5 + r * np.cos(a), cy + 0.5 + r * np.sin(a)])
+                for (cx, cy), r, _ in gt["circles"]
+            ]
+        ref = np.vstack([resample(c, 0.1) for c in lines])
+        gray = cv2.imread(str(SAMPLES / f"{name}.png"), cv2.IMREAD_GRAYSCALE)
+        vectorize(gray, VectorizeOptions(mode="centerline"))  # warm
+        t = time.perf_counter()
+        res = vectorize(gray, VectorizeOptions(mode="centerline"))
+        ms = (time.perf_counter() - t) * 1e3
+        d = np.concatenate([cKDTree(ref).query(_sample(p["segments"]))[0] for p in res["paths"]])
+        ends = [p["points"][k]["kind"] for p in res["paths"] if not p["closed"] for k in (0, -1)]
+        print(f"  {name:22} strokes {len(res['paths'])} ({sum(p['closed'] for p in res['paths'])} closed), "
+              f"ends on junctions {ends.count('junction')}, crossings passed {len(res['junctions'])}, "
+              f"corners {sum(q['kind'] == 'corner' for p in res['paths'] for q in p['points'])}; "
+              f"mean {d.mean():.3f} px, max {d.max():.2f} px; {res['segments']} segments, {ms:.0f} ms")  # fmt: skip
 
 
 def salient_f1() -> None:
@@ -159,9 +210,10 @@ def salient_f1() -> None:
               f"{'met' if f1 >= target else 'NOT met'}); {ms / samples * 800:.2f} ms per 800 trace samples")  # fmt: skip
 
 
-def main() -> None:
+def _outline_table() -> None:
+    """Every sample image, every tool, one metric."""
     images = sorted(SAMPLES.glob("*.png"))
-    tools = [("kcurve", run_kcurve), ("vtracer", run_vtracer)]
+    tools = [("kcurve", run_kcurve), ("kcurve-s", run_kcurve_simplified), ("vtracer", run_vtracer)]
     if shutil.which("potrace"):
         tools.insert(0, ("potrace", run_potrace))
     else:
@@ -186,6 +238,12 @@ def main() -> None:
             print(
                 f"{path.stem:22} {name:8} {m['segments']:5d} {m['iou']:6.3f} {m['mean']:8.3f} {m['max']:7.2f} {ms:7.1f}   {cmp}"
             )
+
+
+def main() -> None:
+    """Outline table, centrelines, salient-point F1."""
+    _outline_table()
+    centerlines()
     salient_f1()
 
 

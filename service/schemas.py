@@ -332,6 +332,11 @@ class VectorizeQuery(BaseModel):
         description="Largest distance (px) of the traced boundary from the fitted curve: where it strays "
         "further, a point is inserted and the path refitted (corner zones excepted).",
     )  # fmt: skip
+    simplify: bool = Field(
+        False,
+        description="After the fit is within tolerance, drop points (least sharp first) while it stays "
+        "within tolerance: about 15-30% fewer segments, several times slower.",
+    )
 
 
 class VectorPoint(BaseModel):

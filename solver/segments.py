@@ -58,6 +58,14 @@ class SegmentSet:
         segs = np.asarray(segs, dtype=np.int64)
         t = np.asarray(t, dtype=np.float64)
         ctrl = self.controls[segs]
+        if self._hodographs is not None and ctrl.shape[1] == 3:
+            # quadratic Bézier (every κ segment): closed forms, no Bernstein loop
+            q0, c, q2 = ctrl[:, 0], ctrl[:, 1], ctrl[:, 2]
+            tt = t[:, None]
+            s = 1.0 - tt
+            a, b = c - q0, q2 - c
+            point = q0 + tt * (2.0 * s * a + tt * (q2 - q0))
+            return point, 2.0 * (s * a + tt * b), 2.0 * (b - a), np.zeros_like(point)
         if self._hodographs is not None:
             out = [bezier.evaluate_at(ctrl, t)]
             for d in self._hodographs:

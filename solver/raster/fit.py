@@ -146,12 +146,41 @@ def _initial(n: int, closed: bool, salient: Salient, spacing: float, max_gap_px:
     return sorted({i % n for i in out})
 
 
+def _prune(
+    pts: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str, opts: dict[str, Any],
+    tolerance: float, sharpness: FloatArray, check: FloatArray, keep: set[int] | None, curve: Curve,
+    d: FloatArray, state: Any,
+) -> tuple[Curve, list[int], FloatArray, Any]:  # fmt: skip
+    fixed = set(keep or ())
+    if not closed:
+        fixed |= {idx[0], idx[-1]}
+    order = sorted((i for i in idx if i not in fixed), key=lambda i: float(sharpness[i]))
+    for i in order:
+        trial = [j for j in idx if j != i]
+        if len(trial) < (3 if closed else 2):
+            break
+        try:
+            fitted = solver.fit(np.array([where[j] for j in trial]), closed=closed, family=family,
+                                measure=False, **opts)  # fmt: skip
+        except solver.SolverError:
+            continue
+        if not fitted.diagnostics.converged:
+            continue
+        dt = distances(fitted, pts)
+        if float((dt * check).max()) <= tolerance:
+            idx, curve, d, state = trial, fitted, dt, fitted.state
+    return curve, idx, d, state
+
+
 def _refine(
     pts: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str, opts: dict[str, Any],
     tolerance: float, max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int,
-    notes: list[str],
+    notes: list[str], keep: set[int] | None = None, simplify: bool = False,
 ) -> tuple[Curve, list[int], FloatArray, int]:  # fmt: skip
     """Fit one piece (``pts`` its samples, ``idx`` its input samples), inserting until within tolerance.
+
+    With ``simplify``, input points are then dropped (least sharp first, one refit each)
+    while the curve stays within tolerance: fewer segments for the same guarantee.
 
     ``where`` overrides the position of input samples (corner points); ``check`` is 0 where
     the tolerance is not checked. Returns the curve, the final indices, distances, rounds.
@@ -192,6 +221,9 @@ def _refine(
         previous = idx
         idx = sorted({*idx, *added})
     assert curve is not None
+    if simplify and float((d * check).max()) <= tolerance:
+        curve, idx, d, last_state = _prune(pts, where, idx, closed, family, opts, tolerance, sharpness,
+                                           check, keep, curve, d, last_state)  # fmt: skip
     # the kept curve is measured (peaks, joins, point reports): the same points again, warm-started
     curve = solver.fit(
         np.array([where[i] for i in idx]), closed=closed, family=family, state=last_state, **opts
@@ -212,6 +244,7 @@ def fit_polyline(
     sharpness: FloatArray | None = None,
     corner_zone: float = 3.0,
     max_corner_shift: float = 2.5,
+    simplify: bool = False,
 ) -> FittedPath:
     """Fit ``pts`` (uniform ``spacing``) through its salient points; see the module docstring.
 
@@ -247,7 +280,7 @@ def fit_polyline(
     if not corner_idx:
         idx = _initial(n, closed, salient, spacing, max_gap_px=max(perim / 4.0, 8.0) if closed else np.inf)
         curve, idx, dist, rounds = _refine(pts, where, idx, closed, family, opts, tolerance, max_rounds,
-                                           sharpness, check, snap, notes)  # fmt: skip
+                                           sharpness, check, snap, notes, simplify=simplify)  # fmt: skip
         curves, final = [curve], idx
     else:
         cuts = corner_idx if closed else [0, *corner_idx, n - 1]
@@ -262,7 +295,8 @@ def fit_polyline(
                 local += [(b - a) // 3, 2 * (b - a) // 3]  # one corner on a loop: ends coincide
             sub_pts, sub_where = pts[span], where[span]
             curve, loc, d, r = _refine(sub_pts, sub_where, sorted(set(local)), False, family, opts, tolerance,
-                                       max_rounds, sharpness[span], check[span], snap, notes)  # fmt: skip
+                                       max_rounds, sharpness[span], check[span], snap, notes,
+                                       simplify=simplify)  # fmt: skip
             curves.append(curve)
             final.extend(int(span[j]) for j in loc[:-1])
             dist[span] = d

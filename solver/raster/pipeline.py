@@ -37,6 +37,7 @@ class VectorizeOptions:
     detector: str = "classical"
     family: str = "kappa"
     tolerance: float = 1.0  # px: largest distance of the trace from the fitted curve
+    simplify: bool = False  # drop points while within tolerance (fewer segments, slower)
     max_paths: int = 2000
 
 
@@ -125,7 +126,8 @@ def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
         sal = salient.Salient(index=idx.astype(np.int64), kind=kinds, score=score)
     try:
         return fit_polyline(pts, closed, sal, spacing=outline.SPACING, family=opts.family,
-                            tolerance=opts.tolerance, corner_zone=zone, max_corner_shift=max(2.5, zone))  # fmt: skip
+                            tolerance=opts.tolerance, corner_zone=zone, max_corner_shift=max(2.5, zone),
+                            simplify=opts.simplify)  # fmt: skip
     except SolverError:
         return None
 

@@ -161,6 +161,22 @@ def test_fidelity_loop_keeps_every_trace_within_tolerance_on_a_wobbly_shape():
         assert path["diagnostics"]["max_error"] <= tol
 
 
+def test_simplify_keeps_the_guarantee_with_no_more_segments():
+    t = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    r = 70 + 8 * np.sin(5 * t) + 4 * np.cos(3 * t)
+    pts = np.column_stack([100 + r * np.cos(t), 100 + r * np.sin(t)])
+    import cv2
+
+    img = np.full((1600, 1600), 255, np.uint8)
+    cv2.fillPoly(img, [np.round(pts * 8).astype(np.int32)], 0)
+    img = cv2.resize(img, (200, 200), interpolation=cv2.INTER_AREA)
+    plain = vectorize(img, VectorizeOptions(mode="outline", tolerance=0.5))
+    fewer = vectorize(img, VectorizeOptions(mode="outline", tolerance=0.5, simplify=True))
+    assert fewer["segments"] <= plain["segments"]
+    (path,) = fewer["paths"]
+    assert path["diagnostics"]["within_tolerance"] and path["diagnostics"]["max_error"] <= 0.5
+
+
 def test_classical_detector_finds_curvature_maxima_of_an_ellipse():
     t = np.linspace(0, 2 * np.pi, 2000, endpoint=False)
     pts = np.column_stack([100 + 80 * np.cos(t), 100 + 30 * np.sin(t)])
