@@ -1135,7 +1135,14 @@ components:
       - trace_samples
       - notes
       title: VectorPathDiagnostics
-      description: The fit of one path, measured on the returned curve against the trace.
+      description: 'The fit of one path, measured on the returned segments against the trace.
+
+
+        Distances to the trace and G1/G2 at joins are measured on the returned segments; the
+
+        solver''s status, iterations and residuals are its own. The per-point curvature report of
+
+        `/v1/curves` is not repeated here: send the points'' positions there for it.'
     VectorPoint:
       properties:
         index:

@@ -350,7 +350,12 @@ class VectorPoint(BaseModel):
 
 
 class VectorPathDiagnostics(BaseModel):
-    """The fit of one path, measured on the returned curve against the trace."""
+    """The fit of one path, measured on the returned segments against the trace.
+
+    Distances to the trace and G1/G2 at joins are measured on the returned segments; the
+    solver's status, iterations and residuals are its own. The per-point curvature report of
+    `/v1/curves` is not repeated here: send the points' positions there for it.
+    """
 
     status: str
     converged: bool

@@ -77,8 +77,14 @@ def sample_curve(curve: Curve) -> FloatArray:
     ctrl = curve.controls
     m = len(ctrl)
     length = float(np.hypot(*np.diff(ctrl, axis=1).reshape(-1, 2).T).sum())
-    n = int(np.clip(length * SAMPLES_PER_PX, 8 * m, 200_000))
-    u = np.linspace(0.0, m, n + 1)
+    per = int(np.clip(length * SAMPLES_PER_PX / max(m, 1), 8, 4000))
+    if curve.basis is None and ctrl.shape[1] == 3:
+        # polynomial quadratics (lines are stored as degenerate quadratics): closed form
+        t = np.linspace(0.0, 1.0, per + 1)[None, :, None]
+        q0, c, q2 = ctrl[:, None, 0], ctrl[:, None, 1], ctrl[:, None, 2]
+        pts = (1 - t) ** 2 * q0 + 2 * t * (1 - t) * c + t**2 * q2
+        return np.asarray(pts.reshape(-1, 2), dtype=np.float64)
+    u = np.linspace(0.0, m, per * m + 1)
     return curve.evaluate(u)
 
 
@@ -224,10 +230,6 @@ def _refine(
     if simplify and float((d * check).max()) <= tolerance:
         curve, idx, d, last_state = _prune(pts, where, idx, closed, family, opts, tolerance, sharpness,
                                            check, keep, curve, d, last_state)  # fmt: skip
-    # the kept curve is measured (peaks, joins, point reports): the same points again, warm-started
-    curve = solver.fit(
-        np.array([where[i] for i in idx]), closed=closed, family=family, state=last_state, **opts
-    )
     return curve, idx, d, rounds
 
 

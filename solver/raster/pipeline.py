@@ -15,6 +15,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from solver.diagnostics import measure_joins
 from solver.errors import SolverError
 from solver.export.svg import number
 from solver.points import FloatArray
@@ -87,7 +88,11 @@ def _path_json(fp: FittedPath, kind: str, pts: FloatArray, extra: dict[str, Any]
          "inserted": bool(ins)}
         for i, q, k, s, ins in zip(fp.index, fp.position, fp.kind, fp.score, fp.inserted, strict=True)
     ]  # fmt: skip
-    notes = [*fp.notes, *(n for d in diags for n in d.notes)]
+    # continuity measured on the returned segments of every piece (between pieces: corners, G0)
+    joins = [
+        j for c in fp.curves for j in measure_joins(c.segment_set, c.closed, max(float(np.ptp(pts)), 1.0))
+    ]
+    notes = [*fp.notes, *(n for d in diags for n in d.notes if not n.startswith("diagnostics not measured"))]
     return {
         "kind": kind,
         "closed": fp.closed,
@@ -104,8 +109,8 @@ def _path_json(fp: FittedPath, kind: str, pts: FloatArray, extra: dict[str, Any]
             "mean_error": fp.mean_error,
             "within_tolerance": fp.within_tolerance,
             "max_interpolation_error": max(d.max_interpolation_error for d in diags),
-            "max_g1_angle": max(d.max_g1_angle for d in diags),
-            "max_curvature_mismatch": max(d.max_curvature_mismatch for d in diags),
+            "max_g1_angle": max((j.g1_angle for j in joins), default=0.0),
+            "max_curvature_mismatch": max((j.mismatch for j in joins if not j.straight), default=0.0),
             "trace_samples": len(pts),
             "notes": notes[:20],
         },
@@ -132,35 +137,27 @@ def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
         return None
 
 
-def outline_traces(
-    gray: np.ndarray, options: VectorizeOptions | None = None
-) -> list[tuple[FloatArray, float]]:
-    """The traced outlines of every component and the width ``detect`` takes for them (as ``vectorize``)."""
-    opts = options or VectorizeOptions()
-    level = binarize.ink_threshold(gray, opts.threshold)
-    mask = binarize.remove_speckles(binarize.binarize(gray, level), opts.speckle)
-    edge = binarize.edge_level(gray, level)
-    binary = len(np.unique(gray)) <= 2
-    n_comp, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
-    dist = binarize.distance_map(mask)
-    widths = {}
-    for c in range(1, n_comp):
-        x0, y0, bw, bh = (int(v) for v in stats[c, :4])
-        skel = binarize.skeleton(labels[y0 : y0 + bh, x0 : x0 + bw] == c)
-        widths[c] = max(component_width(dist[y0 : y0 + bh, x0 : x0 + bw], skel)[0], 1.0)
-    out = []
-    h, w = gray.shape
-    for cont in outline.trace(mask, gray, edge, 1.5 if binary else 0.8):
-        x, y = np.clip(np.round(cont.points[0] - 0.5).astype(int), 0, [w - 1, h - 1])
-        out.append((cont.points, min(widths.get(int(labels[y, x]), 10.0), 10.0)))
-    return out
+@dataclass(slots=True)
+class Components:
+    """The binarised image and its ink components: mode and stroke width of each."""
+
+    level: int
+    edge: float
+    binary: bool
+    mask: np.ndarray
+    labels: np.ndarray
+    stats: np.ndarray
+    mode: dict[int, str]
+    width: dict[int, float]
 
 
-def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict[str, Any]:
-    """Trace, detect and fit every path of ``gray`` (uint8, H × W); see the module docstring."""
-    opts = options or VectorizeOptions()
-    clock = _Clock()
-    h, w = gray.shape
+def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = None) -> Components:
+    """Binarise, remove speckles, label components; each gets its mode and stroke width.
+
+    The width is 2 × the median distance to the ground along the component's skeleton
+    (``auto``, ``centerline``); in ``outline`` mode, where it only sets the detection scale,
+    the skeleton is skipped: 2 × the largest distance (capped at 10 px by the detectors anyway).
+    """
     level = binarize.ink_threshold(gray, opts.threshold)
     mask = binarize.remove_speckles(binarize.binarize(gray, level), opts.speckle)
     edge = binarize.edge_level(gray, level)
@@ -169,27 +166,62 @@ def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict
     if n_comp - 1 > opts.max_paths:
         raise ValueError(f"the image has {n_comp - 1} ink components; the limit is {opts.max_paths}")
     dist = binarize.distance_map(mask)
-    clock.lap("binarize")
-    comp_mode: dict[int, str] = {}
-    comp_width: dict[int, float] = {}
+    if clock:
+        clock.lap("binarize")
+    mode: dict[int, str] = {}
+    width: dict[int, float] = {}
     for c in range(1, n_comp):
         x0, y0, bw, bh = (int(v) for v in stats[c, :4])
         sub = labels[y0 : y0 + bh, x0 : x0 + bw] == c
-        skel = binarize.skeleton(sub)
-        width, p90 = component_width(dist[y0 : y0 + bh, x0 : x0 + bw], skel)
-        comp_width[c] = max(width, 1.0)
+        if opts.mode == "outline":
+            width[c] = max(2.0 * float(dist[y0 : y0 + bh, x0 : x0 + bw][sub].max()) - 0.5, 1.0)
+            mode[c] = "outline"
+            continue
+        w_med, p90 = component_width(dist[y0 : y0 + bh, x0 : x0 + bw], binarize.skeleton(sub))
+        width[c] = max(w_med, 1.0)
         if opts.mode == "auto":
-            comp_mode[c] = "centerline" if is_stroke(width, p90, (bw, bh)) else "outline"
+            mode[c] = "centerline" if is_stroke(w_med, p90, (bw, bh)) else "outline"
         else:
-            comp_mode[c] = opts.mode
-    clock.lap("classify")
+            mode[c] = opts.mode
+    if clock:
+        clock.lap("classify")
+    return Components(level, edge, binary, mask, labels, stats, mode, width)
+
+
+def _component_at(labels: np.ndarray, p: FloatArray) -> int:
+    h, w = labels.shape
+    x, y = np.clip(np.round(p - 0.5).astype(int), 0, [w - 1, h - 1])
+    return int(labels[y, x])
+
+
+def outline_traces(
+    gray: np.ndarray, options: VectorizeOptions | None = None
+) -> list[tuple[FloatArray, float]]:
+    """The traced outlines of every component and the width ``detect`` takes for them (as ``vectorize``)."""
+    opts = options or VectorizeOptions()
+    comps = components(gray, opts)
+    return [
+        (cont.points, min(comps.width.get(_component_at(comps.labels, cont.points[0]), 10.0), 10.0))
+        for cont in outline.trace(comps.mask, gray, comps.edge, 1.5 if comps.binary else 0.8)
+    ]
+
+
+def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict[str, Any]:
+    """Trace, detect and fit every path of ``gray`` (uint8, H × W); see the module docstring."""
+    opts = options or VectorizeOptions()
+    clock = _Clock()
+    h, w = gray.shape
+    comps = components(gray, opts, clock)
+    level, edge, binary, labels, stats = comps.level, comps.edge, comps.binary, comps.labels, comps.stats
+    comp_mode, comp_width = comps.mode, comps.width
     paths: list[dict[str, Any]] = []
     svg_fill: list[str] = []
     svg_strokes: list[str] = []
     junctions: list[dict[str, Any]] = []
     failed: list[dict[str, Any]] = []
     # outlines: one findContours over the outline components
-    out_mask = np.isin(labels, [c for c, m in comp_mode.items() if m == "outline"])
+    outlined = [c for c, m in comp_mode.items() if m == "outline"]
+    out_mask = comps.mask if len(outlined) == len(comp_mode) else np.isin(labels, outlined)
     contours = outline.trace(out_mask, gray, edge, 1.5 if binary else 0.8) if out_mask.any() else []
     strokes: list[tuple[int, centerline.Stroke]] = []
     for c, m in comp_mode.items():
@@ -206,8 +238,7 @@ def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict
             strokes.append((c, s))
     clock.lap("trace")
     for ci, cont in enumerate(contours):
-        x, y = np.clip(np.round(cont.points[0] - 0.5).astype(int), 0, [w - 1, h - 1])
-        comp = int(labels[y, x]) or ci
+        comp = _component_at(labels, cont.points[0]) or ci
         width = min(comp_width.get(comp, 10.0), 10.0)
         fp = _fit(cont.points, True, width, opts)
         if fp is None:
