@@ -185,29 +185,33 @@ def salient_f1() -> None:
     sys.path.insert(0, str(ROOT / "scripts"))
     import synthetic
 
-    from solver.raster.pipeline import detect, outline_traces
-
-    print(f"\nsalient points on {len(HELD_OUT)} held-out synthetic sketches (seeds {HELD_OUT.start}..{HELD_OUT.stop - 1};"
-          " training uses 0..399), F1 at 3 px:")  # fmt: skip
+    print(f"\nsalient points on {len(HELD_OUT)} held-out synthetic sketches (seeds {HELD_OUT.start}..{HELD_OUT.stop - 1},"
+          f" {synthetic.STROKES:.0%} strokes; training uses 0..599), F1 at 3 px:")  # fmt: skip
     sketches = [synthetic.make(s) for s in HELD_OUT]
     for detector, target in (("classical", 0.93), ("learned", 0.95)):
-        opts = VectorizeOptions(mode="outline", detector=detector)
         tp = fp = fn = 0
         ms = 0.0
         samples = 0
+        per_mode: dict[str, list[int]] = {}
         for sk in sketches:
-            found = []
-            for pts, w in outline_traces(sk.image, opts):
-                t = time.perf_counter()
-                found.append(pts[detect(pts, True, w, opts).index])
-                ms += (time.perf_counter() - t) * 1e3
-                samples += len(pts)
-            a, b, c = synthetic.f1(np.vstack(found) if found else np.zeros((0, 2)), sk)
+            t = time.perf_counter()
+            found, n = synthetic.detected(sk, detector)
+            ms += (time.perf_counter() - t) * 1e3
+            samples += n
+            a, b, c = synthetic.f1(found, sk)
             tp, fp, fn = tp + a, fp + b, fn + c
+            acc = per_mode.setdefault(sk.mode, [0, 0, 0])
+            acc[0] += a
+            acc[1] += b
+            acc[2] += c
         p, r = tp / max(tp + fp, 1), tp / max(tp + fn, 1)
         f1 = 2 * p * r / max(p + r, 1e-12)
+        modes = ", ".join(
+            f"{m} {2 * a / max(2 * a + b + c, 1):.3f}" for m, (a, b, c) in sorted(per_mode.items())
+        )
         print(f"  {detector:9} precision {p:.3f} recall {r:.3f} F1 {f1:.3f} (target {target}: "
-              f"{'met' if f1 >= target else 'NOT met'}); {ms / samples * 800:.2f} ms per 800 trace samples")  # fmt: skip
+              f"{'met' if f1 >= target else 'NOT met'}; {modes}); {ms / samples * 800:.2f} ms per 800 trace "
+              "samples, tracing included")  # fmt: skip
 
 
 def _outline_table() -> None:

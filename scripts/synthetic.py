@@ -1,7 +1,8 @@
 """Synthetic sketches with known salient points, for training and for held-out evaluation.
 
-A sketch is a filled closed κ-curve or εκ-curve (random a) through 4–9 random points around a
-centre, some of them corners (one sketch in five: all, a polygon), rendered at 4x and reduced (anti-aliased), then degraded:
+A sketch is a closed κ-curve or εκ-curve (random a) through 4–9 random points around a
+centre, some of them corners (one sketch in five: all, a polygon), filled or (two in five)
+stroked with a random width, rendered at 4x and reduced (anti-aliased), then degraded:
 boundary tremor (a smooth random normal offset), blur, gray noise and JPEG artefacts.
 
 Ground truth: the corners, and the curvature maxima, i.e. the curve's own input points
@@ -24,6 +25,8 @@ import solver
 
 SIZE = 256
 SUPER = 4
+#: Share of sketches drawn as strokes of random width (2.5–10 px) rather than filled.
+STROKES = 0.4
 
 
 @dataclass(slots=True)
@@ -31,6 +34,7 @@ class Sketch:
     """An 8-bit gray image and its ground truth, in pixel-edge image coordinates."""
 
     image: np.ndarray
+    mode: str  # "outline" (a filled shape) or "centerline" (a stroke: the truth is its centreline)
     corners: np.ndarray  # (k, 2)
     maxima: np.ndarray  # (m, 2)
     ignore: np.ndarray  # (j, 2)
@@ -112,7 +116,13 @@ def make(seed: int) -> Sketch:
     poly = poly + wobble[:, None] * normal
     big = np.full((SIZE * SUPER, SIZE * SUPER), 255, np.uint8)
     # pixel-edge coordinates: fine pixel index i spans [i, i + 1] / SUPER; cv2 draws with centres at integers
-    cv2.fillPoly(big, [np.round((poly * SUPER - 0.5) * 16).astype(np.int32)], 0, cv2.LINE_AA, shift=4)
+    fine = [np.round((poly * SUPER - 0.5) * 16).astype(np.int32)]
+    stroke = rng.random() < STROKES
+    if stroke:
+        width = rng.uniform(2.5, 10.0)
+        cv2.polylines(big, fine, True, 0, max(1, int(round(width * SUPER))), cv2.LINE_AA, shift=4)
+    else:
+        cv2.fillPoly(big, fine, 0, cv2.LINE_AA, shift=4)
     img = cv2.resize(big, (SIZE, SIZE), interpolation=cv2.INTER_AREA)
     sigma = rng.uniform(0.0, 1.0)
     if sigma > 0.2:
@@ -125,12 +135,34 @@ def make(seed: int) -> Sketch:
     good, weak = _visible_maxima(curve, pts, corners)
     sharp = corners.copy()
     sharp[weak] = False
-    return Sketch(image=img, corners=pts[sharp], maxima=pts[good], ignore=pts[weak])
+    mode = "centerline" if stroke else "outline"
+    return Sketch(image=img, mode=mode, corners=pts[sharp], maxima=pts[good], ignore=pts[weak])
 
 
 #: Detections this close (px) to an ``ignore`` point are not judged: ignored maxima are the
 #: broad ones, whose position is not defined to within 3 px (see the sharpness test).
 IGNORE_RADIUS = 8.0
+
+
+def detected(sketch: Sketch, detector: str) -> tuple[np.ndarray, int]:
+    """Salient points the vectorizer's detector finds in ``sketch`` (in its mode), and trace samples."""
+    from solver.raster.fit import corner_position
+    from solver.raster.outline import SPACING
+    from solver.raster.pipeline import VectorizeOptions, detect, traces
+
+    opts = VectorizeOptions(mode=sketch.mode, detector=detector)
+    _, found = traces(sketch.image, opts)
+    pts = []
+    for tr in found:
+        sal = detect(tr.points, tr.closed, tr.width, opts, tr.reach)
+        zone = max(2, int(round(tr.reach / SPACING)))
+        # corners where the vectorizer puts them: where their sides meet (as fit_polyline does)
+        pts.extend(
+            corner_position(tr.points, int(i), tr.closed, zone, 3 * zone, max(2.5, tr.reach)) if k == "corner"
+            else tr.points[i]
+            for i, k in zip(sal.index, sal.kind, strict=True)
+        )  # fmt: skip
+    return (np.vstack(pts) if pts else np.zeros((0, 2))), sum(len(tr.points) for tr in found)
 
 
 def f1(found: np.ndarray, sketch: Sketch, radius: float = 3.0) -> tuple[int, int, int]:

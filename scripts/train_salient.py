@@ -1,13 +1,17 @@
 """Train the learned salient-point scorer and export it to ``solver/raster/models/salient.onnx``.
 
-Reproducible: the sketches come from seeds 0..N-1 of :mod:`scripts.synthetic` (the held-out
-evaluation in ``bench/vectorize.py`` uses seeds from 100,000 on, never trained on), the MLP
+Reproducible: the sketches come from seeds 0..599 of :mod:`scripts.synthetic`; seeds
+100,000–100,199 are the validation set the detection constants were chosen on
+(``learned.SCORE_FLOOR``, the classical detector's floors) and the held-out evaluation of
+``bench/vectorize.py`` uses seeds 200,000–200,199, never trained or tuned on; the MLP
 (scikit-learn, fixed ``random_state``, one BLAS thread) is exported with skl2onnx (opset 17,
 no ZipMap), and ``--check`` rebuilds the model and compares it byte for byte with the file.
 
-Labels per trace sample (the features of :func:`solver.raster.salient.features`):
-1 = within 1.5 px of a corner, 2 = within 1.5 px of a curvature maximum, 0 = farther than
-3 px from every true and ignored point; samples in between are left out (ambiguous).
+Labels per trace sample (the features of :func:`solver.raster.salient.features`): each true
+point belongs to its nearest trace sample (if within 3 px, or 3/4 of the stroke width on a
+centreline, which cuts corners); 1 = within 1.5 px of arc of a corner's sample, 2 = of a
+curvature maximum's, 0 = farther than 3 px of arc from every true point and 8 px from every
+ignored one; samples in between are left out (ambiguous).
 """
 
 from __future__ import annotations
@@ -26,30 +30,47 @@ import synthetic  # noqa: E402
 
 from solver.raster import outline, salient  # noqa: E402
 from solver.raster.learned import MODEL  # noqa: E402
-from solver.raster.pipeline import VectorizeOptions, outline_traces  # noqa: E402
+from solver.raster.pipeline import VectorizeOptions, traces  # noqa: E402
 
-TRAIN_SEEDS = range(0, 400)
+TRAIN_SEEDS = range(0, 600)
 NEGATIVES_PER_POSITIVE = 4
 
 
+def _around(pts: np.ndarray, closed: bool, reach: float, q: np.ndarray, half_px: float) -> np.ndarray:
+    """Samples within ``half_px`` of arc of the one nearest to ``q`` (none if that is beyond ``reach``)."""
+    n = len(pts)
+    d = np.hypot(*(pts - q).T)
+    j = int(np.argmin(d))
+    if d[j] > reach:
+        return np.zeros(n, bool)
+    gap = np.abs(np.arange(n) - j)
+    if closed:
+        gap = np.minimum(gap, n - gap)
+    return np.asarray(gap * outline.SPACING <= half_px)
+
+
 def samples(seeds: range) -> tuple[np.ndarray, np.ndarray]:
-    """Features and labels of every trace sample of the sketches ``seeds``."""
-    opts = VectorizeOptions(mode="outline")
+    """Features and labels of every trace sample of the sketches ``seeds`` (outlines and centrelines)."""
     xs, ys = [], []
     for seed in seeds:
         sk = synthetic.make(seed)
-        for pts, width in outline_traces(sk.image, opts):
-            scale = salient.base_scale(width * opts.smoothing * 3.0)
-            feats = salient.features(pts, True, outline.SPACING, scale)
-            label = np.zeros(len(pts), np.int64)
-            unsure = np.zeros(len(pts), bool)
+        opts = VectorizeOptions(mode=sk.mode)
+        for tr in traces(sk.image, opts)[1]:
+            pts = tr.points
+            scale = salient.base_scale(tr.width * opts.smoothing * 3.0)
+            feats = salient.features(pts, tr.closed, outline.SPACING, scale)
+            n = len(pts)
+            label = np.zeros(n, np.int64)
+            unsure = np.zeros(n, bool)
+            # a true point belongs to its nearest trace sample if that is within reach (a centreline
+            # cuts a thick stroke's corner by up to about half the width); labels run along the trace
+            reach = max(3.0, 0.75 * tr.width) if tr.kind == "centerline" else 3.0
             for cls, group in ((1, sk.corners), (2, sk.maxima)):
                 for q in group.reshape(-1, 2):
-                    d = np.hypot(*(pts - q).T)
-                    label[d <= 1.5] = cls
-                    unsure |= (d > 1.5) & (d <= 3.0)
+                    label[_around(pts, tr.closed, reach, q, 1.5)] = cls
+                    unsure |= _around(pts, tr.closed, reach, q, 3.0)
             for q in sk.ignore.reshape(-1, 2):
-                unsure |= np.hypot(*(pts - q).T) <= 3.0
+                unsure |= _around(pts, tr.closed, reach, q, synthetic.IGNORE_RADIUS)
             keep = ~unsure | (label > 0)
             xs.append(feats[keep])
             ys.append(label[keep])
@@ -75,7 +96,7 @@ def train() -> bytes:
     with threadpool_limits(1):
         model = make_pipeline(
             StandardScaler(),
-            MLPClassifier(hidden_layer_sizes=(24, 12), alpha=1e-3, max_iter=400, random_state=0),
+            MLPClassifier(hidden_layer_sizes=(32, 16), alpha=1e-3, max_iter=400, random_state=0),
         )
         model.fit(x, y)
     print(f"training accuracy {model.score(x, y):.4f}")

@@ -17,6 +17,9 @@ from solver.points import FloatArray
 from solver.raster import salient
 
 MODEL = Path(__file__).resolve().parent / "models" / "salient.onnx"
+#: A sample is salient where the model's probability of "none" is below 1 − SCORE_FLOOR
+#: (chosen on validation sketches, seeds 100,000–100,199; see README).
+SCORE_FLOOR = 0.6
 _lock = threading.Lock()
 _session: Any = None
 
@@ -57,7 +60,7 @@ def detect(
     prob = scores(salient.features(pts, closed, spacing, scale))
     radius = 3 * max(1, int(round(scale / spacing)))
     score = 1.0 - prob[:, 0]
-    idx = salient.suppress(score, closed, radius, 0.5)
+    idx = salient.suppress(score, closed, radius, SCORE_FLOOR)
     corner_floor = 0.5 + 0.4 * (0.5 - sensitivity)
     kinds = [salient.CORNER if prob[i, 1] >= corner_floor * score[i] else salient.CURVATURE_MAX for i in idx]
     return salient.Salient(index=idx, kind=kinds, score=score[idx])

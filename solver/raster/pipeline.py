@@ -194,16 +194,49 @@ def _component_at(labels: np.ndarray, p: FloatArray) -> int:
     return int(labels[y, x])
 
 
-def outline_traces(
-    gray: np.ndarray, options: VectorizeOptions | None = None
-) -> list[tuple[FloatArray, float]]:
-    """The traced outlines of every component and the width ``detect`` takes for them (as ``vectorize``)."""
-    opts = options or VectorizeOptions()
-    comps = components(gray, opts)
-    return [
-        (cont.points, min(comps.width.get(_component_at(comps.labels, cont.points[0]), 10.0), 10.0))
-        for cont in outline.trace(comps.mask, gray, comps.edge, 1.5 if comps.binary else 0.8)
-    ]
+@dataclass(slots=True)
+class Trace:
+    """One traced path before fitting: its samples and what the detector and fit need."""
+
+    points: FloatArray
+    closed: bool
+    kind: str  # "outline" | "centerline"
+    width: float  # the width the detectors take (outlines: the component's, capped at 10 px)
+    reach: float  # corner window, px
+    component: int
+    hole: bool = False
+    stroke: centerline.Stroke | None = None
+
+
+def traces(
+    gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = None
+) -> tuple[Components, list[Trace]]:
+    """Binarise, classify and trace every component (outlines, then centrelines)."""
+    comps = components(gray, opts, clock)
+    h, w = gray.shape
+    out: list[Trace] = []
+    outlined = [c for c, m in comps.mode.items() if m == "outline"]
+    if outlined:
+        out_mask = comps.mask if len(outlined) == len(comps.mode) else np.isin(comps.labels, outlined)
+        for ci, cont in enumerate(outline.trace(out_mask, gray, comps.edge, 1.5 if comps.binary else 0.8)):
+            comp = _component_at(comps.labels, cont.points[0]) or ci
+            out.append(Trace(cont.points, True, "outline", min(comps.width.get(comp, 10.0), 10.0), 3.0, comp,
+                             hole=cont.hole))  # fmt: skip
+    for c, m in comps.mode.items():
+        if m != "centerline":
+            continue
+        x0, y0, bw, bh = (int(v) for v in comps.stats[c, :4])
+        xa, ya = max(x0 - 2, 0), max(y0 - 2, 0)
+        xb, yb = min(x0 + bw + 2, w), min(y0 + bh + 2, h)
+        sub = comps.labels[ya:yb, xa:xb] == c
+        strokes = centerline.trace(sub, gray[ya:yb, xa:xb], comps.edge, comps.width[c])
+        for s in strokes:
+            s.points = s.points + np.array([xa, ya], dtype=np.float64)
+            s.junctions = [(x + xa, y + ya) for x, y in s.junctions]
+            out.append(Trace(s.points, s.closed, "centerline", s.width, max(3.0, 0.6 * s.width), c, stroke=s))
+    if clock:
+        clock.lap("trace")
+    return comps, out
 
 
 def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict[str, Any]:
@@ -211,51 +244,30 @@ def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict
     opts = options or VectorizeOptions()
     clock = _Clock()
     h, w = gray.shape
-    comps = components(gray, opts, clock)
-    level, edge, binary, labels, stats = comps.level, comps.edge, comps.binary, comps.labels, comps.stats
-    comp_mode, comp_width = comps.mode, comps.width
+    comps, found = traces(gray, opts, clock)
     paths: list[dict[str, Any]] = []
     svg_fill: list[str] = []
     svg_strokes: list[str] = []
     junctions: list[dict[str, Any]] = []
     failed: list[dict[str, Any]] = []
-    # outlines: one findContours over the outline components
-    outlined = [c for c, m in comp_mode.items() if m == "outline"]
-    out_mask = comps.mask if len(outlined) == len(comp_mode) else np.isin(labels, outlined)
-    contours = outline.trace(out_mask, gray, edge, 1.5 if binary else 0.8) if out_mask.any() else []
-    strokes: list[tuple[int, centerline.Stroke]] = []
-    for c, m in comp_mode.items():
-        if m != "centerline":
-            continue
-        x0, y0, bw, bh = (int(v) for v in stats[c, :4])
-        pad = 2
-        xa, ya = max(x0 - pad, 0), max(y0 - pad, 0)
-        xb, yb = min(x0 + bw + pad, w), min(y0 + bh + pad, h)
-        sub = labels[ya:yb, xa:xb] == c
-        for s in centerline.trace(sub, gray[ya:yb, xa:xb], edge, comp_width[c]):
-            s.points = s.points + np.array([xa, ya], dtype=np.float64)
-            s.junctions = [(x + xa, y + ya) for x, y in s.junctions]
-            strokes.append((c, s))
-    clock.lap("trace")
-    for ci, cont in enumerate(contours):
-        comp = _component_at(labels, cont.points[0]) or ci
-        width = min(comp_width.get(comp, 10.0), 10.0)
-        fp = _fit(cont.points, True, width, opts)
+    for tr in found:
+        ends = tr.stroke.ends if tr.stroke is not None else ("endpoint", "endpoint")
+        fp = _fit(tr.points, tr.closed, tr.width, opts, ends, zone=tr.reach)
         if fp is None:
-            failed.append({"kind": "outline", "samples": len(cont.points)})
+            failed.append({"kind": tr.kind, "samples": len(tr.points), "component": tr.component})
             continue
-        paths.append(_path_json(fp, "outline", cont.points, {"hole": cont.hole, "component": comp}))
-        svg_fill.append(paths[-1]["path"])
-    for comp, s in strokes:
-        fp = _fit(s.points, s.closed, s.width, opts, s.ends, zone=max(3.0, 0.6 * s.width))
-        if fp is None:
-            failed.append({"kind": "centerline", "samples": len(s.points)})
+        if tr.kind == "outline":
+            paths.append(_path_json(fp, "outline", tr.points, {"hole": tr.hole, "component": tr.component}))
+            svg_fill.append(paths[-1]["path"])
             continue
-        paths.append(_path_json(fp, "centerline", s.points, {"width": s.width, "component": comp}))
+        assert tr.stroke is not None
+        paths.append(
+            _path_json(fp, "centerline", tr.points, {"width": tr.stroke.width, "component": tr.component})
+        )
         svg_strokes.append(f'<path d="{paths[-1]["path"]}" fill="none" stroke="#000" '
-                           f'stroke-width="{number(s.width)}" stroke-linecap="round" stroke-linejoin="round"/>')  # fmt: skip
-        for q in s.junctions:
-            junctions.append({"position": [q[0], q[1]], "component": comp})
+                           f'stroke-width="{number(tr.stroke.width)}" stroke-linecap="round" '
+                           'stroke-linejoin="round"/>')  # fmt: skip
+        junctions.extend({"position": [q[0], q[1]], "component": tr.component} for q in tr.stroke.junctions)
     clock.lap("fit")
     body = []
     if svg_fill:
@@ -265,7 +277,7 @@ def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict
                 + "".join(body) + "</svg>")  # fmt: skip
     clock.lap("export")
     return {
-        "image": {"width": w, "height": h, "threshold": level, "binary": binary},
+        "image": {"width": w, "height": h, "threshold": comps.level, "binary": comps.binary},
         "paths": paths,
         "junctions": junctions,
         "failed": failed,

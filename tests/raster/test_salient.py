@@ -10,24 +10,21 @@ import numpy as np
 import pytest
 
 from solver.raster import learned
-from solver.raster.pipeline import VectorizeOptions, detect, outline_traces
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "scripts"))
 
 import synthetic  # noqa: E402
 
-#: a slice of the bench's held-out seeds (training uses 0..399)
+#: a slice of the bench's held-out seeds (training uses 0..599)
 SEEDS = range(200_000, 200_040)
 
 
 def f1_of(detector: str) -> float:
-    opts = VectorizeOptions(mode="outline", detector=detector)
     tp = fp = fn = 0
     for seed in SEEDS:
         sk = synthetic.make(seed)
-        found = [pts[detect(pts, True, w, opts).index] for pts, w in outline_traces(sk.image, opts)]
-        a, b, c = synthetic.f1(np.vstack(found) if found else np.zeros((0, 2)), sk)
+        a, b, c = synthetic.f1(synthetic.detected(sk, detector)[0], sk)
         tp, fp, fn = tp + a, fp + b, fn + c
     return 2 * tp / max(2 * tp + fp + fn, 1)
 
