@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Build the Dockerfile with podman from a locally made Debian base and smoke-test it:
-# /healthz, one /v1/curves call, the HEALTHCHECK, and a clean stop. (../shared/DESIGN.md §5)
+# /healthz, one /v1/curves call, one /v1/vectorize call, the HEALTHCHECK, and a clean stop. (../shared/DESIGN.md §5)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 WORK="${KCURVE_CI_WORK:-$PWD/.ci/work}"
@@ -72,6 +72,19 @@ print(">> /v1/curves: converged, middle control point", mid)'
 status=$(curl -s -o /dev/null -w '%{http_code}' -X POST "http://127.0.0.1:$PORT/v1/curves" -H 'content-type: application/json' -d '{"points": [[0, 0]]}')
 [ "$status" = 422 ] || { echo "bad input answered $status, not 422"; exit 1; }
 echo ">> bad input: 422"
+sample="${KCURVE_SHARED:-$(cd .. && pwd)/shared}/raster-samples/syn_star_filled.png"
+if [ -f "$sample" ]; then
+  body=$(curl -fsS -X POST "http://127.0.0.1:$PORT/v1/vectorize?detector=learned" -H 'content-type: image/png' \
+    --data-binary @"$sample")
+  echo "$body" | python3 -c '
+import json, sys
+d = json.load(sys.stdin)
+corners = sum(p["kind"] == "corner" for path in d["paths"] for p in path["points"])
+assert corners == 10, corners
+print(">> /v1/vectorize (learned detector): star with", corners, "corner points,", d["segments"], "segments")'
+else
+  echo ">> /v1/vectorize skipped: $sample not found"
+fi
 user=$(podman inspect -f '{{.Config.User}}' "$NAME")
 [ "$user" != "" ] && [ "$user" != "root" ] && [ "$user" != "0" ] || { echo "image runs as root"; exit 1; }
 echo ">> runs as user $user"
