@@ -186,7 +186,7 @@ def salient_f1() -> None:
     import synthetic
 
     print(f"\nsalient points on {len(HELD_OUT)} held-out synthetic sketches (seeds {HELD_OUT.start}..{HELD_OUT.stop - 1},"
-          f" {synthetic.STROKES:.0%} strokes; training uses 0..599), F1 at 3 px:")  # fmt: skip
+          f" {synthetic.STROKES:.0%} strokes; training uses 0..1199), F1 at 3 px:")  # fmt: skip
     sketches = [synthetic.make(s) for s in HELD_OUT]
     for detector, target in (("classical", 0.93), ("learned", 0.95)):
         tp = fp = fn = 0

@@ -1,6 +1,6 @@
 """Train the learned salient-point scorer and export it to ``solver/raster/models/salient.onnx``.
 
-Reproducible: the sketches come from seeds 0..599 of :mod:`scripts.synthetic`; seeds
+Reproducible: the sketches come from seeds 0..1199 of :mod:`scripts.synthetic`; seeds
 100,000–100,199 are the validation set the detection constants were chosen on
 (``learned.SCORE_FLOOR``, the classical detector's floors) and the held-out evaluation of
 ``bench/vectorize.py`` uses seeds 200,000–200,199, never trained or tuned on; the MLP
@@ -32,7 +32,7 @@ from solver.raster import outline, salient  # noqa: E402
 from solver.raster.learned import MODEL  # noqa: E402
 from solver.raster.pipeline import VectorizeOptions, traces  # noqa: E402
 
-TRAIN_SEEDS = range(0, 600)
+TRAIN_SEEDS = range(0, 1200)
 NEGATIVES_PER_POSITIVE = 4
 
 

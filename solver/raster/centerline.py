@@ -6,7 +6,9 @@
 2. Nodes are pixels whose degree is not 2 (ends, junctions; touching junction pixels are
    one node); edges are the chains between them; chains with no node are rings.
 3. Spurs (an edge to an end node, shorter than ``spur`` × the stroke width) are removed
-   until none is left; a junction left with two edges joins them.
+   until none is left; a junction left with two edges joins them, and where they turn by
+   ``SPUR_CORNER`` or more the spur ran into the tip of a corner: the stroke's sides are
+   extended there until they meet (the skeleton of a thick corner bends away from its tip).
 4. At each junction, edges are paired by tangent continuity (the pair closest to going
    straight on, within ``PAIR_ANGLE``): an X is two strokes passing through; at a T the
    bar passes and the stem ends on it (at the junction point).
@@ -29,6 +31,12 @@ from solver.raster.outline import gray_at
 
 #: Largest bend (degrees) between two edges that a junction pairs as one stroke.
 PAIR_ANGLE = 45.0
+#: Where a pruned spur leaves two edges turning by at least this (degrees), the spur ran
+#: into the tip of a corner of a thick stroke, whose skeleton bends away from the tip.
+SPUR_CORNER = 40.0
+#: A longer spur (up to TIP_SPUR widths: an acute corner's tip) is pruned too when it runs
+#: into the corner the other two edges make (within 30° of their outer bisector).
+TIP_SPUR = 4.0
 SPACING = 0.5
 
 _OFFSETS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
@@ -184,6 +192,7 @@ def trace(
     limit = max(3.0, spur * width)
     # prune spurs: edges with an end node of degree 1 that are short, while the other end
     # is a junction; repeat until stable
+    spur_nodes: set[int] = set()
     for _ in range(4):
         deg: dict[int, int] = {}
         for e in edges:
@@ -195,8 +204,12 @@ def trace(
             a, b = node_id[e[0]], node_id[e[-1]]
             length = polyline.perimeter(_xy(g, e), False)
             spur_edge = (deg[a] == 1 and deg[b] >= 3) or (deg[b] == 1 and deg[a] >= 3)
-            if spur_edge and length < limit:
+            junction = b if deg[a] == 1 else a
+            long_tip = (spur_edge and length < TIP_SPUR * width and deg[junction] == 3
+                        and _points_into_corner(g, edges, node_id, e, junction, width))  # fmt: skip
+            if spur_edge and (length < limit or long_tip):
                 removed = True
+                spur_nodes.add(junction)
                 continue
             keep.append(e)
         edges = keep
@@ -219,8 +232,8 @@ def trace(
     junction_at: dict[tuple[int, int], int] = {}
     cos_pair = -np.cos(np.radians(PAIR_ANGLE))
     for nid, inc in incident.items():
-        if len(inc) < 3 and not (len(inc) == 2 and inc[0][0] != inc[1][0]):
-            continue
+        if len(inc) < 2:
+            continue  # an end
         dirs = []
         for k, end in inc:
             p = pts_of[k] if end == 0 else pts_of[k][::-1]
@@ -245,7 +258,9 @@ def trace(
                 junction_at[(k, end)] = nid
     # chain edges into strokes
     done: set[int] = set()
-    strokes_raw: list[tuple[list[FloatArray], bool, list[int], tuple[str, str]]] = []
+    strokes_raw: list[tuple[list[FloatArray], bool, list[int], tuple[str, str], list[FloatArray]]] = []
+
+    bends: list[int] = []
 
     def walk(k: int, end: int) -> tuple[list[FloatArray], list[int], tuple[int, int], bool]:
         parts: list[FloatArray] = []
@@ -262,6 +277,8 @@ def trace(
             node = ends_of[cur][1 - enter]
             if len(incident[node]) >= 3:
                 passed.append(node)
+            elif node in spur_nodes:
+                bends.append(node)
             if nxt[0] == k:
                 return parts, passed, out_end, True
             cur, enter = nxt
@@ -279,12 +296,14 @@ def trace(
             probe = (q[0], 1 - q[1])
         start = probe if probe not in partner else (k, 0)
         first_end = start
+        bends.clear()
         parts, passed, last_end, closed = walk(*start)
+        tips = [node_pos[nd] for nd in bends]
         kinds = (
             "junction" if first_end in junction_at else "endpoint",
             "junction" if last_end in junction_at else "endpoint",
         )
-        strokes_raw.append((parts, closed, passed, kinds if not closed else ("", "")))
+        strokes_raw.append((parts, closed, passed, kinds if not closed else ("", ""), tips))
         # stems that end on a junction end exactly at the junction point
         if not closed:
             for end_key, which in ((first_end, 0), (last_end, -1)):
@@ -296,17 +315,86 @@ def trace(
                         parts[-1] = np.vstack([parts[-1], pos])
     grayf = gray.astype(np.float32)
     strokes: list[Stroke] = []
-    for parts, closed, passed, kinds in strokes_raw:
+    for parts, closed, passed, kinds, tips in strokes_raw:
         pts = np.vstack(parts)
-        strokes.append(_finish(pts, closed, kinds, [node_pos[n] for n in passed], grayf, edge_level, width))
+        strokes.append(
+            _finish(pts, closed, kinds, [node_pos[n] for n in passed], grayf, edge_level, width, tips)
+        )
     for ring in rings:
         strokes.append(_finish(_xy(g, ring), True, ("", ""), [], grayf, edge_level, width))
     return [s for s in strokes if len(s.points) >= 3 or not s.closed]
 
 
+def _points_into_corner(
+    g: _Graph, edges: list[list[int]], node_id: dict[int, int], spur: list[int], junction: int, width: float
+) -> bool:
+    """Whether ``spur`` leaves ``junction`` into the corner that its two other edges make."""
+
+    def leaving(e: list[int]) -> npt.NDArray[np.float64]:
+        pts = _xy(g, e)
+        return _direction(pts if node_id[e[0]] == junction else pts[::-1], 0.5 * width, 2.0 * width)
+
+    others = [e for e in edges if e is not spur and junction in (node_id[e[0]], node_id[e[-1]])]
+    if len(others) != 2:
+        return False
+    da, db = leaving(others[0]), leaving(others[1])
+    turn = np.pi - np.arccos(np.clip(float(da @ db), -1.0, 1.0))
+    if turn < np.radians(SPUR_CORNER):
+        return False
+    outer = -(da + db)
+    norm = float(np.hypot(*outer))
+    if norm == 0.0:
+        return False
+    return bool(float(leaving(spur) @ (outer / norm)) >= np.cos(np.radians(30.0)))
+
+
+def _sharpen(pts: FloatArray, closed: bool, at: FloatArray, width: float) -> FloatArray:
+    """Rebuild the corner of a thick stroke near ``at``: where the straight sides meet.
+
+    The sides are the least-squares lines through the samples 1 to 3 widths of arc away on
+    either side; the samples within a width of ``at`` are replaced by their intersection.
+    Nothing changes if the sides are nearly parallel, turn by less than ``SPUR_CORNER``,
+    or meet more than 3 widths away.
+    """
+    n = len(pts)
+    if n < 8:
+        return pts
+    i = int(np.argmin(np.hypot(*(pts - at).T)))
+    step = np.hypot(*np.diff(pts, axis=0).T)
+    arc = np.concatenate([[0.0], np.cumsum(step)])
+    total = arc[-1] + (float(np.hypot(*(pts[0] - pts[-1]))) if closed else 0.0)
+    ahead = arc - arc[i]
+    if closed:
+        ahead = (ahead + total / 2) % total - total / 2
+    lines = []
+    for side in (ahead < 0, ahead > 0):
+        sel = side & (np.abs(ahead) >= width) & (np.abs(ahead) <= 3.0 * width)
+        if sel.sum() < 4:
+            return pts
+        q = pts[sel]
+        c = q.mean(axis=0)
+        _, _, vt = np.linalg.svd(q - c)
+        lines.append((c, vt[0]))
+    (p0, d0), (p1, d1) = lines
+    det = d0[0] * (-d1[1]) - d0[1] * (-d1[0])
+    if abs(det) < np.sin(np.radians(SPUR_CORNER)):
+        return pts
+    s = ((p1 - p0)[0] * (-d1[1]) - (p1 - p0)[1] * (-d1[0])) / det
+    apex = p0 + s * d0
+    if np.hypot(*(apex - at)) > 3.0 * width:
+        return pts
+    inside = np.abs(ahead) < width
+    out = pts.copy()
+    first = int(np.flatnonzero(inside)[0]) if not closed or not inside[0] else i
+    out[first] = apex
+    keep = ~inside
+    keep[first] = True
+    return np.asarray(out[keep], dtype=np.float64)
+
+
 def _finish(
     pts: FloatArray, closed: bool, kinds: tuple[str, str], passed: list[FloatArray],
-    grayf: npt.NDArray[np.float32], edge_level: float, width: float,
+    grayf: npt.NDArray[np.float32], edge_level: float, width: float, tips: list[FloatArray] | None = None,
 ) -> Stroke:  # fmt: skip
     centred, widths = _centre(pts, grayf, edge_level, 0.75 * width + 2.0)
     near = np.zeros(len(pts), bool)
@@ -324,6 +412,8 @@ def _finish(
     w = float(np.nanmedian(widths)) if np.isfinite(widths).any() else width
     if len(pts2) < 2:
         pts2 = pts[[0, -1]]
+    for tip in tips or []:
+        pts2 = _sharpen(pts2, closed, tip, w)
     res = polyline.resample(pts2, closed, SPACING)
     res = polyline.smooth(res, closed, max(1.0, w / 3.0) / SPACING)
     return Stroke(points=res, closed=closed, width=w, ends=kinds if not closed else ("", ""),

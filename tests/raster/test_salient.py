@@ -16,7 +16,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 import synthetic  # noqa: E402
 
-#: a slice of the bench's held-out seeds (training uses 0..599)
+#: a slice of the bench's held-out seeds (training uses 0..1199)
 SEEDS = range(200_000, 200_040)
 
 
