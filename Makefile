@@ -6,7 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 
-.PHONY: run test lint unit bench openapi container-check clean
+.PHONY: run test lint unit e2e bench openapi container-check clean
 
 $(PY):
 	@echo ">> creating $(VENV) with $$($(PYTHON) --version)"
@@ -35,9 +35,19 @@ lint: $(VENV)/.dev
 
 unit: $(VENV)/.dev
 	@echo ">> pytest (solver, service against a live server, contract, schemathesis)"
-	$(PY) -m pytest
+	$(PY) -m pytest -m "not e2e"
 
-test: lint unit
+# The playground in headless Chromium: Debian's chromium (installed with apt when missing and
+# root; else set KCURVE_CHROMIUM), driven by Playwright with executable_path (no download).
+e2e: $(VENV)/.dev
+	@if [ -z "$$KCURVE_CHROMIUM" ] && ! command -v chromium >/dev/null; then \
+	  if [ "$$(id -u)" = 0 ]; then echo ">> installing Debian chromium"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium >/dev/null; \
+	  else echo "chromium not found: apt-get install chromium, or set KCURVE_CHROMIUM"; exit 1; fi; fi
+	@echo ">> pytest -m e2e (playground in headless $$($${KCURVE_CHROMIUM:-chromium} --version 2>/dev/null))"
+	$(PY) -m pytest -m e2e
+
+test: lint unit e2e
 
 bench: $(VENV)/.dev
 	$(PY) bench/solver.py

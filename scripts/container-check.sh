@@ -72,6 +72,9 @@ print(">> /v1/curves: converged, middle control point", mid)'
 status=$(curl -s -o /dev/null -w '%{http_code}' -X POST "http://127.0.0.1:$PORT/v1/curves" -H 'content-type: application/json' -d '{"points": [[0, 0]]}')
 [ "$status" = 422 ] || { echo "bad input answered $status, not 422"; exit 1; }
 echo ">> bad input: 422"
+curl -fsS "http://127.0.0.1:$PORT/" | grep -q '/static/app.js' || { echo "the playground page is not served"; exit 1; }
+curl -fsS -o /dev/null "http://127.0.0.1:$PORT/static/app.js" || { echo "the playground script is not served"; exit 1; }
+echo ">> playground page and assets served"
 sample="${KCURVE_SHARED:-$(cd .. && pwd)/shared}/raster-samples/syn_star_filled.png"
 if [ -f "$sample" ]; then
   body=$(curl -fsS -X POST "http://127.0.0.1:$PORT/v1/vectorize?detector=learned" -H 'content-type: image/png' \

@@ -9,11 +9,12 @@ from functools import partial
 from typing import Any
 
 from fastapi import FastAPI
+from starlette.staticfiles import StaticFiles
 
 from service import problems
 from service.limits import RequestContext
 from service.openapi import build_openapi
-from service.routes import curves, health, vectorize
+from service.routes import curves, health, playground, vectorize
 from service.runtime import Runtime
 from service.settings import Settings, get_settings
 
@@ -48,6 +49,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.include_router(curves.router)
+    app.include_router(playground.router)
+    app.mount("/static", StaticFiles(directory=playground.STATIC), name="static")
     app.include_router(vectorize.router)
     app.include_router(health.router)
     problems.install(app)
