@@ -12,7 +12,7 @@ Stages (each a function below, in order):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -54,6 +54,9 @@ DENSE_LSQ_POINTS = 60
 #: sits at a curvature minimum, not a maximum (those show residuals of 0.1–1; sliver
 #: segments of converged 10,000-point κ-curves reach 1e-4, see README limitations).
 VERTEX_SLACK = 1e-3
+
+#: Iterations a warm-started solve may take before it is abandoned for a cold start.
+WARM_BUDGET = 400
 
 #: Relative variation of |κ| below which a segment counts as an arc of constant curvature.
 CONSTANT_CURVATURE = 1e-8
@@ -260,7 +263,19 @@ def fit(
     solved = _closed_form(merged.points, closed, opts, diag)
     if solved is None:
         init, warm_note = _initial_guess(merged.points, closed, frame, state)
-        solved = _solve_family(merged.points, closed, opts, init, spec, kept_input)
+        if init is not None:
+            # a warm start gets a bounded budget: from a state whose active set no longer fits
+            # the moved points it can cycle where a cold start converges, so it falls back
+            budget = min(opts.max_iterations, WARM_BUDGET)
+            solved = _solve_family(merged.points, closed, replace(opts, max_iterations=budget), init, spec,
+                                   kept_input)  # fmt: skip
+            if solved.status != "converged":
+                spent = solved.iterations
+                solved = _solve_family(merged.points, closed, opts, None, spec, kept_input)
+                solved.iterations += spent
+                warm_note = f"tried, then cold: the warm start had not converged after {spent} iterations"
+        else:
+            solved = _solve_family(merged.points, closed, opts, init, spec, kept_input)
     elif state is not None:
         warm_note = "ignored: this input has a closed-form solution"
     return _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, measure)

@@ -299,3 +299,21 @@ def test_json_and_svg_exports_carry_exact_numbers():
     assert data["svg"]["document"].startswith("<svg")
     assert data["diagnostics"]["converged"] is True
     assert data["state"]["version"] == 1
+
+
+def test_a_drag_with_warm_starts_converges_wherever_a_cold_start_does():
+    # 50 points densely on a smooth loop (half of them boundary solutions), one dragged in
+    # small steps with each answer's state sent back, as the playground does: warm starts
+    # from a state whose active set no longer fits once cycled to max-iterations
+    t = np.linspace(0, 2 * np.pi, 50, endpoint=False)
+    r = 220 + 40 * np.sin(3 * t) + 15 * np.cos(7 * t)
+    pts = np.column_stack([400 + r * np.cos(t), 300 + r * np.sin(t)])
+    state = None
+    notes = set()
+    for k in range(120):
+        pts[25] += [0.8 * np.cos(k / 10), 0.8 * np.sin(k / 10)]
+        curve = solver.fit(pts.round(2), closed=True, state=state)
+        assert curve.diagnostics.converged, (k, curve.diagnostics.status, curve.diagnostics.warm_start)
+        notes.add(curve.diagnostics.warm_start.split(":")[0])
+        state = curve.state
+    assert "used" in notes
