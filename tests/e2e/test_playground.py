@@ -94,3 +94,33 @@ def test_page_and_assets_are_served_without_the_network(client):
     assert "http://" not in js.text.replace(
         "http://www.w3.org/2000/svg", ""
     )  # nothing fetched from elsewhere
+
+
+def test_closed_corner_per_point_option_and_delete(page):
+    page.click("#clear")
+    page.click("#v-clear")
+    box = page.locator("#canvas").bounding_box()
+    assert box is not None
+    for fx, fy in [(0.3, 0.3), (0.7, 0.3), (0.75, 0.7), (0.3, 0.75)]:
+        page.mouse.click(box["x"] + fx * box["width"], box["y"] + fy * box["height"])
+    page.check("#closed")
+    page.wait_for_function("document.getElementById('curve').getAttribute('d').endsWith('Z')")
+    page.wait_for_function("document.getElementById('diag').textContent.includes('status: converged')")
+    # point 1 becomes a corner: the request carries the flag, the curve restarts there
+    page.locator("#points circle[data-index='1']").click()
+    page.check("#opt-corner")
+    page.wait_for_function("document.querySelector('#points circle.corner') !== null")
+    page.wait_for_function("document.getElementById('curl').value.includes('\"corners\"')")
+    page.wait_for_function("document.getElementById('diag').textContent.includes('status: converged')")
+    # εκ with a per-point a: the request carries the array
+    page.select_option("#family", "epsilon")
+    page.locator("#points circle[data-index='2']").click()
+    page.fill("#opt-a", "0.9")
+    page.press("#opt-a", "Enter")
+    page.wait_for_function("document.getElementById('curl').value.includes('\"a\"')")
+    page.wait_for_function("document.getElementById('diag').textContent.includes('status: converged')")
+    # delete the selected point with the key
+    page.locator("#canvas").focus()
+    page.keyboard.press("Delete")
+    page.wait_for_function("document.querySelectorAll('#points circle').length === 3")
+    page.wait_for_function("document.getElementById('diag').textContent.includes('status: converged')")
