@@ -6,7 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 
-.PHONY: run test lint unit e2e bench openapi container-check clean
+.PHONY: run test lint unit e2e bench openapi container-check deploy-check clean
 
 $(PY):
 	@echo ">> creating $(VENV) with $$($(PYTHON) --version)"
@@ -60,6 +60,9 @@ openapi: $(VENV)/.dev
 
 container-check:
 	bash scripts/container-check.sh
+
+deploy-check: $(VENV)/.dev
+	bash scripts/validate-deploy.sh
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

@@ -341,6 +341,25 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/ProblemOut'
+  /metrics:
+    get:
+      tags:
+      - health
+      summary: Prometheus metrics of this process
+      description: 'Prometheus text exposition of this process''s metrics.
+
+
+        Requests by route and status, latency histograms, solve iterations and unconverged
+
+        solves, vectorize stage times, solve-pool occupancy and rejections.'
+      operationId: metrics_metrics_get
+      responses:
+        '200':
+          description: Prometheus text exposition (requests, latency, solves, vectorize stages, pool).
+          content:
+            text/plain:
+              schema:
+                type: string
 components:
   schemas:
     CurveOptions:

@@ -50,8 +50,8 @@ NAME=kcurve-ci-$$
 PORT=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 cleanup() { podman rm -f "$NAME" >/dev/null 2>&1 || true; }
 trap cleanup EXIT
-echo ">> podman run on 127.0.0.1:$PORT"
-podman run -d --name "$NAME" -p "127.0.0.1:$PORT:8080" localhost/kcurve:ci >/dev/null
+echo ">> podman run on 127.0.0.1:$PORT, read-only root filesystem, /tmp a tmpfs (as deploy/ runs it)"
+podman run -d --name "$NAME" --read-only --tmpfs /tmp:rw,size=64m -p "127.0.0.1:$PORT:8080" localhost/kcurve:ci >/dev/null
 
 ok=""
 for _ in $(seq 1 90); do

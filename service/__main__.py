@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import uvicorn
 
+from service.observability import log_config
 from service.settings import get_settings
 
 
@@ -16,6 +17,8 @@ def main() -> None:
         port=s.port,
         workers=s.workers,
         log_level=s.log_level,
+        log_config=log_config(s.log_level),
+        access_log=False,  # service.limits logs one JSON line per request, with its id
         proxy_headers=False,
         timeout_graceful_shutdown=30,
     )

@@ -9,6 +9,7 @@ from functools import partial
 from typing import Any
 
 from fastapi import FastAPI
+from starlette.middleware.cors import CORSMiddleware
 from starlette.staticfiles import StaticFiles
 
 from service import problems
@@ -54,6 +55,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(vectorize.router)
     app.include_router(health.router)
     problems.install(app)
+    origins = [o.strip() for o in settings.cors_origins.split(",") if o.strip()]
+    if origins:
+        app.add_middleware(CORSMiddleware, allow_origins=origins, allow_methods=["GET", "POST"],
+                           allow_headers=["content-type", "x-request-id"], expose_headers=["x-request-id"],
+                           max_age=600)  # fmt: skip
     app.add_middleware(RequestContext, max_body_bytes=settings.max_body_bytes)
     openapi: Any = partial(build_openapi, app, settings)
     app.openapi = openapi  # type: ignore[method-assign]

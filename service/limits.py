@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import asyncio
+import logging
 import re
+import time
 import uuid
 from collections.abc import Awaitable, Callable, MutableMapping
 from typing import Any
 
+from service.observability import IN_FLIGHT, observe_request
 from service.problems import PROBLEM_JSON, raw_problem
 
 Scope = MutableMapping[str, Any]
@@ -15,6 +18,8 @@ Message = MutableMapping[str, Any]
 Receive = Callable[[], Awaitable[Message]]
 Send = Callable[[Message], Awaitable[None]]
 ASGIApp = Callable[[Scope, Receive, Send], Awaitable[None]]
+
+access = logging.getLogger("kcurve.access")
 
 _REQUEST_ID = re.compile(r"^[A-Za-z0-9._:-]{1,128}$")
 
@@ -40,11 +45,22 @@ class RequestContext:
         rid = given if _REQUEST_ID.match(given) else uuid.uuid4().hex
         scope.setdefault("state", {})["request_id"] = rid
 
+        started = time.perf_counter()
+        status = 0
+
         async def send_with_id(message: Message) -> None:
+            nonlocal status
             if message["type"] == "http.response.start":
+                status = int(message["status"])
                 message.setdefault("headers", [])
                 message["headers"] = [*message["headers"], (b"x-request-id", rid.encode())]
             await send(message)
+            if message["type"] == "http.response.body" and not message.get("more_body", False):
+                seconds = time.perf_counter() - started
+                path = str(scope.get("path", ""))
+                observe_request(path, str(scope.get("method", "")), status, seconds)
+                access.info("request", extra={"request_id": rid, "method": scope.get("method"), "path": path,
+                                              "status": status, "ms": round(seconds * 1e3, 3)})  # fmt: skip
 
         if scope.get("method") not in ("POST", "PUT", "PATCH"):
             await self.app(scope, receive, send_with_id)
@@ -112,6 +128,7 @@ class SolveSlots:
         if self.in_flight >= self.capacity + self.queue:
             return False
         self.in_flight += 1
+        IN_FLIGHT.set(self.in_flight)
         self._loop = asyncio.get_running_loop()
         return True
 
@@ -125,3 +142,4 @@ class SolveSlots:
 
     def _release(self) -> None:
         self.in_flight = max(0, self.in_flight - 1)
+        IN_FLIGHT.set(self.in_flight)

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import solver
 from service.limits import SolveSlots
+from service.observability import CAPACITY
 from service.settings import Settings
 
 log = logging.getLogger("kcurve")
@@ -28,6 +29,7 @@ class Runtime:
             max_workers=self.settings.max_concurrency, thread_name_prefix="solve"
         )
         self.slots = SolveSlots(self.settings.max_concurrency, self.settings.max_queue)
+        CAPACITY.set(self.settings.max_concurrency + self.settings.max_queue)
 
     def warm_up(self) -> None:
         """Compile the numba kernels (or load them from cache) with one small solve of each kind."""

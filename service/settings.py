@@ -30,6 +30,9 @@ class Settings(BaseSettings):
     max_queue: int = Field(16, ge=0, le=10_000, description="Solves that may wait for a slot.")
     request_timeout: float = Field(20.0, gt=0, description="Seconds a solve may take before 504.")
     retry_after: int = Field(1, ge=0, description="Retry-After seconds sent with 503.")
+    cors_origins: str = Field(
+        "", description="Comma-separated origins a browser may call the API from (CORS); empty: none."
+    )
     warmup: bool = Field(True, description="Compile and run one solve before /readyz says ready.")
 
 

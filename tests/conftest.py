@@ -36,10 +36,15 @@ def shared_dir() -> Path:
 
 
 @pytest.fixture(scope="session")
-def server() -> Iterator[str]:
+def server_process() -> Iterator[tuple[object, str]]:
     proc, url = start_server({"KCURVE_MAX_POINTS": "10000", "KCURVE_MAX_BODY_BYTES": str(8 * 1024 * 1024)})
-    yield url
+    yield proc, url
     stop_server(proc)
+
+
+@pytest.fixture(scope="session")
+def server(server_process) -> str:
+    return server_process[1]
 
 
 @pytest.fixture(scope="session")

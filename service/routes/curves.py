@@ -10,6 +10,7 @@ from fastapi import APIRouter, Depends, Request
 from starlette.responses import JSONResponse
 
 import solver
+from service.observability import REJECTED, observe_solve
 from service.problems import LimitExceeded, Saturated, SolveTimeout, UnsupportedMediaType
 from service.runtime import Runtime
 from service.schemas import PROBLEMS, CurveRequest, CurveResponse
@@ -41,6 +42,7 @@ async def fit_curve(body: CurveRequest, request: Request) -> JSONResponse:
         raise LimitExceeded(f'"points" has {len(body.points)} items; the limit is {limit}',
                             limit=limit, actual=len(body.points), field="points")  # fmt: skip
     if not runtime.slots.try_acquire():
+        REJECTED.inc()
         raise Saturated("every solve slot is busy; retry shortly", retry_after=runtime.settings.retry_after)
     kwargs = body.to_solver()
     future: Future[dict[str, Any]] = runtime.executor.submit(_solve, kwargs)
@@ -52,6 +54,7 @@ async def fit_curve(body: CurveRequest, request: Request) -> JSONResponse:
             f"the solve took longer than {runtime.settings.request_timeout} s",
             limit=runtime.settings.request_timeout,
         ) from exc
+    observe_solve(body.family, result["diagnostics"])
     return JSONResponse(result)
 
 

@@ -14,6 +14,7 @@ from starlette.datastructures import UploadFile
 from starlette.responses import JSONResponse
 
 from service import imaging
+from service.observability import REJECTED, observe_stages
 from service.problems import LimitExceeded, Saturated, SolveTimeout, UnsupportedMediaType
 from service.runtime import Runtime
 from service.schemas import PROBLEMS, VectorizeQuery, VectorizeResponse
@@ -109,6 +110,7 @@ async def vectorize_image(request: Request, query: Annotated[VectorizeQuery, Que
                 field="detector",
             )
     if not runtime.slots.try_acquire():
+        REJECTED.inc()
         raise Saturated("every solve slot is busy; retry shortly", retry_after=settings.retry_after)
     opts = VectorizeOptions(**query.model_dump(), max_paths=settings.max_paths)
     future: Future[dict[str, Any]] = runtime.executor.submit(_run, data, settings.max_image_pixels, opts)
@@ -118,6 +120,7 @@ async def vectorize_image(request: Request, query: Annotated[VectorizeQuery, Que
     except TimeoutError as exc:
         raise SolveTimeout(f"vectorizing took longer than {settings.request_timeout} s",
                            limit=settings.request_timeout) from exc  # fmt: skip
+    observe_stages(result["timings"])
     return JSONResponse(result)
 
 

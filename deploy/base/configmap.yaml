@@ -1,0 +1,19 @@
+# Every KCURVE_* setting the service reads (README "Configuration and limits").
+apiVersion: v1
+kind: ConfigMap
+metadata:
+  name: kcurve-settings
+data:
+  KCURVE_HOST: "0.0.0.0"
+  KCURVE_PORT: "8080"
+  KCURVE_WORKERS: "1"            # one process per pod; scale with replicas (metrics are per process)
+  KCURVE_MAX_CONCURRENCY: "2"    # solve threads; match the CPU limit
+  KCURVE_MAX_QUEUE: "16"
+  KCURVE_MAX_POINTS: "10000"
+  KCURVE_MAX_BODY_BYTES: "8388608"
+  KCURVE_MAX_IMAGE_PIXELS: "16000000"
+  KCURVE_MAX_PATHS: "2000"
+  KCURVE_REQUEST_TIMEOUT: "20"
+  KCURVE_RETRY_AFTER: "1"
+  KCURVE_CORS_ORIGINS: ""        # comma-separated origins allowed to call the API from a browser
+  NUMBA_CACHE_DIR: "/app/.numba-cache"
