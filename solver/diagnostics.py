@@ -56,6 +56,16 @@ def _refine(ss: SegmentSet, segs: IntArray, lo: FloatArray, hi: FloatArray, gues
     ga = ss.kappa_slope(segs, a)
     gb = ss.kappa_slope(segs, b)
     ok = (ga > 0.0) & (gb < 0.0)
+    if ss.basis is None and ss.controls.shape[1] == 3:
+        # a quadratic Bézier: |κ| = |v × a| / |v|³ with a constant, so its one maximum is where
+        # |v| is least, t* = (q0 − c)·A / |A|² with A = q0 − 2c + q2 (closed form, exact)
+        q0, c, q2 = (ss.controls[segs, j] for j in range(3))
+        acc = q0 - 2.0 * c + q2
+        den = np.sum(acc * acc, axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            star = np.sum((q0 - c) * acc, axis=1) / den
+        inside = ok & (den > 0.0) & (star >= lo) & (star <= hi)
+        return np.where(inside, star, guess)
     ga = np.where(ok, ga, 1.0)
     gb = np.where(ok, gb, -1.0)
     noise = ROOT_SLOPE * np.maximum(np.abs(ga), np.abs(gb))
