@@ -48,6 +48,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/ProblemOut'
+        '408':
+          description: The body did not arrive within `KCURVE_BODY_TIMEOUT` seconds of the headers.
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
         '415':
           description: The body is not of a media type the endpoint takes (JSON; for `/v1/vectorize` an
             image or multipart form), or an image format or sample type it does not decode.
@@ -216,6 +222,12 @@ paths:
                 $ref: '#/components/schemas/ProblemOut'
           description: Body larger than `KCURVE_MAX_BODY_BYTES`, more points than `KCURVE_MAX_POINTS`,
             or an image of more pixels than `KCURVE_MAX_IMAGE_PIXELS` (read from its header, before decoding).
+        '408':
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
+          description: The body did not arrive within `KCURVE_BODY_TIMEOUT` seconds of the headers.
         '415':
           content:
             application/problem+json:
@@ -1257,10 +1269,12 @@ components:
     max_concurrency: cpu count
     max_queue: 16
     request_timeout_seconds: 20.0
+    body_timeout_seconds: 10.0
     max_abs_coordinate: 1000000000000.0
     max_iterations: 20000
     max_samples_per_segment: 256
   x-problem-types:
+  - https://kcurve.dev/problems/body-timeout
   - https://kcurve.dev/problems/degenerate-input
   - https://kcurve.dev/problems/http-error
   - https://kcurve.dev/problems/internal

@@ -60,7 +60,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.add_middleware(CORSMiddleware, allow_origins=origins, allow_methods=["GET", "POST"],
                            allow_headers=["content-type", "x-request-id"], expose_headers=["x-request-id"],
                            max_age=600)  # fmt: skip
-    app.add_middleware(RequestContext, max_body_bytes=settings.max_body_bytes)
+    app.add_middleware(
+        RequestContext, max_body_bytes=settings.max_body_bytes, body_timeout=settings.body_timeout
+    )
     openapi: Any = partial(build_openapi, app, settings)
     app.openapi = openapi  # type: ignore[method-assign]
     return app

@@ -28,12 +28,15 @@ class RequestContext:
     """Pure ASGI middleware: request id (accepted from ``X-Request-ID`` or made) and body limit.
 
     The body of a request is read here, up to ``max_body_bytes``, before routing: a larger
-    ``Content-Length`` or a stream that grows past the limit is answered 413 at once.
+    ``Content-Length`` or a stream that grows past the limit is answered 413 at once, and a
+    body that has not fully arrived ``body_timeout`` seconds after the headers (a slow-loris
+    client) is answered 408.
     """
 
-    def __init__(self, app: ASGIApp, max_body_bytes: int) -> None:
+    def __init__(self, app: ASGIApp, max_body_bytes: int, body_timeout: float = 10.0) -> None:
         self.app = app
         self.max_body_bytes = max_body_bytes
+        self.body_timeout = body_timeout
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         """Tag the request, bound its body, pass it on."""
@@ -72,8 +75,13 @@ class RequestContext:
         chunks: list[bytes] = []
         size = 0
         more = True
+        deadline = time.monotonic() + self.body_timeout
         while more:
-            message = await receive()
+            try:
+                message = await asyncio.wait_for(receive(), timeout=max(deadline - time.monotonic(), 0.001))
+            except TimeoutError:
+                await self._too_slow(send_with_id, rid, size)
+                return
             if message["type"] == "http.disconnect":
                 return
             chunk = message.get("body", b"")
@@ -94,6 +102,18 @@ class RequestContext:
             return await receive()
 
         await self.app(scope, replay, send_with_id)
+
+    async def _too_slow(self, send: Send, rid: str, received: int) -> None:
+        payload = raw_problem(
+            408, "body-timeout", "Request body too slow",
+            f"the body did not arrive within {self.body_timeout} s ({received} bytes received)",
+            limit=self.body_timeout, actual=received, field="body", instance=f"urn:kcurve:request:{rid}",
+        )  # fmt: skip
+        await send({"type": "http.response.start", "status": 408,
+                    "headers": [(b"content-type", PROBLEM_JSON.encode()),
+                                (b"content-length", str(len(payload)).encode()),
+                                (b"connection", b"close")]})  # fmt: skip
+        await send({"type": "http.response.body", "body": payload})
 
     async def _too_large(self, send: Send, rid: str, actual: int) -> None:
         payload = raw_problem(

@@ -84,7 +84,15 @@ SOLVER_PROBLEMS: dict[type[Exception], tuple[int, str, str]] = {
 PROBLEM_TYPES = sorted(
     {v[1] for v in SOLVER_PROBLEMS.values()}
     | {c.kind for c in (LimitExceeded, UnsupportedMediaType, Saturated, NotReady, SolveTimeout, ServiceError)}
-    | {"malformed-json", "validation-error", "not-found", "method-not-allowed", "http-error", "invalid-image"}
+    | {
+        "malformed-json",
+        "validation-error",
+        "not-found",
+        "method-not-allowed",
+        "http-error",
+        "invalid-image",
+        "body-timeout",
+    }
 )
 
 

@@ -28,6 +28,9 @@ class Settings(BaseSettings):
                                   description="Most pixels (width x height, from the header) in one image.")  # fmt: skip
     max_paths: int = Field(2_000, ge=1, le=1_000_000, description="Most ink components one image may have.")
     max_queue: int = Field(16, ge=0, le=10_000, description="Solves that may wait for a slot.")
+    body_timeout: float = Field(
+        10.0, gt=0, description="Seconds a request body may take to arrive before 408."
+    )
     request_timeout: float = Field(20.0, gt=0, description="Seconds a solve may take before 504.")
     retry_after: int = Field(1, ge=0, description="Retry-After seconds sent with 503.")
     cors_origins: str = Field(
