@@ -145,3 +145,58 @@ def test_oversized_bodies_and_image_bombs_are_413(client):
 
     assert_problem(client.post("/v1/vectorize", content=png_header_only(60_000, 60_000),
                                headers={"content-type": "image/png"}), 413, "limit-exceeded")  # fmt: skip
+
+
+def rss_kib(pid: int) -> int:
+    """Resident set size of process ``pid`` (Linux /proc)."""
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    raise RuntimeError("no VmRSS")
+
+
+def test_saturation_for_a_bounded_time_has_no_5xx_but_503_and_flat_memory():
+    from tests.raster import images
+
+    proc, url = start_server({"KCURVE_MAX_CONCURRENCY": "2", "KCURVE_MAX_QUEUE": "4"})
+    statuses: dict[int, int] = {}
+    lock = threading.Lock()
+    stop = threading.Event()
+    star = images.png(images.filled_star(200, centre=(100.0, 100.0), outer=80.0, inner=35.0)[0])
+    curve = {"points": slow_body(200)["points"], "closed": True}
+
+    def client_loop(k: int) -> None:
+        with httpx.Client(base_url=url, timeout=30) as c:
+            i = 0
+            while not stop.is_set():
+                i += 1
+                if (i + k) % 4 == 0:
+                    r = c.post("/v1/vectorize", content=star, headers={"content-type": "image/png"})
+                else:
+                    r = c.post("/v1/curves", json=curve)
+                with lock:
+                    statuses[r.status_code] = statuses.get(r.status_code, 0) + 1
+
+    try:
+        threads = [threading.Thread(target=client_loop, args=(k,)) for k in range(12)]
+        for th in threads:
+            th.start()
+        time.sleep(4.0)  # warm: caches, allocator, every code path touched
+        samples = []
+        t_end = time.monotonic() + 20.0
+        while time.monotonic() < t_end:
+            samples.append(rss_kib(proc.pid))
+            time.sleep(0.25)
+        stop.set()
+        for th in threads:
+            th.join(timeout=60)
+        tenth = max(1, len(samples) // 10)
+        first, last = np.mean(samples[:tenth]), np.mean(samples[-tenth:])
+        assert set(statuses) <= {200, 503}, statuses
+        assert statuses.get(200, 0) > 50 and statuses.get(503, 0) > 0, statuses  # saturated, still serving
+        print(f"saturation: {statuses}, RSS first tenth {first / 1024:.1f} MiB, last tenth {last / 1024:.1f} MiB")
+        assert last <= 1.10 * first, (first, last)
+    finally:
+        stop.set()
+        stop_server(proc)
