@@ -146,10 +146,12 @@ paths:
           type: number
           maximum: 1.0
           minimum: 0.0
-          description: '0: only turns sharper than 100° are corners; 1: turns over 30° are (linear between).'
+          description: '0: only turns sharper than 100° are corners; 1: turns over 10° are (linear between;
+            0.5: 55°).'
           default: 0.5
           title: Corner Sensitivity
-        description: '0: only turns sharper than 100° are corners; 1: turns over 30° are (linear between).'
+        description: '0: only turns sharper than 100° are corners; 1: turns over 10° are (linear between;
+          0.5: 55°).'
       - name: detector
         in: query
         required: false
@@ -319,6 +321,49 @@ paths:
             schema:
               type: string
               format: binary
+  /v1/batch:
+    post:
+      tags:
+      - batch
+      summary: Many curve or vectorize items as NDJSON, streamed back as they finish
+      description: Validate the line count, then run every item and stream one result line per item.
+      operationId: batch_v1_batch_post
+      requestBody:
+        description: 'One JSON object per line: `{"id": ..., "curves": {...}}` (a `/v1/curves` body) or
+          `{"id": ..., "vectorize": {"image": "<base64>", "options": {...}}}` (`/v1/vectorize` options).
+          At most `KCURVE_MAX_BATCH_ITEMS` lines.'
+        content:
+          application/x-ndjson:
+            schema:
+              type: string
+        required: true
+      responses:
+        '200':
+          description: 'One JSON object per line: `{"id", "result"}` or `{"id", "problem"}`.'
+          content:
+            application/x-ndjson:
+              schema:
+                type: string
+        '400':
+          description: Malformed JSON.
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
+        '413':
+          description: Body larger than `KCURVE_MAX_BODY_BYTES`, more points than `KCURVE_MAX_POINTS`,
+            or an image of more pixels than `KCURVE_MAX_IMAGE_PIXELS` (read from its header, before decoding).
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
+        '415':
+          description: The body is not of a media type the endpoint takes (JSON; for `/v1/vectorize` an
+            image or multipart form), or an image format or sample type it does not decode.
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/ProblemOut'
   /healthz:
     get:
       tags:
@@ -1266,6 +1311,7 @@ components:
     max_body_bytes: 8388608
     max_image_pixels: 16000000
     max_paths: 2000
+    max_batch_items: 1000
     max_concurrency: cpu count
     max_queue: 16
     request_timeout_seconds: 20.0

@@ -15,7 +15,7 @@ from starlette.staticfiles import StaticFiles
 from service import problems
 from service.limits import RequestContext
 from service.openapi import build_openapi
-from service.routes import curves, health, playground, vectorize
+from service.routes import batch, curves, health, playground, vectorize
 from service.runtime import Runtime
 from service.settings import Settings, get_settings
 
@@ -53,6 +53,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(playground.router)
     app.mount("/static", StaticFiles(directory=playground.STATIC), name="static")
     app.include_router(vectorize.router)
+    app.include_router(batch.router)
     app.include_router(health.router)
     problems.install(app)
     origins = [o.strip() for o in settings.cors_origins.split(",") if o.strip()]

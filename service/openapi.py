@@ -53,6 +53,7 @@ def build_openapi(app: FastAPI, settings: Settings) -> dict[str, Any]:
         "max_body_bytes": settings.max_body_bytes,
         "max_image_pixels": settings.max_image_pixels,
         "max_paths": settings.max_paths,
+        "max_batch_items": settings.max_batch_items,
         "max_concurrency": settings.max_concurrency
         if settings.max_concurrency != _default_cpu()
         else "cpu count",

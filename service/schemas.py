@@ -318,7 +318,7 @@ class VectorizeQuery(BaseModel):
     )  # fmt: skip
     corner_sensitivity: float = Field(
         0.5, ge=0.0, le=1.0, allow_inf_nan=False,
-        description="0: only turns sharper than 100° are corners; 1: turns over 30° are (linear between).",
+        description="0: only turns sharper than 100° are corners; 1: turns over 10° are (linear between; 0.5: 55°).",
     )  # fmt: skip
     detector: Literal["classical", "learned"] = Field(
         "classical",

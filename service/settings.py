@@ -26,6 +26,9 @@ class Settings(BaseSettings):
     )  # fmt: skip
     max_image_pixels: int = Field(16_000_000, ge=1, le=1_000_000_000,
                                   description="Most pixels (width x height, from the header) in one image.")  # fmt: skip
+    max_batch_items: int = Field(
+        1_000, ge=1, le=1_000_000, description="Most items (lines) in one /v1/batch body."
+    )
     max_paths: int = Field(2_000, ge=1, le=1_000_000, description="Most ink components one image may have.")
     max_queue: int = Field(16, ge=0, le=10_000, description="Solves that may wait for a slot.")
     body_timeout: float = Field(

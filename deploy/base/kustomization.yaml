@@ -1,4 +1,5 @@
-# kcurve base: Deployment, Service, HorizontalPodAutoscaler, PodDisruptionBudget, settings.
+# kcurve base: Deployment, Service, HorizontalPodAutoscaler, PodDisruptionBudget, settings,
+# and the batch Indexed Job (suspended) with its volume claim.
 # Render: kubectl kustomize deploy/overlays/<dev|prod>. Validated in CI by scripts/validate-deploy.sh.
 apiVersion: kustomize.config.k8s.io/v1beta1
 kind: Kustomization
@@ -12,3 +13,5 @@ resources:
   - service.yaml
   - hpa.yaml
   - pdb.yaml
+  - batch-pvc.yaml
+  - batch-job.yaml

@@ -34,7 +34,7 @@ class VectorizeOptions:
     threshold: int | None = None  # ink = gray < threshold; None: Otsu
     speckle: int = 4  # px²: ink specks and holes smaller than this are removed
     smoothing: float = 0.33  # detection scale, × the stroke width (kept within 1.5–4 px)
-    corner_sensitivity: float = 0.5  # 0: only turns over 100° are corners; 1: over 30°
+    corner_sensitivity: float = 0.5  # 0: only turns over 100° are corners; 1: over 10° (0.5: 55°)
     detector: str = "classical"
     family: str = "kappa"
     tolerance: float = 1.0  # px: largest distance of the trace from the fitted curve

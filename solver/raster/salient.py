@@ -31,6 +31,8 @@ PEAK_FLOOR = 10.0
 PEAK_PROMINENCE = 0.6
 #: ... and still be a maximum of at least PERSIST × that floor at twice the scale.
 PERSIST = 1.0
+#: The corner angle falls from 100° at sensitivity 0 by CORNER_SLOPE degrees per unit of sensitivity.
+CORNER_SLOPE = 90.0
 
 #: Detection scales, multiples of the base scale (px), at which features are computed.
 FEATURE_SCALES = (0.5, 1.0, 2.0, 4.0, 8.0)
@@ -124,14 +126,14 @@ def classical(
 ) -> Salient:
     """Curvature maxima and corners by scale-space curvature and an integrated-turn test.
 
-    ``sensitivity`` in [0, 1]: the corner angle is 100° at 0 and 30° at 1 (default 0.5: 65°).
+    ``sensitivity`` in [0, 1]: the corner angle is 100° at 0 and 10° at 1 (default 0.5: 55°).
     A corner's turn across ±(1..2) scales must pass the angle and be concentrated: across
     ±(2..4) scales it grows by less than a third (an arc's turn would double).
     ``corner_reach`` (px, default the scale) widens that window where the trace rounds
     corners over a longer stretch (a centreline, over about a stroke width).
     """
     scale = base_scale(width)
-    corner_angle = np.radians(100.0 - 70.0 * sensitivity)
+    corner_angle = np.radians(100.0 - CORNER_SLOPE * sensitivity)
     w = max(1, int(round(max(scale, corner_reach or 0.0) / spacing)))
     t_small = polyline.turning(pts, closed, w, 2 * w)
     t_large = polyline.turning(pts, closed, 2 * w, 4 * w)

@@ -195,7 +195,9 @@ def test_saturation_for_a_bounded_time_has_no_5xx_but_503_and_flat_memory():
         first, last = np.mean(samples[:tenth]), np.mean(samples[-tenth:])
         assert set(statuses) <= {200, 503}, statuses
         assert statuses.get(200, 0) > 50 and statuses.get(503, 0) > 0, statuses  # saturated, still serving
-        print(f"saturation: {statuses}, RSS first tenth {first / 1024:.1f} MiB, last tenth {last / 1024:.1f} MiB")
+        print(
+            f"saturation: {statuses}, RSS first tenth {first / 1024:.1f} MiB, last tenth {last / 1024:.1f} MiB"
+        )
         assert last <= 1.10 * first, (first, last)
     finally:
         stop.set()

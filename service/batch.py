@@ -1,0 +1,230 @@
+"""``python -m service.batch IN OUT``: convert a folder of sketches and point files to SVG + JSON.
+
+Inputs: images (``.png .jpg .jpeg .webp .bmp .tif .tiff``) are vectorized, ``.json`` files that
+are ``/v1/curves`` bodies (an object with ``points``) are fitted; other JSON is not an input. Each output pair is ``<name>.<key>.svg`` and ``<name>.<key>.json`` where
+``key`` hashes the input bytes and the options, so a rerun skips what is done (resumable) and
+a change of options makes new files. Work runs in a local process pool by default, or through a
+running service with ``--url``. A progress line goes to stderr; failures are listed at the end
+and written to ``OUT/failures.json``.
+
+Sharding (a Kubernetes Indexed Job, ``deploy/base/batch-job.yaml``): ``--shards N`` splits the
+sorted inputs round-robin and ``--shard I`` (default ``$JOB_COMPLETION_INDEX``) takes share I.
+
+Exit status: 0 all converted; 3 some inputs failed deterministically (a 4xx answer: bad file,
+limit, degenerate points; retrying will not help); 1 other failures (worth a retry).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import sys
+import time
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".webp", ".bmp", ".tif", ".tiff"}
+EXIT_OK, EXIT_RETRY, EXIT_DETERMINISTIC = 0, 1, 3
+
+
+@dataclass(frozen=True, slots=True)
+class Job:
+    """One input file and where its outputs go."""
+
+    source: Path
+    svg: Path
+    json: Path
+    kind: str  # "vectorize" | "curves"
+
+
+@dataclass(frozen=True, slots=True)
+class Outcome:
+    """What became of one job: ``ok``, or a failure with its status and detail."""
+
+    job: Job
+    ok: bool
+    status: int = 200
+    detail: str = ""
+
+
+def options_of(args: argparse.Namespace) -> dict[str, Any]:
+    """The vectorize options the outputs depend on (part of the output key)."""
+    return {"mode": args.mode, "detector": args.detector, "tolerance": args.tolerance, "family": args.family}
+
+
+def is_curve_file(path: Path) -> bool:
+    """A ``.json`` file that is a ``/v1/curves`` body (an object with ``points``); other JSON is not an input."""
+    if path.suffix != ".json":
+        return False
+    try:
+        data = json.loads(path.read_bytes())
+    except (ValueError, OSError):
+        return True  # broken JSON named .json: an input that will fail, and be reported
+    return isinstance(data, dict) and "points" in data
+
+
+def plan(src: Path, out: Path, options: dict[str, Any], shard: int, shards: int) -> list[Job]:
+    """Every input of ``src`` in this shard, with output paths keyed by input bytes and options."""
+    files = sorted(
+        p for p in src.rglob("*") if p.is_file() and (p.suffix.lower() in IMAGE_SUFFIXES or is_curve_file(p))
+    )
+    mine = [p for i, p in enumerate(files) if i % shards == shard]
+    opts = json.dumps(options, sort_keys=True).encode()
+    jobs = []
+    for p in mine:
+        key = hashlib.sha256(p.read_bytes() + b"\0" + opts).hexdigest()[:16]
+        rel = p.relative_to(src).with_suffix("")
+        base = out / rel.parent / f"{rel.name}.{key}"
+        kind = "curves" if p.suffix == ".json" else "vectorize"
+        jobs.append(Job(p, base.parent / (base.name + ".svg"), base.parent / (base.name + ".json"), kind))
+    return jobs
+
+
+def _write(job: Job, result: dict[str, Any]) -> None:
+    job.svg.parent.mkdir(parents=True, exist_ok=True)
+    svg = result["svg"]["document"] if isinstance(result["svg"], dict) else result["svg"]
+    for path, text in ((job.svg, svg), (job.json, json.dumps(result))):
+        tmp = path.with_name(path.name + ".part")
+        tmp.write_text(text)
+        tmp.replace(path)  # whole files only: an interrupted run leaves no half output
+
+
+def run_local(job: Job, options: dict[str, Any]) -> Outcome:
+    """Convert one input in this process (the pool's worker function)."""
+    from service import imaging
+    from service.problems import ServiceError
+    from service.settings import get_settings
+    from solver.errors import SolverError
+
+    settings = get_settings()
+    try:
+        if job.kind == "vectorize":
+            from solver.raster.pipeline import VectorizeOptions, vectorize
+
+            gray, _ = imaging.decode(job.source.read_bytes(), settings.max_image_pixels)
+            result = vectorize(gray, VectorizeOptions(**options, max_paths=settings.max_paths))
+        else:
+            import solver
+            from service.schemas import CurveRequest
+
+            body = CurveRequest.model_validate_json(job.source.read_bytes())
+            kwargs = body.to_solver()
+            output = kwargs.pop("output", "native")
+            result = solver.fit(**kwargs).to_json(output)
+    except ServiceError as exc:
+        return Outcome(job, False, exc.status, exc.detail)
+    except SolverError as exc:
+        return Outcome(job, False, 422, str(exc))
+    except ValueError as exc:  # pydantic validation, too many components
+        return Outcome(job, False, 422, str(exc).splitlines()[0])
+    _write(job, result)
+    return Outcome(job, True)
+
+
+def run_remote(job: Job, options: dict[str, Any], url: str) -> Outcome:
+    """Convert one input through a running service's HTTP API."""
+    import httpx
+
+    data = job.source.read_bytes()
+    try:
+        if job.kind == "vectorize":
+            query = {k: str(v) for k, v in options.items()}
+            resp = httpx.post(f"{url}/v1/vectorize", params=query, content=data,
+                              headers={"content-type": "application/octet-stream"}, timeout=120)  # fmt: skip
+        else:
+            resp = httpx.post(f"{url}/v1/curves", content=data, headers={"content-type": "application/json"},
+                              timeout=120)  # fmt: skip
+    except httpx.HTTPError as exc:
+        return Outcome(job, False, 0, f"request failed: {exc}")
+    if resp.status_code != 200:
+        try:
+            detail = resp.json().get("detail", resp.text[:200])
+        except ValueError:
+            detail = resp.text[:200]
+        return Outcome(job, False, resp.status_code, detail)
+    _write(job, resp.json())
+    return Outcome(job, True)
+
+
+class Progress:
+    """A one-line progress bar on stderr."""
+
+    def __init__(self, total: int, skipped: int) -> None:
+        self.total, self.done, self.failed, self.skipped = total, 0, 0, skipped
+        self.start = time.monotonic()
+
+    def step(self, ok: bool) -> None:
+        """Count one finished job and redraw."""
+        self.done += 1
+        self.failed += not ok
+        width = 30
+        filled = int(width * self.done / max(self.total, 1))
+        rate = self.done / max(time.monotonic() - self.start, 1e-9)
+        sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} "
+                         f"failed {self.failed} skipped {self.skipped} ({rate:.1f}/s)")  # fmt: skip
+        sys.stderr.flush()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse the command line, convert, summarise; the exit status is described in the module docstring."""
+    parser = argparse.ArgumentParser(prog="python -m service.batch", description=__doc__.splitlines()[0])
+    parser.add_argument("input", type=Path, help="folder of images and/or /v1/curves JSON files")
+    parser.add_argument("output", type=Path, help="folder for <name>.<key>.svg and .json")
+    parser.add_argument(
+        "--url", help="use a running service (e.g. http://localhost:8080) instead of a local pool"
+    )
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel conversions")
+    parser.add_argument("--mode", default="auto", choices=["auto", "outline", "centerline"])
+    parser.add_argument("--detector", default="classical", choices=["classical", "learned"])
+    parser.add_argument("--tolerance", type=float, default=1.0)
+    parser.add_argument("--family", default="kappa", choices=["kappa", "epsilon", "epsilon-trig", "rational"])
+    parser.add_argument("--shards", type=int, default=int(os.environ.get("KCURVE_SHARDS", "1")))
+    parser.add_argument("--shard", type=int, default=int(os.environ.get("JOB_COMPLETION_INDEX", "0")))
+    args = parser.parse_args(argv)
+    if not args.input.is_dir():
+        parser.error(f"{args.input} is not a folder")
+    if not 0 <= args.shard < args.shards:
+        parser.error(f"--shard {args.shard} is not in [0, {args.shards})")
+    options = options_of(args)
+    jobs = plan(args.input, args.output, options, args.shard, args.shards)
+    todo = [j for j in jobs if not (j.svg.exists() and j.json.exists())]
+    progress = Progress(len(todo), len(jobs) - len(todo))
+    print(f"{len(jobs)} inputs in shard {args.shard}/{args.shards}: {len(todo)} to convert, "
+          f"{len(jobs) - len(todo)} already done", file=sys.stderr)  # fmt: skip
+    outcomes: list[Outcome] = []
+    pool: Executor = ThreadPoolExecutor(args.jobs) if args.url else ProcessPoolExecutor(args.jobs)
+    with pool:
+        futures: list[Future[Outcome]] = [
+            pool.submit(run_remote, j, options, args.url.rstrip("/"))
+            if args.url
+            else pool.submit(run_local, j, options)
+            for j in todo
+        ]
+        for fut in as_completed(futures):
+            try:
+                outcome = fut.result()
+            except Exception as exc:  # noqa: BLE001 - a crashed worker is a failure to report, not to hide
+                outcome = Outcome(todo[futures.index(fut)], False, 0, f"worker failed: {exc!r}")
+            outcomes.append(outcome)
+            progress.step(outcome.ok)
+    if todo:
+        sys.stderr.write("\n")
+    failed = [o for o in outcomes if not o.ok]
+    args.output.mkdir(parents=True, exist_ok=True)
+    (args.output / "failures.json").write_text(json.dumps(
+        [{"input": str(o.job.source), "status": o.status, "detail": o.detail} for o in failed], indent=2))  # fmt: skip
+    print(f"converted {len(outcomes) - len(failed)}, skipped {len(jobs) - len(todo)}, failed {len(failed)}",
+          file=sys.stderr)  # fmt: skip
+    for o in failed:
+        print(f"  {o.job.source}: {o.status or 'error'} {o.detail}", file=sys.stderr)
+    if not failed:
+        return EXIT_OK
+    return EXIT_DETERMINISTIC if all(400 <= o.status < 500 for o in failed) else EXIT_RETRY
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,109 @@
+"""POST /v1/batch (NDJSON in and out) and the batch command line tool."""
+
+from __future__ import annotations
+
+import base64
+import json
+from pathlib import Path
+
+import httpx
+import pytest
+
+from service import batch as cli
+from tests.raster import images
+from tests.service.live import start_server, stop_server
+from tests.service.test_curves import assert_problem
+
+pytestmark = pytest.mark.live
+
+STAR = images.png(images.filled_star(200, centre=(100.0, 100.0), outer=80.0, inner=35.0)[0])
+NDJSON = {"content-type": "application/x-ndjson"}
+
+
+def post_batch(client: httpx.Client, lines: list[str]) -> list[dict]:
+    resp = client.post("/v1/batch", content="\n".join(lines), headers=NDJSON)
+    assert resp.status_code == 200 and resp.headers["content-type"].startswith("application/x-ndjson")
+    return [json.loads(ln) for ln in resp.text.splitlines()]
+
+
+def test_batch_answers_one_line_per_item_with_its_id(client):
+    lines = [
+        json.dumps({"id": "fit", "curves": {"points": [[0, 0], [1, 1], [2, 0]]}}),
+        "{not json",
+        json.dumps({"id": 7, "curves": {"points": [[0, 0]]}}),
+        json.dumps(
+            {
+                "id": "sketch",
+                "vectorize": {"image": base64.b64encode(STAR).decode(), "options": {"mode": "outline"}},
+            }
+        ),  # fmt: skip
+        json.dumps({"id": "bad-image", "vectorize": {"image": base64.b64encode(b"nope").decode()}}),
+        json.dumps({"id": "both", "curves": {}, "vectorize": {}}),
+    ]
+    out = {str(d["id"]) if d["id"] is not None else f"line{d['line']}": d for d in post_batch(client, lines)}
+    assert set(out) == {"fit", "line1", "7", "sketch", "bad-image", "both"}
+    assert out["fit"]["result"]["diagnostics"]["converged"]
+    assert out["line1"]["problem"]["status"] == 400 and out["line1"]["problem"]["type"].endswith(
+        "/malformed-json"
+    )
+    assert out["7"]["problem"]["status"] == 422
+    corners = [p for p in out["sketch"]["result"]["paths"][0]["points"] if p["kind"] == "corner"]
+    assert len(corners) == 10
+    assert out["bad-image"]["problem"]["status"] == 415
+    assert out["both"]["problem"]["status"] == 422
+
+
+def test_batch_limits_and_media_type():
+    proc, url = start_server({"KCURVE_MAX_BATCH_ITEMS": "3"})
+    try:
+        with httpx.Client(base_url=url, timeout=60) as c:
+            item = json.dumps({"id": 1, "curves": {"points": [[0, 0], [1, 1]]}})
+            body = assert_problem(c.post("/v1/batch", content="\n".join([item] * 4), headers=NDJSON),
+                                  413, "limit-exceeded")  # fmt: skip
+            assert body["limit"] == 3 and body["actual"] == 4
+            assert len(post_batch(c, [item] * 3)) == 3
+            assert_problem(c.post("/v1/batch", json={"id": 1}), 415, "unsupported-media-type")
+    finally:
+        stop_server(proc)
+
+
+def make_inputs(folder: Path) -> None:
+    (folder / "sub").mkdir(parents=True)
+    (folder / "star.png").write_bytes(STAR)
+    (folder / "sub" / "curve.json").write_text(json.dumps({"points": [[0, 0], [1, 1], [2, 0], [3, 1]]}))
+    (folder / "broken.png").write_bytes(STAR[:200])
+    (folder / "notes.json").write_text(json.dumps({"not": "an input"}))
+
+
+def test_cli_converts_a_folder_resumably_and_reports_deterministic_failures(tmp_path, capsys):
+    src, out = tmp_path / "in", tmp_path / "out"
+    make_inputs(src)
+    assert cli.main([str(src), str(out), "--jobs", "2", "--mode", "outline"]) == cli.EXIT_DETERMINISTIC
+    svgs = sorted(p.relative_to(out).as_posix() for p in out.rglob("*.svg"))
+    assert len(svgs) == 2 and svgs[0].startswith("star.") and svgs[1].startswith("sub/curve.")
+    star_json = json.loads(next(out.glob("star.*.json")).read_text())
+    assert sum(p["kind"] == "corner" for p in star_json["paths"][0]["points"]) == 10
+    assert next(out.glob("star.*.svg")).read_text().startswith("<svg")
+    failures = json.loads((out / "failures.json").read_text())
+    assert [Path(f["input"]).name for f in failures] == ["broken.png"] and failures[0]["status"] == 422
+    err = capsys.readouterr().err
+    assert "converted 2, skipped 0, failed 1" in err
+    # resumable: a rerun converts nothing new; other options make new outputs
+    stamp = {p: p.stat().st_mtime_ns for p in out.rglob("*.svg")}
+    assert cli.main([str(src), str(out), "--mode", "outline"]) == cli.EXIT_DETERMINISTIC
+    assert "converted 0, skipped 2, failed 1" in capsys.readouterr().err
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*.svg") if p in stamp} == stamp
+    assert cli.main([str(src), str(out), "--mode", "outline", "--tolerance", "2"]) == cli.EXIT_DETERMINISTIC
+    assert len(list(out.glob("star.*.svg"))) == 2
+
+
+def test_cli_shards_split_the_inputs_and_the_url_mode_uses_a_server(tmp_path, server, capsys):
+    src = tmp_path / "in"
+    make_inputs(src)
+    (src / "broken.png").unlink()
+    a = [j.source.name for j in cli.plan(src, tmp_path / "o", {}, 0, 2)]
+    b = [j.source.name for j in cli.plan(src, tmp_path / "o", {}, 1, 2)]
+    assert sorted(a + b) == ["curve.json", "star.png"] and not set(a) & set(b)
+    out = tmp_path / "remote"
+    assert cli.main([str(src), str(out), "--url", server, "--jobs", "2"]) == cli.EXIT_OK
+    assert len(list(out.rglob("*.svg"))) == 2 and json.loads((out / "failures.json").read_text()) == []
