@@ -334,8 +334,7 @@ paths:
           At most `KCURVE_MAX_BATCH_ITEMS` lines.'
         content:
           application/x-ndjson:
-            schema:
-              type: string
+            schema: {}
         required: true
       responses:
         '200':
@@ -1337,3 +1336,4 @@ components:
   - https://kcurve.dev/problems/timeout
   - https://kcurve.dev/problems/unsupported-media-type
   - https://kcurve.dev/problems/validation-error
+  - https://kcurve.dev/problems/worker-lost

@@ -31,6 +31,14 @@ class ServiceError(Exception):
         self.detail = detail
         self.fields = fields
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle with the extension fields (the work may run in a worker process)."""
+        return (_rebuild, (type(self), self.detail, self.fields))
+
+
+def _rebuild(cls: type[ServiceError], detail: str, fields: dict[str, Any]) -> ServiceError:
+    return cls(detail, **fields)
+
 
 class LimitExceeded(ServiceError):
     """A configured limit (points, bytes) was exceeded."""
@@ -54,6 +62,14 @@ class Saturated(ServiceError):
     status = 503
     kind = "saturated"
     title = "Service saturated"
+
+
+class WorkerLost(ServiceError):
+    """The worker process running the request died (killed, out of memory); the pool restarts."""
+
+    status = 503
+    kind = "worker-lost"
+    title = "Worker lost"
 
 
 class NotReady(ServiceError):
@@ -83,7 +99,18 @@ SOLVER_PROBLEMS: dict[type[Exception], tuple[int, str, str]] = {
 #: every problem type the service can answer with (listed in api/openapi.yaml)
 PROBLEM_TYPES = sorted(
     {v[1] for v in SOLVER_PROBLEMS.values()}
-    | {c.kind for c in (LimitExceeded, UnsupportedMediaType, Saturated, NotReady, SolveTimeout, ServiceError)}
+    | {
+        c.kind
+        for c in (
+            LimitExceeded,
+            UnsupportedMediaType,
+            Saturated,
+            NotReady,
+            SolveTimeout,
+            ServiceError,
+            WorkerLost,
+        )
+    }
     | {
         "malformed-json",
         "validation-error",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from functools import lru_cache
+from typing import Literal
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -30,6 +31,9 @@ class Settings(BaseSettings):
         1_000, ge=1, le=1_000_000, description="Most items (lines) in one /v1/batch body."
     )
     max_paths: int = Field(2_000, ge=1, le=1_000_000, description="Most ink components one image may have.")
+    executor: Literal["process", "thread"] = Field(
+        "process", description="Where solves run: a pool of worker processes, or threads of this one."
+    )
     max_queue: int = Field(16, ge=0, le=10_000, description="Solves that may wait for a slot.")
     body_timeout: float = Field(
         10.0, gt=0, description="Seconds a request body may take to arrive before 408."

@@ -15,6 +15,14 @@ class SolverError(Exception):
         self.field = field
         self.indices = [int(i) for i in indices]
 
+    def __reduce__(self) -> tuple[object, ...]:
+        """Pickle with the keyword fields (solves may run in worker processes)."""
+        return (_rebuild, (type(self), str(self), self.field, self.indices))
+
+
+def _rebuild(cls: type[SolverError], message: str, field: str, indices: list[int]) -> SolverError:
+    return cls(message, field=field, indices=indices)
+
 
 class InvalidPointsError(SolverError, ValueError):
     """The points are malformed: wrong shape, non-finite, too few after merging."""

@@ -7,7 +7,8 @@ data:
   KCURVE_HOST: "0.0.0.0"
   KCURVE_PORT: "8080"
   KCURVE_WORKERS: "1"            # one process per pod; scale with replicas (metrics are per process)
-  KCURVE_MAX_CONCURRENCY: "2"    # solve threads; match the CPU limit
+  KCURVE_EXECUTOR: "process"     # solves in worker processes (a dead worker costs one request)
+  KCURVE_MAX_CONCURRENCY: "2"    # solve workers; match the CPU limit
   KCURVE_MAX_QUEUE: "16"
   KCURVE_MAX_POINTS: "10000"
   KCURVE_MAX_BODY_BYTES: "8388608"

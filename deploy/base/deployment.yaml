@@ -33,10 +33,10 @@ spec:
           resources:
             requests:
               cpu: "1"
-              memory: 512Mi
+              memory: 768Mi
             limits:
               cpu: "2"
-              memory: 1536Mi
+              memory: 2Gi
           securityContext:
             allowPrivilegeEscalation: false
             readOnlyRootFilesystem: true

@@ -45,7 +45,8 @@ REQUEST_BODY = {
     "description": 'One JSON object per line: `{"id": ..., "curves": {...}}` (a `/v1/curves` body) or '
     '`{"id": ..., "vectorize": {"image": "<base64>", "options": {...}}}` (`/v1/vectorize` options). '
     "At most `KCURVE_MAX_BATCH_ITEMS` lines.",
-    "content": {NDJSON: {"schema": {"type": "string"}}},
+    # any bytes are a batch: every line, well-formed or not, is answered by a line of its own
+    "content": {NDJSON: {"schema": {}}},
 }
 
 
@@ -74,9 +75,7 @@ def _error_problem(exc: Exception) -> dict[str, Any]:
 def _run_curves(body: CurveRequest) -> dict[str, Any]:
     kwargs = body.to_solver()
     output = kwargs.pop("output", "native")
-    result = solver.fit(**kwargs).to_json(output)
-    observe_solve(body.family, result["diagnostics"])
-    return result
+    return solver.fit(**kwargs).to_json(output)
 
 
 def _run_vectorize(data: bytes, query: VectorizeQuery, max_pixels: int, max_paths: int) -> dict[str, Any]:
@@ -86,7 +85,6 @@ def _run_vectorize(data: bytes, query: VectorizeQuery, max_pixels: int, max_path
     except ValueError as exc:
         raise LimitExceeded(str(exc), limit=max_paths, field="image") from exc
     result["image"].update(format=header.format, mode=header.mode)
-    observe_stages(result["timings"])
     return result
 
 
@@ -113,7 +111,6 @@ async def batch(request: Request) -> StreamingResponse:
         raise LimitExceeded(f"the batch has {len(lines)} items; the limit is {settings.max_batch_items}",
                             limit=settings.max_batch_items, actual=len(lines), field="body")  # fmt: skip
     gate = asyncio.Semaphore(settings.max_concurrency)
-    loop = asyncio.get_running_loop()
 
     async def one(index: int, line: str) -> dict[str, Any]:
         item_id: Any = None
@@ -158,8 +155,13 @@ async def batch(request: Request) -> StreamingResponse:
                     }
                 job = partial(_run_vectorize, data, query, settings.max_image_pixels, settings.max_paths)
             async with gate:
-                result = await asyncio.wait_for(loop.run_in_executor(runtime.executor, job),
-                                                timeout=settings.request_timeout)  # fmt: skip
+                while not runtime.slots.try_acquire():  # share the pool fairly with interactive requests
+                    await asyncio.sleep(0.005)
+                result = await runtime.run(job, timeout=settings.request_timeout)
+            if "curves" in item:
+                observe_solve(str(item["curves"].get("family", "kappa")), result["diagnostics"])
+            else:
+                observe_stages(result["timings"])
             return {"id": item_id, "line": index, "result": result}
         except json.JSONDecodeError as exc:
             return {"id": None, "line": index, "problem": problem_of(

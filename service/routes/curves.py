@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import asyncio
-from concurrent.futures import Future
 from typing import Any
 
 from fastapi import APIRouter, Depends, Request
@@ -45,10 +43,8 @@ async def fit_curve(body: CurveRequest, request: Request) -> JSONResponse:
         REJECTED.inc()
         raise Saturated("every solve slot is busy; retry shortly", retry_after=runtime.settings.retry_after)
     kwargs = body.to_solver()
-    future: Future[dict[str, Any]] = runtime.executor.submit(_solve, kwargs)
-    future.add_done_callback(lambda _: runtime.slots.release_threadsafe())
     try:
-        result = await asyncio.wait_for(asyncio.wrap_future(future), timeout=runtime.settings.request_timeout)
+        result = await runtime.run(_solve, kwargs, timeout=runtime.settings.request_timeout)
     except TimeoutError as exc:
         raise SolveTimeout(
             f"the solve took longer than {runtime.settings.request_timeout} s",

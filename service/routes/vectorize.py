@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import asyncio
 import time
-from concurrent.futures import Future
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, Request
@@ -113,10 +111,10 @@ async def vectorize_image(request: Request, query: Annotated[VectorizeQuery, Que
         REJECTED.inc()
         raise Saturated("every solve slot is busy; retry shortly", retry_after=settings.retry_after)
     opts = VectorizeOptions(**query.model_dump(), max_paths=settings.max_paths)
-    future: Future[dict[str, Any]] = runtime.executor.submit(_run, data, settings.max_image_pixels, opts)
-    future.add_done_callback(lambda _: runtime.slots.release_threadsafe())
     try:
-        result = await asyncio.wait_for(asyncio.wrap_future(future), timeout=settings.request_timeout)
+        result = await runtime.run(
+            _run, data, settings.max_image_pixels, opts, timeout=settings.request_timeout
+        )
     except TimeoutError as exc:
         raise SolveTimeout(f"vectorizing took longer than {settings.request_timeout} s",
                            limit=settings.request_timeout) from exc  # fmt: skip

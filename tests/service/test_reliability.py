@@ -7,6 +7,7 @@ import signal
 import socket
 import threading
 import time
+from pathlib import Path
 
 import httpx
 import numpy as np
@@ -201,4 +202,43 @@ def test_saturation_for_a_bounded_time_has_no_5xx_but_503_and_flat_memory():
         assert last <= 1.10 * first, (first, last)
     finally:
         stop.set()
+        stop_server(proc)
+
+
+def worker_pids(server_pid: int) -> list[int]:
+    """The solve pool's worker processes (spawned children running multiprocessing's spawn_main)."""
+    out = []
+    for task in Path(f"/proc/{server_pid}/task").iterdir():
+        for child in (task / "children").read_text().split():
+            cmdline = Path(f"/proc/{child}/cmdline").read_bytes().replace(b"\0", b" ")
+            if b"spawn_main" in cmdline:
+                out.append(int(child))
+    return out
+
+
+def test_a_worker_killed_mid_request_gives_a_clear_5xx_and_the_pool_recovers():
+    import os
+
+    proc, url = start_server({"KCURVE_MAX_CONCURRENCY": "2"})
+    try:
+        pids = worker_pids(proc.pid)
+        assert len(pids) == 2
+        results: list[tuple[float, httpx.Response | Exception]] = []
+        runner = threading.Thread(target=lambda: results.extend(fire(url, slow_body(), 1)))
+        runner.start()
+        time.sleep(0.5)  # the solve is running in a worker
+        for pid in pids:
+            os.kill(pid, signal.SIGKILL)
+        runner.join(timeout=30)
+        assert not runner.is_alive()  # answered, not hung
+        ((_, resp),) = results
+        assert isinstance(resp, httpx.Response)
+        body = assert_problem(resp, 503, "worker-lost")
+        assert resp.headers["retry-after"] == "1" and "restarted" in body["detail"]
+        # the pool is rebuilt: the next requests succeed, in new workers
+        ok = httpx.post(url + "/v1/curves", json={"points": [[0, 0], [1, 1], [2, 0]]}, timeout=60)
+        assert ok.status_code == 200 and ok.json()["diagnostics"]["converged"]
+        assert set(worker_pids(proc.pid)).isdisjoint(pids)
+        assert httpx.post(url + "/v1/curves", json=slow_body(300), timeout=60).status_code == 200
+    finally:
         stop_server(proc)

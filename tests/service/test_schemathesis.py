@@ -1,5 +1,6 @@
 """Property-based contract testing of the live server with schemathesis (bounded examples)."""
 
+import os
 import re
 import subprocess
 import sys
@@ -23,7 +24,9 @@ def test_schemathesis_finds_no_server_error_and_no_contract_violation(server, tm
         "--checks", "all", "--exclude-checks", "positive_data_acceptance",
         "--generation-database", "none", "--request-timeout", "60", "--workers", "2",
     ]  # fmt: skip
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=tmp_path)
+    env = {**os.environ, "SCHEMATHESIS_HOOKS": "tests.service.schemathesis_hooks",
+           "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=tmp_path, env=env)
     assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-2000:]
     found = re.search(r"(\d+) generated", proc.stdout)
     assert found and int(found.group(1)) >= 1000, proc.stdout[-3000:]
