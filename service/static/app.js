@@ -444,5 +444,10 @@ function updateCurl() {
   $("curl").value = cmd;
 }
 
-window.kcurvePlayground = { model, solveCount: () => solveCount };
+window.kcurvePlayground = {
+  model,
+  solveCount: () => solveCount,
+  // settled: no request in flight or queued, and the last answer is for the points shown
+  settled: () => !inflight && !pending && (model.request ? model.request.points.length === model.points.length : true),
+};
 render();

@@ -36,6 +36,11 @@ def page(server):
         browser.close()
 
 
+def settle(page) -> None:
+    """Wait until the page has no request in flight and its last answer is for its points."""
+    page.wait_for_function("window.kcurvePlayground.settled()")
+
+
 def curve_d(page) -> str:
     return page.get_attribute("#curve", "d") or ""
 
@@ -48,6 +53,7 @@ def test_add_points_drag_and_vectorize_a_sketch(page, shared_dir):
     for fx, fy in spots:
         page.mouse.click(box["x"] + fx * box["width"], box["y"] + fy * box["height"])
     page.wait_for_function("document.querySelectorAll('#points circle').length === 5")
+    settle(page)
     page.wait_for_function("document.getElementById('curve').getAttribute('d').startsWith('M ')")
     page.wait_for_function("document.getElementById('diag').textContent.includes('status: converged')")
     before = curve_d(page)
@@ -63,6 +69,7 @@ def test_add_points_drag_and_vectorize_a_sketch(page, shared_dir):
     page.mouse.down()
     page.mouse.move(x + 40, y + 60, steps=8)
     page.mouse.up()
+    settle(page)
     page.wait_for_function("(d) => document.getElementById('curve').getAttribute('d') !== d", arg=before)
     page.wait_for_function("document.getElementById('diag').textContent.includes('status: converged')")
     assert "warm start: used" in page.text_content("#diag")
@@ -104,6 +111,7 @@ def test_closed_corner_per_point_option_and_delete(page):
     for fx, fy in [(0.3, 0.3), (0.7, 0.3), (0.75, 0.7), (0.3, 0.75)]:
         page.mouse.click(box["x"] + fx * box["width"], box["y"] + fy * box["height"])
     page.check("#closed")
+    settle(page)
     page.wait_for_function("document.getElementById('curve').getAttribute('d').endsWith('Z')")
     page.wait_for_function("document.getElementById('diag').textContent.includes('status: converged')")
     # point 1 becomes a corner: the request carries the flag, the curve restarts there
