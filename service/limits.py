@@ -104,29 +104,27 @@ class RequestContext:
         await self.app(scope, replay, send_with_id)
 
     async def _too_slow(self, send: Send, rid: str, received: int) -> None:
-        payload = raw_problem(
+        await _answer(send, 408, raw_problem(
             408, "body-timeout", "Request body too slow",
             f"the body did not arrive within {self.body_timeout} s ({received} bytes received)",
             limit=self.body_timeout, actual=received, field="body", instance=f"urn:kcurve:request:{rid}",
-        )  # fmt: skip
-        await send({"type": "http.response.start", "status": 408,
-                    "headers": [(b"content-type", PROBLEM_JSON.encode()),
-                                (b"content-length", str(len(payload)).encode()),
-                                (b"connection", b"close")]})  # fmt: skip
-        await send({"type": "http.response.body", "body": payload})
+        ))  # fmt: skip
 
     async def _too_large(self, send: Send, rid: str, actual: int) -> None:
-        payload = raw_problem(
+        await _answer(send, 413, raw_problem(
             413, "limit-exceeded", "Request exceeds a limit",
             f"the body is larger than {self.max_body_bytes} bytes",
-            limit=self.max_body_bytes, actual=actual, field="body",
-            instance=f"urn:kcurve:request:{rid}",
-        )  # fmt: skip
-        await send({"type": "http.response.start", "status": 413,
-                    "headers": [(b"content-type", PROBLEM_JSON.encode()),
-                                (b"content-length", str(len(payload)).encode()),
-                                (b"connection", b"close")]})  # fmt: skip
-        await send({"type": "http.response.body", "body": payload})
+            limit=self.max_body_bytes, actual=actual, field="body", instance=f"urn:kcurve:request:{rid}",
+        ))  # fmt: skip
+
+
+async def _answer(send: Send, status: int, payload: bytes) -> None:
+    """Send a problem answer from the middleware and close the connection."""
+    await send({"type": "http.response.start", "status": status,
+                "headers": [(b"content-type", PROBLEM_JSON.encode()),
+                            (b"content-length", str(len(payload)).encode()),
+                            (b"connection", b"close")]})  # fmt: skip
+    await send({"type": "http.response.body", "body": payload})
 
 
 class SolveSlots:

@@ -4,10 +4,16 @@ Compiled kernels are cached on disk by numba, which checks only the timestamp of
 that defines a function, not of the modules whose functions it inlines; so, unless
 ``NUMBA_CACHE_DIR`` is set (the container sets it for its baked cache), the cache lives in a
 directory named by a hash of every solver source, and editing any of them starts afresh.
+
+numba refuses to decorate a cached function at all when its cache directory is not writable
+(a read-only root filesystem): a cache directory that exists but is read-only is then copied
+once into the temporary directory (an emptyDir or tmpfs in the container) and used from there.
 """
 
 import hashlib
 import os
+import shutil
+import tempfile
 from pathlib import Path
 
 
@@ -20,7 +26,25 @@ def _cache_dir() -> str:
     return str(here.parent / ".numba-cache" / digest.hexdigest()[:16])
 
 
-os.environ.setdefault("NUMBA_CACHE_DIR", _cache_dir())
+def _writable(path: str) -> str:
+    target = Path(path)
+    if not target.is_dir() or os.access(target, os.W_OK):
+        return path
+    copy = Path(tempfile.gettempdir()) / f"kcurve-numba-cache-{os.getuid()}"
+    try:
+        if not copy.is_dir():
+            staging = Path(tempfile.mkdtemp(prefix="kcurve-numba-", dir=copy.parent))
+            shutil.copytree(target, staging, dirs_exist_ok=True)
+            try:
+                staging.rename(copy)  # atomic: concurrent workers see a whole copy or none
+            except OSError:
+                shutil.rmtree(staging, ignore_errors=True)
+    except OSError:
+        return path
+    return str(copy)
+
+
+os.environ["NUMBA_CACHE_DIR"] = _writable(os.environ.get("NUMBA_CACHE_DIR") or _cache_dir())
 
 from solver.curve import Curve, CurveState, Diagnostics, Join, Peak, PointReport  # noqa: E402
 from solver.errors import (  # noqa: E402

@@ -366,22 +366,14 @@ def _sharpen(pts: FloatArray, closed: bool, at: FloatArray, width: float) -> Flo
     ahead = arc - arc[i]
     if closed:
         ahead = (ahead + total / 2) % total - total / 2
-    lines = []
+    sides = []
     for side in (ahead < 0, ahead > 0):
         sel = side & (np.abs(ahead) >= width) & (np.abs(ahead) <= 3.0 * width)
         if sel.sum() < 4:
             return pts
-        q = pts[sel]
-        c = q.mean(axis=0)
-        _, _, vt = np.linalg.svd(q - c)
-        lines.append((c, vt[0]))
-    (p0, d0), (p1, d1) = lines
-    det = d0[0] * (-d1[1]) - d0[1] * (-d1[0])
-    if abs(det) < np.sin(np.radians(SPUR_CORNER)):
-        return pts
-    s = ((p1 - p0)[0] * (-d1[1]) - (p1 - p0)[1] * (-d1[0])) / det
-    apex = p0 + s * d0
-    if np.hypot(*(apex - at)) > 3.0 * width:
+        sides.append(pts[sel])
+    apex = polyline.meet(sides[0], sides[1], SPUR_CORNER)
+    if apex is None or np.hypot(*(apex - at)) > 3.0 * width:
         return pts
     inside = np.abs(ahead) < width
     out = pts.copy()

@@ -104,29 +104,17 @@ def corner_position(
     if they are nearly parallel or meet far from the trace, the traced sample is kept.
     """
     n = len(pts)
-    lines = []
+    sides = []
     for sign in (-1, 1):
         j = i + sign * np.arange(near, far + 1)
-        if closed:
-            j = j % n
-        else:
-            j = j[(j >= 0) & (j < n)]
+        j = j % n if closed else j[(j >= 0) & (j < n)]
         if len(j) < 3:
             return np.asarray(pts[i], dtype=np.float64)
-        side = pts[j]
-        centre = side.mean(axis=0)
-        _, _, vt = np.linalg.svd(side - centre)
-        lines.append((centre, vt[0]))
-    (p0, d0), (p1, d1) = lines
-    det = d0[0] * (-d1[1]) - d0[1] * (-d1[0])
-    if abs(det) < np.sin(np.radians(10.0)):
+        sides.append(pts[j])
+    hit = polyline.meet(sides[0], sides[1], 10.0)
+    if hit is None or np.hypot(*(hit - pts[i])) > max_shift:
         return np.asarray(pts[i], dtype=np.float64)
-    rhs = p1 - p0
-    s = (rhs[0] * (-d1[1]) - rhs[1] * (-d1[0])) / det
-    hit = p0 + s * d0
-    if np.hypot(*(hit - pts[i])) > max_shift:
-        return np.asarray(pts[i], dtype=np.float64)
-    return np.asarray(hit, dtype=np.float64)
+    return hit
 
 
 def _initial(n: int, closed: bool, salient: Salient, spacing: float, max_gap_px: float) -> list[int]:

@@ -109,3 +109,21 @@ def signed_area(pts: FloatArray) -> float:
     """Shoelace area (positive when the ring turns from +x towards +y)."""
     x, y = pts[:, 0], pts[:, 1]
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def fit_line(pts: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Least-squares line through ``pts``: its centroid and unit direction."""
+    centre = pts.mean(axis=0)
+    _, _, vt = np.linalg.svd(pts - centre)
+    return np.asarray(centre, dtype=np.float64), np.asarray(vt[0], dtype=np.float64)
+
+
+def meet(a: FloatArray, b: FloatArray, min_angle_deg: float) -> FloatArray | None:
+    """Where the least-squares lines through ``a`` and ``b`` cross (None if nearly parallel)."""
+    (p0, d0), (p1, d1) = fit_line(a), fit_line(b)
+    det = d0[0] * (-d1[1]) - d0[1] * (-d1[0])
+    if abs(det) < np.sin(np.radians(min_angle_deg)):
+        return None
+    rhs = p1 - p0
+    s = (rhs[0] * (-d1[1]) - rhs[1] * (-d1[0])) / det
+    return np.asarray(p0 + s * d0, dtype=np.float64)

@@ -145,15 +145,20 @@ def test_speckles_are_removed_and_holes_smaller_than_speckle_filled():
     assert len(vectorize(img, VectorizeOptions(mode="outline", speckle=5))["paths"]) == 1
 
 
-def test_fidelity_loop_keeps_every_trace_within_tolerance_on_a_wobbly_shape():
+def wobbly_shape() -> np.ndarray:
+    """A filled wavy loop (anti-aliased), 200 x 200."""
+    import cv2
+
     t = np.linspace(0, 2 * np.pi, 400, endpoint=False)
     r = 70 + 8 * np.sin(5 * t) + 4 * np.cos(3 * t)
     pts = np.column_stack([100 + r * np.cos(t), 100 + r * np.sin(t)])
-    import cv2
-
     img = np.full((1600, 1600), 255, np.uint8)
     cv2.fillPoly(img, [np.round(pts * 8).astype(np.int32)], 0)
-    img = cv2.resize(img, (200, 200), interpolation=cv2.INTER_AREA)
+    return np.asarray(cv2.resize(img, (200, 200), interpolation=cv2.INTER_AREA))
+
+
+def test_fidelity_loop_keeps_every_trace_within_tolerance_on_a_wobbly_shape():
+    img = wobbly_shape()
     for tol in (0.5, 1.0):
         res = vectorize(img, VectorizeOptions(mode="outline", tolerance=tol))
         (path,) = res["paths"]
@@ -162,14 +167,7 @@ def test_fidelity_loop_keeps_every_trace_within_tolerance_on_a_wobbly_shape():
 
 
 def test_simplify_keeps_the_guarantee_with_no_more_segments():
-    t = np.linspace(0, 2 * np.pi, 400, endpoint=False)
-    r = 70 + 8 * np.sin(5 * t) + 4 * np.cos(3 * t)
-    pts = np.column_stack([100 + r * np.cos(t), 100 + r * np.sin(t)])
-    import cv2
-
-    img = np.full((1600, 1600), 255, np.uint8)
-    cv2.fillPoly(img, [np.round(pts * 8).astype(np.int32)], 0)
-    img = cv2.resize(img, (200, 200), interpolation=cv2.INTER_AREA)
+    img = wobbly_shape()
     plain = vectorize(img, VectorizeOptions(mode="outline", tolerance=0.5))
     fewer = vectorize(img, VectorizeOptions(mode="outline", tolerance=0.5, simplify=True))
     assert fewer["segments"] <= plain["segments"]
