@@ -161,11 +161,13 @@ paths:
           - learned
           type: string
           description: 'Salient-point detector: `classical` (scale-space curvature and an integrated-turn
-            test) or `learned` (a small MLP run with onnxruntime; see the README for its availability).'
+            test) or `learned` (a small MLP over the same features, run with onnxruntime; shipped in the
+            image).'
           default: classical
           title: Detector
         description: 'Salient-point detector: `classical` (scale-space curvature and an integrated-turn
-          test) or `learned` (a small MLP run with onnxruntime; see the README for its availability).'
+          test) or `learned` (a small MLP over the same features, run with onnxruntime; shipped in the
+          image).'
       - name: family
         in: query
         required: false

@@ -323,7 +323,7 @@ class VectorizeQuery(BaseModel):
     detector: Literal["classical", "learned"] = Field(
         "classical",
         description="Salient-point detector: `classical` (scale-space curvature and an integrated-turn test) "
-        "or `learned` (a small MLP run with onnxruntime; see the README for its availability).",
+        "or `learned` (a small MLP over the same features, run with onnxruntime; shipped in the image).",
     )
     family: Literal["kappa", "epsilon", "epsilon-trig", "rational"] = Field(
         "kappa", description="Curve family fitted through the salient points (default parameters)."
