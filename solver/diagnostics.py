@@ -21,6 +21,9 @@ REFINE_STEPS = 40
 ROOT_STEP = 1e-14
 #: ... or once the slope is this small relative to its values at the bracket ends.
 ROOT_SLOPE = 1e-13
+#: Up to this many peak-point pairs the nearest input point of each peak comes from the full
+#: distance matrix; beyond it from a k-d tree (memory stays linear for 10,000-point curves).
+DENSE_NEAREST = 250_000
 #: A segment whose |κ| varies by less than this (relative) is an arc of constant curvature.
 CONSTANT = 1e-8
 #: |κ| below this (in 1 / bounding-box side) counts as straight: no peak is sought there.
@@ -181,21 +184,22 @@ def find_peaks(
     kval = ss.curvature(cs, t_star)
     kval = np.where(np.isfinite(kval), kval, np.sign(kval) * np.finfo(float).max)
     diag = scale * np.sqrt(2.0)
-    peaks: list[Peak] = []
-    for i in range(len(cand)):
-        dist = np.hypot(*(points - loc[i]).T)
-        j = int(np.argmin(dist))
-        rel = float(dist[j] / diag)
-        peaks.append(
-            Peak(
-                u=float(cs[i] + t_star[i]),
-                location=(float(loc[i, 0]), float(loc[i, 1])),
-                curvature=float(kval[i]),
-                point=int(labels[j]) if rel <= tolerance else None,
-                distance=rel,
-            )
-        )
-    return peaks
+    if len(cand) * len(points) <= DENSE_NEAREST:
+        gap = loc[:, None, :] - points[None, :, :]
+        dist = np.hypot(gap[..., 0], gap[..., 1])  # (peaks, points)
+        nearest = np.argmin(dist, axis=1)
+        rel = dist[np.arange(len(cand)), nearest] / diag
+    else:
+        from scipy.spatial import cKDTree
+
+        d, nearest = cKDTree(points).query(loc)
+        rel = d / diag
+    owner = np.where(rel <= tolerance, labels[nearest], -1)
+    return [
+        Peak(u=u, location=(x, y), curvature=k, point=o if o >= 0 else None, distance=r)
+        for u, x, y, k, o, r in zip((cs + t_star).tolist(), loc[:, 0].tolist(), loc[:, 1].tolist(), kval.tolist(),
+                                    owner.tolist(), rel.tolist(), strict=True)
+    ]  # fmt: skip
 
 
 def measure_joins(ss: SegmentSet, closed: bool, scale: float = 1.0) -> list[Join]:

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from solver import bases, local_global, rational
-from solver.curve import Curve, CurveState, Diagnostics
+from solver.curve import Curve, CurveState, Diagnostics, Join
 from solver.diagnostics import find_peaks, measure_joins, off_point_notes, point_reports
 from solver.errors import DegenerateCurveError, InvalidOptionError, NonFiniteResultError
 from solver.options import Options
@@ -258,7 +258,9 @@ def fit(
     box = unit.max(axis=0) - unit.min(axis=0)
     diag = float(np.hypot(*box))
     merged = merge_duplicates(unit, closed, opts.merge_tolerance * diag)
-    kept_input = np.array([int(np.flatnonzero(merged.source == j)[0]) for j in range(len(merged.points))])
+    # the first input index of each distinct point (assigned last to first, so the first wins)
+    kept_input = np.empty(len(merged.points), dtype=np.int64)
+    kept_input[merged.source[::-1]] = np.arange(len(merged.source))[::-1]
     warm_note = "cold"
     solved = _closed_form(merged.points, closed, opts, diag)
     if solved is None:
@@ -513,7 +515,9 @@ def _output_segments(
     return ctrl3, (BASIS_TYPES[solved.code],) * m, solved.code, solved.shapes
 
 
-def _residuals(solved: _Solved, ss: SegmentSet, pts: FloatArray, closed: bool) -> dict[str, float]:
+def _residuals(
+    solved: _Solved, ss: SegmentSet, pts: FloatArray, closed: bool, joins: list[Join]
+) -> dict[str, float]:
     """Residuals of the three solved conditions, in the unit box.
 
     ``vertex`` is max |t_i − clip(t̃_i, 0, 1)| with t̃_i the Newton estimate of the |κ|
@@ -536,7 +540,6 @@ def _residuals(solved: _Solved, ss: SegmentSet, pts: FloatArray, closed: bool) -
         flat = np.ptp(k, axis=1) <= CONSTANT_CURVATURE * np.max(k, axis=1)
         miss[suspect[flat]] = 0.0
     vertex = float(np.max(miss)) if m else 0.0
-    joins = measure_joins(ss, closed)
     curv = max((j.mismatch for j in joins if not j.straight), default=0.0)
     return {"interpolation": interp, "vertex": vertex, "curvature": curv}
 
@@ -561,20 +564,22 @@ def _assemble(
     ss_unit = SegmentSet(unit_ctrl, basis, shapes if basis is not None else None)
     ss = SegmentSet(ctrl, basis, shapes if basis is not None else None)
     distinct = frame.from_unit(merged.points)
+    # measured once, in input units (the mismatch is relative, the straight test scaled)
+    joins = measure_joins(ss, closed, frame.scale) if kinds[0] != "line" else []
     if solved.straight:
         residuals = {"interpolation": 0.0, "vertex": 0.0, "curvature": 0.0}
         on = ss_unit.evaluate(solved.seg_of_point, solved.t_of_point)
         residuals["interpolation"] = float(np.max(np.hypot(*(on - merged.points).T)))
     else:
-        residuals = _residuals(solved, ss_unit, merged.points, closed)
+        residuals = _residuals(solved, ss_unit, merged.points, closed, joins)
     if measure:
         peaks = find_peaks(ss, closed, distinct, solved.seg_of_point, solved.t_of_point,
                            opts.samples, frame.scale, opts.peak_tolerance, kept_input)  # fmt: skip
-        joins = measure_joins(ss, closed, frame.scale) if kinds[0] != "line" else []
         reports, errors = point_reports(ss, closed, distinct, solved.seg_of_point, solved.t_of_point, peaks,
                                         merged.source, merged.dropped, solved.boundary, kept_input)  # fmt: skip
     else:
-        peaks, joins, reports = [], [], []
+        peaks, reports = [], []
+        joins = []
         on = ss.evaluate(solved.seg_of_point, solved.t_of_point)
         errors = np.hypot(*(on - distinct).T)
     diag = frame.scale * float(np.hypot(*(merged.points.max(axis=0) - merged.points.min(axis=0))))

@@ -8,15 +8,76 @@ from the Taylor series of their basis (:mod:`solver.bases`). Both are exact.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from solver import bases, bezier
 from solver.points import FloatArray, IntArray
 
 #: Segment type names (JSON ``type``) of the three-point basis kinds that are not polynomial.
 BASIS_TYPES = {bases.TRIG: "trig", bases.RATIONAL: "rational"}
+
+
+@njit(cache=True, error_model="numpy")
+def poly_derivatives(controls: FloatArray, segs: IntArray, t: FloatArray) -> FloatArray:
+    """Point and first three derivatives of Bézier segments of degree 1–3, shape (k, 4, 2).
+
+    One pass per sample in closed form (Horner on the power basis of the segment), for the
+    diagnostics' many small evaluations where numpy's per-call cost dominated.
+    """
+    k = segs.shape[0]
+    deg = controls.shape[1] - 1
+    out = np.zeros((k, 4, 2))
+    for i in range(k):
+        s = segs[i]
+        u = t[i]
+        for d in range(2):
+            p0 = controls[s, 0, d]
+            p1 = controls[s, 1, d]
+            if deg == 1:
+                out[i, 0, d] = p0 + u * (p1 - p0)
+                out[i, 1, d] = p1 - p0
+            elif deg == 2:
+                p2 = controls[s, 2, d]
+                a = p1 - p0
+                b = p2 - p1
+                out[i, 0, d] = p0 + u * (2.0 * (1.0 - u) * a + u * (p2 - p0))
+                out[i, 1, d] = 2.0 * ((1.0 - u) * a + u * b)
+                out[i, 2, d] = 2.0 * (b - a)
+            else:
+                p2 = controls[s, 2, d]
+                p3 = controls[s, 3, d]
+                # power basis: p(u) = p0 + c1 u + c2 u² + c3 u³
+                c1 = 3.0 * (p1 - p0)
+                c2 = 3.0 * (p2 - 2.0 * p1 + p0)
+                c3 = p3 - 3.0 * p2 + 3.0 * p1 - p0
+                out[i, 0, d] = p0 + u * (c1 + u * (c2 + u * c3))
+                out[i, 1, d] = c1 + u * (2.0 * c2 + 3.0 * u * c3)
+                out[i, 2, d] = 2.0 * c2 + 6.0 * u * c3
+                out[i, 3, d] = 6.0 * c3
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def poly_curvature(controls: FloatArray, segs: IntArray, t: FloatArray) -> FloatArray:
+    """Signed curvature of Bézier segments (as :meth:`SegmentSet.curvature`), shape (k,)."""
+    der = poly_derivatives(controls, segs, t)
+    k = segs.shape[0]
+    out = np.empty(k)
+    for i in range(k):
+        vx, vy = der[i, 1, 0], der[i, 1, 1]
+        num = vx * der[i, 2, 1] - vy * der[i, 2, 0]
+        speed = math.hypot(vx, vy)
+        if num == 0.0:
+            out[i] = 0.0
+        elif speed > 0.0:
+            out[i] = num / speed**3
+        else:
+            out[i] = math.copysign(math.inf, num)
+    return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -41,6 +102,7 @@ class SegmentSet:
     )
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "controls", np.ascontiguousarray(self.controls, dtype=np.float64))
         if self.basis is None:  # hodograph control points, once for every evaluation
             n = len(self.controls)
             d1 = bezier.derivative(self.controls)
@@ -55,17 +117,12 @@ class SegmentSet:
         self, segs: IntArray, t: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Point and first three derivatives of segments ``segs`` at ``t`` (both (k,)); each (k, 2)."""
-        segs = np.asarray(segs, dtype=np.int64)
-        t = np.asarray(t, dtype=np.float64)
+        segs = np.ascontiguousarray(segs, dtype=np.int64)
+        t = np.ascontiguousarray(t, dtype=np.float64)
+        if self._hodographs is not None and 2 <= self.controls.shape[1] <= 4:
+            der = poly_derivatives(self.controls, segs, t)
+            return der[:, 0], der[:, 1], der[:, 2], der[:, 3]
         ctrl = self.controls[segs]
-        if self._hodographs is not None and ctrl.shape[1] == 3:
-            # quadratic Bézier (every κ segment): closed forms, no Bernstein loop
-            q0, c, q2 = ctrl[:, 0], ctrl[:, 1], ctrl[:, 2]
-            tt = t[:, None]
-            s = 1.0 - tt
-            a, b = c - q0, q2 - c
-            point = q0 + tt * (2.0 * s * a + tt * (q2 - q0))
-            return point, 2.0 * (s * a + tt * b), 2.0 * (b - a), np.zeros_like(point)
         if self._hodographs is not None:
             out = [bezier.evaluate_at(ctrl, t)]
             for d in self._hodographs:
@@ -86,6 +143,13 @@ class SegmentSet:
 
     def curvature(self, segs: IntArray, t: FloatArray) -> FloatArray:
         """Signed curvature (see :mod:`solver.bezier` for the sign), ±inf at a cusp, 0 when straight."""
+        if self._hodographs is not None and 2 <= self.controls.shape[1] <= 4:
+            out: FloatArray = poly_curvature(
+                self.controls,
+                np.ascontiguousarray(segs, dtype=np.int64),
+                np.ascontiguousarray(t, dtype=np.float64),
+            )
+            return out
         _, v, a, _ = self.derivatives(segs, t)
         num = bezier.cross(v, a)
         speed = np.hypot(v[:, 0], v[:, 1])

@@ -24,6 +24,7 @@ from starlette.responses import StreamingResponse
 
 import solver
 from service import imaging
+from service.jsonio import dumps
 from service.observability import observe_solve, observe_stages
 from service.problems import (
     PROBLEM_BASE,
@@ -33,9 +34,10 @@ from service.problems import (
     UnsupportedMediaType,
     pointer,
 )
+from service.routes.vectorize import vectorize_bytes
 from service.runtime import Runtime
 from service.schemas import PROBLEMS, CurveRequest, VectorizeQuery
-from solver.raster.pipeline import VectorizeOptions, vectorize
+from solver.raster.pipeline import VectorizeOptions
 
 router = APIRouter(prefix="/v1", tags=["batch"])
 
@@ -79,13 +81,7 @@ def _run_curves(body: CurveRequest) -> dict[str, Any]:
 
 
 def _run_vectorize(data: bytes, query: VectorizeQuery, max_pixels: int, max_paths: int) -> dict[str, Any]:
-    gray, header = imaging.decode(data, max_pixels)
-    try:
-        result = vectorize(gray, VectorizeOptions(**query.model_dump(), max_paths=max_paths))
-    except ValueError as exc:
-        raise LimitExceeded(str(exc), limit=max_paths, field="image") from exc
-    result["image"].update(format=header.format, mode=header.mode)
-    return result
+    return vectorize_bytes(data, max_pixels, VectorizeOptions(**query.model_dump(), max_paths=max_paths))
 
 
 @router.post(
@@ -179,7 +175,7 @@ async def batch(request: Request) -> StreamingResponse:
         tasks = [asyncio.ensure_future(one(i, ln)) for i, ln in enumerate(lines)]
         try:
             for done in asyncio.as_completed(tasks):
-                yield (json.dumps(await done) + "\n").encode()
+                yield dumps(await done) + b"\n"
         finally:
             for t in tasks:
                 t.cancel()

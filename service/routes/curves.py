@@ -5,9 +5,9 @@ from __future__ import annotations
 from typing import Any
 
 from fastapi import APIRouter, Depends, Request
-from starlette.responses import JSONResponse
 
 import solver
+from service.jsonio import EncodedJSON, dumps
 from service.observability import REJECTED, observe_solve
 from service.problems import LimitExceeded, Saturated, SolveTimeout, UnsupportedMediaType
 from service.runtime import Runtime
@@ -32,7 +32,7 @@ def require_json(request: Request) -> None:
     responses=PROBLEMS,
     dependencies=[Depends(require_json)],
 )
-async def fit_curve(body: CurveRequest, request: Request) -> JSONResponse:
+async def fit_curve(body: CurveRequest, request: Request) -> EncodedJSON:
     """Fit the curve and return its segments, SVG, diagnostics and warm-start state."""
     runtime: Runtime = request.app.state.runtime
     limit = runtime.settings.max_points
@@ -44,16 +44,19 @@ async def fit_curve(body: CurveRequest, request: Request) -> JSONResponse:
         raise Saturated("every solve slot is busy; retry shortly", retry_after=runtime.settings.retry_after)
     kwargs = body.to_solver()
     try:
-        result = await runtime.run(_solve, kwargs, timeout=runtime.settings.request_timeout)
+        encoded, summary = await runtime.run(_solve, kwargs, timeout=runtime.settings.request_timeout)
     except TimeoutError as exc:
         raise SolveTimeout(
             f"the solve took longer than {runtime.settings.request_timeout} s",
             limit=runtime.settings.request_timeout,
         ) from exc
-    observe_solve(body.family, result["diagnostics"])
-    return JSONResponse(result)
+    observe_solve(body.family, summary)
+    return EncodedJSON(encoded)
 
 
-def _solve(kwargs: dict[str, Any]) -> dict[str, Any]:
+def _solve(kwargs: dict[str, Any]) -> tuple[bytes, dict[str, Any]]:
+    """In the worker: fit, encode; the loop gets the bytes and what the metrics need."""
     output = kwargs.pop("output", "native")
-    return solver.fit(**kwargs).to_json(output)
+    result = solver.fit(**kwargs).to_json(output)
+    d = result["diagnostics"]
+    return dumps(result), {"iterations": d["iterations"], "converged": d["converged"], "status": d["status"]}

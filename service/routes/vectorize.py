@@ -9,9 +9,9 @@ from fastapi import APIRouter, Query, Request
 from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
 from starlette.datastructures import UploadFile
-from starlette.responses import JSONResponse
 
 from service import imaging
+from service.jsonio import EncodedJSON, dumps
 from service.observability import REJECTED, observe_stages
 from service.problems import LimitExceeded, Saturated, SolveTimeout, UnsupportedMediaType
 from service.runtime import Runtime
@@ -83,7 +83,7 @@ async def _image_and_fields(request: Request) -> tuple[bytes, dict[str, str]]:
     responses=PROBLEMS,
     openapi_extra={"requestBody": REQUEST_BODY},
 )
-async def vectorize_image(request: Request, query: Annotated[VectorizeQuery, Query()]) -> JSONResponse:
+async def vectorize_image(request: Request, query: Annotated[VectorizeQuery, Query()]) -> EncodedJSON:
     """Decode (limits checked on the header first), trace, detect salient points, fit, export."""
     runtime: Runtime = request.app.state.runtime
     settings = runtime.settings
@@ -112,17 +112,24 @@ async def vectorize_image(request: Request, query: Annotated[VectorizeQuery, Que
         raise Saturated("every solve slot is busy; retry shortly", retry_after=settings.retry_after)
     opts = VectorizeOptions(**query.model_dump(), max_paths=settings.max_paths)
     try:
-        result = await runtime.run(
+        encoded, timings = await runtime.run(
             _run, data, settings.max_image_pixels, opts, timeout=settings.request_timeout
         )
     except TimeoutError as exc:
         raise SolveTimeout(f"vectorizing took longer than {settings.request_timeout} s",
                            limit=settings.request_timeout) from exc  # fmt: skip
-    observe_stages(result["timings"])
-    return JSONResponse(result)
+    observe_stages(timings)
+    return EncodedJSON(encoded)
 
 
-def _run(data: bytes, max_pixels: int, opts: VectorizeOptions) -> dict[str, Any]:
+def _run(data: bytes, max_pixels: int, opts: VectorizeOptions) -> tuple[bytes, dict[str, float]]:
+    """In the worker: decode, vectorize, encode; the loop gets the bytes and the stage times."""
+    result = vectorize_bytes(data, max_pixels, opts)
+    return dumps(result), result["timings"]
+
+
+def vectorize_bytes(data: bytes, max_pixels: int, opts: VectorizeOptions) -> dict[str, Any]:
+    """Decode ``data`` (limits checked on its header) and vectorize it; timings include decoding."""
     t0 = time.perf_counter()
     gray, header = imaging.decode(data, max_pixels)
     decode_ms = (time.perf_counter() - t0) * 1e3

@@ -99,8 +99,13 @@ def approximation_error(curve: Curve, cubic_only: bool = False) -> float:
     return worst
 
 
-def svg_document(curve: Curve, stroke_width: float | None = None, cubic_only: bool = False) -> str:
-    """A standalone SVG document drawing the curve (stroked, unfilled) in input coordinates."""
+def svg_document(
+    curve: Curve, stroke_width: float | None = None, cubic_only: bool = False, path: str | None = None
+) -> str:
+    """A standalone SVG document drawing the curve (stroked, unfilled) in input coordinates.
+
+    ``path``: the curve's :func:`path_data` when the caller has it already.
+    """
     flat = curve.controls.reshape(-1, 2)
     lo = flat.min(axis=0)
     hi = flat.max(axis=0)
@@ -112,6 +117,6 @@ def svg_document(curve: Curve, stroke_width: float | None = None, cubic_only: bo
     return (
         '<svg xmlns="http://www.w3.org/2000/svg" '
         f'viewBox="{number(x)} {number(y)} {number(w)} {number(h)}">'
-        f'<path d="{path_data(curve, cubic_only)}" fill="none" stroke="black" stroke-width="{number(sw)}"/>'
+        f'<path d="{path if path is not None else path_data(curve, cubic_only)}" fill="none" stroke="black" stroke-width="{number(sw)}"/>'
         "</svg>"
     )
