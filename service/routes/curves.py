@@ -16,8 +16,11 @@ from service.schemas import PROBLEMS, CurveRequest, CurveResponse
 router = APIRouter(prefix="/v1", tags=["curves"])
 
 
-def require_json(request: Request) -> None:
-    """Dependency: answer 415 before the body is parsed unless it is JSON."""
+async def require_json(request: Request) -> None:
+    """Dependency: answer 415 before the body is parsed unless it is JSON.
+
+    Async on purpose: FastAPI runs a plain function on its thread pool, a thread hop per request.
+    """
     ctype = request.headers.get("content-type", "")
     main = ctype.split(";")[0].strip().lower()
     if main != "application/json" and not (main.startswith("application/") and main.endswith("+json")):
