@@ -5,10 +5,12 @@ Nothing here trusts the solver: the curve is re-evaluated from its control point
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
+from numba import njit
 
 from solver import bezier
 from solver.curve import Join, Peak, PointReport
@@ -202,47 +204,114 @@ def find_peaks(
     ]  # fmt: skip
 
 
-def measure_joins(ss: SegmentSet, closed: bool, scale: float = 1.0) -> list[Join]:
-    """G1 angle (radians), |κ| on both sides and their relative mismatch at every join.
+def join_arrays(ss: SegmentSet, closed: bool, scale: float = 1.0) -> dict[str, npt.NDArray[np.generic]]:
+    """Per join, as arrays: G1 angle, signed |κ| before and after, relative mismatch, flags.
 
-    A join with one side straight (|κ| below ``FLAT_CURVATURE / scale``) is flagged
-    ``straight``: a collinear run of input is straight and meets curved segments G1 only.
+    See :func:`measure_joins` (which packs them as :class:`solver.curve.Join`); keys
+    ``angle``, ``k_end``, ``k_start``, ``mismatch``, ``location``, ``inflection``, ``straight``.
     """
     m = len(ss)
-    count = m if closed else m - 1
-    if count <= 0:
-        return []
+    count = max(m if closed else m - 1, 0)
     idx = np.arange(count)
-    nxt = (idx + 1) % m
-    d_end = ss.tangent(idx, np.ones(count))
-    d_start = ss.tangent(nxt, np.zeros(count))
-    k_end = ss.curvature(idx, np.ones(count))
-    k_start = ss.curvature(nxt, np.zeros(count))
+    flat = FLAT_CURVATURE / scale
+    if ss.basis is None and 2 <= ss.controls.shape[1] <= 4:
+        angle, k_end, k_start, mismatch, infl, straight = _poly_joins(ss.controls, count, flat)
+        return {"angle": angle, "k_end": k_end, "k_start": k_start, "mismatch": mismatch,
+                "location": ss.controls[idx, -1], "inflection": infl, "straight": straight}  # fmt: skip
+    nxt = (idx + 1) % max(m, 1)
+    _, d_end, a_end, _ = ss.derivatives(idx, np.ones(count))
+    _, d_start, a_start, _ = ss.derivatives(nxt, np.zeros(count))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k_end = _signed_curvature(d_end, a_end)
+        k_start = _signed_curvature(d_start, a_start)
     angle = np.abs(np.arctan2(bezier.cross(d_end, d_start), np.sum(d_end * d_start, axis=1)))
     a, b = np.abs(k_end), np.abs(k_start)
     big = np.maximum(a, b)
     with np.errstate(invalid="ignore", divide="ignore"):
         mismatch = np.where(big > 0.0, np.abs(a - b) / big, 0.0)
     mismatch = np.where(np.isfinite(mismatch), mismatch, 1.0)
-    loc = ss.controls[idx, -1]
-    joins = []
-    flat = FLAT_CURVATURE / scale
+    return {
+        "angle": angle, "k_end": k_end, "k_start": k_start, "mismatch": mismatch,
+        "location": ss.controls[idx, -1], "inflection": k_end * k_start < 0.0,
+        "straight": (np.minimum(a, b) <= flat) & (flat < big),
+    }  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _poly_joins(controls: FloatArray, count: int, flat: float) -> tuple[npt.NDArray[np.generic], ...]:
+    """:func:`join_arrays` for Bézier segments of degree 1–3, in one pass (same formulas)."""
+    m = controls.shape[0]
+    deg = controls.shape[1] - 1
+    angle = np.empty(count)
+    k_end = np.empty(count)
+    k_start = np.empty(count)
+    mismatch = np.empty(count)
+    infl = np.empty(count, dtype=np.bool_)
+    straight = np.empty(count, dtype=np.bool_)
     for j in range(count):
-        infl = bool(k_end[j] * k_start[j] < 0.0)
-        straight = bool(min(a[j], b[j]) <= flat < big[j])
-        joins.append(
-            Join(
-                index=int(j),
-                location=(float(loc[j, 0]), float(loc[j, 1])),
-                g1_angle=float(angle[j]),
-                curvature_before=float(k_end[j]),
-                curvature_after=float(k_start[j]),
-                mismatch=float(mismatch[j]),
-                inflection=infl,
-                straight=straight,
+        a = controls[j]
+        b = controls[(j + 1) % m]
+        # end of a: v = deg (p_deg − p_{deg−1}), acc = deg (deg−1)(p_deg − 2 p_{deg−1} + p_{deg−2})
+        vx, vy = deg * (a[deg, 0] - a[deg - 1, 0]), deg * (a[deg, 1] - a[deg - 1, 1])
+        wx, wy = deg * (b[1, 0] - b[0, 0]), deg * (b[1, 1] - b[0, 1])
+        ax = ay = bx = by = 0.0
+        if deg >= 2:
+            f = deg * (deg - 1)
+            ax, ay = (
+                f * (a[deg, 0] - 2 * a[deg - 1, 0] + a[deg - 2, 0]),
+                f * (a[deg, 1] - 2 * a[deg - 1, 1] + a[deg - 2, 1]),
             )
-        )
-    return joins
+            bx, by = f * (b[2, 0] - 2 * b[1, 0] + b[0, 0]), f * (b[2, 1] - 2 * b[1, 1] + b[0, 1])
+        k_end[j] = _kappa(vx, vy, ax, ay)
+        k_start[j] = _kappa(wx, wy, bx, by)
+        angle[j] = abs(math.atan2(vx * wy - vy * wx, vx * wx + vy * wy))
+        ka, kb = abs(k_end[j]), abs(k_start[j])
+        big = max(ka, kb)
+        mm = abs(ka - kb) / big if big > 0.0 else 0.0
+        mismatch[j] = mm if math.isfinite(mm) else 1.0
+        infl[j] = k_end[j] * k_start[j] < 0.0
+        straight[j] = min(ka, kb) <= flat < big
+    return angle, k_end, k_start, mismatch, infl, straight
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _kappa(vx: float, vy: float, ax: float, ay: float) -> float:
+    num = vx * ay - vy * ax
+    if num == 0.0:
+        return 0.0
+    speed = math.hypot(vx, vy)
+    return num / speed**3 if speed > 0.0 else math.copysign(math.inf, num)
+
+
+def _signed_curvature(v: FloatArray, acc: FloatArray) -> FloatArray:
+    """As :meth:`SegmentSet.curvature` from first and second derivatives."""
+    num = bezier.cross(v, acc)
+    speed = np.hypot(v[:, 0], v[:, 1])
+    k = np.where(speed > 0.0, num / speed**3, np.copysign(np.inf, num))
+    out: FloatArray = np.where(num == 0.0, 0.0, k)
+    return out
+
+
+def measure_joins(ss: SegmentSet, closed: bool, scale: float = 1.0) -> list[Join]:
+    """G1 angle (radians), |κ| on both sides and their relative mismatch at every join.
+
+    A join with one side straight (|κ| below ``FLAT_CURVATURE / scale``) is flagged
+    ``straight``: a collinear run of input is straight and meets curved segments G1 only.
+    """
+    return joins_from(join_arrays(ss, closed, scale))
+
+
+def joins_from(j: dict[str, npt.NDArray[np.generic]]) -> list[Join]:
+    """:class:`solver.curve.Join` objects from :func:`join_arrays`."""
+    loc = j["location"]
+    return [
+        Join(index=i, location=(x, y), g1_angle=g, curvature_before=ke, curvature_after=ks, mismatch=mm,
+             inflection=infl, straight=st)
+        for i, (x, y, g, ke, ks, mm, infl, st) in enumerate(zip(
+            loc[:, 0].tolist(), loc[:, 1].tolist(), j["angle"].tolist(), j["k_end"].tolist(),
+            j["k_start"].tolist(), j["mismatch"].tolist(), j["inflection"].tolist(), j["straight"].tolist(),
+            strict=True))
+    ]  # fmt: skip
 
 
 def plateau_maxima(ss: SegmentSet, closed: bool, seg_of_point: IntArray) -> npt.NDArray[np.bool_]:

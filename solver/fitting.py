@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 
 from solver import bases, local_global, rational
-from solver.curve import Curve, CurveState, Diagnostics, Join
-from solver.diagnostics import find_peaks, measure_joins, off_point_notes, point_reports
+from solver.curve import Curve, CurveState, Diagnostics
+from solver.diagnostics import find_peaks, join_arrays, joins_from, off_point_notes, point_reports
 from solver.errors import DegenerateCurveError, InvalidOptionError, NonFiniteResultError
 from solver.options import Options
 from solver.points import FloatArray, Frame, IntArray, Merged, as_points, merge_duplicates
@@ -290,8 +290,12 @@ def _closed_form(m: FloatArray, closed: bool, opts: Options, diag: float) -> _So
         return _Solved(ctrl, ("line",), np.array([0, 0]), np.array([0.0, 1.0]), set(), "converged",
                        straight=True)  # fmt: skip
     centered = m - m.mean(axis=0)
-    _, sv, vt = np.linalg.svd(centered, full_matrices=False)
-    off_line = np.abs(centered @ vt[1])
+    # the best line's direction: the major axis of the 2x2 scatter matrix, in closed form
+    sxx, syy, sxy = float(centered[:, 0] @ centered[:, 0]), float(centered[:, 1] @ centered[:, 1]), \
+        float(centered[:, 0] @ centered[:, 1])  # fmt: skip
+    angle = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    major = np.array([np.cos(angle), np.sin(angle)])
+    off_line = np.abs(centered @ np.array([-major[1], major[0]]))
     if float(off_line.max()) > opts.collinear_tolerance * diag:
         return None
     if closed:
@@ -299,7 +303,7 @@ def _closed_form(m: FloatArray, closed: bool, opts: Options, diag: float) -> _So
             'all "points" are collinear: a closed curve through them would fold back on itself',
             indices=range(len(m)),
         )
-    along = centered @ vt[0]
+    along = centered @ major
     steps = np.diff(along)
     if not (np.all(steps > 0) or np.all(steps < 0)):
         bad = int(np.flatnonzero(np.sign(steps[1:]) != np.sign(steps[:-1]))[0]) + 1
@@ -516,7 +520,7 @@ def _output_segments(
 
 
 def _residuals(
-    solved: _Solved, ss: SegmentSet, pts: FloatArray, closed: bool, joins: list[Join]
+    solved: _Solved, ss: SegmentSet, pts: FloatArray, closed: bool, worst_mismatch: float
 ) -> dict[str, float]:
     """Residuals of the three solved conditions, in the unit box.
 
@@ -540,8 +544,7 @@ def _residuals(
         flat = np.ptp(k, axis=1) <= CONSTANT_CURVATURE * np.max(k, axis=1)
         miss[suspect[flat]] = 0.0
     vertex = float(np.max(miss)) if m else 0.0
-    curv = max((j.mismatch for j in joins if not j.straight), default=0.0)
-    return {"interpolation": interp, "vertex": vertex, "curvature": curv}
+    return {"interpolation": interp, "vertex": vertex, "curvature": worst_mismatch}
 
 
 def _assemble(
@@ -565,13 +568,18 @@ def _assemble(
     ss = SegmentSet(ctrl, basis, shapes if basis is not None else None)
     distinct = frame.from_unit(merged.points)
     # measured once, in input units (the mismatch is relative, the straight test scaled)
-    joins = measure_joins(ss, closed, frame.scale) if kinds[0] != "line" else []
+    ja = join_arrays(ss, closed, frame.scale) if kinds[0] != "line" else None
+    curved = (
+        np.asarray(ja["mismatch"])[~np.asarray(ja["straight"], dtype=bool)] if ja is not None else np.zeros(0)
+    )
+    worst_mismatch = float(curved.max()) if len(curved) else 0.0
+    joins = joins_from(ja) if ja is not None and measure else []
     if solved.straight:
         residuals = {"interpolation": 0.0, "vertex": 0.0, "curvature": 0.0}
         on = ss_unit.evaluate(solved.seg_of_point, solved.t_of_point)
         residuals["interpolation"] = float(np.max(np.hypot(*(on - merged.points).T)))
     else:
-        residuals = _residuals(solved, ss_unit, merged.points, closed, joins)
+        residuals = _residuals(solved, ss_unit, merged.points, closed, worst_mismatch)
     if measure:
         peaks = find_peaks(ss, closed, distinct, solved.seg_of_point, solved.t_of_point,
                            opts.samples, frame.scale, opts.peak_tolerance, kept_input)  # fmt: skip

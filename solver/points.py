@@ -135,6 +135,13 @@ def merge_duplicates(points: Points, closed: bool, tol: float) -> Merged:
     still have enough points for the curve kind, else :class:`InvalidPointsError`.
     """
     n = len(points)
+    gaps = np.hypot(*np.diff(points, axis=0).T)
+    wrap = float(np.hypot(*(points[-1] - points[0]))) if closed else np.inf
+    if n and bool(np.all(gaps > tol)) and wrap > tol:
+        # no neighbour within tol (the usual case): every point is kept, as the loop below would
+        need = MIN_POINTS_CLOSED if closed else MIN_POINTS_OPEN
+        if n >= need:
+            return Merged(points=points.copy(), source=np.arange(n, dtype=np.int64), dropped=[])
     keep = [0]
     source = np.zeros(n, dtype=np.int64)
     dropped: list[int] = []

@@ -103,7 +103,9 @@ class SegmentSet:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "controls", np.ascontiguousarray(self.controls, dtype=np.float64))
-        if self.basis is None:  # hodograph control points, once for every evaluation
+        if self.basis is None and not 2 <= self.controls.shape[1] <= 4:
+            # degree > 3: hodograph control points, once for every evaluation (degrees 1–3
+            # are evaluated in closed form by poly_derivatives)
             n = len(self.controls)
             d1 = bezier.derivative(self.controls)
             d2 = bezier.derivative(d1) if d1.shape[1] > 1 else np.zeros((n, 0, 2))
@@ -119,7 +121,7 @@ class SegmentSet:
         """Point and first three derivatives of segments ``segs`` at ``t`` (both (k,)); each (k, 2)."""
         segs = np.ascontiguousarray(segs, dtype=np.int64)
         t = np.ascontiguousarray(t, dtype=np.float64)
-        if self._hodographs is not None and 2 <= self.controls.shape[1] <= 4:
+        if self.basis is None and 2 <= self.controls.shape[1] <= 4:
             der = poly_derivatives(self.controls, segs, t)
             return der[:, 0], der[:, 1], der[:, 2], der[:, 3]
         ctrl = self.controls[segs]
@@ -143,7 +145,7 @@ class SegmentSet:
 
     def curvature(self, segs: IntArray, t: FloatArray) -> FloatArray:
         """Signed curvature (see :mod:`solver.bezier` for the sign), ±inf at a cusp, 0 when straight."""
-        if self._hodographs is not None and 2 <= self.controls.shape[1] <= 4:
+        if self.basis is None and 2 <= self.controls.shape[1] <= 4:
             out: FloatArray = poly_curvature(
                 self.controls,
                 np.ascontiguousarray(segs, dtype=np.int64),

@@ -6,14 +6,20 @@ between consecutive input points where it passes ``tolerance``, a point is inser
 the curve strays most (moved to the sharpest traced sample within a pixel of it, so that
 the inserted point is a curvature maximum of the trace as a κ-curve's points must be), and
 the curve is refitted, until every span is within tolerance or ``max_rounds`` is reached.
+Once the curve is near the trace, each round also nudges the points off the trace along its
+normal to cancel the bulge between them (:func:`_nudge`), and the final curve gets two more
+rounds: the reported point positions are where the curve passes, within a pixel of the trace.
+Distances are exact projections onto the segments around each traced sample's span.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
 import solver
@@ -29,6 +35,13 @@ SHARP_SIGMA = 1.0
 
 #: Curve samples per pixel of length when measuring fidelity.
 SAMPLES_PER_PX = 3.0
+
+#: Points are nudged off the trace (:func:`_nudge`) once per refit round when the curve is
+#: within NUDGE_START × tolerance, and NUDGE_FINAL rounds on the final curve.
+NUDGE_GAIN = 0.8
+NUDGE_STEP = 0.5
+NUDGE_START = 3.0
+NUDGE_FINAL = 2
 
 
 @dataclass(slots=True)
@@ -88,11 +101,146 @@ def sample_curve(curve: Curve) -> FloatArray:
     return curve.evaluate(u)
 
 
-def distances(curve: Curve, pts: FloatArray) -> FloatArray:
-    """Distance from each traced sample to the nearest sampled point of the curve."""
-    tree = cKDTree(sample_curve(curve))
-    d, _ = tree.query(pts)
-    return np.asarray(d, dtype=np.float64)
+def nearest(
+    curve: Curve, pts: FloatArray, normals: FloatArray, idx: list[int] | None = None
+) -> tuple[FloatArray, FloatArray]:
+    """Per traced sample: distance to the curve, and the offset along its normal.
+
+    With the input indices ``idx`` of a κ-curve (polynomial quadratics, one per point), each
+    sample is projected exactly onto the few segments around the points it lies between
+    (:func:`_project_local`): fast, and a sample is never matched to another part of the curve
+    that happens to pass near (the far side of a thin stroke). Otherwise the nearest of dense
+    curve samples anywhere.
+    """
+    ctrl = curve.controls
+    m = len(ctrl)
+    if idx is not None and curve.basis is None and ctrl.shape[1] == 3 and len(idx) >= 2:
+        expected = len(idx) if curve.closed else len(idx) - 2
+        if m == expected:
+            k = np.searchsorted(np.asarray(idx), np.arange(len(pts)), side="right") - 1
+            if curve.closed:
+                k = np.where(k < 0, len(idx) - 1, k)
+                lo, hi = k - 1, k + 2
+            else:
+                k = np.clip(k, 0, len(idx) - 2)
+                lo, hi = np.maximum(k - 2, 0), np.minimum(k + 1, m - 1)
+            return _project_local(ctrl, curve.closed, lo.astype(np.int64), hi.astype(np.int64), pts, normals)
+    samples = sample_curve(curve)
+    d, j = cKDTree(samples).query(pts)
+    off = np.sum((pts - samples[j]) * normals, axis=1)
+    return np.asarray(d, dtype=np.float64), np.asarray(off, dtype=np.float64)
+
+
+@njit(cache=True, error_model="numpy")
+def _project_local(
+    ctrl: FloatArray, closed: bool, lo: IntArray, hi: IntArray, pts: FloatArray, normals: FloatArray
+) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """Exact distance from each sample to quadratic segments ``lo[j]..hi[j]`` (cyclic if closed).
+
+    Per segment: the best of 9 parameters, then Newton steps on (Q(t) − p)·Q′(t) = 0 within
+    [0, 1]. Returns the distance and the offset (p − Q)·normal of the nearest point found.
+    """
+    n = pts.shape[0]
+    m = ctrl.shape[0]
+    dist = np.empty(n)
+    off = np.empty(n)
+    for j in range(n):
+        px, py = pts[j, 0], pts[j, 1]
+        best = math.inf
+        bx = by = 0.0
+        for s0 in range(lo[j], hi[j] + 1):
+            s = s0 % m if closed else s0
+            if s < 0 or s >= m:
+                continue
+            ax, ay = ctrl[s, 0, 0], ctrl[s, 0, 1]
+            cx, cy = ctrl[s, 1, 0], ctrl[s, 1, 1]
+            ex, ey = ctrl[s, 2, 0], ctrl[s, 2, 1]
+            # Q(t) = a + 2t(c − a) + t²(a − 2c + e)
+            ux, uy = cx - ax, cy - ay
+            wx, wy = ax - 2.0 * cx + ex, ay - 2.0 * cy + ey
+            t = 0.0
+            dmin = math.inf
+            for i in range(9):
+                tt = i / 8.0
+                qx = ax + tt * (2.0 * ux + tt * wx) - px
+                qy = ay + tt * (2.0 * uy + tt * wy) - py
+                dd = qx * qx + qy * qy
+                if dd < dmin:
+                    dmin = dd
+                    t = tt
+            for _ in range(4):
+                qx = ax + t * (2.0 * ux + t * wx) - px
+                qy = ay + t * (2.0 * uy + t * wy) - py
+                vx, vy = 2.0 * (ux + t * wx), 2.0 * (uy + t * wy)
+                g = qx * vx + qy * vy
+                h = vx * vx + vy * vy + 2.0 * (qx * wx + qy * wy)
+                if h <= 0.0:
+                    break
+                t = min(1.0, max(0.0, t - g / h))
+            qx = ax + t * (2.0 * ux + t * wx)
+            qy = ay + t * (2.0 * uy + t * wy)
+            dd = (qx - px) ** 2 + (qy - py) ** 2
+            if dd < best:
+                best = dd
+                bx, by = qx, qy
+        dist[j] = math.sqrt(best)
+        off[j] = (px - bx) * normals[j, 0] + (py - by) * normals[j, 1]
+    return dist, off
+
+
+def trace_normals(pts: FloatArray, closed: bool) -> FloatArray:
+    """Unit normals of a trace (left of its direction), from its smoothed tangent."""
+    d1, _ = polyline.derivatives(pts, closed, 2.0)
+    normals = np.column_stack([-d1[:, 1], d1[:, 0]])
+    normals /= np.maximum(np.hypot(normals[:, 0], normals[:, 1]), 1e-12)[:, None]
+    return normals
+
+
+def _nudge(
+    pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str,
+    opts: dict[str, Any], curve: Curve, rounds: int, tolerance: float, check: FloatArray,
+) -> tuple[Curve, FloatArray]:  # fmt: skip
+    """Move the input points off the trace along its normal where that brings the curve closer.
+
+    A κ-curve through points on the trace bulges between them (each point is a curvature
+    maximum, so the curve overshoots the trace on either side). Each round shifts every
+    movable point (not an open piece's ends, not in a corner zone) by ``NUDGE_GAIN`` × the
+    mean signed offset of the trace around it (from half-way to the previous point to half-way
+    to the next), at most ``NUDGE_STEP`` px, and refits from the last solution; a round is kept
+    only if the mean distance falls and the checked maximum stays within ``tolerance``.
+    Returns the curve and the positions (``where`` with the kept moves).
+    """
+    n = len(pts)
+    ring = [idx[-1] - n, *idx, idx[0] + n] if closed else [idx[0], *idx, idx[-1]]
+    windows = {}
+    for k, i in enumerate(idx):
+        if (not closed and k in (0, len(idx) - 1)) or check[i] == 0.0:
+            continue
+        lo, hi = (ring[k] + i) // 2, (i + ring[k + 2]) // 2
+        windows[i] = np.arange(lo, hi + 1) % n if closed else np.arange(max(lo, 0), min(hi, n - 1) + 1)
+    if not windows:
+        return curve, where
+    _, off = nearest(curve, pts, normals, idx)
+    best = float(np.abs(off).mean())
+    pos = where.copy()
+    for _ in range(rounds):
+        trial = pos.copy()
+        for i, w in windows.items():
+            step = float(np.clip(NUDGE_GAIN * float(off[w].mean()), -NUDGE_STEP, NUDGE_STEP))
+            trial[i] = pos[i] + step * normals[i]
+        try:
+            fitted = solver.fit(np.array([trial[i] for i in idx]), closed=closed, family=family,
+                                measure=False, state=curve.state, **opts)  # fmt: skip
+        except solver.SolverError:
+            break
+        if not fitted.diagnostics.converged:
+            break
+        d_t, off_t = nearest(fitted, pts, normals, idx)
+        mean_t = float(np.abs(off_t).mean())
+        if mean_t >= best or float((d_t * check).max()) > tolerance:
+            break
+        best, pos, curve, off = mean_t, trial, fitted, off_t
+    return curve, pos
 
 
 def corner_position(
@@ -160,7 +308,7 @@ def _prune(
             continue
         if not fitted.diagnostics.converged:
             continue
-        dt = distances(fitted, pts)
+        dt = nearest(fitted, pts, trace_normals(pts, closed), trial)[0]
         if float((dt * check).max()) <= tolerance:
             idx, curve, d, state = trial, fitted, dt, fitted.state
     return curve, idx, d, state
@@ -176,12 +324,14 @@ def _refine(
     With ``simplify``, input points are then dropped (least sharp first, one refit each)
     while the curve stays within tolerance: fewer segments for the same guarantee.
 
-    ``where`` overrides the position of input samples (corner points); ``check`` is 0 where
-    the tolerance is not checked. Returns the curve, the final indices, distances, rounds.
+    ``where`` overrides the position of input samples (corner points) and receives the nudged
+    positions (:func:`_nudge`); ``check`` is 0 where the tolerance is not checked. Returns the
+    curve, the final indices, distances, rounds.
     """
     n = len(pts)
     curve: Curve | None = None
     d = np.zeros(n)
+    normals = trace_normals(pts, closed)
     previous = idx
     rounds = 0
     last_state = None
@@ -197,7 +347,11 @@ def _refine(
             break
         curve = fitted
         last_state = fitted.state
-        d = distances(curve, pts)
+        d = nearest(curve, pts, normals, idx)[0]
+        if float((d * check).max()) <= NUDGE_START * tolerance:
+            curve, moved = _nudge(pts, normals, where, idx, closed, family, opts, curve, 1, np.inf, check)
+            where[:] = moved
+            d = nearest(curve, pts, normals, idx)[0]
         d_check = d * check
         ring = [*idx, idx[0] + n] if closed else idx
         added: list[int] = []
@@ -215,6 +369,12 @@ def _refine(
         previous = idx
         idx = sorted({*idx, *added})
     assert curve is not None
+    if float((d * check).max()) <= tolerance:
+        curve, moved = _nudge(pts, normals, where, idx, closed, family, opts, curve, NUDGE_FINAL, tolerance,
+                              check)  # fmt: skip
+        where[:] = moved
+        d = nearest(curve, pts, normals, idx)[0]
+        last_state = curve.state
     if simplify and float((d * check).max()) <= tolerance:
         curve, idx, d, last_state = _prune(pts, where, idx, closed, family, opts, tolerance, sharpness,
                                            check, keep, curve, d, last_state)  # fmt: skip
@@ -287,6 +447,7 @@ def fit_polyline(
             curve, loc, d, r = _refine(sub_pts, sub_where, sorted(set(local)), False, family, opts, tolerance,
                                        max_rounds, sharpness[span], check[span], snap, notes,
                                        simplify=simplify)  # fmt: skip
+            where[span[1:-1]] = sub_where[1:-1]  # the nudged positions (the piece's ends stay)
             curves.append(curve)
             final.extend(int(span[j]) for j in loc[:-1])
             dist[span] = d

@@ -166,6 +166,38 @@ def test_fidelity_loop_keeps_every_trace_within_tolerance_on_a_wobbly_shape():
         assert path["diagnostics"]["max_error"] <= tol
 
 
+def test_every_reported_point_lies_on_its_fitted_curve():
+    # points are nudged off the trace (solver.raster.fit._nudge); what is reported must be what
+    # the curve went through, pieces between corners included
+    img, _ = images.filled_star(300)
+    for image in (wobbly_shape(), img):
+        res = vectorize(image, VectorizeOptions(mode="outline"))
+        for path in res["paths"]:
+            on = sample_segments(path["segments"], per=4001)
+            pos = np.array([p["position"] for p in path["points"]])
+            d, _ = cKDTree(on).query(pos)
+            assert d.max() < 1e-2, d.max()  # sampling resolution; off-trace moves are 0.1–0.5 px
+
+
+def test_nudging_points_off_the_trace_brings_the_curve_closer(monkeypatch):
+    from solver.raster import fit
+
+    img = wobbly_shape()
+    default = vectorize(img, VectorizeOptions(mode="outline"))["paths"][0]
+    monkeypatch.setattr(fit, "NUDGE_START", 0.0)  # no nudging inside the refit loop
+    final_only = vectorize(img, VectorizeOptions(mode="outline"))["paths"][0]
+    monkeypatch.setattr(fit, "NUDGE_FINAL", 0)
+    on_trace = vectorize(img, VectorizeOptions(mode="outline"))["paths"][0]
+    for p in (default, final_only, on_trace):
+        assert p["diagnostics"]["within_tolerance"], p["diagnostics"]
+    # the same points, moved: closer to the trace on average and at worst
+    assert len(final_only["segments"]) == len(on_trace["segments"])
+    assert final_only["diagnostics"]["mean_error"] < 0.95 * on_trace["diagnostics"]["mean_error"]
+    assert final_only["diagnostics"]["max_error"] <= on_trace["diagnostics"]["max_error"]
+    # nudged refits stop inserting sooner
+    assert len(default["segments"]) <= len(on_trace["segments"])
+
+
 def test_simplify_keeps_the_guarantee_with_no_more_segments():
     img = wobbly_shape()
     plain = vectorize(img, VectorizeOptions(mode="outline", tolerance=0.5))
