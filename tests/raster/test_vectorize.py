@@ -166,11 +166,13 @@ def test_fidelity_loop_keeps_every_trace_within_tolerance_on_a_wobbly_shape():
         assert path["diagnostics"]["max_error"] <= tol
 
 
-def test_every_reported_point_lies_on_its_fitted_curve():
+def test_every_reported_point_lies_on_its_fitted_curve(shared_dir):
+    import cv2
+
     # points are nudged off the trace (solver.raster.fit._nudge); what is reported must be what
-    # the curve went through, pieces between corners included
-    img, _ = images.filled_star(300)
-    for image in (wobbly_shape(), img):
+    # the curve went through, in curved pieces between corners (the horse) too
+    horse = cv2.imread(str(shared_dir / "raster-samples" / "sk_horse.png"), cv2.IMREAD_GRAYSCALE)
+    for image in (wobbly_shape(), horse):
         res = vectorize(image, VectorizeOptions(mode="outline"))
         for path in res["paths"]:
             on = sample_segments(path["segments"], per=4001)
