@@ -9,6 +9,8 @@ the curve is refitted, until every span is within tolerance or ``max_rounds`` is
 Once the curve is near the trace, each round also nudges the points off the trace along its
 normal to cancel the bulge between them (:func:`_nudge`), and the final curve gets two more
 rounds: the reported point positions are where the curve passes, within a pixel of the trace.
+Straight stretches of the trace get a point inset from each end and none inside
+(:func:`_straighten`); where such a stretch strays, the bends next to it get the point.
 Distances are exact projections onto the segments around each traced sample's span.
 """
 
@@ -19,6 +21,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from numba import njit
 from scipy.spatial import cKDTree
 
@@ -35,6 +38,20 @@ SHARP_SIGMA = 1.0
 
 #: Curve samples per pixel of length when measuring fidelity.
 SAMPLES_PER_PX = 3.0
+
+#: Straight stretches of the trace: samples within STRAIGHT_EPS px of one line over at least
+#: STRAIGHT_MIN_PX px. Each gets an input point STRAIGHT_INSET px inside either end (unless
+#: that end is a piece's end, a corner), the points inside are dropped, and the samples are
+#: moved onto the line: a κ-curve through two collinear points next to well-sampled bends
+#: stays within a few tenths of a pixel of the line, where points on the line in between
+#: would make it ring (each point is a curvature maximum).
+STRAIGHT_EPS = 0.15
+STRAIGHT_MIN_PX = 24.0
+STRAIGHT_INSET = 1.0
+#: A piece whose straight stretch covers this share of it, with both its ends (corners where
+#: their sides meet) within STRAIGHT_END px of the stretch's line, is a polygon's side.
+STRAIGHT_PIECE = 0.5
+STRAIGHT_END = 0.5
 
 #: Points are nudged off the trace (:func:`_nudge`) once per refit round when the curve is
 #: within NUDGE_START × tolerance, and NUDGE_FINAL rounds on the final curve.
@@ -288,6 +305,38 @@ def _initial(n: int, closed: bool, salient: Salient, spacing: float, max_gap_px:
     return sorted({i % n for i in out})
 
 
+def _straighten(
+    pts: FloatArray, where: FloatArray, idx: list[int], spacing: float, zone: int
+) -> tuple[list[int], npt.NDArray[np.bool_]]:
+    """Straight stretches of an open piece (see ``STRAIGHT_EPS``): points at their insets, on their lines.
+
+    ``where`` is updated in place for the stretches' samples; the piece's ends keep theirs, and
+    a stretch reaching within ``zone`` samples of one gets no inset point there. Returns the
+    input indices (inset points added, those inside a stretch dropped) and which samples lie
+    strictly inside a stretch.
+    """
+    n = len(pts)
+    straight = np.zeros(n, dtype=bool)
+    inset = max(1, int(round(STRAIGHT_INSET / spacing)))
+    out = set(idx)
+    for lo, hi, centre, direction in polyline.straight_runs(
+        pts, STRAIGHT_EPS, int(STRAIGHT_MIN_PX / spacing)
+    ):
+        a, b = max(lo + inset, 1), min(hi - inset, n - 2)
+        if b - a < 2 * inset:
+            continue
+        ends = where[[0, n - 1]] - centre
+        off_line = np.abs(ends[:, 0] * direction[1] - ends[:, 1] * direction[0])
+        if hi - lo >= STRAIGHT_PIECE * (n - 1) and off_line.max() <= STRAIGHT_END:
+            continue  # a polygon's side: the line between its corners is the curve, no point needed
+        inner = np.arange(a, b + 1)
+        where[inner] = polyline.project(pts[inner], centre, direction)
+        out -= set(range(a + 1, b))
+        straight[a + 1 : b] = True
+        out |= {a, b}
+    return sorted(out), straight
+
+
 def _prune(
     pts: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str, opts: dict[str, Any],
     tolerance: float, sharpness: FloatArray, check: FloatArray, keep: set[int] | None, curve: Curve,
@@ -318,8 +367,13 @@ def _refine(
     pts: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str, opts: dict[str, Any],
     tolerance: float, max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int,
     notes: list[str], keep: set[int] | None = None, simplify: bool = False,
+    straight: npt.NDArray[np.bool_] | None = None,
 ) -> tuple[Curve, list[int], FloatArray, int]:  # fmt: skip
     """Fit one piece (``pts`` its samples, ``idx`` its input samples), inserting until within tolerance.
+
+    ``straight`` marks the samples inside straight stretches (:func:`_straighten`): where the
+    curve strays there, a point goes into the bends next to the stretch instead (their
+    sharpest sample away from existing points), not onto the line.
 
     With ``simplify``, input points are then dropped (least sharp first, one refit each)
     while the curve stays within tolerance: fewer segments for the same guarantee.
@@ -354,16 +408,37 @@ def _refine(
             d = nearest(curve, pts, normals, idx)[0]
         d_check = d * check
         ring = [*idx, idx[0] + n] if closed else idx
+        spans = [np.arange(a + 1, b) % n for a, b in zip(ring[:-1], ring[1:], strict=True)]
         added: list[int] = []
-        for a, b in zip(ring[:-1], ring[1:], strict=True):
-            if b - a < 2:
+        bend: set[int] = set()
+        for k, span in enumerate(spans):
+            if len(span) < 1:
                 continue
-            span = np.arange(a + 1, b) % n
             worst = int(np.argmax(d_check[span]))
             if d_check[span[worst]] <= tolerance:
                 continue
+            if straight is not None and straight[span[worst]]:
+                if (~straight[span]).any():
+                    bend.add(k)
+                else:
+                    bend |= {(k - 1) % len(spans), (k + 1) % len(spans)} if closed else {k - 1, k + 1}
+                continue
             lo, hi = max(0, worst - snap), min(len(span), worst + snap + 1)
             added.append(int(span[lo + int(np.argmax(sharpness[span[lo:hi]]))]))
+        for k in sorted(bend):
+            if not 0 <= k < len(spans) or straight is None:
+                continue
+            span = spans[k]
+            margin = 4 * snap  # away from the points at the span's ends
+            span = span[margin : len(span) - margin]
+            span = span[~straight[span]]
+            if len(span):
+                added.append(int(span[int(np.argmax(sharpness[span]))]))
+        if not added and float(d_check.max()) > tolerance:
+            # no bend to add to: the worst sample gets its point after all (on the line)
+            worst = int(np.argmax(d_check))
+            if worst not in idx:
+                added.append(worst)
         if not added:
             break
         previous = idx
@@ -429,8 +504,10 @@ def fit_polyline(
     rounds = 0
     if not corner_idx:
         idx = _initial(n, closed, salient, spacing, max_gap_px=max(perim / 4.0, 8.0) if closed else np.inf)
+        idx, straight = _straighten(pts, where, idx, spacing, 0)
         curve, idx, dist, rounds = _refine(pts, where, idx, closed, family, opts, tolerance, max_rounds,
-                                           sharpness, check, snap, notes, simplify=simplify)  # fmt: skip
+                                           sharpness, check, snap, notes, simplify=simplify,
+                                           straight=straight)  # fmt: skip
         curves, final = [curve], idx
     else:
         cuts = corner_idx if closed else [0, *corner_idx, n - 1]
@@ -444,9 +521,10 @@ def fit_polyline(
             if a % n == b % n and len(local) < 4:
                 local += [(b - a) // 3, 2 * (b - a) // 3]  # one corner on a loop: ends coincide
             sub_pts, sub_where = pts[span], where[span]
-            curve, loc, d, r = _refine(sub_pts, sub_where, sorted(set(local)), False, family, opts, tolerance,
+            local, straight = _straighten(sub_pts, sub_where, sorted(set(local)), spacing, zone)
+            curve, loc, d, r = _refine(sub_pts, sub_where, local, False, family, opts, tolerance,
                                        max_rounds, sharpness[span], check[span], snap, notes,
-                                       simplify=simplify)  # fmt: skip
+                                       simplify=simplify, straight=straight)  # fmt: skip
             where[span[1:-1]] = sub_where[1:-1]  # the nudged positions (the piece's ends stay)
             curves.append(curve)
             final.extend(int(span[j]) for j in loc[:-1])

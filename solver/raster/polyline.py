@@ -127,3 +127,43 @@ def meet(a: FloatArray, b: FloatArray, min_angle_deg: float) -> FloatArray | Non
     rhs = p1 - p0
     s = (rhs[0] * (-d1[1]) - rhs[1] * (-d1[0])) / det
     return np.asarray(p0 + s * d0, dtype=np.float64)
+
+
+def straight_runs(
+    pts: FloatArray, eps: float, min_samples: int
+) -> list[tuple[int, int, FloatArray, FloatArray]]:
+    """Maximal straight stretches of an open polyline: ``(first, last, centre, direction)`` each.
+
+    Douglas–Peucker splitting (at the sample farthest from the chord, which keeps the splits
+    balanced) until every stretch lies within ``eps`` of its chord; stretches of fewer than
+    ``min_samples`` samples are dropped, and each kept one gets its least-squares line. An
+    arc of radius R passes over length L only if its sagitta L²/8R is below ``eps``, so
+    gentle curves stay curves.
+    """
+    out: list[tuple[int, int, FloatArray, FloatArray]] = []
+    todo = [(0, len(pts) - 1)]
+    while todo:
+        lo, hi = todo.pop()
+        if hi - lo + 1 < min_samples:
+            continue
+        chord = pts[hi] - pts[lo]
+        length = float(np.hypot(*chord))
+        rel = pts[lo : hi + 1] - pts[lo]
+        if length > 0.0:
+            off = np.abs(rel[:, 0] * chord[1] - rel[:, 1] * chord[0]) / length
+        else:
+            off = np.hypot(rel[:, 0], rel[:, 1])
+        k = int(np.argmax(off))
+        if off[k] <= eps:
+            centre, direction = fit_line(pts[lo : hi + 1])
+            out.append((lo, hi, centre, direction))
+            continue
+        todo.append((lo, lo + k))
+        todo.append((lo + k, hi))
+    return sorted(out, key=lambda r: r[0])
+
+
+def project(pts: FloatArray, centre: FloatArray, direction: FloatArray) -> FloatArray:
+    """Orthogonal projections of ``pts`` onto the line through ``centre`` along unit ``direction``."""
+    along = (pts - centre) @ direction
+    return np.asarray(centre + along[:, None] * direction, dtype=np.float64)

@@ -63,3 +63,12 @@ def png(img: np.ndarray) -> bytes:
     ok, buf = cv2.imencode(".png", img)
     assert ok
     return buf.tobytes()
+
+
+def stadium(size: int = 200, a=(40.0, 100.0), b=(160.0, 100.0), width: float = 12.0) -> np.ndarray:
+    """A thick straight stroke with round caps (a stadium): straight sides ``width`` apart."""
+    img = _canvas(size)
+    pa = (int(round(a[0] * SS)), int(round(a[1] * SS)))
+    pb = (int(round(b[0] * SS)), int(round(b[1] * SS)))
+    cv2.line(img, pa, pb, 0, int(round(width * SS)), cv2.LINE_8)
+    return _down(img, size)

@@ -200,6 +200,22 @@ def test_nudging_points_off_the_trace_brings_the_curve_closer(monkeypatch):
     assert len(default["segments"]) <= len(on_trace["segments"])
 
 
+def test_a_thick_straight_stroke_keeps_straight_sides_with_few_points():
+    # a κ-curve through collinear points next to a bend rings; straight stretches get one point
+    # inset from each end, none inside (solver.raster.fit._straighten)
+    img = images.stadium()  # sides y = 94 and 106 for 40 <= x <= 160, round caps
+    res = vectorize(img, VectorizeOptions(mode="outline"))
+    (path,) = res["paths"]
+    assert path["diagnostics"]["within_tolerance"]
+    q = sample_segments(path["segments"])
+    mid = (q[:, 0] > 50) & (q[:, 0] < 150)
+    side = np.minimum(np.abs(q[mid, 1] - 94 - OFFSET), np.abs(q[mid, 1] - 106 - OFFSET))
+    assert side.max() < 0.3, side.max()
+    on_sides = [p for p in path["points"] if 45 < p["position"][0] < 155]
+    assert len(on_sides) <= 4, on_sides  # two per side at most
+    assert len(path["segments"]) <= 16
+
+
 def test_simplify_keeps_the_guarantee_with_no_more_segments():
     img = wobbly_shape()
     plain = vectorize(img, VectorizeOptions(mode="outline", tolerance=0.5))
