@@ -216,7 +216,8 @@ def trace_normals(pts: FloatArray, closed: bool) -> FloatArray:
 def _nudge(
     pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str,
     opts: dict[str, Any], curve: Curve, rounds: int, tolerance: float, check: FloatArray,
-) -> tuple[Curve, FloatArray]:  # fmt: skip
+    measured: tuple[FloatArray, FloatArray],
+) -> tuple[Curve, FloatArray, tuple[FloatArray, FloatArray]]:  # fmt: skip
     """Move the input points off the trace along its normal where that brings the curve closer.
 
     A κ-curve through points on the trace bulges between them (each point is a curvature
@@ -225,7 +226,8 @@ def _nudge(
     mean signed offset of the trace around it (from half-way to the previous point to half-way
     to the next), at most ``NUDGE_STEP`` px, and refits from the last solution; a round is kept
     only if the mean distance falls and the checked maximum stays within ``tolerance``.
-    Returns the curve and the positions (``where`` with the kept moves).
+    ``measured`` is :func:`nearest` of ``curve``. Returns the curve, the positions (``where``
+    with the kept moves) and :func:`nearest` of the returned curve.
     """
     n = len(pts)
     ring = [idx[-1] - n, *idx, idx[0] + n] if closed else [idx[0], *idx, idx[-1]]
@@ -236,8 +238,8 @@ def _nudge(
         lo, hi = (ring[k] + i) // 2, (i + ring[k + 2]) // 2
         windows[i] = np.arange(lo, hi + 1) % n if closed else np.arange(max(lo, 0), min(hi, n - 1) + 1)
     if not windows:
-        return curve, where
-    _, off = nearest(curve, pts, normals, idx)
+        return curve, where, measured
+    d, off = measured
     best = float(np.abs(off).mean())
     pos = where.copy()
     for _ in range(rounds):
@@ -256,8 +258,8 @@ def _nudge(
         mean_t = float(np.abs(off_t).mean())
         if mean_t >= best or float((d_t * check).max()) > tolerance:
             break
-        best, pos, curve, off = mean_t, trial, fitted, off_t
-    return curve, pos
+        best, pos, curve, d, off = mean_t, trial, fitted, d_t, off_t
+    return curve, pos, (d, off)
 
 
 def corner_position(
@@ -401,11 +403,12 @@ def _refine(
             break
         curve = fitted
         last_state = fitted.state
-        d = nearest(curve, pts, normals, idx)[0]
-        if float((d * check).max()) <= NUDGE_START * tolerance:
-            curve, moved = _nudge(pts, normals, where, idx, closed, family, opts, curve, 1, np.inf, check)
+        measured = nearest(curve, pts, normals, idx)
+        if float((measured[0] * check).max()) <= NUDGE_START * tolerance:
+            curve, moved, measured = _nudge(pts, normals, where, idx, closed, family, opts, curve, 1, np.inf,
+                                            check, measured)  # fmt: skip
             where[:] = moved
-            d = nearest(curve, pts, normals, idx)[0]
+        d = measured[0]
         d_check = d * check
         ring = [*idx, idx[0] + n] if closed else idx
         spans = [np.arange(a + 1, b) % n for a, b in zip(ring[:-1], ring[1:], strict=True)]
@@ -445,10 +448,10 @@ def _refine(
         idx = sorted({*idx, *added})
     assert curve is not None
     if float((d * check).max()) <= tolerance:
-        curve, moved = _nudge(pts, normals, where, idx, closed, family, opts, curve, NUDGE_FINAL, tolerance,
-                              check)  # fmt: skip
+        curve, moved, measured = _nudge(pts, normals, where, idx, closed, family, opts, curve, NUDGE_FINAL,
+                                        tolerance, check, nearest(curve, pts, normals, idx))  # fmt: skip
         where[:] = moved
-        d = nearest(curve, pts, normals, idx)[0]
+        d = measured[0]
         last_state = curve.state
     if simplify and float((d * check).max()) <= tolerance:
         curve, idx, d, last_state = _prune(pts, where, idx, closed, family, opts, tolerance, sharpness,
