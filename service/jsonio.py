@@ -19,11 +19,6 @@ def dumps(obj: Any) -> bytes:
     return orjson.dumps(obj, option=orjson.OPT_SERIALIZE_NUMPY)
 
 
-def loads(data: bytes | str) -> Any:
-    """Decode JSON (for tests and clients of these bodies)."""
-    return orjson.loads(data)
-
-
 class EncodedJSON(Response):
     """An ``application/json`` response whose body is already encoded."""
 
