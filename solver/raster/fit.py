@@ -59,6 +59,9 @@ NUDGE_GAIN = 0.8
 NUDGE_STEP = 0.5
 NUDGE_START = 3.0
 NUDGE_FINAL = 2
+#: ``simplify``: a point whose removal leaves the curve within PRUNE_NUDGE × tolerance gets
+#: one nudge round to bring it back within tolerance.
+PRUNE_NUDGE = 1.5
 
 
 @dataclass(slots=True)
@@ -348,6 +351,7 @@ def _prune(
     if not closed:
         fixed |= {idx[0], idx[-1]}
     order = sorted((i for i in idx if i not in fixed), key=lambda i: float(sharpness[i]))
+    normals = trace_normals(pts, closed)
     for i in order:
         trial = [j for j in idx if j != i]
         if len(trial) < (3 if closed else 2):
@@ -359,9 +363,17 @@ def _prune(
             continue
         if not fitted.diagnostics.converged:
             continue
-        dt = nearest(fitted, pts, trace_normals(pts, closed), trial)[0]
-        if float((dt * check).max()) <= tolerance:
-            idx, curve, d, state = trial, fitted, dt, fitted.state
+        measured = nearest(fitted, pts, normals, trial)
+        worst = float((measured[0] * check).max())
+        if tolerance < worst <= PRUNE_NUDGE * tolerance:
+            # just over: a nudge of the remaining points may bring it back within tolerance
+            fitted, moved, measured = _nudge(pts, normals, where, trial, closed, family, opts, fitted, 1,
+                                             tolerance, check, measured)  # fmt: skip
+            worst = float((measured[0] * check).max())
+            if worst <= tolerance:
+                where[:] = moved
+        if worst <= tolerance:
+            idx, curve, d, state = trial, fitted, measured[0], fitted.state
     return curve, idx, d, state
 
 
