@@ -101,7 +101,7 @@ def train() -> bytes:
     with threadpool_limits(1):
         model = make_pipeline(
             StandardScaler(),
-            MLPClassifier(hidden_layer_sizes=(128, 64), alpha=1e-3, max_iter=400, random_state=0),
+            MLPClassifier(hidden_layer_sizes=(32, 16), alpha=1e-3, max_iter=400, random_state=0),
         )
         model.fit(x, y)
     print(f"training accuracy {model.score(x, y):.4f}")
