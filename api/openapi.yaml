@@ -726,6 +726,13 @@ components:
           type: array
           title: Corners
           description: Input points made corners.
+        tension_scale:
+          type: number
+          title: Tension Scale
+          description: '`rational` with automatic weights: the factor the tension μ was raised by at every
+            point because the rule''s own weights gave no curve with its |κ| maxima at the points (1:
+            not raised; see `notes`).'
+          default: 1.0
       type: object
       required:
       - converged

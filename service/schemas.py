@@ -222,6 +222,12 @@ class DiagnosticsOut(BaseModel):
     notes: list[str]
     cubic_error: float | None = Field(None, description="With `output: cubic`: largest approximation error.")
     corners: list[int] = Field(default_factory=list, description="Input points made corners.")
+    tension_scale: float = Field(
+        1.0,
+        description="`rational` with automatic weights: the factor the tension μ was raised by at every "
+        "point because the rule's own weights gave no curve with its |κ| maxima at the points (1: not "
+        "raised; see `notes`).",
+    )
 
 
 class StateOut(BaseModel):

@@ -170,6 +170,7 @@ def fit_with_corners(
         straight=all(d.straight for d in ds),
         notes=notes,
         corners=list(corners),
+        tension_scale=max(d.tension_scale for d in ds),
         **measured,  # type: ignore[arg-type]
     )
     return Curve(ctrl_all, tuple(kinds), closed, family, points, seg_of_point, t_of_point, diagnostics, None,

@@ -137,6 +137,7 @@ class Diagnostics:
     straight: bool = False
     notes: list[str] = field(default_factory=list)
     corners: list[int] = field(default_factory=list)
+    tension_scale: float = 1.0
 
 
 @dataclass(frozen=True, slots=True)

@@ -45,6 +45,9 @@ A_DEFAULT = {"epsilon": 2.0 / 3.0, "epsilon-trig": 0.75}
 #: Rational weight rules ([YAN21] §6.3); explicit per-point weights are also accepted.
 WEIGHT_RULES = {"unit": rational.FIXED, "half-angle": rational.HALF_ANGLE,
                 "min-eccentricity": rational.MIN_ECCENTRICITY, "clamped": rational.CLAMPED}  # fmt: skip
+#: Factors tried on the tension of automatic rational weights when the rule's own weights
+#: give no curve with its maxima at the points (:func:`_raise_tension`).
+TENSION_STEPS = (1.1, 1.25, 1.5, 2.0, 3.0)
 #: Largest explicit weight and tension accepted (beyond it a segment is its control polygon).
 MAX_WEIGHT = 1e6
 
@@ -202,7 +205,8 @@ def fit(
         False skips the diagnostics measured by dense sampling (peaks, joins, per-point
         reports stay empty; status, iterations and residuals are kept), for callers that
         refit in a loop and measure only the curve they keep. Families other than κ and the
-        εκ/rational bases (Hermite, corners) always measure.
+        εκ/rational bases (Hermite, corners) and rational curves with automatic weights
+        (whose tension retry is decided on the peaks) always measure.
     **options
         Fields of :class:`solver.options.Options`.
 
@@ -280,7 +284,65 @@ def fit(
             solved = _solve_family(merged.points, closed, opts, init, spec, kept_input)
     elif state is not None:
         warm_note = "ignored: this input has a closed-form solution"
-    return _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, measure)
+    if spec.mode == rational.FIXED or solved.straight:
+        _raise_non_finite(solved.status, spec.name)
+        return _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, measure)
+    # automatic weights: measured always, since the retry below is decided on the peaks
+    curve = _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, True)
+    if not _weights_ok(curve):
+        curve = _raise_tension(curve, pts, closed, family, frame, merged, kept_input, opts, spec, solved.iterations)
+    _raise_non_finite(curve.diagnostics.status, spec.name)
+    return curve
+
+
+def _raise_non_finite(status: str, name: str) -> None:
+    if status == "non-finite":
+        raise NonFiniteResultError(f"the {name} solve produced non-finite numbers", field="points")
+
+
+def _weights_ok(curve: Curve) -> bool:
+    """Converged, with every |κ| maximum at an input point."""
+    return curve.diagnostics.converged and not curve.diagnostics.off_point_peaks
+
+
+def _raise_tension(
+    curve: Curve, pts: FloatArray, closed: bool, family: str, frame: Frame, merged: Merged,
+    kept_input: IntArray, opts: Options, spec: FamilySpec, spent: int,
+) -> Curve:  # fmt: skip
+    """Refit with the tension μ of an automatic weight rule raised at every point.
+
+    Every rule gives a circle's weight on an isosceles polygon, the weight at which the
+    segment's |κ| is constant, so a weight just below it turns the vertex condition's
+    maximum into a minimum (§6.3; a segment spanning the minor vertex of its ellipse). A
+    rule's curve can therefore sit at that edge and have no solution with its maxima at the
+    points: the dissertation minimises the weight energy E_w (eq. 6.18) as a soft term for
+    this reason. Here the conditions stay exact and the weights move off the rule by one
+    factor, the smallest of :data:`TENSION_STEPS` that gives a converged curve with its
+    maxima at the points (on the seeded random stars of the tests, 1.1 always did). The
+    factor is reported in ``diagnostics.tension_scale`` and a note; the first curve is
+    returned unchanged when no factor helps.
+    """
+    d0 = curve.diagnostics
+    why = "did not converge" if not d0.converged else "left |κ| maxima off the input points"
+    for factor in TENSION_STEPS:
+        raised = replace(spec, tension=spec.tension * factor)
+        solved = _solve_family(merged.points, closed, opts, None, raised, kept_input)
+        spent += solved.iterations
+        solved.iterations = spent
+        retry = _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, "cold", True)
+        if _weights_ok(retry):
+            note = (f"the weights' tension was raised to {factor:g}x at every point: with the rule's own "
+                    f"weights the solve {why} (the weights sit at their circle value there, where a "
+                    "maximum of |κ| can turn into a minimum)")  # fmt: skip
+            return _with_tension(retry, factor, note)
+    note = (f"with the rule's weights the solve {why}; raising the tension up to {TENSION_STEPS[-1]:g}x "
+            "did not help")  # fmt: skip
+    return _with_tension(curve, 1.0, note)
+
+
+def _with_tension(curve: Curve, factor: float, note: str) -> Curve:
+    d = replace(curve.diagnostics, tension_scale=factor, notes=[*curve.diagnostics.notes, note])
+    return replace(curve, diagnostics=d)
 
 
 def _closed_form(m: FloatArray, closed: bool, opts: Options, diag: float) -> _Solved | None:
@@ -400,6 +462,10 @@ def _solve_family(
         # bases that allow curvature minima inside a segment (weights below 1, the trig basis
         # at small a) leave the active set on t without a consistent Newton path: bounded least
         # squares on the complementarity form finds the solution from where Newton stopped
+        # (from the start if Newton left non-finite numbers)
+        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(lam)) and np.all(np.isfinite(t))):
+            for x, x0 in zip((c, lam, t), start, strict=False):
+                x[...] = x0
         status, extra = _least_squares_fallback(spec.code, spec.mode, shape, mu, m, closed, c, lam, t, opts)
         iters += extra
     if status != local_global.CONVERGED and spec.mode != rational.FIXED and opts.method == "newton":
@@ -413,7 +479,9 @@ def _solve_family(
         )  # fmt: skip
         iters, plain, newton = iters + iters2, plain + plain2, newton + newton2
     if not (np.all(np.isfinite(c)) and np.all(np.isfinite(lam)) and np.all(np.isfinite(t))):
-        raise NonFiniteResultError(f"the {spec.name} solve produced non-finite numbers", field="points")
+        # the start is returned, finite, as a failed solve: fit raises unless a retry helps
+        c, lam, t, shape = (x.copy() for x in start)
+        status = local_global.NON_FINITE
     ctrl = quadratic_controls(m, closed, c, lam)
     if spec.mode != rational.FIXED:
         for k in range(n):  # the weights of the returned segments, from their rule

@@ -15,6 +15,10 @@ Rules (e₀ = Q₀ − c, e₂ = Q₂ − c):
 - ``MIN_ECCENTRICITY`` (§6.3.3, eq. 6.7): √(|e₂ − e₀|² / 2(|e₀|² + |e₂|²));
 - ``CLAMPED`` (§6.3.4, eq. 6.8): max(μ·w_ME, ½).
 
+The tension μ scales every rule (the option is the user's for ``CLAMPED`` only; the fit
+raises it for any rule when the given one leaves no curve with its maxima at the points,
+see :func:`solver.fitting.fit`).
+
 All three give the circle's weight cos(θ/2) on an arc of central angle θ, so co-circular
 input is reproduced when every segment is a minor arc the rule can reach (the clamp
 limits arcs to 120°).
@@ -62,18 +66,18 @@ def weight(
         sm = r0 + r2
         if sm <= TINY or rn <= TINY or r0 <= TINY or r2 <= TINY:
             return 1.0, 0.0, 0.0, 0.0, 0.0
-        w = rn / sm
+        w = mu * rn / sm
         if w <= FLOOR:
             return FLOOR, 0.0, 0.0, 0.0, 0.0
-        g0 = -1.0 / (rn * sm)
-        k0 = -rn / (sm * sm * r0) if r0 > 0.0 else 0.0
-        k2 = -rn / (sm * sm * r2) if r2 > 0.0 else 0.0
+        g0 = -mu / (rn * sm)
+        k0 = -mu * rn / (sm * sm * r0) if r0 > 0.0 else 0.0
+        k2 = -mu * rn / (sm * sm * r2) if r2 > 0.0 else 0.0
         return w, g0 * dx + k0 * e0x, g0 * dy + k0 * e0y, -g0 * dx + k2 * e2x, -g0 * dy + k2 * e2y
     m = 2.0 * (a0 + a2)
     if a0 <= TINY or a2 <= TINY:
         return 1.0, 0.0, 0.0, 0.0, 0.0
     w = math.sqrt(nn / m)
-    scale = mu if mode == CLAMPED else 1.0
+    scale = mu
     if mode == CLAMPED and scale * w <= CLAMP:
         return CLAMP, 0.0, 0.0, 0.0, 0.0
     if scale * w <= FLOOR:

@@ -70,6 +70,7 @@ def diagnostics_json(d: Diagnostics) -> dict[str, Any]:
         "off_point_peaks": [_peak(p) for p in d.off_point_peaks], "joins": [_join(j) for j in d.joins],
         "points": [_point(r) for r in d.points], "merged": list(d.merged), "warm_start": d.warm_start,
         "straight": d.straight, "notes": list(d.notes), "corners": list(d.corners),
+        "tension_scale": d.tension_scale,
     }  # fmt: skip
 
 

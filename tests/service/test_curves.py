@@ -206,6 +206,22 @@ def test_every_family_is_reachable(client, family, options, kind):
     assert cubic["diagnostics"]["cubic_error"] < 1e-5
 
 
+def test_raised_tension_is_reported(client):
+    """A star whose clamped weights need a higher tension (tests/solver/test_families.py):
+    the answer says so in diagnostics.tension_scale and a note."""
+    from tests.solver.test_family_properties import _sample
+
+    rng = np.random.default_rng(2026)
+    star = [_sample(rng, True) for _ in range(6)][5]
+    resp = client.post("/v1/curves", json={"points": star.tolist(), "closed": True, "family": "rational"})
+    assert resp.status_code == 200, resp.text
+    d = resp.json()["diagnostics"]
+    assert d["converged"] and d["tension_scale"] > 1.0 and d["off_point_peaks"] == []
+    assert any("tension was raised" in note for note in d["notes"])
+    plain = client.post("/v1/curves", json={"points": star.tolist(), "closed": True, "family": "kappa"})
+    assert plain.json()["diagnostics"]["tension_scale"] == 1.0
+
+
 def test_family_options_are_checked_by_name(client):
     pts = [[0, 0], [1, 0.2], [2, 1.5], [1.2, 2.2]]
     body = {"points": pts, "closed": True, "family": "epsilon", "options": {"a": [0.7, 0.7, 1.5, 0.7]}}

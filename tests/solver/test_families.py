@@ -98,6 +98,7 @@ def test_circle_is_reproduced_by_rational_weights():
             pts = np.column_stack([3 + 2 * np.cos(ang), -1 + 2 * np.sin(ang)])
             curve = solver.fit(pts, True, "rational", weights=rule)
             assert curve.diagnostics.converged, (rule, n)
+            assert curve.diagnostics.tension_scale == 1.0  # the rule's own weights
             m = len(curve.controls)
             on = curve.evaluate(np.linspace(0, m, 200 * m + 1))
             radial = np.hypot(on[:, 0] - 3, on[:, 1] + 1) - 2
@@ -346,11 +347,13 @@ def _reference_curves():
 @pytest.mark.parametrize(
     ("family", "opts", "must_converge", "off_allowed"),
     [("epsilon", {"a": 0.9}, 1.0, 0), ("epsilon-trig", {}, 1.0, 1), ("rational", {"weights": 1.5}, 1.0, 0),
-     ("hermite", {}, 1.0, 0), ("rational", {}, 0.9, 4)],
+     ("hermite", {}, 1.0, 0), ("rational", {}, 1.0, 0), ("rational", {"weights": "min-eccentricity"}, 1.0, 0)],
 )  # fmt: skip
 def test_every_reference_shape_in_every_family(family, opts, must_converge, off_allowed):
     """All published point sets: properties on every converged curve; the measured share that
-    converges (clamped rational weights: 90 of 97, see README) and off-point maxima are bounded."""
+    converges and off-point maxima are bounded (the trigonometric basis at its default a can
+    peak at a join; automatic rational weights raise their tension where the rule's own
+    weights cannot put the maxima at the points, see test_tension_is_raised_only_where_needed)."""
     seen = converged = off = 0
     for ref in _reference_curves():
         n = len(ref["points"])
@@ -369,3 +372,29 @@ def test_every_reference_shape_in_every_family(family, opts, must_converge, off_
     assert seen >= 90
     assert converged >= must_converge * seen, (converged, seen)
     assert off <= off_allowed
+
+
+def test_tension_is_raised_only_where_needed():
+    """A spiky star whose clamped weights (μ = 1) give no curve with its |κ| maxima at the
+    points: the fit raises the tension by one reported factor, and the returned weights are
+    exactly the rule's with that tension, measured on the returned segments."""
+    from solver import rational
+    from tests.solver.test_family_properties import _sample
+
+    rng = np.random.default_rng(2026)
+    stars = [_sample(rng, True) for _ in range(6)]
+    raised = [solver.fit(p, True, "rational") for p in stars]
+    scales = [c.diagnostics.tension_scale for c in raised]
+    assert scales[0] == 1.0 and scales[5] > 1.0, scales  # measured: star 5 needs 1.1
+    for curve, scale in zip(raised, scales, strict=True):
+        d = curve.diagnostics
+        assert d.converged and d.off_point_peaks == []
+        assert d.max_g1_angle <= 1e-9 and d.max_curvature_mismatch <= 1e-6
+        assert (scale > 1.0) == any("tension was raised" in note for note in d.notes)
+        for (q0, c, q2), w in zip(curve.controls, curve.shapes, strict=True):
+            rule = rational.weight(rational.CLAMPED, scale, *(q0 - c), *(q2 - c))[0]
+            assert abs(w - rule) <= 1e-9 * w
+    # the same star at the raised tension, asked for: the same curve, nothing raised
+    asked = solver.fit(stars[5], True, "rational", tension=scales[5])
+    assert asked.diagnostics.tension_scale == 1.0
+    assert np.max(np.abs(asked.controls - raised[5].controls)) <= 1e-9

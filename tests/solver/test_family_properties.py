@@ -98,11 +98,12 @@ def test_hermite_on_random_open_input(pts):
 
 #: Largest share of converged curves with a |κ| maximum off the points, per family (measured
 #: on the sample below; 0 where the basis guarantees one maximum per segment).
-OFF_POINT_SHARE = {"epsilon": 0.0, "epsilon-trig": 0.25, "rational-explicit": 0.0, "rational-clamped": 0.2,
+OFF_POINT_SHARE = {"epsilon": 0.0, "epsilon-trig": 0.25, "rational-explicit": 0.0, "rational-clamped": 0.0,
                    "hermite": 0.05}  # fmt: skip
 #: Largest share of inputs that may end without converging (they must say so), per family.
-#: (Automatic rational weights: spiky stars give segments curvature minima, README.)
-FAILED_SHARE = {"epsilon": 0.05, "epsilon-trig": 0.1, "rational-explicit": 0.05, "rational-clamped": 0.15,
+#: (Automatic rational weights: where the rule's own weights fail, about 1 star in 7, the fit
+#: raises their tension, so none may fail; README.)
+FAILED_SHARE = {"epsilon": 0.05, "epsilon-trig": 0.1, "rational-explicit": 0.05, "rational-clamped": 0.0,
                 "hermite": 0.05}  # fmt: skip
 
 
