@@ -398,3 +398,27 @@ def test_tension_is_raised_only_where_needed():
     asked = solver.fit(stars[5], True, "rational", tension=scales[5])
     assert asked.diagnostics.tension_scale == 1.0
     assert np.max(np.abs(asked.controls - raised[5].controls)) <= 1e-9
+
+
+def _extrema_of_abs_curvature(ss, samples=4001):
+    t = np.linspace(0.0, 1.0, samples)
+    k = np.abs(ss.curvature(np.zeros(samples, dtype=np.int64), t))
+    d = np.diff(k)
+    s = np.sign(d[np.abs(d) > 1e-12 * k.max()])
+    return int(np.sum(s[1:] != s[:-1]))
+
+
+def test_trig_segment_itself_can_have_three_curvature_extrema():
+    """Why epsilon-trig may peak off the points (README, known limitations): one segment of the
+    basis of eq. 17 on a symmetric polygon with a wide apex has three |κ| extrema at a = 0.6
+    (a maximum in the middle, minima beside it, |κ| rising to both ends), so any curve made
+    of such a segment has a |κ| maximum at a join; at a = 0.9 the same polygon has one."""
+    from solver import bases
+    from solver.segments import SegmentSet
+
+    half = np.radians(150.0) / 2
+    poly = np.array([[[-np.sin(half), -np.cos(half)], [0.0, 0.0], [np.sin(half), -np.cos(half)]]])
+    assert _extrema_of_abs_curvature(SegmentSet(poly, bases.TRIG, np.array([0.6]))) == 3
+    assert _extrema_of_abs_curvature(SegmentSet(poly, bases.TRIG, np.array([0.9]))) == 1
+    # the cubic εκ basis on the same polygon keeps one extremum (its maxima stay at the points)
+    assert _extrema_of_abs_curvature(SegmentSet(poly, bases.EPSILON, np.array([0.6 + 0.1]))) == 1
