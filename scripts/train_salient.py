@@ -17,6 +17,7 @@ ignored one; samples in between are left out (ambiguous).
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
 import sys
 from pathlib import Path
@@ -25,7 +26,10 @@ from pathlib import Path
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+import cv2  # noqa: E402
 import numpy as np  # noqa: E402
+
+cv2.setNumThreads(1)  # OpenCV's own pool too (tracing the sketches)
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -97,7 +101,8 @@ def train() -> bytes:
     neg = rng.choice(neg, size=min(len(neg), NEGATIVES_PER_POSITIVE * len(pos)), replace=False)
     pick = np.sort(np.concatenate([pos, neg]))
     x, y = x[pick], y[pick]
-    print(f"training on {len(y)} samples: {np.bincount(y).tolist()} (none, corner, maximum)")
+    print(f"training on {len(y)} samples: {np.bincount(y).tolist()} (none, corner, maximum); "
+          f"features sha1 {hashlib.sha1(np.ascontiguousarray(x).tobytes()).hexdigest()[:16]}")
     with threadpool_limits(1):
         model = make_pipeline(
             StandardScaler(),
@@ -110,6 +115,27 @@ def train() -> bytes:
     return bytes(onx.SerializeToString())
 
 
+def _report_difference(committed: bytes, rebuilt: bytes) -> None:
+    """Where two builds differ: per weight tensor the largest change, or the graph itself."""
+    import onnx
+    from onnx import numpy_helper
+
+    a, b = onnx.load_from_string(committed), onnx.load_from_string(rebuilt)
+    wa = {t.name: numpy_helper.to_array(t) for t in a.graph.initializer}
+    wb = {t.name: numpy_helper.to_array(t) for t in b.graph.initializer}
+    if wa.keys() != wb.keys() or any(wa[k].shape != wb[k].shape for k in wa):
+        print("  the graphs differ (tensor names or shapes)")
+        return
+    for k in sorted(wa):
+        delta = float(np.max(np.abs(wa[k].astype(np.float64) - wb[k].astype(np.float64)))) if wa[k].size else 0.0
+        if delta:
+            print(f"  {k}: max |change| {delta:.3g}")
+    a.graph.ClearField("initializer")
+    b.graph.ClearField("initializer")
+    if a.SerializeToString() != b.SerializeToString():
+        print("  the graphs differ outside the weights")
+
+
 def main() -> int:
     """Train and write the model, or (``--check``) verify that the committed one is what training gives."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -119,6 +145,8 @@ def main() -> int:
     if args.check:
         same = MODEL.is_file() and MODEL.read_bytes() == data
         print(f"{MODEL.relative_to(ROOT)}: {'rebuilt identically' if same else 'DIFFERS from the rebuild'}")
+        if not same and MODEL.is_file():
+            _report_difference(MODEL.read_bytes(), data)
         return 0 if same else 1
     MODEL.parent.mkdir(parents=True, exist_ok=True)
     MODEL.write_bytes(data)

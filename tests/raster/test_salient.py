@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -42,10 +43,14 @@ def test_the_model_ships_and_loads():
     assert probs.shape == (3, 3) and np.allclose(probs.sum(axis=1), 1.0, atol=1e-5)
 
 
-def test_the_training_script_rebuilds_the_committed_model_byte_for_byte():
+def test_the_training_script_rebuilds_the_committed_model_byte_for_byte(tmp_path):
+    # its own numba cache (kernels compiled afresh, as on a clean machine, not loaded from a
+    # cache other processes of this run are writing) and a fixed hash seed: one clean-clone
+    # runs have differed here now and then without them (sessions 4, 5; never reproduced alone)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba"), "PYTHONHASHSEED": "0"}
     proc = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "train_salient.py"), "--check"],
-        capture_output=True, text=True, timeout=600, cwd=ROOT,
+        capture_output=True, text=True, timeout=900, cwd=ROOT, env=env,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "rebuilt identically" in proc.stdout
