@@ -45,7 +45,7 @@ def test_the_model_ships_and_loads():
 
 def test_the_training_script_rebuilds_the_committed_model_byte_for_byte(tmp_path):
     # its own numba cache (kernels compiled afresh, as on a clean machine, not loaded from a
-    # cache other processes of this run are writing) and a fixed hash seed: one clean-clone
+    # cache other processes of this run are writing) and a fixed hash seed: clean-clone
     # runs have differed here now and then without them (sessions 4, 5; never reproduced alone)
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba"), "PYTHONHASHSEED": "0"}
     proc = subprocess.run(
