@@ -20,6 +20,11 @@ MODEL = Path(__file__).resolve().parent / "models" / "salient.onnx"
 #: A sample is salient where the model's probability of "none" is below 1 − SCORE_FLOOR
 #: (chosen on validation sketches, seeds 100,000–100,199; see README).
 SCORE_FLOOR = 0.6
+#: A detection sits in the middle of the run of samples around its score's peak that reach
+#: PLATEAU × the peak (within the suppression radius): the model was taught that ±1.5 px of
+#: arc around a true point are that point, so its score is a plateau there and the peak may
+#: fall anywhere on it (chosen on the validation sketches: F1 0.963 → 0.970).
+PLATEAU = 0.7
 _lock = threading.Lock()
 _session: Any = None
 
@@ -60,7 +65,22 @@ def detect(
     prob = scores(salient.features(pts, closed, spacing, scale))
     radius = 3 * max(1, int(round(scale / spacing)))
     score = 1.0 - prob[:, 0]
-    idx = salient.suppress(score, closed, radius, SCORE_FLOOR)
+    idx = np.array([centre(score, int(i), closed, radius, PLATEAU)
+                    for i in salient.suppress(score, closed, radius, SCORE_FLOOR)], dtype=np.int64)  # fmt: skip
     corner_floor = 0.5 + 0.4 * (0.5 - sensitivity)
     kinds = [salient.CORNER if prob[i, 1] >= corner_floor * score[i] else salient.CURVATURE_MAX for i in idx]
     return salient.Salient(index=idx, kind=kinds, score=score[idx])
+
+
+def centre(score: FloatArray, i: int, closed: bool, radius: int, frac: float) -> int:
+    """The middle sample of the run around ``i`` where ``score`` ≥ ``frac`` × score[i] (± ``radius``)."""
+    n = len(score)
+    level = frac * score[i]
+    lo = 0
+    while lo < radius and (closed or i - lo - 1 >= 0) and score[(i - lo - 1) % n] >= level:
+        lo += 1
+    hi = 0
+    while hi < radius and (closed or i + hi + 1 < n) and score[(i + hi + 1) % n] >= level:
+        hi += 1
+    j = int(round(i + (hi - lo) / 2.0))
+    return j % n if closed else j

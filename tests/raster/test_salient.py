@@ -60,3 +60,13 @@ def test_synthetic_sketches_are_reproducible():
     a, b = synthetic.make(7), synthetic.make(7)
     assert np.array_equal(a.image, b.image) and np.array_equal(a.maxima, b.maxima)
     assert len(a.corners) + len(a.maxima) > 0
+
+
+def test_a_detection_sits_in_the_middle_of_its_score_plateau():
+    score = np.zeros(40)
+    score[10:17] = [0.5, 0.8, 0.9, 0.95, 0.9, 0.85, 0.75]  # peak at 13, plateau (>= 0.7 x) 11..16
+    assert learned.centre(score, 13, False, 9, 0.7) == 14
+    assert learned.centre(score, 13, False, 1, 0.7) == 13  # the radius bounds the run
+    ring = np.roll(score, -12)  # the plateau wraps around the end of a closed trace
+    assert learned.centre(ring, 1, True, 9, 0.7) == 2
+    assert learned.centre(score[13:], 0, False, 9, 0.7) == 2  # an open trace's end clips it
