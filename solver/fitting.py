@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from solver import bases, local_global, rational
 from solver.curve import Curve, CurveState, Diagnostics
@@ -547,23 +548,36 @@ def _least_squares_fallback(
     return int(status), int(sol.nfev) + int(iters)
 
 
+@njit(cache=True, error_model="numpy")
 def quadratic_controls(m: FloatArray, closed: bool, c: FloatArray, lam: FloatArray) -> FloatArray:
-    """Segments (Q_{k,0}, c_k, Q_{k,2}) from middles and join ratios (eq. 5.4), shape (n, 3, 2)."""
-    n = len(c)
-    if closed:
-        c_prev = np.roll(c, 1, axis=0)
-        l_prev = np.roll(lam, 1)
-        c_next = np.roll(c, -1, axis=0)
-    else:
-        c_prev = np.vstack([m[:1], c[:-1]])
-        l_prev = np.concatenate([[0.0], lam[:-1]])
-        c_next = np.vstack([c[1:], m[-1:]])
-    q0 = (1.0 - l_prev)[:, None] * c_prev + l_prev[:, None] * c
-    q1 = (1.0 - lam)[:, None] * c + lam[:, None] * c_next
-    ctrl = np.stack([q0, c, q1], axis=1)
-    if not closed:
-        ctrl[0, 0] = m[0]
-        ctrl[n - 1, 2] = m[-1]
+    """Segments (Q_{k,0}, c_k, Q_{k,2}) from middles and join ratios (eq. 5.4), shape (n, 3, 2).
+
+    Q_{k,2} = (1 − λ_k) c_k + λ_k c_{k+1} = Q_{k+1,0}; an open curve starts at m[0] and ends
+    at m[-1] (c_{−1} = P_0, c_n = P_{n+1}).
+    """
+    n = c.shape[0]
+    ctrl = np.empty((n, 3, 2))
+    for k in range(n):
+        if k + 1 < n:
+            nxt = k + 1
+            for d in range(2):
+                ctrl[k, 2, d] = (1.0 - lam[k]) * c[k, d] + lam[k] * c[nxt, d]
+        elif closed:
+            for d in range(2):
+                ctrl[k, 2, d] = (1.0 - lam[k]) * c[k, d] + lam[k] * c[0, d]
+        else:
+            for d in range(2):
+                ctrl[k, 2, d] = m[m.shape[0] - 1, d]
+        for d in range(2):
+            ctrl[k, 1, d] = c[k, d]
+    for k in range(n):
+        for d in range(2):
+            if k > 0:
+                ctrl[k, 0, d] = ctrl[k - 1, 2, d]
+            elif closed:
+                ctrl[k, 0, d] = ctrl[n - 1, 2, d]
+            else:
+                ctrl[k, 0, d] = m[0, d]
     return ctrl
 
 
