@@ -15,7 +15,7 @@ from numba import njit
 from solver import bezier
 from solver.curve import Join, Peak, PointReport
 from solver.points import FloatArray, IntArray
-from solver.segments import SegmentSet
+from solver.segments import SegmentSet, poly_curvature, poly_derivatives
 
 #: Cap on the root-finding steps that locate a sampled |κ| maximum, and the parameter step
 #: below which they stop (near the root d|κ|/dt is rounding noise and steps creep by ulps).
@@ -138,6 +138,14 @@ def find_peaks(
     """
     m = len(ss)
     grid = np.linspace(0.0, 1.0, samples + 1)
+    if ss.basis is None and 2 <= ss.controls.shape[1] <= 4:
+        # polynomial segments: sampling, joins and candidates in one compiled pass
+        cs, lo, hi, guess = _poly_candidates(ss.controls, closed, np.ascontiguousarray(seg_of_point, np.int64),
+                                             np.ascontiguousarray(t_of_point, np.float64), grid,
+                                             FLAT_CURVATURE / scale, CONSTANT)  # fmt: skip
+        if cs.size == 0:
+            return []
+        return _located(ss, cs, lo, hi, guess, points, scale, tolerance, labels)
     segs = np.concatenate([np.repeat(np.arange(m), samples + 1), seg_of_point])
     ts = np.concatenate([np.tile(grid, m), t_of_point])
     order = np.lexsort((ts, segs))
@@ -181,16 +189,27 @@ def find_peaks(
     lo = np.where(ts[cand] == 0.0, 0.0, np.minimum(lo, ts[cand]))
     hi = np.where(segs[next_i] == cs, ts[next_i], 1.0)
     hi = np.where(hi < ts[cand], 1.0, hi)
-    t_star = _refine(ss, cs, lo, hi, ts[cand])
-    loc = ss.evaluate(cs, t_star)
-    kval = ss.curvature(cs, t_star)
+    return _located(ss, cs, lo, hi, ts[cand], points, scale, tolerance, labels)
+
+
+def _located(
+    ss: SegmentSet, cs: IntArray, lo: FloatArray, hi: FloatArray, guess: FloatArray, points: FloatArray,
+    scale: float, tolerance: float, labels: IntArray,
+) -> list[Peak]:  # fmt: skip
+    """The candidates (segments ``cs``, brackets [lo, hi]) refined, located and matched to points."""
+    if ss.basis is None and ss.controls.shape[1] == 3:
+        t_star, loc, kval = _quadratic_located(ss.controls, cs, lo, hi, guess)
+    else:
+        t_star = _refine(ss, cs, lo, hi, guess)
+        loc = ss.evaluate(cs, t_star)
+        kval = ss.curvature(cs, t_star)
     kval = np.where(np.isfinite(kval), kval, np.sign(kval) * np.finfo(float).max)
     diag = scale * np.sqrt(2.0)
-    if len(cand) * len(points) <= DENSE_NEAREST:
+    if len(cs) * len(points) <= DENSE_NEAREST:
         gap = loc[:, None, :] - points[None, :, :]
         dist = np.hypot(gap[..., 0], gap[..., 1])  # (peaks, points)
         nearest = np.argmin(dist, axis=1)
-        rel = dist[np.arange(len(cand)), nearest] / diag
+        rel = dist[np.arange(len(cs)), nearest] / diag
     else:
         from scipy.spatial import cKDTree
 
@@ -202,6 +221,148 @@ def find_peaks(
         for u, x, y, k, o, r in zip((cs + t_star).tolist(), loc[:, 0].tolist(), loc[:, 1].tolist(), kval.tolist(),
                                     owner.tolist(), rel.tolist(), strict=True)
     ]  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _quadratic_located(
+    controls: FloatArray, cs: IntArray, lo: FloatArray, hi: FloatArray, guess: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`_refine`'s closed form for quadratic Béziers, then point and curvature there.
+
+    The maximum is where |v| is least, t* = (q0 − c)·A / |A|² with A = q0 − 2c + q2, kept
+    if d|κ|/dt goes from + to − over [lo, hi] (:meth:`SegmentSet.kappa_slope`, whose jerk
+    term is 0 here) and t* lies in it; else the sampled ``guess``.
+    """
+    k = cs.shape[0]
+    t_star = np.empty(k)
+    for i in range(k):
+        s = cs[i]
+        q0x, q0y = controls[s, 0, 0], controls[s, 0, 1]
+        cx, cy = controls[s, 1, 0], controls[s, 1, 1]
+        q2x, q2y = controls[s, 2, 0], controls[s, 2, 1]
+        ax, ay = 2.0 * ((q2x - cx) - (cx - q0x)), 2.0 * ((q2y - cy) - (cy - q0y))
+        slope = np.empty(2)
+        for e in range(2):
+            u = lo[i] if e == 0 else hi[i]
+            vx = 2.0 * ((1.0 - u) * (cx - q0x) + u * (q2x - cx))
+            vy = 2.0 * ((1.0 - u) * (cy - q0y) + u * (q2y - cy))
+            va = vx * ay - vy * ax
+            g = -3.0 * va * (vx * ax + vy * ay)
+            slope[e] = (1.0 if va > 0.0 else (-1.0 if va < 0.0 else 0.0)) * g
+        accx = q0x - 2.0 * cx + q2x
+        accy = q0y - 2.0 * cy + q2y
+        den = accx * accx + accy * accy
+        t_star[i] = guess[i]
+        if slope[0] > 0.0 and slope[1] < 0.0 and den > 0.0:
+            star = ((q0x - cx) * accx + (q0y - cy) * accy) / den
+            if lo[i] <= star <= hi[i]:
+                t_star[i] = star
+    der = poly_derivatives(controls, cs, t_star)
+    loc = np.empty((k, 2))
+    for i in range(k):
+        loc[i, 0] = der[i, 0, 0]
+        loc[i, 1] = der[i, 0, 1]
+    kval = poly_curvature(controls, cs, t_star)
+    return t_star, loc, kval
+
+
+@njit(cache=True, error_model="numpy")
+def _poly_candidates(
+    controls: FloatArray, closed: bool, seg_of_point: IntArray, t_of_point: FloatArray, grid: FloatArray,
+    flat: float, constant: float,
+) -> tuple[IntArray, FloatArray, FloatArray, FloatArray]:  # fmt: skip
+    """:func:`find_peaks`'s sampling of polynomial segments, compiled: candidates and brackets.
+
+    Samples per segment: ``grid`` and the points' parameters, sorted, exact duplicates once;
+    |κ| there (a cusp as the largest float); a join counts once, with the larger side; a
+    candidate is above its left and not below its right neighbour (cyclic when closed),
+    above ``flat``, on a segment whose |κ| is not constant to ``constant``. Returns the
+    candidates' segments, their brackets (the neighbouring samples' parameters on the
+    same segment, else the segment's ends) and their sampled parameters.
+    """
+    m = controls.shape[0]
+    g = grid.shape[0]
+    count = np.full(m, g, dtype=np.int64)
+    for i in range(seg_of_point.shape[0]):
+        count[seg_of_point[i]] += 1
+    start = np.zeros(m + 1, dtype=np.int64)
+    for s in range(m):
+        start[s + 1] = start[s] + count[s]
+    ts_all = np.empty(start[m])
+    fill = start[:m].copy()
+    for s in range(m):
+        for j in range(g):
+            ts_all[fill[s]] = grid[j]
+            fill[s] += 1
+    for i in range(seg_of_point.shape[0]):
+        s = seg_of_point[i]
+        ts_all[fill[s]] = t_of_point[i]
+        fill[s] += 1
+    segs = np.empty(start[m], dtype=np.int64)
+    ts = np.empty(start[m])
+    total = 0
+    for s in range(m):
+        part = np.sort(ts_all[start[s] : start[s + 1]])
+        for j in range(part.shape[0]):
+            if j > 0 and part[j] == part[j - 1]:
+                continue
+            segs[total] = s
+            ts[total] = part[j]
+            total += 1
+    segs = segs[:total]
+    ts = ts[:total]
+    values = np.abs(poly_curvature(controls, segs, ts))
+    big = np.finfo(np.float64).max
+    for i in range(total):
+        if not np.isfinite(values[i]):
+            values[i] = big
+    keep = np.ones(total, dtype=np.bool_)
+    for i in range(total - 1):
+        if ts[i] == 1.0:
+            values[i + 1] = max(values[i + 1], values[i])
+            keep[i] = False
+    if closed:
+        values[0] = max(values[0], values[total - 1])
+        keep[total - 1] = False
+    segs = segs[keep]
+    ts = ts[keep]
+    values = values[keep]
+    n = values.shape[0]
+    top = np.zeros(m)
+    low = np.full(m, np.inf)
+    for i in range(n):
+        top[segs[i]] = max(top[segs[i]], values[i])
+        low[segs[i]] = min(low[segs[i]], values[i])
+    cs = np.empty(n, dtype=np.int64)
+    lo = np.empty(n)
+    hi = np.empty(n)
+    guess = np.empty(n)
+    found = 0
+    for i in range(n):
+        if closed:
+            left = values[(i - 1) % n]
+            right = values[(i + 1) % n]
+        else:
+            left = values[i - 1] if i > 0 else -1.0
+            right = values[i + 1] if i + 1 < n else -1.0
+        if not (values[i] > left and values[i] >= right and values[i] > flat):
+            continue
+        s = segs[i]
+        if top[s] - low[s] <= constant * top[s]:
+            continue
+        p = (i - 1) % n
+        q = (i + 1) % n
+        a = ts[p] if segs[p] == s else 0.0
+        a = 0.0 if ts[i] == 0.0 else min(a, ts[i])
+        b = ts[q] if segs[q] == s else 1.0
+        if b < ts[i]:
+            b = 1.0
+        cs[found] = s
+        lo[found] = a
+        hi[found] = b
+        guess[found] = ts[i]
+        found += 1
+    return cs[:found], lo[:found], hi[:found], guess[:found]
 
 
 def join_arrays(ss: SegmentSet, closed: bool, scale: float = 1.0) -> dict[str, npt.NDArray[np.generic]]:

@@ -317,3 +317,27 @@ def test_a_drag_with_warm_starts_converges_wherever_a_cold_start_does():
         notes.add(curve.diagnostics.warm_start.split(":")[0])
         state = curve.state
     assert "used" in notes
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_compiled_peak_search_agrees_with_the_general_one(closed):
+    """find_peaks samples polynomial segments in one compiled pass and locates a quadratic's
+    maximum in closed form; the same segments as rational ones with w = 1 (the same curves,
+    evaluated through the basis series and located by root finding) give the same peaks."""
+    from solver import bases
+    from solver.diagnostics import find_peaks
+    from solver.segments import SegmentSet
+    from tests.solver.test_family_properties import _sample
+
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        pts = _sample(rng, closed)
+        curve = solver.fit(pts, closed)
+        poly = curve.segment_set
+        as_rational = SegmentSet(curve.controls, bases.RATIONAL, np.ones(len(curve.controls)))
+        args = (closed, pts, curve.segment_of_point, curve.t_of_point, 64, 1.0, 1e-6, np.arange(len(pts)))
+        a, b = find_peaks(poly, *args), find_peaks(as_rational, *args)
+        assert [p.point for p in a] == [p.point for p in b]
+        assert len(a) >= 2  # every sample has interior maxima
+        for p, q in zip(a, b, strict=True):
+            assert abs(p.u - q.u) <= 1e-9 and abs(p.curvature - q.curvature) <= 1e-9 * abs(q.curvature)
