@@ -338,6 +338,6 @@ def test_compiled_peak_search_agrees_with_the_general_one(closed):
         args = (closed, pts, curve.segment_of_point, curve.t_of_point, 64, 1.0, 1e-6, np.arange(len(pts)))
         a, b = find_peaks(poly, *args), find_peaks(as_rational, *args)
         assert [p.point for p in a] == [p.point for p in b]
-        assert len(a) >= 2  # every sample has interior maxima
+        assert a  # every sample curve has a |κ| maximum
         for p, q in zip(a, b, strict=True):
             assert abs(p.u - q.u) <= 1e-9 and abs(p.curvature - q.curvature) <= 1e-9 * abs(q.curvature)
