@@ -461,7 +461,9 @@ components:
             maxItems: 10000
           - type: 'null'
           title: Tension
-          description: '`rational` with `clamped` weights: the tension μ per point (default 1).'
+          description: '`rational` with `clamped` weights: the tension μ per point (default 1). Where
+            the rule''s weights give no curve with its |κ| maxima at the points, the fit raises every
+            point''s tension by one factor and reports it in `diagnostics.tension_scale`.'
         tangents:
           anyOf:
           - items:

@@ -40,7 +40,10 @@ class CurveOptions(BaseModel):
         "`half-angle`, `min-eccentricity` reproduce circles) or one positive weight per point.",
     )
     tension: PositiveNumber | list[PositiveNumber] | None = Field(
-        None, description="`rational` with `clamped` weights: the tension μ per point (default 1)."
+        None,
+        description="`rational` with `clamped` weights: the tension μ per point (default 1). Where the "
+        "rule's weights give no curve with its |κ| maxima at the points, the fit raises every point's "
+        "tension by one factor and reports it in `diagnostics.tension_scale`.",
     )
     tangents: list[Number | None] | None = Field(
         None,
