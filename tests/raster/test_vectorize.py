@@ -44,6 +44,31 @@ def test_a_filled_circle_is_one_closed_path_within_half_a_pixel_of_the_circle():
     assert path["diagnostics"]["within_tolerance"]
 
 
+@pytest.mark.parametrize(("family", "kind"), [("epsilon", "cubic"), ("epsilon-trig", "trig"), ("rational", "rational")])
+def test_every_family_fits_a_filled_circle_within_tolerance(family, kind):
+    """The ``family`` option: the path's segments are that family's, and the fitted curve
+    (evaluated in its own basis) stays within the tolerance (1 px) of the true circle: the
+    trigonometric basis at its default a = 0.75 passes 0.7 px inside between its points,
+    where κ stays within 0.5 px (above)."""
+    from solver import bases
+    from solver.segments import SegmentSet
+
+    img = images.filled_circle(200, (100.0, 100.0), 60.0)
+    path = vectorize(img, VectorizeOptions(mode="outline", family=family))["paths"][0]
+    assert {s["type"] for s in path["segments"]} == {kind}
+    assert path["diagnostics"]["converged"] and path["diagnostics"]["within_tolerance"]
+    ctrl = np.array([s["points"] for s in path["segments"]])
+    if kind == "cubic":
+        ss = SegmentSet(ctrl)
+    else:
+        shape = [s["weight"] if kind == "rational" else s["a"] for s in path["segments"]]
+        ss = SegmentSet(ctrl, bases.RATIONAL if kind == "rational" else bases.TRIG, np.array(shape))
+    u = np.linspace(0.0, 1.0, 65)
+    on = ss.evaluate(np.repeat(np.arange(len(ctrl)), len(u)), np.tile(u, len(ctrl)))
+    radial = np.hypot(on[:, 0] - 100 - OFFSET, on[:, 1] - 100 - OFFSET) - 60.0
+    assert np.abs(radial).max() < VectorizeOptions().tolerance, np.abs(radial).max()
+
+
 def test_a_filled_star_gives_its_ten_corners_as_corner_points():
     img, corners = images.filled_star(300)
     res = vectorize(img, VectorizeOptions(mode="outline"))
