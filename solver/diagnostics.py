@@ -136,60 +136,14 @@ def find_peaks(
     a join counts once, with the larger of its two sides) is refined to a root of the exact
     d|κ|/dt within its bracket, all candidates at once.
     """
-    m = len(ss)
     grid = np.linspace(0.0, 1.0, samples + 1)
-    if ss.basis is None and 2 <= ss.controls.shape[1] <= 4:
-        # polynomial segments: sampling, joins and candidates in one compiled pass
-        cs, lo, hi, guess = _poly_candidates(ss.controls, closed, np.ascontiguousarray(seg_of_point, np.int64),
-                                             np.ascontiguousarray(t_of_point, np.float64), grid,
-                                             FLAT_CURVATURE / scale, CONSTANT)  # fmt: skip
-        if cs.size == 0:
-            return []
-        return _located(ss, cs, lo, hi, guess, points, scale, tolerance, labels)
-    segs = np.concatenate([np.repeat(np.arange(m), samples + 1), seg_of_point])
-    ts = np.concatenate([np.tile(grid, m), t_of_point])
-    order = np.lexsort((ts, segs))
-    segs, ts = segs[order], ts[order]
-    dup = np.zeros(len(ts), dtype=bool)
-    dup[1:] = (segs[1:] == segs[:-1]) & (ts[1:] == ts[:-1])
-    segs, ts = segs[~dup], ts[~dup]
+    segs, ts = _sample_layout(len(ss), np.ascontiguousarray(seg_of_point, np.int64),
+                              np.ascontiguousarray(t_of_point, np.float64), grid)  # fmt: skip
     values = _abs_curvature(ss, segs, ts)
-    # one sample per join: the start of segment s+1 absorbs the end of segment s
-    ends = np.flatnonzero(ts == 1.0)
-    starts = ends + 1
-    inner = starts < len(ts)
-    values[starts[inner]] = np.maximum(values[starts[inner]], values[ends[inner]])
-    keep = np.ones(len(ts), dtype=bool)
-    keep[ends[inner]] = False
-    if closed:
-        values[0] = max(values[0], values[-1])
-        keep[-1] = False
-    segs, ts, values = segs[keep], ts[keep], values[keep]
-    n = len(values)
-    if closed:
-        left = np.roll(values, 1)
-        right = np.roll(values, -1)
-    else:
-        left = np.concatenate([[-1.0], values[:-1]])
-        right = np.concatenate([values[1:], [-1.0]])
-    cand = np.flatnonzero((values > left) & (values >= right) & (values > FLAT_CURVATURE / scale))
-    # on an arc of constant |κ| (a circle) samples differ by ulps: a plateau, not a row of peaks
-    top = np.zeros(m)
-    low = np.full(m, np.inf)
-    np.maximum.at(top, segs, values)
-    np.minimum.at(low, segs, values)
-    constant = top - low <= CONSTANT * top
-    cand = cand[~constant[segs[cand]]]
-    if cand.size == 0:
+    cs, lo, hi, guess = _candidates(len(ss), closed, segs, ts, values, FLAT_CURVATURE / scale, CONSTANT)
+    if cs.size == 0:
         return []
-    cs = segs[cand]
-    prev_i = (cand - 1) % n
-    next_i = (cand + 1) % n
-    lo = np.where(segs[prev_i] == cs, ts[prev_i], 0.0)
-    lo = np.where(ts[cand] == 0.0, 0.0, np.minimum(lo, ts[cand]))
-    hi = np.where(segs[next_i] == cs, ts[next_i], 1.0)
-    hi = np.where(hi < ts[cand], 1.0, hi)
-    return _located(ss, cs, lo, hi, ts[cand], points, scale, tolerance, labels)
+    return _located(ss, cs, lo, hi, guess, points, scale, tolerance, labels)
 
 
 def _located(
@@ -267,20 +221,13 @@ def _quadratic_located(
 
 
 @njit(cache=True, error_model="numpy")
-def _poly_candidates(
-    controls: FloatArray, closed: bool, seg_of_point: IntArray, t_of_point: FloatArray, grid: FloatArray,
-    flat: float, constant: float,
-) -> tuple[IntArray, FloatArray, FloatArray, FloatArray]:  # fmt: skip
-    """:func:`find_peaks`'s sampling of polynomial segments, compiled: candidates and brackets.
+def _sample_layout(
+    m: int, seg_of_point: IntArray, t_of_point: FloatArray, grid: FloatArray
+) -> tuple[IntArray, FloatArray]:
+    """:func:`find_peaks`'s samples as (segment, parameter) arrays ordered by segment.
 
-    Samples per segment: ``grid`` and the points' parameters, sorted, exact duplicates once;
-    |κ| there (a cusp as the largest float); a join counts once, with the larger side; a
-    candidate is above its left and not below its right neighbour (cyclic when closed),
-    above ``flat``, on a segment whose |κ| is not constant to ``constant``. Returns the
-    candidates' segments, their brackets (the neighbouring samples' parameters on the
-    same segment, else the segment's ends) and their sampled parameters.
+    Per segment ``grid`` and the points' parameters on it, sorted, exact duplicates once.
     """
-    m = controls.shape[0]
     g = grid.shape[0]
     count = np.full(m, g, dtype=np.int64)
     for i in range(seg_of_point.shape[0]):
@@ -309,19 +256,29 @@ def _poly_candidates(
             segs[total] = s
             ts[total] = part[j]
             total += 1
-    segs = segs[:total]
-    ts = ts[:total]
-    values = np.abs(poly_curvature(controls, segs, ts))
-    big = np.finfo(np.float64).max
-    for i in range(total):
-        if not np.isfinite(values[i]):
-            values[i] = big
+    return segs[:total], ts[:total]
+
+
+@njit(cache=True, error_model="numpy")
+def _candidates(
+    m: int, closed: bool, segs: IntArray, ts: FloatArray, values: FloatArray, flat: float, constant: float,
+) -> tuple[IntArray, FloatArray, FloatArray, FloatArray]:  # fmt: skip
+    """:func:`find_peaks`'s sampled maxima of |κ| (``values`` at the samples, not modified).
+
+    A join counts once, with the larger side; a candidate is above its left and not below
+    its right neighbour (cyclic when closed), above ``flat``, on a segment whose |κ| is not
+    constant to ``constant``. Returns the candidates' segments, their brackets (the
+    neighbouring samples' parameters on the same segment, else the segment's ends) and
+    their sampled parameters.
+    """
+    total = values.shape[0]
+    values = values.copy()
     keep = np.ones(total, dtype=np.bool_)
     for i in range(total - 1):
         if ts[i] == 1.0:
             values[i + 1] = max(values[i + 1], values[i])
             keep[i] = False
-    if closed:
+    if closed and total > 0:
         values[0] = max(values[0], values[total - 1])
         keep[total - 1] = False
     segs = segs[keep]

@@ -321,7 +321,7 @@ def test_a_drag_with_warm_starts_converges_wherever_a_cold_start_does():
 
 @pytest.mark.parametrize("closed", [True, False])
 def test_compiled_peak_search_agrees_with_the_general_one(closed):
-    """find_peaks samples polynomial segments in one compiled pass and locates a quadratic's
+    """find_peaks evaluates polynomial segments in closed form and locates a quadratic's
     maximum in closed form; the same segments as rational ones with w = 1 (the same curves,
     evaluated through the basis series and located by root finding) give the same peaks."""
     from solver import bases
