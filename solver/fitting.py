@@ -296,6 +296,50 @@ def fit(
     return curve
 
 
+_REFIT_OPTIONS = Options()
+
+
+def refit_kappa(points: FloatArray, closed: bool, state: CurveState) -> tuple[FloatArray, CurveState] | None:
+    """Control points (m, 3, 2) of the κ-curve through ``points``, warm-started from ``state``.
+
+    The fast path for callers that refit one point set many times with small moves (the
+    raster polish, :mod:`solver.raster.fit`): the same normalisation and solve as
+    :func:`fit` with default options, without its validation, merging and diagnostics.
+    Returns None, for the caller to use :func:`fit`, when the points are not finite, are
+    straight or have coincident neighbours, the state does not match them, or the warm solve
+    does not converge within :data:`WARM_BUDGET` iterations.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    n = len(pts)
+    if n < (3 if closed else 2) or not np.all(np.isfinite(pts)):
+        return None
+    opts = _REFIT_OPTIONS
+    frame = Frame.of(pts)
+    unit = frame.to_unit(pts)
+    diag = float(np.hypot(*(unit.max(axis=0) - unit.min(axis=0))))
+    gaps = np.hypot(*np.diff(np.vstack([unit, unit[:1]]) if closed else unit, axis=0).T)
+    if diag <= 0.0 or float(gaps.min()) <= opts.merge_tolerance * diag:
+        return None
+    if _closed_form(unit, closed, opts, diag) is not None:
+        return None
+    try:
+        init, note = _initial_guess(unit, closed, frame, state)
+    except InvalidOptionError:
+        return None
+    if init is None:
+        return None
+    spec = family_spec("kappa", n, {})
+    solved = _solve_family(unit, closed, replace(opts, max_iterations=min(opts.max_iterations, WARM_BUDGET)),
+                           init, spec, np.arange(n))  # fmt: skip
+    if solved.status != "converged" or solved.state is None:
+        return None
+    ctrl = frame.from_unit(solved.controls)
+    if not np.all(np.isfinite(ctrl)):
+        return None
+    c, lam, t = solved.state
+    return ctrl, CurveState(closed=closed, controls=frame.from_unit(c), ratios=lam.copy(), parameters=t.copy())
+
+
 def _raise_non_finite(status: str, name: str) -> None:
     if status == "non-finite":
         raise NonFiniteResultError(f"the {name} solve produced non-finite numbers", field="points")

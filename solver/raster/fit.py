@@ -60,8 +60,23 @@ NUDGE_STEP = 0.5
 NUDGE_START = 3.0
 NUDGE_FINAL = 2
 #: ``simplify``: a point whose removal leaves the curve within PRUNE_NUDGE × tolerance gets
-#: one nudge round to bring it back within tolerance.
+#: one nudge round (κ family: a polish, below) to bring it back within tolerance; a removal
+#: is kept only while the mean distance of the checked samples stays within PRUNE_MEAN ×
+#: tolerance as well, so that fewer segments do not cost more than a fraction of the bound.
 PRUNE_NUDGE = 1.5
+PRUNE_MEAN = 0.3
+#: ``simplify``, κ family: the input points are polished by least squares (:func:`_polish`):
+#: each movable point moves along the trace's normal and tangent, at most POLISH_MOVE px
+#: either way, to minimise the squared offsets of the checked samples from the curve. A
+#: point's move is taken to act on POLISH_REACH spans either side of it (the Jacobian's
+#: sparsity; a κ-curve's response to one point decays fast along it); at most POLISH_EVALS
+#: evaluations of the residuals besides the Jacobians', stopping once steps are below
+#: POLISH_XTOL px.
+POLISH_MOVE = 1.5
+POLISH_REACH = 3
+POLISH_EVALS = 5
+POLISH_FINAL_EVALS = 20
+POLISH_XTOL = 1e-3
 
 
 @dataclass(slots=True)
@@ -137,18 +152,25 @@ def nearest(
     if idx is not None and curve.basis is None and ctrl.shape[1] == 3 and len(idx) >= 2:
         expected = len(idx) if curve.closed else len(idx) - 2
         if m == expected:
-            k = np.searchsorted(np.asarray(idx), np.arange(len(pts)), side="right") - 1
-            if curve.closed:
-                k = np.where(k < 0, len(idx) - 1, k)
-                lo, hi = k - 1, k + 2
-            else:
-                k = np.clip(k, 0, len(idx) - 2)
-                lo, hi = np.maximum(k - 2, 0), np.minimum(k + 1, m - 1)
-            return _project_local(ctrl, curve.closed, lo.astype(np.int64), hi.astype(np.int64), pts, normals)
+            lo, hi = _windows(idx, len(pts), curve.closed)
+            return _project_local(ctrl, curve.closed, lo, hi, pts, normals)
     samples = sample_curve(curve)
     d, j = cKDTree(samples).query(pts)
     off = np.sum((pts - samples[j]) * normals, axis=1)
     return np.asarray(d, dtype=np.float64), np.asarray(off, dtype=np.float64)
+
+
+def _windows(idx: list[int], n: int, closed: bool) -> tuple[IntArray, IntArray]:
+    """Per sample of ``n``: the first and last κ-curve segment around the span it lies in."""
+    m = len(idx) if closed else len(idx) - 2
+    k = np.searchsorted(np.asarray(idx), np.arange(n), side="right") - 1
+    if closed:
+        k = np.where(k < 0, len(idx) - 1, k)
+        lo, hi = k - 1, k + 2
+    else:
+        k = np.clip(k, 0, len(idx) - 2)
+        lo, hi = np.maximum(k - 2, 0), np.minimum(k + 1, m - 1)
+    return lo.astype(np.int64), hi.astype(np.int64)
 
 
 @njit(cache=True, error_model="numpy")
@@ -265,6 +287,93 @@ def _nudge(
     return curve, pos, (d, off)
 
 
+def _polish(
+    pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, curve: Curve,
+    tolerance: float, check: FloatArray, measured: tuple[FloatArray, FloatArray], evals: int,
+) -> tuple[Curve, FloatArray, tuple[FloatArray, FloatArray]]:  # fmt: skip
+    """Least-squares positions of a κ-curve's input points (see ``POLISH_MOVE``).
+
+    The residuals are the signed normal offsets of the checked traced samples from the
+    curve, each projected exactly onto the segments around it; every evaluation is a warm
+    refit (:func:`solver.fitting.refit_kappa`), and scipy's trust-region least squares
+    takes the Jacobian by finite differences, grouped by its sparsity. The result is kept
+    only if it lowers the squared offsets and keeps the checked maximum within
+    ``tolerance``. Same arguments and returns as :func:`_nudge`.
+    """
+    from scipy.optimize import least_squares
+    from scipy.sparse import coo_matrix
+
+    from solver.fitting import refit_kappa
+
+    m = len(idx)
+    movable = [k for k, i in enumerate(idx) if (closed or 0 < k < m - 1) and check[i] != 0.0]
+    rows = np.flatnonzero(check > 0.0)
+    if not movable or not len(rows) or curve.state is None:
+        return curve, where, measured
+    lo, hi = _windows(idx, len(pts), closed)
+    lo, hi, at_pts, at_normals = lo[rows], hi[rows], pts[rows], normals[rows]
+    mv = np.asarray(movable)
+    base = np.array([where[i] for i in idx])
+    nrm = normals[np.asarray(idx)[mv]]
+    tan = np.column_stack([nrm[:, 1], -nrm[:, 0]])
+    state = curve.state
+    start = measured[1][rows]
+    failed = np.full(len(rows), 10.0 * (1.0 + float(np.abs(start).max())))
+
+    def positions(x: FloatArray) -> FloatArray:
+        p = base.copy()
+        p[mv] += x[0::2, None] * nrm + x[1::2, None] * tan
+        return p
+
+    def fitted(x: FloatArray) -> Curve | None:
+        try:
+            c = solver.fit(positions(x), closed=closed, measure=False, state=state)
+        except solver.SolverError:
+            return None
+        return c if c.diagnostics.converged else None
+
+    def residuals(x: FloatArray) -> FloatArray:
+        got = refit_kappa(positions(x), closed, state)
+        if got is not None:
+            ctrl = got[0]
+        else:
+            c = fitted(x)
+            if c is None:
+                return failed
+            ctrl = c.controls
+        return _project_local(ctrl, closed, lo, hi, at_pts, at_normals)[1]
+
+    sparsity = None
+    if 2 * len(mv) > 4 * POLISH_REACH:
+        # the sample in span k (between input points k and k+1) feels points k−R+1 … k+R
+        span = np.searchsorted(np.asarray(idx), rows, side="right") - 1
+        column = np.full(m, -1)
+        column[mv] = np.arange(len(mv))
+        r_list, c_list = [], []
+        for shift in range(1 - POLISH_REACH, POLISH_REACH + 1):
+            k = span + shift
+            k = k % m if closed else k
+            ok = (k >= 0) & (k < m)
+            ok[ok] &= column[k[ok]] >= 0
+            for part in (0, 1):
+                r_list.append(np.flatnonzero(ok))
+                c_list.append(2 * column[k[ok]] + part)
+        r_all, c_all = np.concatenate(r_list), np.concatenate(c_list)
+        sparsity = coo_matrix((np.ones(len(r_all)), (r_all, c_all)), shape=(len(rows), 2 * len(mv))).tocsr()
+        sparsity.data[:] = 1.0
+    result = least_squares(residuals, np.zeros(2 * len(mv)), jac_sparsity=sparsity, bounds=(-POLISH_MOVE, POLISH_MOVE),
+                           diff_step=1e-4, max_nfev=evals, xtol=POLISH_XTOL, ftol=POLISH_XTOL)  # fmt: skip
+    best = fitted(result.x)
+    if best is None:
+        return curve, where, measured
+    d, off = nearest(best, pts, normals, idx)
+    if float((d * check).max()) > tolerance or float(np.sum(off[rows] ** 2)) >= float(np.sum(start**2)):
+        return curve, where, measured
+    out = where.copy()
+    out[np.asarray(idx)] = positions(result.x)
+    return best, out, (d, off)
+
+
 def corner_position(
     pts: FloatArray, i: int, closed: bool, near: int, far: int, max_shift: float
 ) -> FloatArray:
@@ -367,12 +476,16 @@ def _prune(
         worst = float((measured[0] * check).max())
         if tolerance < worst <= PRUNE_NUDGE * tolerance:
             # just over: a nudge of the remaining points may bring it back within tolerance
-            fitted, moved, measured = _nudge(pts, normals, where, trial, closed, family, opts, fitted, 1,
-                                             tolerance, check, measured)  # fmt: skip
+            if family == "kappa" and not opts:
+                fitted, moved, measured = _polish(pts, normals, where, trial, closed, fitted, np.inf, check,
+                                                  measured, POLISH_EVALS)  # fmt: skip
+            else:
+                fitted, moved, measured = _nudge(pts, normals, where, trial, closed, family, opts, fitted, 1,
+                                                 tolerance, check, measured)  # fmt: skip
             worst = float((measured[0] * check).max())
             if worst <= tolerance:
                 where[:] = moved
-        if worst <= tolerance:
+        if worst <= tolerance and float(measured[0][check > 0.0].mean()) <= PRUNE_MEAN * tolerance:
             idx, curve, d, state = trial, fitted, measured[0], fitted.state
     return curve, idx, d, state
 
@@ -468,6 +581,11 @@ def _refine(
     if simplify and float((d * check).max()) <= tolerance:
         curve, idx, d, last_state = _prune(pts, where, idx, closed, family, opts, tolerance, sharpness,
                                            check, keep, curve, d, last_state)  # fmt: skip
+        if family == "kappa" and not opts:
+            curve, moved, measured = _polish(pts, normals, where, idx, closed, curve, tolerance, check,
+                                             nearest(curve, pts, normals, idx), POLISH_FINAL_EVALS)  # fmt: skip
+            where[:] = moved
+            d = measured[0]
     return curve, idx, d, rounds
 
 
