@@ -225,6 +225,8 @@ def _outline_table() -> None:
     print(
         f"{'image':22} {'tool':8} {'segs':>5} {'IoU':>6} {'mean px':>8} {'max px':>7} {'ms':>7}   vs potrace"
     )
+    met: dict[str, list[str]] = {"kcurve": [], "kcurve-s": []}
+    horse_ms = None
     for path in images:
         gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
         base = None
@@ -235,13 +237,24 @@ def _outline_table() -> None:
                 base = m
                 cmp = ""
             elif base is not None:
+                ok = m["segments"] <= base["segments"] and m["mean"] <= base["mean"] + 0.05
+                if name in met and not ok:
+                    met[name].append(path.stem)
                 cmp = (f"segs x{m['segments'] / max(base['segments'], 1):.2f}, "
-                       f"mean {m['mean'] - base['mean']:+.3f} px")  # fmt: skip
+                       f"mean {m['mean'] - base['mean']:+.3f} px{'' if ok else '  (target missed)'}")  # fmt: skip
             else:
                 cmp = ""
+            if name == "kcurve" and path.stem == "sk_horse":
+                horse_ms = ms
             print(
                 f"{path.stem:22} {name:8} {m['segments']:5d} {m['iou']:6.3f} {m['mean']:8.3f} {m['max']:7.2f} {ms:7.1f}   {cmp}"
             )
+    if shutil.which("potrace"):
+        for name, missed in met.items():
+            verdict = "met on every image" if not missed else f"missed on {', '.join(missed)}"
+            print(f"target (segments <= potrace, mean <= potrace + 0.05 px), {name}: {verdict}")
+    if horse_ms is not None:
+        print(f"target (sk_horse within 25 ms, defaults): {horse_ms:.0f} ms, {'met' if horse_ms <= 25 else 'missed'}")
 
 
 def main() -> None:

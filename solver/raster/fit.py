@@ -12,6 +12,10 @@ rounds: the reported point positions are where the curve passes, within a pixel 
 Straight stretches of the trace get a point inset from each end and none inside
 (:func:`_straighten`); where such a stretch strays, the bends next to it get the point.
 Distances are exact projections onto the segments around each traced sample's span.
+
+``simplify`` then drops points (least sharp first) while the curve stays within tolerance and
+its mean distance within ``PRUNE_MEAN`` × tolerance, and (κ family) polishes the points'
+positions by least squares (:func:`_polish`): fewer segments at a similar or lower mean error.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from numba import njit
 from scipy.spatial import cKDTree
 
 import solver
-from solver.curve import Curve
+from solver.curve import Curve, CurveState
 from solver.points import FloatArray, IntArray
 from solver.raster import polyline
 from solver.raster.salient import CORNER, CURVATURE_MAX, ENDPOINT, Salient
@@ -317,6 +321,7 @@ def _polish(
     nrm = normals[np.asarray(idx)[mv]]
     tan = np.column_stack([nrm[:, 1], -nrm[:, 0]])
     state = curve.state
+    last = [state]
     start = measured[1][rows]
     failed = np.full(len(rows), 10.0 * (1.0 + float(np.abs(start).max())))
 
@@ -325,22 +330,24 @@ def _polish(
         p[mv] += x[0::2, None] * nrm + x[1::2, None] * tan
         return p
 
-    def fitted(x: FloatArray) -> Curve | None:
+    def fitted(x: FloatArray, warm: bool = True) -> Curve | None:
         try:
-            c = solver.fit(positions(x), closed=closed, measure=False, state=state)
+            c = solver.fit(positions(x), closed=closed, measure=False, state=state if warm else None)
         except solver.SolverError:
             return None
         return c if c.diagnostics.converged else None
 
     def residuals(x: FloatArray) -> FloatArray:
-        got = refit_kappa(positions(x), closed, state)
+        # warm from the last evaluation: the finite differences around an iterate are 1e-4 px
+        # from it, where Newton takes ~3 steps (from the polish's start, ~1 px away, 100s)
+        got = refit_kappa(positions(x), closed, last[0])
         if got is not None:
-            ctrl = got[0]
+            ctrl, last[0] = got
         else:
-            c = fitted(x)
-            if c is None:
+            c = fitted(x, warm=False)  # the warm start has just failed
+            if c is None or c.state is None:
                 return failed
-            ctrl = c.controls
+            ctrl, last[0] = c.controls, c.state
         return _project_local(ctrl, closed, lo, hi, at_pts, at_normals)[1]
 
     sparsity = None
@@ -451,6 +458,18 @@ def _straighten(
     return sorted(out), straight
 
 
+def _without(state: CurveState | None, k: int, closed: bool) -> CurveState | None:
+    """A warm start for the curve without input point ``k``: its unknowns dropped, the rest kept."""
+    if state is None:
+        return None
+    j = k if closed else k - 1
+    if not 0 <= j < len(state.controls) or len(state.controls) < 2:
+        return None
+    keep = np.arange(len(state.controls)) != j
+    return CurveState(closed=closed, controls=state.controls[keep], ratios=state.ratios[keep],
+                      parameters=state.parameters[keep])  # fmt: skip
+
+
 def _prune(
     pts: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str, opts: dict[str, Any],
     tolerance: float, sharpness: FloatArray, check: FloatArray, keep: set[int] | None, curve: Curve,
@@ -467,7 +486,8 @@ def _prune(
             break
         try:
             fitted = solver.fit(np.array([where[j] for j in trial]), closed=closed, family=family,
-                                measure=False, **opts)  # fmt: skip
+                                measure=False, state=_without(curve.state, idx.index(i), closed),
+                                **opts)  # fmt: skip
         except solver.SolverError:
             continue
         if not fitted.diagnostics.converged:

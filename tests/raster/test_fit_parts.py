@@ -48,3 +48,50 @@ def test_local_projection_gives_the_exact_distance_to_a_kappa_curve():
     d, off = fit.nearest(curve, probe, normal, idx)
     assert np.allclose(d, np.abs(push), atol=1e-7), np.abs(d - np.abs(push)).max()
     assert np.allclose(off, push, atol=1e-7)
+
+
+def _wobbly_trace(spacing: float = 0.5) -> np.ndarray:
+    """Samples every ``spacing`` px (to within 1%) of a closed wobbly curve, ~60 px across."""
+    u = np.linspace(0.0, 2 * np.pi, 20000, endpoint=False)
+    r = 30.0 + 4.0 * np.sin(3 * u) + 2.0 * np.cos(5 * u)
+    dense = np.column_stack([r * np.cos(u), r * np.sin(u)])
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(np.vstack([dense, dense[:1]]), axis=0).T))])
+    at = np.arange(0.0, arc[-1] - spacing / 2, spacing)
+    return np.column_stack([np.interp(at, arc, np.append(dense[:, k], dense[0, k])) for k in (0, 1)])
+
+
+def test_polish_moves_the_points_to_a_closer_curve_through_them():
+    pts = _wobbly_trace()
+    normals = fit.trace_normals(pts, True)
+    idx = [int(i) for i in np.linspace(0, len(pts), 16, endpoint=False)]
+    where = pts.copy()
+    curve = solver.fit(pts[idx], closed=True, measure=False)
+    check = np.ones(len(pts))
+    before = fit.nearest(curve, pts, normals, idx)
+    polished, moved, after = fit._polish(pts, normals, where, idx, True, curve, np.inf, check, before, 20)
+    # least squares on the samples' normal offsets: markedly lower, and the worst sample too
+    assert np.sum(after[1] ** 2) < 0.5 * np.sum(before[1] ** 2), (np.sum(after[1] ** 2), np.sum(before[1] ** 2))
+    assert after[0].max() < before[0].max()
+    # the reported distances are those of the returned curve, which passes through the moved points
+    again = fit.nearest(polished, pts, normals, idx)
+    assert np.allclose(again[0], after[0], atol=1e-9)
+    at = polished.evaluate(np.arange(len(idx)) + np.asarray(polished.state.parameters))
+    assert np.abs(at - moved[idx]).max() < 1e-6
+    # each point moved at most POLISH_MOVE px along the trace's normal and along its tangent
+    shift = moved[idx] - pts[idx]
+    along_normal = np.abs(np.sum(shift * normals[idx], axis=1))
+    assert along_normal.max() <= fit.POLISH_MOVE + 1e-9
+    assert np.hypot(*shift.T).max() <= np.sqrt(2) * fit.POLISH_MOVE + 1e-9
+    # samples away from the points were left as they were
+    assert np.array_equal(np.delete(moved, idx, axis=0), np.delete(pts, idx, axis=0))
+
+
+def test_polish_keeps_the_curve_when_the_tolerance_would_be_broken():
+    pts = _wobbly_trace()
+    normals = fit.trace_normals(pts, True)
+    idx = [int(i) for i in np.linspace(0, len(pts), 16, endpoint=False)]
+    curve = solver.fit(pts[idx], closed=True, measure=False)
+    before = fit.nearest(curve, pts, normals, idx)
+    tight = 0.5 * float(before[0].max())  # not even the start meets it
+    kept, where, after = fit._polish(pts, normals, pts.copy(), idx, True, curve, tight, np.ones(len(pts)), before, 20)
+    assert kept is curve and np.array_equal(where, pts) and after is before

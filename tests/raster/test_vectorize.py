@@ -241,13 +241,22 @@ def test_a_thick_straight_stroke_keeps_straight_sides_with_few_points():
     assert len(path["segments"]) <= 16
 
 
-def test_simplify_keeps_the_guarantee_with_no_more_segments():
+def test_simplify_keeps_the_guarantee_with_fewer_segments():
+    from solver.raster import fit
+
     img = wobbly_shape()
     plain = vectorize(img, VectorizeOptions(mode="outline", tolerance=0.5))
     fewer = vectorize(img, VectorizeOptions(mode="outline", tolerance=0.5, simplify=True))
-    assert fewer["segments"] <= plain["segments"]
+    assert fewer["segments"] < plain["segments"]
     (path,) = fewer["paths"]
     assert path["diagnostics"]["within_tolerance"] and path["diagnostics"]["max_error"] <= 0.5
+    # pruning stops at the mean budget, and the polish brings the curve closer than before
+    assert path["diagnostics"]["mean_error"] <= fit.PRUNE_MEAN * 0.5
+    assert path["diagnostics"]["mean_error"] < plain["paths"][0]["diagnostics"]["mean_error"]
+    # the polished positions are where the curve passes
+    on = sample_segments(path["segments"], per=4001)
+    d, _ = cKDTree(on).query(np.array([p["position"] for p in path["points"]]))
+    assert d.max() < 1e-2, d.max()
 
 
 def test_classical_detector_finds_curvature_maxima_of_an_ellipse():
