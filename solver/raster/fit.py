@@ -494,6 +494,7 @@ def _prune(
             continue
         measured = nearest(fitted, pts, normals, trial)
         worst = float((measured[0] * check).max())
+        moved = where
         if tolerance < worst <= PRUNE_NUDGE * tolerance:
             # just over: a nudge of the remaining points may bring it back within tolerance
             if family == "kappa" and not opts:
@@ -503,9 +504,9 @@ def _prune(
                 fitted, moved, measured = _nudge(pts, normals, where, trial, closed, family, opts, fitted, 1,
                                                  tolerance, check, measured)  # fmt: skip
             worst = float((measured[0] * check).max())
-            if worst <= tolerance:
-                where[:] = moved
         if worst <= tolerance and float(measured[0][check > 0.0].mean()) <= PRUNE_MEAN * tolerance:
+            # kept: the curve without point i, through the (possibly polished) positions
+            where[:] = moved
             idx, curve, d, state = trial, fitted, measured[0], fitted.state
     return curve, idx, d, state
 

@@ -197,8 +197,9 @@ def test_every_reported_point_lies_on_its_fitted_curve(shared_dir):
     # points are nudged off the trace (solver.raster.fit._nudge); what is reported must be what
     # the curve went through, in curved pieces between corners (the horse) too
     horse = cv2.imread(str(shared_dir / "raster-samples" / "sk_horse.png"), cv2.IMREAD_GRAYSCALE)
-    for image in (wobbly_shape(), horse):
-        res = vectorize(image, VectorizeOptions(mode="outline"))
+    for image, simplify in ((wobbly_shape(), False), (horse, False), (horse, True)):
+        # simplify: the polished positions of the points kept (a removal it rejects leaves none behind)
+        res = vectorize(image, VectorizeOptions(mode="outline", simplify=simplify))
         for path in res["paths"]:
             on = sample_segments(path["segments"], per=4001)
             pos = np.array([p["position"] for p in path["points"]])
