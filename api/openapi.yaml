@@ -1193,6 +1193,12 @@ components:
         within_tolerance:
           type: boolean
           title: Within Tolerance
+        points_without_peak:
+          type: integer
+          title: Points Without Peak
+          description: Points whose curvature_peak is false (the curve passes them without a |curvature|
+            maximum).
+          default: 0
         max_interpolation_error:
           type: number
           title: Max Interpolation Error
@@ -1261,6 +1267,15 @@ components:
           type: boolean
           title: Inserted
           description: Inserted by the fidelity loop, not by the detector.
+        curvature_peak:
+          anyOf:
+          - type: boolean
+          - type: 'null'
+          title: Curvature Peak
+          description: 'Whether the fitted curve''s |curvature| has a local maximum at this point (its
+            parameter lies inside its segment). False for a boundary solution: the curve passes through
+            the point at a segment end, where it is flattest or inflects (mostly points inserted for fidelity
+            on flat or S-shaped stretches). Null for corners and the ends of open paths.'
       type: object
       required:
       - index

@@ -359,6 +359,13 @@ class VectorPoint(BaseModel):
     kind: Literal["corner", "curvature-max", "endpoint", "junction"]
     score: float = Field(description="Detector score in [0, 1] (0 for points inserted for fidelity).")
     inserted: bool = Field(description="Inserted by the fidelity loop, not by the detector.")
+    curvature_peak: bool | None = Field(
+        None,
+        description="Whether the fitted curve's |curvature| has a local maximum at this point (its "
+        "parameter lies inside its segment). False for a boundary solution: the curve passes through "
+        "the point at a segment end, where it is flattest or inflects (mostly points inserted for "
+        "fidelity on flat or S-shaped stretches). Null for corners and the ends of open paths.",
+    )
 
 
 class VectorPathDiagnostics(BaseModel):
@@ -376,6 +383,9 @@ class VectorPathDiagnostics(BaseModel):
     max_error: float = Field(description="Largest distance (px) from a trace sample to the curve.")
     mean_error: float = Field(description="Mean distance (px) from the trace samples to the curve.")
     within_tolerance: bool
+    points_without_peak: int = Field(
+        0, description="Points whose curvature_peak is false (the curve passes them without a |curvature| maximum)."
+    )
     max_interpolation_error: float
     max_g1_angle: float
     max_curvature_mismatch: float

@@ -87,8 +87,9 @@ POLISH_XTOL = 1e-3
 class FittedPath:
     """A fitted path: one curve per piece between corners (one curve if it has none).
 
-    ``index``/``kind``/``score``/``inserted`` describe every input point of the path in
-    order (corners once); ``position`` is where it went in (corners: where their sides meet).
+    ``index``/``kind``/``score``/``inserted``/``peak`` describe every input point of the path
+    in order (corners once); ``position`` is where it went in (corners: where their sides meet).
+    ``peak`` (:func:`_peak_flags`) is None for corners and open ends.
     """
 
     curves: list[Curve]
@@ -97,6 +98,7 @@ class FittedPath:
     kind: list[str]
     score: FloatArray
     inserted: list[bool]
+    peak: list[bool | None]
     position: FloatArray
     rounds: int
     max_error: float
@@ -122,6 +124,23 @@ class FittedPath:
                 d = d.split(" ", 3)[3] if d.count(" ") >= 3 else ""
             parts.append(d)
         return " ".join(p for p in parts if p) + (" Z" if self.closed else "")
+
+
+def _peak_flags(curve: Curve, count: int) -> list[bool | None]:
+    """Per input point of ``curve`` (``count`` of them): whether its |κ| has a local maximum there.
+
+    A point's parameter t strictly inside its segment means the vertex condition holds there,
+    so the segment's |κ| peaks at the point; t at 0 or 1 is a boundary solution (the curve
+    passes through the point at a segment end, where it is flattest or inflects), and a
+    straight curve has no peak. An open curve's ends come out as None.
+    """
+    off = 0 if curve.closed else 1
+    flags: list[bool | None] = [None] * count
+    t = np.asarray(curve.state.parameters) if curve.state is not None else np.zeros(0)
+    for k in range(off, count - off):
+        j = k - off
+        flags[k] = bool(j < len(t) and 0.0 < t[j] < 1.0) and not curve.diagnostics.straight
+    return flags
 
 
 def sample_curve(curve: Curve) -> FloatArray:
@@ -656,6 +675,7 @@ def fit_polyline(
     final: list[int] = []
     dist = np.zeros(n)
     rounds = 0
+    peaks: list[bool | None] = []
     if not corner_idx:
         idx = _initial(n, closed, salient, spacing, max_gap_px=max(perim / 4.0, 8.0) if closed else np.inf)
         idx, straight = _straighten(pts, where, idx, spacing, 0)
@@ -663,6 +683,8 @@ def fit_polyline(
                                            sharpness, check, snap, notes, simplify=simplify,
                                            straight=straight)  # fmt: skip
         curves, final = [curve], idx
+        flags = _peak_flags(curve, len(idx))
+        peaks = flags if closed else [None, *flags[1:-1], None]
     else:
         cuts = corner_idx if closed else [0, *corner_idx, n - 1]
         bounds = [(cuts[k], cuts[k + 1]) for k in range(len(cuts) - 1)]
@@ -682,10 +704,12 @@ def fit_polyline(
             where[span[1:-1]] = sub_where[1:-1]  # the nudged positions (the piece's ends stay)
             curves.append(curve)
             final.extend(int(span[j]) for j in loc[:-1])
+            peaks.extend([None, *_peak_flags(curve, len(loc))[1:-1]])  # the piece's start: a corner or an end
             dist[span] = d
             rounds = max(rounds, r)
         if not closed:
             final.append(n - 1)
+            peaks.append(None)
     kinds, scores, inserted = [], [], []
     for pos, i in enumerate(final):
         if i in given:
@@ -702,6 +726,6 @@ def fit_polyline(
     checked = float((dist * check).max()) if n else 0.0
     return FittedPath(
         curves=curves, closed=closed, index=np.asarray(final, np.int64), kind=kinds, score=np.asarray(scores),
-        inserted=inserted, position=where[np.asarray(final, np.int64)], rounds=rounds, max_error=max_err,
+        inserted=inserted, peak=peaks, position=where[np.asarray(final, np.int64)], rounds=rounds, max_error=max_err,
         mean_error=float(dist.mean()) if n else 0.0, within_tolerance=checked <= tolerance, notes=notes,
     )  # fmt: skip

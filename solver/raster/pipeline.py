@@ -85,9 +85,11 @@ def _path_json(fp: FittedPath, kind: str, pts: FloatArray, extra: dict[str, Any]
     status = max((d.status for d in diags), key=lambda s: order.index(s) if s in order else len(order))
     points = [
         {"index": int(i), "position": [float(q[0]), float(q[1])], "kind": k, "score": float(s),
-         "inserted": bool(ins)}
-        for i, q, k, s, ins in zip(fp.index, fp.position, fp.kind, fp.score, fp.inserted, strict=True)
+         "inserted": bool(ins), "curvature_peak": pk}
+        for i, q, k, s, ins, pk in zip(fp.index, fp.position, fp.kind, fp.score, fp.inserted, fp.peak,
+                                       strict=True)
     ]  # fmt: skip
+    flat = sum(1 for p in points if p["curvature_peak"] is False)
     # continuity measured on the returned segments of every piece (between pieces: corners, G0)
     joins = [
         j for c in fp.curves for j in measure_joins(c.segment_set, c.closed, max(float(np.ptp(pts)), 1.0))
@@ -112,6 +114,7 @@ def _path_json(fp: FittedPath, kind: str, pts: FloatArray, extra: dict[str, Any]
             "max_g1_angle": max((j.g1_angle for j in joins), default=0.0),
             "max_curvature_mismatch": max((j.mismatch for j in joins if not j.straight), default=0.0),
             "trace_samples": len(pts),
+            "points_without_peak": flat,
             "notes": notes[:20],
         },
     }

@@ -282,3 +282,45 @@ def test_strokes_trace_as_open_centrelines_with_endpoints():
     mask = binarize.binarize(img, 128)
     strokes = centerline.trace(mask, img, 127.5, 5.0)
     assert len(strokes) == 1 and not strokes[0].closed and strokes[0].ends == ("endpoint", "endpoint")
+
+
+def _quad_kappa(c: np.ndarray, u: np.ndarray) -> np.ndarray:
+    d1 = 2 * ((1 - u)[:, None] * (c[1] - c[0]) + u[:, None] * (c[2] - c[1]))
+    d2 = 2 * (c[2] - 2 * c[1] + c[0])
+    return np.abs(d1[:, 0] * d2[1] - d1[:, 1] * d2[0]) / np.hypot(d1[:, 0], d1[:, 1]) ** 3
+
+
+def test_curvature_peak_says_whether_the_curve_peaks_at_each_point(shared_dir):
+    import cv2
+
+    horse = cv2.imread(str(shared_dir / "raster-samples" / "sk_horse.png"), cv2.IMREAD_GRAYSCALE)
+    res = vectorize(horse, VectorizeOptions(mode="outline"))
+    u = np.linspace(0.0, 1.0, 4001)
+    seen = {True: 0, False: 0}
+    for path in res["paths"]:
+        quads = [np.asarray(s["points"], float) for s in path["segments"] if s["type"] == "quadratic"]
+        ends = np.array([q[k] for q in quads for k in (0, 2)])
+        for p in path["points"]:
+            flag = p["curvature_peak"]
+            if p["kind"] == "corner":
+                assert flag is None
+            if flag is None:
+                continue
+            seen[flag] += 1
+            pos = np.asarray(p["position"])
+            at_end = float(np.hypot(*(ends - pos).T).min())
+            if not flag:
+                assert at_end < 1e-6, at_end  # a boundary solution: the point is a segment's end
+                continue
+            # on a segment's inside, at that segment's largest |κ|
+            best = min(quads, key=lambda q: float(np.hypot(*(sample_q(q, u) - pos).T).min()))
+            j = int(np.argmin(np.hypot(*(sample_q(best, u) - pos).T)))
+            assert 0 < j < len(u) - 1 and at_end > 1e-3
+            k = _quad_kappa(best, u)
+            assert k[j] >= k.max() * (1 - 1e-3), (k[j], k.max())
+        assert path["diagnostics"]["points_without_peak"] == sum(q["curvature_peak"] is False for q in path["points"])
+    assert seen[True] > 0 and seen[False] > 0, seen  # the horse has both
+
+
+def sample_q(c: np.ndarray, u: np.ndarray) -> np.ndarray:
+    return (1 - u)[:, None] ** 2 * c[0] + 2 * (u * (1 - u))[:, None] * c[1] + u[:, None] ** 2 * c[2]
