@@ -71,13 +71,18 @@ ZONES = (0.2, 1.0, 0.01)
 #: complementarity check made once a frozen attempt has converged.
 FREEZE_AFTER = 8
 KKT_SLACK = 1e-9
-#: The first RELAXED_STEPS Newton steps of every attempt are taken whole (a watchdog): the
-#: merit's line search rejects the full step near boundary solutions, where a point's
-#: segment degenerates (λ → 0 or 1, its triangle's area → 0) and the merit is strongly
-#: nonlinear along a step that is nevertheless aimed at the solution; from there it crawls
-#: at 1/32 of the step. An attempt that does not converge is undone as before. Measured on
-#: the 1,188 solves of a wobbly-outline vectorize: 38% fewer steps, every solve converged
-#: (was 27 of 297 sampled warm solves over their 400-step budget).
+#: The first RELAXED_STEPS Newton steps of an attempt are taken whole (a watchdog) while the
+#: merit is below RELAX_BELOW, and at any merit in a warm start's later attempts: the line
+#: search rejects the full step near boundary solutions, where a point's segment degenerates
+#: (λ → 0 or 1, its triangle's area → 0) and the merit is strongly nonlinear along a step
+#: that is nevertheless aimed at the solution; from there it crawled at 1/32 of the step. An
+#: attempt that does not converge is undone as before. Measured: the 1,188 solves of a
+#: wobbly-outline vectorize with simplify 129,850 → 91,027 steps, warm solves over their
+#: 400-step budget 109 → 0; one point of the 20-point load curve dragged 60 times by 0.05 /
+#: 2 px, median 8 → 4 / 25 → 7 steps; clamped rational design curves n = 10 and 50, 3,106 →
+#: 1,566. Worse: all 20 points moved by 0.5 px at once, 9,248 → 11,259 steps over 40 warm
+#: starts. Far from the solution (cold starts, merit ~1) whole steps go astray (the load
+#: curve took 99 steps instead of 32), hence the threshold.
 RELAXED_STEPS = 5
 RELAX_BELOW = 1e-3
 #: Per-variable trust region of a Newton step: the fraction of the distance to λ ∈ {0, 1}

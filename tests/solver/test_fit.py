@@ -319,6 +319,25 @@ def test_a_drag_with_warm_starts_converges_wherever_a_cold_start_does():
     assert "used" in notes
 
 
+def test_small_drags_next_to_boundary_solutions_converge_in_a_few_warm_steps():
+    # 20 points on a three-lobed loop: 6 of them boundary solutions (t at a segment end, the
+    # segment nearly degenerate). Near them the merit's line search used to reject Newton
+    # steps aimed at the solution and crawl (up to 276 steps for a 0.05 px drag); the
+    # watchdog (local_global.RELAXED_STEPS) takes them whole
+    t = np.linspace(0, 2 * np.pi, 20, endpoint=False)
+    r = 100 + 20 * np.sin(3 * t)
+    pts = np.column_stack([r * np.cos(t), r * np.sin(t)])
+    curve = solver.fit(pts, closed=True)
+    assert len(curve.diagnostics.boundary_points) >= 4
+    rng = np.random.default_rng(8)
+    for k in range(60):
+        pts = pts.copy()
+        pts[k % 20] += rng.normal(0, 0.05, 2)
+        curve = solver.fit(pts, closed=True, state=curve.state, measure=False)
+        assert curve.diagnostics.converged and curve.diagnostics.warm_start == "used"
+        assert curve.diagnostics.iterations <= 30, (k, curve.diagnostics.iterations)
+
+
 @pytest.mark.parametrize("closed", [True, False])
 def test_compiled_peak_search_agrees_with_the_general_one(closed):
     """find_peaks evaluates polynomial segments in closed form and locates a quadratic's
