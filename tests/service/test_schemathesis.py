@@ -22,7 +22,11 @@ def test_schemathesis_finds_no_server_error_and_no_contract_violation(server, tm
         sys.executable, "-m", "schemathesis.cli", "run", str(ROOT / "api" / "openapi.yaml"),
         "--url", server, "-n", str(MAX_EXAMPLES), "--seed", "20261213",
         "--checks", "all", "--exclude-checks", "positive_data_acceptance",
-        "--generation-database", "none", "--request-timeout", "60", "--workers", "2",
+        "--generation-database", "none", "--request-timeout", "60",
+        # one worker: hypothesis describes filter lambdas with ast.parse, which CPython 3.11
+        # can fail from two threads at once ("AST constructor recursion depth mismatch",
+        # python/cpython#106905); it did once in a clean-clone CI run
+        "--workers", "1",
     ]  # fmt: skip
     env = {**os.environ, "SCHEMATHESIS_HOOKS": "tests.service.schemathesis_hooks",
            "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}  # fmt: skip
