@@ -53,7 +53,11 @@ class Outcome:
 
 def options_of(args: argparse.Namespace) -> dict[str, Any]:
     """The vectorize options the outputs depend on (part of the output key)."""
-    return {"mode": args.mode, "detector": args.detector, "tolerance": args.tolerance, "family": args.family}
+    options: dict[str, Any] = {"mode": args.mode, "detector": args.detector, "tolerance": args.tolerance,
+                               "family": args.family}  # fmt: skip
+    if args.simplify:  # only when asked: the keys of outputs made without it stay as they were
+        options["simplify"] = True
+    return options
 
 
 def is_curve_file(path: Path) -> bool:
@@ -182,6 +186,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--detector", default="classical", choices=["classical", "learned"])
     parser.add_argument("--tolerance", type=float, default=1.0)
     parser.add_argument("--family", default="kappa", choices=["kappa", "epsilon", "epsilon-trig", "rational"])
+    parser.add_argument("--simplify", action="store_true",
+                        help="fewest points within tolerance, polished (10-30x slower; see /v1/vectorize)")
     parser.add_argument("--shards", type=int, default=int(os.environ.get("KCURVE_SHARDS", "1")))
     parser.add_argument("--shard", type=int, default=int(os.environ.get("JOB_COMPLETION_INDEX", "0")))
     args = parser.parse_args(argv)

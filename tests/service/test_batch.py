@@ -95,6 +95,13 @@ def test_cli_converts_a_folder_resumably_and_reports_deterministic_failures(tmp_
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*.svg") if p in stamp} == stamp
     assert cli.main([str(src), str(out), "--mode", "outline", "--tolerance", "2"]) == cli.EXIT_DETERMINISTIC
     assert len(list(out.glob("star.*.svg"))) == 2
+    # --simplify is an option of its own (new outputs); without it the keys stay as they were
+    before = set(out.glob("star.*.json"))
+    assert cli.main([str(src), str(out), "--mode", "outline", "--simplify"]) == cli.EXIT_DETERMINISTIC
+    (new,) = set(out.glob("star.*.json")) - before
+    simplified = json.loads(new.read_text())
+    assert simplified["segments"] <= star_json["segments"]
+    assert sum(p["kind"] == "corner" for p in simplified["paths"][0]["points"]) == 10
 
 
 def test_cli_shards_split_the_inputs_and_the_url_mode_uses_a_server(tmp_path, server, capsys):
