@@ -72,19 +72,25 @@ ZONES = (0.2, 1.0, 0.01)
 FREEZE_AFTER = 8
 KKT_SLACK = 1e-9
 #: The first RELAXED_STEPS Newton steps of an attempt are taken whole (a watchdog) while the
-#: merit is below RELAX_BELOW, and at any merit in a warm start's later attempts: the line
-#: search rejects the full step near boundary solutions, where a point's segment degenerates
-#: (λ → 0 or 1, its triangle's area → 0) and the merit is strongly nonlinear along a step
-#: that is nevertheless aimed at the solution; from there it crawled at 1/32 of the step. An
-#: attempt that does not converge is undone as before. Measured: the 1,188 solves of a
-#: wobbly-outline vectorize with simplify 129,850 → 91,027 steps, warm solves over their
-#: 400-step budget 109 → 0; one point of the 20-point load curve dragged 60 times by 0.05 /
-#: 2 px, median 8 → 4 / 25 → 7 steps; clamped rational design curves n = 10 and 50, 3,106 →
-#: 1,566. Worse: all 20 points moved by 0.5 px at once, 9,248 → 11,259 steps over 40 warm
-#: starts. Far from the solution (cold starts, merit ~1) whole steps go astray (the load
-#: curve took 99 steps instead of 32), hence the threshold.
+#: merit is below RELAX_BELOW, or below RELAX_WARM_BELOW in a warm start's later attempts:
+#: the line search rejects the full step near boundary solutions, where a point's segment
+#: degenerates (λ → 0 or 1, its triangle's area → 0) and the merit is strongly nonlinear
+#: along a step that is nevertheless aimed at the solution; from there it crawled at 1/32 of
+#: the step. An attempt that does not converge is undone as before. Far from the solution
+#: (cold starts, merit ~1) whole steps go astray: the 20-point load curve took 99 steps
+#: instead of 32 when they were allowed there. Measured against the old kernel:
+#: - the 1,188 κ solves of a wobbly-outline vectorize with simplify: 129,850 → 81,511 steps,
+#:   kernel time 1.72 → 1.07 s, warm solves over their 400-step budget 109 → 0;
+#: - the 6,186 of the horse, junction and circle samples (outline and centreline, simplify):
+#:   56,287 → 45,709 steps, 404 → 316 ms, 24 → 21 over budget;
+#: - one point of the load curve dragged 60 times by 0.05 / 2 px: median 8 → 4 / 25 → 7
+#:   steps; all 20 points moved by 0.5 px at once, 40 times: 9,248 → 9,892 steps (worse);
+#: - clamped rational design curves n = 10 and 50: 3,106 → 1,566 steps.
+#: RELAX_WARM_BELOW 0.3 left 73 of the wobbly solves over budget and ∞ cost 40% more time
+#: there: the value is a measured compromise, not a derived one.
 RELAXED_STEPS = 5
 RELAX_BELOW = 1e-3
+RELAX_WARM_BELOW = 1.0
 #: Per-variable trust region of a Newton step: the fraction of the distance to λ ∈ {0, 1}
 #: a λ may cover, the largest change of t, and of c_k relative to its longer edge.
 TO_BOUNDARY = 0.95
@@ -805,7 +811,7 @@ def solve(
             freeze = step >= FREEZE_AFTER
             ok, change, changed = newton_step(
                 family, mode, shape, mu, points, closed, c, lam, t, active, halvings, zone, freeze,
-                damping, (RELAX_BELOW if warmup > 0 or attempt == 0 else np.inf) if step < RELAXED_STEPS else 0.0,
+                damping, (RELAX_BELOW if warmup > 0 or attempt == 0 else RELAX_WARM_BELOW) if step < RELAXED_STEPS else 0.0,
             )  # fmt: skip
             newton_steps += 1
             steps += 1
