@@ -360,3 +360,32 @@ def test_compiled_peak_search_agrees_with_the_general_one(closed):
         assert a  # every sample curve has a |κ| maximum
         for p, q in zip(a, b, strict=True):
             assert abs(p.u - q.u) <= 1e-9 and abs(p.curvature - q.curvature) <= 1e-9 * abs(q.curvature)
+
+
+def test_refit_kappa_is_fit_without_diagnostics_and_says_none_where_fit_must_decide():
+    from solver.fitting import refit_kappa
+
+    rng = np.random.default_rng(5)
+    for closed, n in ((True, 12), (False, 9)):
+        t = np.linspace(0, 2 * np.pi if closed else 2.5, n, endpoint=not closed)
+        pts = np.column_stack([60 * np.cos(t), 40 * np.sin(t)]) + rng.normal(0, 1.0, (n, 2))
+        base = solver.fit(pts, closed=closed)
+        moved = pts + rng.normal(0, 0.2, pts.shape)
+        full = solver.fit(moved, closed=closed, state=base.state)
+        got = refit_kappa(moved, closed, base.state)
+        assert got is not None and full.diagnostics.warm_start == "used"
+        ctrl, state = got
+        assert np.array_equal(ctrl, full.controls)  # the same solve, bit for bit
+        assert np.array_equal(state.parameters, full.state.parameters)
+    # where fit would merge, go straight, or ignore the state, the fast path declines
+    bent = np.array([(0.0, 0.0), (1.0, 1.0), (2.0, 0.0), (3.0, 1.0), (4.0, 0.0)])
+    five = solver.fit(bent).state
+    line = np.column_stack([np.arange(5.0), np.zeros(5)])
+    assert refit_kappa(bent + 0.01, False, five) is not None
+    assert refit_kappa(line, False, five) is None  # straight: fit's closed form
+    doubled = np.vstack([pts[:3], pts[2:3], pts[3:-1]])  # 9 points, two of them coincident
+    assert len(doubled) == len(pts) and refit_kappa(doubled, False, base.state) is None
+    assert refit_kappa(pts[:-1], False, base.state) is None  # the state is for 9 points
+    bad = pts.copy()
+    bad[2, 0] = np.nan
+    assert refit_kappa(bad, False, base.state) is None
