@@ -339,8 +339,7 @@ def _polish(
     base = np.array([where[i] for i in idx])
     nrm = normals[np.asarray(idx)[mv]]
     tan = np.column_stack([nrm[:, 1], -nrm[:, 0]])
-    state = curve.state
-    last = [state]
+    last = [curve.state]  # the state of the latest evaluation: the next one's warm start
     start = measured[1][rows]
     failed = np.full(len(rows), 10.0 * (1.0 + float(np.abs(start).max())))
 
@@ -351,7 +350,7 @@ def _polish(
 
     def fitted(x: FloatArray, warm: bool = True) -> Curve | None:
         try:
-            c = solver.fit(positions(x), closed=closed, measure=False, state=state if warm else None)
+            c = solver.fit(positions(x), closed=closed, measure=False, state=last[0] if warm else None)
         except solver.SolverError:
             return None
         return c if c.diagnostics.converged else None
