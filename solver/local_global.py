@@ -804,6 +804,8 @@ def solve(
         t_save[:] = t
         active[:] = 0
         zone = ZONES[attempt % len(ZONES)]
+        # the merit below which this attempt's first steps are taken whole (RELAXED_STEPS)
+        relax = RELAX_BELOW if warmup > 0 or attempt == 0 else RELAX_WARM_BELOW
         done = False
         for step in range(attempt_steps):
             if steps >= max_iter:
@@ -811,7 +813,7 @@ def solve(
             freeze = step >= FREEZE_AFTER
             ok, change, changed = newton_step(
                 family, mode, shape, mu, points, closed, c, lam, t, active, halvings, zone, freeze,
-                damping, (RELAX_BELOW if warmup > 0 or attempt == 0 else RELAX_WARM_BELOW) if step < RELAXED_STEPS else 0.0,
+                damping, relax if step < RELAXED_STEPS else 0.0,
             )  # fmt: skip
             newton_steps += 1
             steps += 1
