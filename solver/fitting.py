@@ -299,15 +299,18 @@ def fit(
 _REFIT_OPTIONS = Options()
 
 
-def refit_kappa(points: FloatArray, closed: bool, state: CurveState) -> tuple[FloatArray, CurveState] | None:
+def refit_kappa(
+    points: FloatArray, closed: bool, state: CurveState | None
+) -> tuple[FloatArray, CurveState] | None:
     """Control points (m, 3, 2) of the κ-curve through ``points``, warm-started from ``state``.
 
-    The fast path for callers that refit one point set many times with small moves (the
-    raster polish, :mod:`solver.raster.fit`): the same normalisation and solve as
-    :func:`fit` with default options, without its validation, merging and diagnostics.
-    Returns None, for the caller to use :func:`fit`, when the points are not finite, are
-    straight or have coincident neighbours, the state does not match them, or the warm solve
-    does not converge within :data:`WARM_BUDGET` iterations.
+    The fast path for callers that refit point sets in a loop (the raster fit and polish,
+    :mod:`solver.raster.fit`): the same normalisation and solve as :func:`fit` with default
+    options, without its validation, merging and diagnostics. ``state`` None is a cold
+    start; a warm start that does not converge within :data:`WARM_BUDGET` iterations falls
+    back to a cold one, as in :func:`fit`. Returns None, for the caller to use :func:`fit`,
+    when the points are not finite, are straight or have coincident neighbours, the state
+    does not match them, or the solve does not converge.
     """
     pts = np.asarray(points, dtype=np.float64)
     n = len(pts)
@@ -322,15 +325,21 @@ def refit_kappa(points: FloatArray, closed: bool, state: CurveState) -> tuple[Fl
         return None
     if _closed_form(unit, closed, opts, diag) is not None:
         return None
-    try:
-        init, note = _initial_guess(unit, closed, frame, state)
-    except InvalidOptionError:
-        return None
-    if init is None:
-        return None
+    init = None
+    if state is not None:
+        try:
+            init, _ = _initial_guess(unit, closed, frame, state)
+        except InvalidOptionError:
+            return None
+        if init is None:
+            return None
     spec = family_spec("kappa", n, {})
-    solved = _solve_family(unit, closed, replace(opts, max_iterations=min(opts.max_iterations, WARM_BUDGET)),
-                           init, spec, np.arange(n))  # fmt: skip
+    solved = None
+    if init is not None:
+        solved = _solve_family(unit, closed, replace(opts, max_iterations=min(opts.max_iterations, WARM_BUDGET)),
+                               init, spec, np.arange(n))  # fmt: skip
+    if solved is None or solved.status != "converged":
+        solved = _solve_family(unit, closed, opts, None, spec, np.arange(n))
     if solved.status != "converged" or solved.state is None:
         return None
     ctrl = frame.from_unit(solved.controls)

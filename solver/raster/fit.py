@@ -126,6 +126,56 @@ class FittedPath:
         return " ".join(p for p in parts if p) + (" Z" if self.closed else "")
 
 
+@dataclass(frozen=True)
+class _QuickDiagnostics:
+    converged: bool = True
+    straight: bool = False
+
+
+@dataclass(frozen=True)
+class _Quick:
+    """A κ-curve from :func:`solver.fitting.refit_kappa`, without a Curve's diagnostics.
+
+    What the refinement loop reads of a :class:`Curve` (its controls and state); the
+    diagnostics cost as much as the solve on the loop's small pieces. :func:`_settle` makes
+    the kept one a :class:`Curve`.
+    """
+
+    controls: FloatArray
+    state: CurveState
+    closed: bool
+    basis: None = None
+    diagnostics: _QuickDiagnostics = _QuickDiagnostics()
+
+
+#: A curve of the refinement loop: a full fit, or a fast-path one.
+Fitted = Curve | _Quick
+
+
+def _refit(
+    at: FloatArray, closed: bool, family: str, opts: dict[str, Any], state: CurveState | None
+) -> Fitted:
+    """The curve through ``at``: the fast κ path where it applies, else :func:`solver.fit`."""
+    if family == "kappa" and not opts:
+        from solver.fitting import refit_kappa
+
+        got = refit_kappa(at, closed, state)
+        if got is not None:
+            return _Quick(got[0], got[1], closed)
+    return solver.fit(at, closed=closed, family=family, measure=False, state=state, **opts)
+
+
+def _settle(curve: Fitted, at: FloatArray, closed: bool) -> Curve:
+    """A :class:`Curve` for ``curve`` through ``at``.
+
+    A fast-path curve is refitted warm from its own converged state (no iterations), which
+    gives its segments and diagnostics.
+    """
+    if isinstance(curve, _Quick):
+        return solver.fit(at, closed=closed, measure=False, state=curve.state)
+    return curve
+
+
 def _peak_flags(curve: Curve, count: int) -> list[bool | None]:
     """Per input point of ``curve`` (``count`` of them): whether its |κ| has a local maximum there.
 
@@ -143,7 +193,7 @@ def _peak_flags(curve: Curve, count: int) -> list[bool | None]:
     return flags
 
 
-def sample_curve(curve: Curve) -> FloatArray:
+def sample_curve(curve: Fitted) -> FloatArray:
     """Points along the curve, about ``SAMPLES_PER_PX`` per pixel of control-polygon length."""
     ctrl = curve.controls
     m = len(ctrl)
@@ -155,12 +205,13 @@ def sample_curve(curve: Curve) -> FloatArray:
         q0, c, q2 = ctrl[:, None, 0], ctrl[:, None, 1], ctrl[:, None, 2]
         pts = (1 - t) ** 2 * q0 + 2 * t * (1 - t) * c + t**2 * q2
         return np.asarray(pts.reshape(-1, 2), dtype=np.float64)
+    assert isinstance(curve, Curve)  # a fast-path curve is polynomial
     u = np.linspace(0.0, m, per * m + 1)
     return curve.evaluate(u)
 
 
 def nearest(
-    curve: Curve, pts: FloatArray, normals: FloatArray, idx: list[int] | None = None
+    curve: Fitted, pts: FloatArray, normals: FloatArray, idx: list[int] | None = None
 ) -> tuple[FloatArray, FloatArray]:
     """Per traced sample: distance to the curve, and the offset along its normal.
 
@@ -263,9 +314,9 @@ def trace_normals(pts: FloatArray, closed: bool) -> FloatArray:
 
 def _nudge(
     pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str,
-    opts: dict[str, Any], curve: Curve, rounds: int, tolerance: float, check: FloatArray,
+    opts: dict[str, Any], curve: Fitted, rounds: int, tolerance: float, check: FloatArray,
     measured: tuple[FloatArray, FloatArray],
-) -> tuple[Curve, FloatArray, tuple[FloatArray, FloatArray]]:  # fmt: skip
+) -> tuple[Fitted, FloatArray, tuple[FloatArray, FloatArray]]:  # fmt: skip
     """Move the input points off the trace along its normal where that brings the curve closer.
 
     A κ-curve through points on the trace bulges between them (each point is a curvature
@@ -296,8 +347,7 @@ def _nudge(
             step = float(np.clip(NUDGE_GAIN * float(off[w].mean()), -NUDGE_STEP, NUDGE_STEP))
             trial[i] = pos[i] + step * normals[i]
         try:
-            fitted = solver.fit(np.array([trial[i] for i in idx]), closed=closed, family=family,
-                                measure=False, state=curve.state, **opts)  # fmt: skip
+            fitted = _refit(np.array([trial[i] for i in idx]), closed, family, opts, curve.state)
         except solver.SolverError:
             break
         if not fitted.diagnostics.converged:
@@ -311,9 +361,9 @@ def _nudge(
 
 
 def _polish(
-    pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, curve: Curve,
+    pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, curve: Fitted,
     tolerance: float, check: FloatArray, measured: tuple[FloatArray, FloatArray], evals: int,
-) -> tuple[Curve, FloatArray, tuple[FloatArray, FloatArray]]:  # fmt: skip
+) -> tuple[Fitted, FloatArray, tuple[FloatArray, FloatArray]]:  # fmt: skip
     """Least-squares positions of a κ-curve's input points (see ``POLISH_MOVE``).
 
     The residuals are the signed normal offsets of the checked traced samples from the
@@ -348,9 +398,9 @@ def _polish(
         p[mv] += x[0::2, None] * nrm + x[1::2, None] * tan
         return p
 
-    def fitted(x: FloatArray, warm: bool = True) -> Curve | None:
+    def fitted(x: FloatArray, warm: bool = True) -> Fitted | None:
         try:
-            c = solver.fit(positions(x), closed=closed, measure=False, state=last[0] if warm else None)
+            c = _refit(positions(x), closed, "kappa", {}, last[0] if warm else None)
         except solver.SolverError:
             return None
         return c if c.diagnostics.converged else None
@@ -490,9 +540,9 @@ def _without(state: CurveState | None, k: int, closed: bool) -> CurveState | Non
 
 def _prune(
     pts: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str, opts: dict[str, Any],
-    tolerance: float, sharpness: FloatArray, check: FloatArray, keep: set[int] | None, curve: Curve,
+    tolerance: float, sharpness: FloatArray, check: FloatArray, keep: set[int] | None, curve: Fitted,
     d: FloatArray, state: Any,
-) -> tuple[Curve, list[int], FloatArray, Any]:  # fmt: skip
+) -> tuple[Fitted, list[int], FloatArray, Any]:  # fmt: skip
     fixed = set(keep or ())
     if not closed:
         fixed |= {idx[0], idx[-1]}
@@ -503,9 +553,8 @@ def _prune(
         if len(trial) < (3 if closed else 2):
             break
         try:
-            fitted = solver.fit(np.array([where[j] for j in trial]), closed=closed, family=family,
-                                measure=False, state=_without(curve.state, idx.index(i), closed),
-                                **opts)  # fmt: skip
+            fitted = _refit(np.array([where[j] for j in trial]), closed, family, opts,
+                            _without(curve.state, idx.index(i), closed))  # fmt: skip
         except solver.SolverError:
             continue
         if not fitted.diagnostics.converged:
@@ -549,7 +598,7 @@ def _refine(
     curve, the final indices, distances, rounds.
     """
     n = len(pts)
-    curve: Curve | None = None
+    curve: Fitted | None = None
     d = np.zeros(n)
     normals = trace_normals(pts, closed)
     previous = idx
@@ -558,7 +607,7 @@ def _refine(
     for rounds in range(1, max_rounds + 1):
         at = np.array([where[i] for i in idx])
         try:
-            fitted = solver.fit(at, closed=closed, family=family, measure=False, **opts)
+            fitted = _refit(at, closed, family, opts, None)
         except solver.SolverError as exc:
             if curve is None:
                 raise
@@ -625,7 +674,7 @@ def _refine(
                                              nearest(curve, pts, normals, idx), POLISH_FINAL_EVALS)  # fmt: skip
             where[:] = moved
             d = measured[0]
-    return curve, idx, d, rounds
+    return _settle(curve, np.array([where[i] for i in idx]), closed), idx, d, rounds
 
 
 def fit_polyline(

@@ -363,6 +363,7 @@ def test_compiled_peak_search_agrees_with_the_general_one(closed):
 
 
 def test_refit_kappa_is_fit_without_diagnostics_and_says_none_where_fit_must_decide():
+    """Warm and cold, the fast path gives fit's controls bit for bit."""
     from solver.fitting import refit_kappa
 
     rng = np.random.default_rng(5)
@@ -377,6 +378,8 @@ def test_refit_kappa_is_fit_without_diagnostics_and_says_none_where_fit_must_dec
         ctrl, state = got
         assert np.array_equal(ctrl, full.controls)  # the same solve, bit for bit
         assert np.array_equal(state.parameters, full.state.parameters)
+        cold = refit_kappa(moved, closed, None)  # no state: fit's cold solve
+        assert cold is not None and np.array_equal(cold[0], solver.fit(moved, closed=closed).controls)
     # where fit would merge, go straight, or ignore the state, the fast path declines
     bent = np.array([(0.0, 0.0), (1.0, 1.0), (2.0, 0.0), (3.0, 1.0), (4.0, 0.0)])
     five = solver.fit(bent).state
