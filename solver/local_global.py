@@ -478,28 +478,16 @@ def damped_normal(
 
 
 @njit(cache=True, error_model="numpy")
-def newton_step(
+def newton_system(
     family: int, mode: int, shape: FloatArray, mu: FloatArray, points: FloatArray, closed: bool,
-    c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray, halvings: int,
-    zone: float, freeze: bool, damping: float, relax_below: float = 0.0,
-) -> tuple[bool, float, bool]:  # fmt: skip
-    """One semismooth Newton step with backtracking, in place.
+    c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray, zone: float, freeze: bool,
+) -> tuple[FloatArray, FloatArray, int, int, np.ndarray, FloatArray, FloatArray, np.ndarray, bool]:  # fmt: skip
+    """The Newton system of :func:`newton_step` in (c, λ), t eliminated per point.
 
-    When the merit is below ``relax_below`` the full step is taken whenever its merit is
-    finite (see ``RELAXED_STEPS``).
-
-    With ``freeze`` the active set is kept as it is (``active`` in): near the end of an
-    attempt a set that still flips between steps chatters forever, so it is frozen and
-    checked afterwards (:func:`release_violations`).
-
-    Returns
-    -------
-    ok : bool
-        False if the system was singular or no step decreased the residual (nothing moved).
-    change : float
-        Largest change of c, λ or t made by the step.
-    active_changed : bool
-        Whether the set of points at a bound of t changed.
+    Returns the banded matrix (storage for :func:`solver.tridiagonal.band_factor_solve`),
+    the right-hand side (the negated residuals), the bandwidths, each point's block
+    position, the back-substitution ``δt_k = base[k] + coef[k]·δy`` of blocks k−1 … k+1,
+    the active set on t chosen for the step and whether it differs from ``active``.
     """
     n = c.shape[0]
     off = 0 if closed else 1
@@ -586,6 +574,38 @@ def newton_step(
         row = 3 * pos[n - 1] + 2
         band[row, kl] = 1.0
         rhs[row, 0] = 1.0 - lam[n - 1]
+    return band, rhs, kl, ku, pos, base, coef, new_active, changed
+
+
+@njit(cache=True, error_model="numpy")
+def newton_step(
+    family: int, mode: int, shape: FloatArray, mu: FloatArray, points: FloatArray, closed: bool,
+    c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray, halvings: int,
+    zone: float, freeze: bool, damping: float, relax_below: float = 0.0,
+) -> tuple[bool, float, bool]:  # fmt: skip
+    """One semismooth Newton step with backtracking, in place.
+
+    When the merit is below ``relax_below`` the full step is taken whenever its merit is
+    finite (see ``RELAXED_STEPS``).
+
+    With ``freeze`` the active set is kept as it is (``active`` in): near the end of an
+    attempt a set that still flips between steps chatters forever, so it is frozen and
+    checked afterwards (:func:`release_violations`).
+
+    Returns
+    -------
+    ok : bool
+        False if the system was singular or no step decreased the residual (nothing moved).
+    change : float
+        Largest change of c, λ or t made by the step.
+    active_changed : bool
+        Whether the set of points at a bound of t changed.
+    """
+    n = c.shape[0]
+    band, rhs, kl, ku, pos, base, coef, new_active, changed = newton_system(
+        family, mode, shape, mu, points, closed, c, lam, t, active, zone, freeze
+    )
+    cp, _ = pad(points, c, lam, closed)
     if damping > 0.0:
         band, rhs = damped_normal(band, kl, ku, rhs, damping)
         kl = ku = kl + ku
@@ -659,6 +679,61 @@ def newton_step(
     for k in range(n):
         active[k] = new_active[k]
     return False, 0.0, changed
+
+
+@njit(cache=True, error_model="numpy")
+def point_sensitivity(
+    family: int, mode: int, shape: FloatArray, mu: FloatArray, points: FloatArray, closed: bool,
+    c: FloatArray, lam: FloatArray, t: FloatArray, which: np.ndarray, dirs: FloatArray,
+) -> tuple[bool, FloatArray, FloatArray, FloatArray]:  # fmt: skip
+    """Derivatives of a converged solution (c, λ, t) by moves of its input points.
+
+    Move j shifts interior point ``which[j]`` (0-based among the n unknowns' points: open
+    curves' P_1 … P_n, closed curves' P_0 … P_{n−1}) along ``dirs[j]``. By the implicit
+    function theorem the solution moves by dy = −J⁻¹ ∂F/∂P·δ, J the Newton matrix of
+    :func:`newton_system` at the solution with its active set on t (:func:`infer_active`)
+    held: only point k's interpolation rows A = c_k(t_k) − P_k contain P_k, so the
+    right-hand side of move j is ``dirs[j]`` in those two rows. One factorisation serves
+    every move. Returns ok (False when J is singular) and dc (q, n, 2), dλ (q, n), dt (q, n)
+    per unit move.
+    """
+    n = c.shape[0]
+    q = which.shape[0]
+    active = np.zeros(n, dtype=np.int64)
+    infer_active(family, mode, shape, mu, points, closed, c, lam, t, active)
+    band, _, kl, ku, pos, _, coef, _, _ = newton_system(
+        family, mode, shape, mu, points, closed, c, lam, t, active, 0.0, True
+    )
+    rhs = np.zeros((3 * n, q))
+    for j in range(q):
+        row = 3 * pos[which[j]]
+        rhs[row, j] = dirs[j, 0]
+        rhs[row + 1, j] = dirs[j, 1]
+    dc = np.zeros((q, n, 2))
+    dl = np.zeros((q, n))
+    dt = np.zeros((q, n))
+    if not band_factor_solve(band, kl, ku, rhs):
+        return False, dc, dl, dt
+    for j in range(q):
+        for k in range(n):
+            b = 3 * pos[k]
+            dc[j, k, 0] = rhs[b, j]
+            dc[j, k, 1] = rhs[b + 1, j]
+            dl[j, k] = rhs[b + 2, j]
+        for k in range(n):
+            s = 0.0
+            for blk in range(3):
+                b = k - 1 + blk
+                if not closed and (b < 0 or b >= n):
+                    continue
+                r = 3 * pos[b % n]
+                for loc in range(3):
+                    s += coef[k, 3 * blk + loc] * rhs[r + loc, j]
+            dt[j, k] = s
+    for v in dc.ravel():
+        if not np.isfinite(v):
+            return False, dc, dl, dt
+    return True, dc, dl, dt
 
 
 @njit(cache=True, error_model="numpy")

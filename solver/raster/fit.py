@@ -71,14 +71,16 @@ PRUNE_NUDGE = 1.5
 PRUNE_MEAN = 0.3
 #: ``simplify``, κ family: the input points are polished by least squares (:func:`_polish`):
 #: each movable point moves along the trace's normal and tangent, at most POLISH_MOVE px
-#: either way, to minimise the squared offsets of the checked samples from the curve. A
-#: point's move is taken to act on POLISH_REACH spans either side of it (the Jacobian's
-#: sparsity; a κ-curve's response to one point decays fast along it); at most POLISH_EVALS
-#: evaluations of the residuals besides the Jacobians', stopping once steps are below
-#: POLISH_XTOL px.
+#: either way, to minimise the squared offsets of the checked samples from the curve; at
+#: most POLISH_EVALS evaluations of the residuals (POLISH_FINAL_EVALS on the final points),
+#: stopping once steps are below POLISH_XTOL px. The Jacobian is exact (implicit function
+#: theorem). With finite differences instead (kept to compare), a point's move is taken to
+#: act on POLISH_REACH spans either side of it, the Jacobian's sparsity. With the exact
+#: Jacobian an evaluation costs ~4× less, so POLISH_EVALS went from 5 to 8 (session 7:
+#: junctions 66 → 65 segments at 0.084 px, the wobbly loop 51 → 50 at 0.210 px).
 POLISH_MOVE = 1.5
 POLISH_REACH = 3
-POLISH_EVALS = 5
+POLISH_EVALS = 8
 POLISH_FINAL_EVALS = 20
 POLISH_XTOL = 1e-3
 
@@ -227,7 +229,8 @@ def nearest(
         expected = len(idx) if curve.closed else len(idx) - 2
         if m == expected:
             lo, hi = _windows(idx, len(pts), curve.closed)
-            return _project_local(ctrl, curve.closed, lo, hi, pts, normals)
+            dist, off, _, _ = _project_local(ctrl, curve.closed, lo, hi, pts, normals)
+            return dist, off
     samples = sample_curve(curve)
     d, j = cKDTree(samples).query(pts)
     off = np.sum((pts - samples[j]) * normals, axis=1)
@@ -250,16 +253,19 @@ def _windows(idx: list[int], n: int, closed: bool) -> tuple[IntArray, IntArray]:
 @njit(cache=True, error_model="numpy")
 def _project_local(
     ctrl: FloatArray, closed: bool, lo: IntArray, hi: IntArray, pts: FloatArray, normals: FloatArray
-) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+) -> tuple[FloatArray, FloatArray, IntArray, FloatArray]:  # fmt: skip
     """Exact distance from each sample to quadratic segments ``lo[j]..hi[j]`` (cyclic if closed).
 
     Per segment: the best of 9 parameters, then Newton steps on (Q(t) − p)·Q′(t) = 0 within
-    [0, 1]. Returns the distance and the offset (p − Q)·normal of the nearest point found.
+    [0, 1]. Returns the distance and the offset (p − Q)·normal of the nearest point found,
+    and its segment and parameter.
     """
     n = pts.shape[0]
     m = ctrl.shape[0]
     dist = np.empty(n)
     off = np.empty(n)
+    seg = np.zeros(n, dtype=np.int64)
+    par = np.zeros(n)
     for j in range(n):
         px, py = pts[j, 0], pts[j, 1]
         best = math.inf
@@ -299,9 +305,76 @@ def _project_local(
             if dd < best:
                 best = dd
                 bx, by = qx, qy
+                seg[j] = s
+                par[j] = t
         dist[j] = math.sqrt(best)
         off[j] = (px - bx) * normals[j, 0] + (py - by) * normals[j, 1]
-    return dist, off
+    return dist, off, seg, par
+
+
+@njit(cache=True, error_model="numpy")
+def _offset_jacobian(
+    ctrl: FloatArray, closed: bool, seg: IntArray, par: FloatArray, pts: FloatArray, normals: FloatArray,
+    c: FloatArray, lam: FloatArray, dc: FloatArray, dl: FloatArray,
+) -> FloatArray:  # fmt: skip
+    """Derivatives of the samples' offsets (p − Q(τ*))·n by moves of the curve's input points.
+
+    ``ctrl`` are a κ-curve's segments, ``c`` and ``lam`` its middles and join ratios, and
+    ``dc`` (q, n, 2), ``dl`` (q, n) their derivatives by q moves
+    (:func:`solver.local_global.point_sensitivity`, in the same coordinates). Sample j lies
+    on segment ``seg[j]`` at parameter ``par[j]``, the nearest point τ*, which moves with the
+    segment: dτ* = −∂g/∂ctrl·dctrl / ∂g/∂τ for g = (Q − p)·Q′, also at a join.
+    """
+    n = c.shape[0]
+    rows = pts.shape[0]
+    q = dc.shape[0]
+    jac = np.zeros((rows, q))
+    d0 = np.empty(2)
+    d1 = np.empty(2)
+    d2 = np.empty(2)
+    for j in range(rows):
+        s = seg[j]
+        t = par[j]
+        a0, a1, a2 = (1.0 - t) ** 2, 2.0 * t * (1.0 - t), t * t
+        b0, b1, b2 = -2.0 * (1.0 - t), 2.0 - 4.0 * t, 2.0 * t  # derivatives of the Bernstein weights
+        qx = a0 * ctrl[s, 0, 0] + a1 * ctrl[s, 1, 0] + a2 * ctrl[s, 2, 0]
+        qy = a0 * ctrl[s, 0, 1] + a1 * ctrl[s, 1, 1] + a2 * ctrl[s, 2, 1]
+        vx = b0 * ctrl[s, 0, 0] + b1 * ctrl[s, 1, 0] + b2 * ctrl[s, 2, 0]
+        vy = b0 * ctrl[s, 0, 1] + b1 * ctrl[s, 1, 1] + b2 * ctrl[s, 2, 1]
+        wx = 2.0 * (ctrl[s, 0, 0] - 2.0 * ctrl[s, 1, 0] + ctrl[s, 2, 0])
+        wy = 2.0 * (ctrl[s, 0, 1] - 2.0 * ctrl[s, 1, 1] + ctrl[s, 2, 1])
+        ex, ey = qx - pts[j, 0], qy - pts[j, 1]
+        h = vx * vx + vy * vy + ex * wx + ey * wy
+        # at a join the nearest point slides on into the next segment (G1: the same first
+        # order); only an open curve's own ends hold it
+        held = not closed and ((s == 0 and t <= 0.0) or (s == n - 1 and t >= 1.0))
+        inside = h > 0.0 and not held
+        nx, ny = normals[j, 0], normals[j, 1]
+        prev = s - 1 if s > 0 else (n - 1 if closed else -1)
+        nxt = s + 1 if s < n - 1 else (0 if closed else -1)
+        for col in range(q):
+            # the segment's control derivatives: Q_{s,0} = (1 − λ_{s−1}) c_{s−1} + λ_{s−1} c_s, …
+            for d in range(2):
+                d1[d] = dc[col, s, d]
+                if prev >= 0:
+                    lp = lam[prev]
+                    d0[d] = (1.0 - lp) * dc[col, prev, d] + lp * dc[col, s, d] + dl[col, prev] * (c[s, d] - c[prev, d])
+                else:
+                    d0[d] = 0.0  # an open curve's first end
+                if nxt >= 0:
+                    ls = lam[s]
+                    d2[d] = (1.0 - ls) * dc[col, s, d] + ls * dc[col, nxt, d] + dl[col, s] * (c[nxt, d] - c[s, d])
+                else:
+                    d2[d] = 0.0  # its last end
+            dqx = a0 * d0[0] + a1 * d1[0] + a2 * d2[0]
+            dqy = a0 * d0[1] + a1 * d1[1] + a2 * d2[1]
+            dtau = 0.0
+            if inside:
+                dvx = b0 * d0[0] + b1 * d1[0] + b2 * d2[0]
+                dvy = b0 * d0[1] + b1 * d1[1] + b2 * d2[1]
+                dtau = -(dqx * vx + dqy * vy + ex * dvx + ey * dvy) / h
+            jac[j, col] = -(nx * (dqx + vx * dtau) + ny * (dqy + vy * dtau))
+    return jac
 
 
 def trace_normals(pts: FloatArray, closed: bool) -> FloatArray:
@@ -363,20 +436,26 @@ def _nudge(
 def _polish(
     pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, curve: Fitted,
     tolerance: float, check: FloatArray, measured: tuple[FloatArray, FloatArray], evals: int,
+    jacobian: str = "implicit",
 ) -> tuple[Fitted, FloatArray, tuple[FloatArray, FloatArray]]:  # fmt: skip
     """Least-squares positions of a κ-curve's input points (see ``POLISH_MOVE``).
 
     The residuals are the signed normal offsets of the checked traced samples from the
     curve, each projected exactly onto the segments around it; every evaluation is a warm
-    refit (:func:`solver.fitting.refit_kappa`), and scipy's trust-region least squares
-    takes the Jacobian by finite differences, grouped by its sparsity. The result is kept
-    only if it lowers the squared offsets and keeps the checked maximum within
-    ``tolerance``. Same arguments and returns as :func:`_nudge`.
+    refit (:func:`solver.fitting.refit_kappa`). The Jacobian (``jacobian="implicit"``) is
+    exact and costs one factorisation: the solution's derivatives by the point moves come
+    from the implicit function theorem (:func:`solver.fitting.kappa_sensitivity`), and each
+    offset's from them and its moving nearest point (:func:`_offset_jacobian`). A singular
+    Newton matrix gives a zero Jacobian, which ends the polish where it is. ``"2-point"``
+    takes finite differences grouped by the Jacobian's sparsity instead (a point acts on
+    ``POLISH_REACH`` spans either side), one warm refit per group, kept to compare with.
+    The result is kept only if it lowers the squared offsets and keeps the checked maximum
+    within ``tolerance``. Same arguments and returns as :func:`_nudge`.
     """
     from scipy.optimize import least_squares
     from scipy.sparse import coo_matrix
 
-    from solver.fitting import refit_kappa
+    from solver.fitting import kappa_sensitivity, refit_kappa
 
     m = len(idx)
     movable = [k for k, i in enumerate(idx) if (closed or 0 < k < m - 1) and check[i] != 0.0]
@@ -389,7 +468,11 @@ def _polish(
     base = np.array([where[i] for i in idx])
     nrm = normals[np.asarray(idx)[mv]]
     tan = np.column_stack([nrm[:, 1], -nrm[:, 0]])
+    which = np.repeat(mv, 2)
+    dirs = np.empty((2 * len(mv), 2))
+    dirs[0::2], dirs[1::2] = nrm, tan  # x = (normal, tangent) amounts per movable point
     last = [curve.state]  # the state of the latest evaluation: the next one's warm start
+    seen: list[Any] = [None]  # (x, controls, segments, parameters) of the latest evaluation
     start = measured[1][rows]
     failed = np.full(len(rows), 10.0 * (1.0 + float(np.abs(start).max())))
 
@@ -408,6 +491,7 @@ def _polish(
     def residuals(x: FloatArray) -> FloatArray:
         # warm from the last evaluation: the finite differences around an iterate are 1e-4 px
         # from it, where Newton takes ~3 steps (from the polish's start, ~1 px away, 100s)
+        seen[0] = None
         got = refit_kappa(positions(x), closed, last[0])
         if got is not None:
             ctrl, last[0] = got
@@ -416,10 +500,27 @@ def _polish(
             if c is None or c.state is None:
                 return failed
             ctrl, last[0] = c.controls, c.state
-        return _project_local(ctrl, closed, lo, hi, at_pts, at_normals)[1]
+        _, off, seg, par = _project_local(ctrl, closed, lo, hi, at_pts, at_normals)
+        seen[0] = (x.copy(), ctrl, seg, par)
+        return off
+
+    def exact(x: FloatArray) -> FloatArray:
+        if seen[0] is None or not np.array_equal(seen[0][0], x):
+            residuals(x)  # least_squares asks for the Jacobian where it last evaluated; else refit
+        zero = np.zeros((len(rows), len(which)))
+        if seen[0] is None or last[0] is None:
+            return zero
+        _, ctrl, seg, par = seen[0]
+        state = last[0]
+        got = kappa_sensitivity(positions(x), closed, state, which, dirs)
+        if got is None:
+            return zero
+        dc, dl = got
+        return _offset_jacobian(ctrl, closed, seg, par, at_pts, at_normals, state.controls,
+                                np.asarray(state.ratios, dtype=np.float64), dc, dl)  # fmt: skip
 
     sparsity = None
-    if 2 * len(mv) > 4 * POLISH_REACH:
+    if jacobian != "implicit" and 2 * len(mv) > 4 * POLISH_REACH:
         # the sample in span k (between input points k and k+1) feels points k−R+1 … k+R
         span = np.searchsorted(np.asarray(idx), rows, side="right") - 1
         column = np.full(m, -1)
@@ -436,8 +537,10 @@ def _polish(
         r_all, c_all = np.concatenate(r_list), np.concatenate(c_list)
         sparsity = coo_matrix((np.ones(len(r_all)), (r_all, c_all)), shape=(len(rows), 2 * len(mv))).tocsr()
         sparsity.data[:] = 1.0
-    result = least_squares(residuals, np.zeros(2 * len(mv)), jac_sparsity=sparsity, bounds=(-POLISH_MOVE, POLISH_MOVE),
-                           diff_step=1e-4, max_nfev=evals, xtol=POLISH_XTOL, ftol=POLISH_XTOL)  # fmt: skip
+    jac: Any = exact if jacobian == "implicit" else "2-point"
+    result = least_squares(residuals, np.zeros(2 * len(mv)), jac=jac, jac_sparsity=sparsity,
+                           bounds=(-POLISH_MOVE, POLISH_MOVE), diff_step=1e-4, max_nfev=evals,
+                           xtol=POLISH_XTOL, ftol=POLISH_XTOL)  # fmt: skip
     best = fitted(result.x)
     if best is None:
         return curve, where, measured

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import solver
 from solver.raster import fit, polyline
@@ -60,7 +61,8 @@ def _wobbly_trace(spacing: float = 0.5) -> np.ndarray:
     return np.column_stack([np.interp(at, arc, np.append(dense[:, k], dense[0, k])) for k in (0, 1)])
 
 
-def test_polish_moves_the_points_to_a_closer_curve_through_them():
+@pytest.mark.parametrize("jacobian", ["implicit", "2-point"])
+def test_polish_moves_the_points_to_a_closer_curve_through_them(jacobian):
     pts = _wobbly_trace()
     normals = fit.trace_normals(pts, True)
     idx = [int(i) for i in np.linspace(0, len(pts), 16, endpoint=False)]
@@ -68,7 +70,7 @@ def test_polish_moves_the_points_to_a_closer_curve_through_them():
     curve = solver.fit(pts[idx], closed=True, measure=False)
     check = np.ones(len(pts))
     before = fit.nearest(curve, pts, normals, idx)
-    polished, moved, after = fit._polish(pts, normals, where, idx, True, curve, np.inf, check, before, 20)
+    polished, moved, after = fit._polish(pts, normals, where, idx, True, curve, np.inf, check, before, 20, jacobian)
     # least squares on the samples' normal offsets: markedly lower, and the worst sample too
     assert np.sum(after[1] ** 2) < 0.5 * np.sum(before[1] ** 2), (np.sum(after[1] ** 2), np.sum(before[1] ** 2))
     assert after[0].max() < before[0].max()
@@ -96,3 +98,37 @@ def test_polish_keeps_the_curve_when_the_tolerance_would_be_broken():
     tight = 0.5 * float(before[0].max())  # not even the start meets it
     kept, where, after = fit._polish(pts, normals, pts.copy(), idx, True, curve, tight, np.ones(len(pts)), before, 20)
     assert kept is curve and np.array_equal(where, pts) and after is before
+
+
+def test_polish_jacobian_is_the_derivative_of_the_offsets():
+    """The exact Jacobian of the polish matches central differences of refit offsets."""
+    from solver.fitting import kappa_sensitivity, refit_kappa
+
+    trace = _wobbly_trace()
+    for closed in (True, False):
+        pts = trace if closed else trace[: len(trace) // 2]
+        normals = fit.trace_normals(pts, closed)
+        idx = [int(i) for i in np.linspace(0, len(pts) - (0 if closed else 1), 12 if closed else 7,
+                                           endpoint=not closed)]  # fmt: skip
+        at = pts[idx]
+        curve = solver.fit(at, closed=closed, measure=False)
+        lo, hi = fit._windows(idx, len(pts), closed)
+        _, _, seg, par = fit._project_local(curve.controls, closed, lo, hi, pts, normals)
+        assert np.any(par == 1.0) or np.any(par == 0.0)  # samples at joins, where τ* crosses over
+        inner = np.arange(len(idx)) if closed else np.arange(1, len(idx) - 1)
+        which = np.repeat(inner, 2)
+        dirs = np.empty((len(which), 2))
+        dirs[0::2], dirs[1::2] = normals[np.asarray(idx)[inner]], np.eye(2)[np.arange(len(inner)) % 2]
+        dc, dl = kappa_sensitivity(at, closed, curve.state, which, dirs)
+        jac = fit._offset_jacobian(curve.controls, closed, seg, par, pts, normals, curve.state.controls,
+                                   np.asarray(curve.state.ratios), dc, dl)  # fmt: skip
+        h = 1e-4
+        for j, (k, v) in enumerate(zip(which, dirs, strict=True)):
+            offs = []
+            for sign in (1.0, -1.0):
+                p = at.copy()
+                p[k] += sign * h * v
+                ctrl, _ = refit_kappa(p, closed, curve.state)
+                offs.append(fit._project_local(ctrl, closed, lo, hi, pts, normals)[1])
+            fd = (offs[0] - offs[1]) / (2 * h)
+            assert np.abs(fd - jac[:, j]).max() <= 1e-6 + 1e-5 * np.abs(fd).max(), (closed, j)

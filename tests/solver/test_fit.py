@@ -392,3 +392,40 @@ def test_refit_kappa_is_fit_without_diagnostics_and_says_none_where_fit_must_dec
     bad = pts.copy()
     bad[2, 0] = np.nan
     assert refit_kappa(bad, False, base.state) is None
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_kappa_sensitivity_is_the_derivative_of_the_solution_by_the_points(closed):
+    """One factorisation at the solution gives what central differences of two refits give."""
+    from solver.fitting import kappa_sensitivity, refit_kappa
+
+    rng = np.random.default_rng(16)
+    n = 11
+    u = np.linspace(0, 2 * np.pi if closed else 2.4, n, endpoint=not closed)
+    pts = np.column_stack([50 * np.cos(u), 35 * np.sin(u)]) + rng.normal(0, 1.5, (n, 2))
+    base = solver.fit(pts, closed=closed)
+    t = base.state.parameters
+    assert ((t <= 0) | (t >= 1)).any() and ((t > 0) & (t < 1)).any()  # boundary points, and inner ones
+    inner = np.arange(n) if closed else np.arange(1, n - 1)
+    which = np.repeat(inner, 2)
+    angle = rng.uniform(0, 2 * np.pi, len(which))
+    dirs = np.column_stack([np.cos(angle), np.sin(angle)])
+    got = kappa_sensitivity(pts, closed, base.state, which, dirs)
+    assert got is not None
+    dc, dl = got
+    h = 1e-4
+    for j, (k, v) in enumerate(zip(which, dirs, strict=True)):
+        moved = []
+        for sign in (1.0, -1.0):
+            p = pts.copy()
+            p[k] += sign * h * v
+            refit = refit_kappa(p, closed, base.state)
+            assert refit is not None
+            moved.append(refit[1])
+        fd_c = (moved[0].controls - moved[1].controls) / (2 * h)
+        fd_l = (moved[0].ratios - moved[1].ratios) / (2 * h)
+        assert np.abs(fd_c - dc[j]).max() <= 1e-5 * (1 + np.abs(fd_c).max()), j
+        assert np.abs(fd_l - dl[j]).max() <= 1e-5 * (1 + np.abs(fd_l).max()), j
+    # an open curve's ends are not unknowns' points: declined
+    if not closed:
+        assert kappa_sensitivity(pts, closed, base.state, np.array([0]), np.array([[1.0, 0.0]])) is None
