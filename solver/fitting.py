@@ -299,6 +299,54 @@ def fit(
 _REFIT_OPTIONS = Options()
 
 
+@njit(cache=True, error_model="numpy")
+def _refit_frame(pts: FloatArray, closed: bool, merge: float, collinear: float) -> tuple[bool, float, float, float]:
+    """Whether :func:`refit_kappa` can solve ``pts``, and their unit-box frame (centre, scale).
+
+    The frame is :class:`Frame`'s. Solvable: finite, no coincident neighbours (``merge``),
+    not straight (``collinear``, as :func:`_closed_form` judges), so that :func:`fit` would
+    neither merge them nor use its closed form.
+    """
+    n = pts.shape[0]
+    lox = hix = pts[0, 0]
+    loy = hiy = pts[0, 1]
+    for i in range(n):
+        x, y = pts[i, 0], pts[i, 1]
+        if not (np.isfinite(x) and np.isfinite(y)):
+            return False, 0.0, 0.0, 0.0
+        lox, hix, loy, hiy = min(lox, x), max(hix, x), min(loy, y), max(hiy, y)
+    scale = max(hix - lox, hiy - loy)
+    cx, cy = 0.5 * (lox + hix), 0.5 * (loy + hiy)
+    if not scale > 0.0 or scale <= 4.0 * np.finfo(np.float64).eps * max(abs(cx), abs(cy)):
+        return False, cx, cy, scale
+    diag = np.hypot((hix - lox) / scale, (hiy - loy) / scale)
+    last = n if closed else n - 1
+    mx = my = 0.0
+    for i in range(n):
+        mx += (pts[i, 0] - cx) / scale
+        my += (pts[i, 1] - cy) / scale
+    mx /= n
+    my /= n
+    sxx = syy = sxy = 0.0
+    for i in range(n):
+        ux, uy = (pts[i, 0] - cx) / scale, (pts[i, 1] - cy) / scale
+        if i < last:
+            j = (i + 1) % n
+            if np.hypot((pts[j, 0] - cx) / scale - ux, (pts[j, 1] - cy) / scale - uy) <= merge * diag:
+                return False, cx, cy, scale
+        sxx += (ux - mx) * (ux - mx)
+        syy += (uy - my) * (uy - my)
+        sxy += (ux - mx) * (uy - my)
+    angle = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    nx, ny = -np.sin(angle), np.cos(angle)
+    off = 0.0
+    for i in range(n):
+        off = max(off, abs(((pts[i, 0] - cx) / scale - mx) * nx + ((pts[i, 1] - cy) / scale - my) * ny))
+    if off <= collinear * diag:
+        return False, cx, cy, scale
+    return True, cx, cy, scale
+
+
 def refit_kappa(
     points: FloatArray, closed: bool, state: CurveState | None
 ) -> tuple[FloatArray, CurveState] | None:
@@ -306,47 +354,59 @@ def refit_kappa(
 
     The fast path for callers that refit point sets in a loop (the raster fit and polish,
     :mod:`solver.raster.fit`): the same normalisation and solve as :func:`fit` with default
-    options, without its validation, merging and diagnostics. ``state`` None is a cold
-    start; a warm start that does not converge within :data:`WARM_BUDGET` iterations falls
-    back to a cold one, as in :func:`fit`. Returns None, for the caller to use :func:`fit`,
-    when the points are not finite, are straight or have coincident neighbours, the state
-    does not match them, or the solve does not converge.
+    options (the same numbers, bit for bit), without its validation, merging and
+    diagnostics; ``state`` is trusted to be one this function or :func:`fit` returned.
+    ``state`` None is a cold start; a warm start that does not converge within
+    :data:`WARM_BUDGET` iterations falls back to a cold one, as in :func:`fit`. Returns
+    None, for the caller to use :func:`fit`, when the points are too few or not finite, are
+    straight or have coincident neighbours, the state does not match them, or the solve
+    does not converge.
     """
-    pts = np.asarray(points, dtype=np.float64)
+    pts = np.ascontiguousarray(points, dtype=np.float64)
     n = len(pts)
-    if n < (3 if closed else 2) or not np.all(np.isfinite(pts)):
+    if pts.ndim != 2 or n < 3 or pts.shape[1] != 2:  # two points: fit's closed-form line
         return None
     opts = _REFIT_OPTIONS
-    frame = Frame.of(pts)
-    unit = frame.to_unit(pts)
-    diag = float(np.hypot(*(unit.max(axis=0) - unit.min(axis=0))))
-    gaps = np.hypot(*np.diff(np.vstack([unit, unit[:1]]) if closed else unit, axis=0).T)
-    if diag <= 0.0 or float(gaps.min()) <= opts.merge_tolerance * diag:
+    ok, cx, cy, scale = _refit_frame(pts, closed, opts.merge_tolerance, opts.collinear_tolerance)
+    if not ok:
         return None
-    if _closed_form(unit, closed, opts, diag) is not None:
-        return None
-    init = None
+    center = np.array([cx, cy])
+    unit = (pts - center) / scale
+    k = n if closed else n - 2
+    ones = np.ones(k)
+    status = -1
     if state is not None:
-        try:
-            init, _ = _initial_guess(unit, closed, frame, state)
-        except InvalidOptionError:
+        if state.closed != closed or len(state.controls) != k or len(state.ratios) != k:
             return None
-        if init is None:
-            return None
-    spec = family_spec("kappa", n, {})
-    solved = None
-    if init is not None:
-        solved = _solve_family(unit, closed, replace(opts, max_iterations=min(opts.max_iterations, WARM_BUDGET)),
-                               init, spec, np.arange(n))  # fmt: skip
-    if solved is None or solved.status != "converged":
-        solved = _solve_family(unit, closed, opts, None, spec, np.arange(n))
-    if solved.status != "converged" or solved.state is None:
+        c = (state.controls - center) / scale
+        lam = np.array(state.ratios, dtype=np.float64)
+        if closed:
+            lam = np.where(lam >= 1.0, 1.0 - 1e-6, lam)
+        else:
+            lam[-1] = 1.0
+            lam = np.concatenate([np.minimum(lam[:-1], 1.0 - 1e-6), lam[-1:]])
+        lam = np.maximum(lam, 1e-6)
+        t = np.array(state.parameters, dtype=np.float64)
+        status = local_global.solve(
+            local_global.KAPPA, rational.FIXED, ones, ones, unit, closed, c, lam, t, 0, np.inf,
+            opts.newton_attempt, opts.halvings, True, opts.tolerance, opts.residual_tolerance,
+            min(opts.max_iterations, WARM_BUDGET), 0.0,
+        )[0]  # fmt: skip
+    if status != local_global.CONVERGED:
+        c = (unit if closed else unit[1:-1]).copy()
+        lam = np.full(k, 0.5)
+        t = np.full(k, 0.5)
+        if not closed:
+            lam[-1] = 1.0
+        status = local_global.solve(
+            local_global.KAPPA, rational.FIXED, ones, ones, unit, closed, c, lam, t, opts.warmup,
+            opts.switch, opts.newton_attempt, opts.halvings, True, opts.tolerance,
+            opts.residual_tolerance, opts.max_iterations, 0.0,
+        )[0]  # fmt: skip
+    if status != local_global.CONVERGED or not (np.all(np.isfinite(c)) and np.all(np.isfinite(lam))):
         return None
-    ctrl = frame.from_unit(solved.controls)
-    if not np.all(np.isfinite(ctrl)):
-        return None
-    c, lam, t = solved.state
-    return ctrl, CurveState(closed=closed, controls=frame.from_unit(c), ratios=lam.copy(), parameters=t.copy())
+    ctrl = quadratic_controls(unit, closed, c, lam) * scale + center
+    return ctrl, CurveState(closed=closed, controls=c * scale + center, ratios=lam, parameters=t)
 
 
 def kappa_sensitivity(
