@@ -226,7 +226,7 @@ def nearest(
     ctrl = curve.controls
     m = len(ctrl)
     if idx is not None and curve.basis is None and ctrl.shape[1] == 3 and len(idx) >= 2:
-        expected = len(idx) if curve.closed else len(idx) - 2
+        expected = len(idx) if curve.closed else max(len(idx) - 2, 1)  # two points: one line
         if m == expected:
             lo, hi = _windows(idx, len(pts), curve.closed)
             dist, off, _, _ = _project_local(ctrl, curve.closed, lo, hi, pts, normals)
@@ -239,7 +239,7 @@ def nearest(
 
 def _windows(idx: list[int], n: int, closed: bool) -> tuple[IntArray, IntArray]:
     """Per sample of ``n``: the first and last κ-curve segment around the span it lies in."""
-    m = len(idx) if closed else len(idx) - 2
+    m = len(idx) if closed else max(len(idx) - 2, 1)
     k = np.searchsorted(np.asarray(idx), np.arange(n), side="right") - 1
     if closed:
         k = np.where(k < 0, len(idx) - 1, k)

@@ -61,6 +61,23 @@ def _wobbly_trace(spacing: float = 0.5) -> np.ndarray:
     return np.column_stack([np.interp(at, arc, np.append(dense[:, k], dense[0, k])) for k in (0, 1)])
 
 
+def test_local_projection_of_a_two_point_piece_is_the_distance_to_its_line():
+    a, b = np.array([3.0, 4.0]), np.array([23.0, 19.0])
+    line = solver.fit(np.array([a, b]), measure=False)
+    u = np.linspace(-0.2, 1.2, 57)
+    side = np.array([-(b - a)[1], (b - a)[0]]) / np.hypot(*(b - a))
+    push = np.sin(7 * u)
+    probe = a + u[:, None] * (b - a) + push[:, None] * side
+    normals = np.tile(side, (len(u), 1))
+    d, off = fit.nearest(line, probe, normals, [0, len(u) - 1])
+    # beyond the ends: the distance to the end point; along the line: the push
+    ends = np.where(u < 0, np.hypot(*(probe - a).T), np.hypot(*(probe - b).T))
+    expected = np.where((u >= 0) & (u <= 1), np.abs(push), ends)
+    assert np.allclose(d, expected, atol=1e-9)
+    inside = (u >= 0) & (u <= 1)
+    assert np.allclose(off[inside], push[inside], atol=1e-9)
+
+
 @pytest.mark.parametrize("jacobian", ["implicit", "2-point"])
 def test_polish_moves_the_points_to_a_closer_curve_through_them(jacobian):
     pts = _wobbly_trace()
