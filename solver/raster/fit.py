@@ -83,6 +83,13 @@ POLISH_REACH = 3
 POLISH_EVALS = 8
 POLISH_FINAL_EVALS = 20
 POLISH_XTOL = 1e-3
+#: Above POLISH_DENSE moves the exact Jacobian is sparse (entries within POLISH_REACH + 1
+#: segments of each move's point) and least_squares solves its trust-region steps by LSMR, at
+#: most POLISH_LSMR_STEPS iterations each. The 4× upscaled horse (1312 × 1600), simplify: dense
+#: 19 s, sparse 6.5 s, with the LSMR cap 5.5 s (finite differences: 10 s); the wobbly loop
+#: (one 64-point closed piece) 1.0 → 0.66 s.
+POLISH_DENSE = 40
+POLISH_LSMR_STEPS = 20
 
 
 @dataclass(slots=True)
@@ -315,8 +322,8 @@ def _project_local(
 @njit(cache=True, error_model="numpy")
 def _offset_jacobian(
     ctrl: FloatArray, closed: bool, seg: IntArray, par: FloatArray, pts: FloatArray, normals: FloatArray,
-    c: FloatArray, lam: FloatArray, dc: FloatArray, dl: FloatArray,
-) -> FloatArray:  # fmt: skip
+    c: FloatArray, lam: FloatArray, dc: FloatArray, dl: FloatArray, near: IntArray, reach: int,
+) -> tuple[IntArray, IntArray, FloatArray]:  # fmt: skip
     """Derivatives of the samples' offsets (p − Q(τ*))·n by moves of the curve's input points.
 
     ``ctrl`` are a κ-curve's segments, ``c`` and ``lam`` its middles and join ratios, and
@@ -324,11 +331,19 @@ def _offset_jacobian(
     (:func:`solver.local_global.point_sensitivity`, in the same coordinates). Sample j lies
     on segment ``seg[j]`` at parameter ``par[j]``, the nearest point τ*, which moves with the
     segment: dτ* = −∂g/∂ctrl·dctrl / ∂g/∂τ for g = (Q − p)·Q′, also at a join.
+
+    Only the moves of points within ``reach`` segments of a sample's (``near``: each move's
+    point's segment) are entered: a κ-curve's response to a point decays fast along it.
+    Returns the entries as coordinates: row, column, value.
     """
     n = c.shape[0]
     rows = pts.shape[0]
     q = dc.shape[0]
-    jac = np.zeros((rows, q))
+    width = min(q, 2 * (2 * reach + 1))  # at most two moves per point within reach
+    out_r = np.empty(rows * width, dtype=np.int64)
+    out_c = np.empty(rows * width, dtype=np.int64)
+    out_v = np.empty(rows * width)
+    count = 0
     d0 = np.empty(2)
     d1 = np.empty(2)
     d2 = np.empty(2)
@@ -353,6 +368,11 @@ def _offset_jacobian(
         prev = s - 1 if s > 0 else (n - 1 if closed else -1)
         nxt = s + 1 if s < n - 1 else (0 if closed else -1)
         for col in range(q):
+            gap = abs(near[col] - s)
+            if closed:
+                gap = min(gap, n - gap)
+            if gap > reach:
+                continue
             # the segment's control derivatives: Q_{s,0} = (1 − λ_{s−1}) c_{s−1} + λ_{s−1} c_s, …
             for d in range(2):
                 d1[d] = dc[col, s, d]
@@ -373,8 +393,11 @@ def _offset_jacobian(
                 dvx = b0 * d0[0] + b1 * d1[0] + b2 * d2[0]
                 dvy = b0 * d0[1] + b1 * d1[1] + b2 * d2[1]
                 dtau = -(dqx * vx + dqy * vy + ex * dvx + ey * dvy) / h
-            jac[j, col] = -(nx * (dqx + vx * dtau) + ny * (dqy + vy * dtau))
-    return jac
+            out_r[count] = j
+            out_c[count] = col
+            out_v[count] = -(nx * (dqx + vx * dtau) + ny * (dqy + vy * dtau))
+            count += 1
+    return out_r[:count], out_c[:count], out_v[:count]
 
 
 def trace_normals(pts: FloatArray, closed: bool) -> FloatArray:
@@ -453,7 +476,7 @@ def _polish(
     within ``tolerance``. Same arguments and returns as :func:`_nudge`.
     """
     from scipy.optimize import least_squares
-    from scipy.sparse import coo_matrix
+    from scipy.sparse import coo_matrix, csr_matrix
 
     from solver.fitting import kappa_sensitivity, refit_kappa
 
@@ -471,6 +494,11 @@ def _polish(
     which = np.repeat(mv, 2)
     dirs = np.empty((2 * len(mv), 2))
     dirs[0::2], dirs[1::2] = nrm, tan  # x = (normal, tangent) amounts per movable point
+    # each move's point's segment (a closed curve's point k is on segment k, an open one's on k − 1);
+    # a long piece gets a sparse Jacobian (POLISH_DENSE), which least_squares solves by LSMR
+    near = which - (0 if closed else 1)
+    sparse = len(which) > POLISH_DENSE
+    reach = POLISH_REACH + 1 if sparse else len(which)
     last = [curve.state]  # the state of the latest evaluation: the next one's warm start
     seen: list[Any] = [None]  # (x, controls, segments, parameters) of the latest evaluation
     start = measured[1][rows]
@@ -504,20 +532,23 @@ def _polish(
         seen[0] = (x.copy(), ctrl, seg, par)
         return off
 
-    def exact(x: FloatArray) -> FloatArray:
+    def exact(x: FloatArray) -> Any:
         if seen[0] is None or not np.array_equal(seen[0][0], x):
             residuals(x)  # least_squares asks for the Jacobian where it last evaluated; else refit
-        zero = np.zeros((len(rows), len(which)))
-        if seen[0] is None or last[0] is None:
-            return zero
-        _, ctrl, seg, par = seen[0]
-        state = last[0]
-        got = kappa_sensitivity(positions(x), closed, state, which, dirs)
-        if got is None:
-            return zero
-        dc, dl = got
-        return _offset_jacobian(ctrl, closed, seg, par, at_pts, at_normals, state.controls,
-                                np.asarray(state.ratios, dtype=np.float64), dc, dl)  # fmt: skip
+        shape = (len(rows), len(which))
+        r, col, v = np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)  # zero: ends the polish
+        got = None
+        if seen[0] is not None and last[0] is not None:
+            got = kappa_sensitivity(positions(x), closed, last[0], which, dirs)
+        if got is not None and seen[0] is not None and last[0] is not None:
+            _, ctrl, seg, par = seen[0]
+            r, col, v = _offset_jacobian(ctrl, closed, seg, par, at_pts, at_normals, last[0].controls,
+                                         np.asarray(last[0].ratios, dtype=np.float64), *got, near, reach)  # fmt: skip
+        if sparse:
+            return csr_matrix((v, (r, col)), shape=shape)
+        out = np.zeros(shape)
+        out[r, col] = v
+        return out
 
     sparsity = None
     if jacobian != "implicit" and 2 * len(mv) > 4 * POLISH_REACH:
@@ -540,7 +571,8 @@ def _polish(
     jac: Any = exact if jacobian == "implicit" else "2-point"
     result = least_squares(residuals, np.zeros(2 * len(mv)), jac=jac, jac_sparsity=sparsity,
                            bounds=(-POLISH_MOVE, POLISH_MOVE), diff_step=1e-4, max_nfev=evals,
-                           xtol=POLISH_XTOL, ftol=POLISH_XTOL)  # fmt: skip
+                           xtol=POLISH_XTOL, ftol=POLISH_XTOL,
+                           tr_options={"maxiter": POLISH_LSMR_STEPS} if sparse else {})  # fmt: skip
     best = fitted(result.x)
     if best is None:
         return curve, where, measured

@@ -78,8 +78,9 @@ def test_local_projection_of_a_two_point_piece_is_the_distance_to_its_line():
     assert np.allclose(off[inside], push[inside], atol=1e-9)
 
 
-@pytest.mark.parametrize("jacobian", ["implicit", "2-point"])
-def test_polish_moves_the_points_to_a_closer_curve_through_them(jacobian):
+@pytest.mark.parametrize(("jacobian", "dense"), [("implicit", 1000), ("implicit", 0), ("2-point", 1000)])
+def test_polish_moves_the_points_to_a_closer_curve_through_them(jacobian, dense, monkeypatch):
+    monkeypatch.setattr(fit, "POLISH_DENSE", dense)  # 0: the sparse exact Jacobian, by LSMR
     pts = _wobbly_trace()
     normals = fit.trace_normals(pts, True)
     idx = [int(i) for i in np.linspace(0, len(pts), 16, endpoint=False)]
@@ -137,8 +138,11 @@ def test_polish_jacobian_is_the_derivative_of_the_offsets():
         dirs = np.empty((len(which), 2))
         dirs[0::2], dirs[1::2] = normals[np.asarray(idx)[inner]], np.eye(2)[np.arange(len(inner)) % 2]
         dc, dl = kappa_sensitivity(at, closed, curve.state, which, dirs)
-        jac = fit._offset_jacobian(curve.controls, closed, seg, par, pts, normals, curve.state.controls,
-                                   np.asarray(curve.state.ratios), dc, dl)  # fmt: skip
+        near = which - (0 if closed else 1)
+        r, col, v = fit._offset_jacobian(curve.controls, closed, seg, par, pts, normals, curve.state.controls,
+                                         np.asarray(curve.state.ratios), dc, dl, near, len(which))  # fmt: skip
+        jac = np.zeros((len(pts), len(which)))
+        jac[r, col] = v
         h = 1e-4
         for j, (k, v) in enumerate(zip(which, dirs, strict=True)):
             offs = []
