@@ -203,13 +203,13 @@ paths:
           description: After the fit is within tolerance, drop points (least sharp first) while it stays
             within tolerance and its mean distance within 0.3 x tolerance; with the kappa family the points'
             positions are then polished by least squares. About 15-35% fewer segments at a similar or
-            lower mean distance, 10-25 times slower (0.5-1.4 s on the reference samples).
+            lower mean distance, 3-13 times slower (0.1-0.7 s on the reference samples).
           default: false
           title: Simplify
         description: After the fit is within tolerance, drop points (least sharp first) while it stays
           within tolerance and its mean distance within 0.3 x tolerance; with the kappa family the points'
           positions are then polished by least squares. About 15-35% fewer segments at a similar or lower
-          mean distance, 10-25 times slower (0.5-1.4 s on the reference samples).
+          mean distance, 3-13 times slower (0.1-0.7 s on the reference samples).
       responses:
         '200':
           description: Successful Response

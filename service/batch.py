@@ -187,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tolerance", type=float, default=1.0)
     parser.add_argument("--family", default="kappa", choices=["kappa", "epsilon", "epsilon-trig", "rational"])
     parser.add_argument("--simplify", action="store_true",
-                        help="fewest points within tolerance, polished (10-25x slower; see /v1/vectorize)")
+                        help="fewest points within tolerance, polished (3-13x slower; see /v1/vectorize)")
     parser.add_argument("--shards", type=int, default=int(os.environ.get("KCURVE_SHARDS", "1")))
     parser.add_argument("--shard", type=int, default=int(os.environ.get("JOB_COMPLETION_INDEX", "0")))
     args = parser.parse_args(argv)

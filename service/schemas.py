@@ -347,7 +347,7 @@ class VectorizeQuery(BaseModel):
         description="After the fit is within tolerance, drop points (least sharp first) while it stays "
         "within tolerance and its mean distance within 0.3 x tolerance; with the kappa family the "
         "points' positions are then polished by least squares. About 15-35% fewer segments at a "
-        "similar or lower mean distance, 10-25 times slower (0.5-1.4 s on the reference samples).",
+        "similar or lower mean distance, 3-13 times slower (0.1-0.7 s on the reference samples).",
     )
 
 
