@@ -71,6 +71,11 @@ ZONES = (0.2, 1.0, 0.01)
 #: complementarity check made once a frozen attempt has converged.
 FREEZE_AFTER = 8
 KKT_SLACK = 1e-9
+#: A frozen attempt whose merit is below EARLY_RELEASE frees its active points whose vertex
+#: has come back inside [0, 1] then, not only once converged: the 20-point load curve's
+#: attempt froze two such points, and freeing them at 1e-9 instead of at convergence saves 2
+#: of its 32 steps (the captured vectorize sets: −14 and −32 steps; nothing else changed).
+EARLY_RELEASE = 1e-9
 #: The first RELAXED_STEPS Newton steps of an attempt are taken whole (a watchdog) while the
 #: merit is below RELAX_BELOW, or below RELAX_WARM_BELOW in a warm start's later attempts:
 #: the line search rejects the full step near boundary solutions, where a point's segment
@@ -897,6 +902,8 @@ def solve(
                 if release_violations(family, mode, shape, mu, points, closed, c, lam, t, active) == 0:
                     done = True
                     break
+            elif ok and freeze and f < EARLY_RELEASE:
+                release_violations(family, mode, shape, mu, points, closed, c, lam, t, active)
             if not ok:
                 break
         if done:
