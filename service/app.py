@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from functools import partial
@@ -35,12 +34,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         runtime = Runtime(settings)
         app.state.runtime = runtime
-        if settings.warmup:
-            threading.Thread(target=runtime.warm_up, name="warm-up", daemon=True).start()
-        else:
-            runtime.ready.set()
+        await runtime.start()
         yield
-        runtime.close()
+        await runtime.close()
 
     app = FastAPI(
         title="kcurve",

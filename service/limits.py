@@ -131,8 +131,10 @@ class SolveSlots:
     """Bounded admission for CPU-bound solves: ``capacity`` running plus ``queue`` waiting.
 
     Admission is decided at once (no unbounded queue): beyond capacity + queue the caller
-    gets False and answers 503. A slot is released when the solve's thread finishes, even
-    after its request timed out, so timed-out work still counts against the limit.
+    gets False and answers 503. A slot is released when the solve ends: in a worker process
+    when it answers, dies or is killed at the request's timeout; in a thread when the thread
+    finishes, even after its request timed out, so timed-out work still counts against the
+    limit.
     """
 
     def __init__(self, capacity: int, queue: int) -> None:
@@ -149,6 +151,10 @@ class SolveSlots:
         IN_FLIGHT.set(self.in_flight)
         self._loop = asyncio.get_running_loop()
         return True
+
+    def release(self) -> None:
+        """Give a place back (on the event loop)."""
+        self._release()
 
     def release_threadsafe(self) -> None:
         """Give a place back (callable from the worker thread)."""

@@ -1,0 +1,292 @@
+"""The solve pool: worker processes, each on its own socket pair, driven from the event loop.
+
+``concurrent.futures.ProcessPoolExecutor`` hands every call through a management thread,
+a feeder thread and a result queue; for a 20-point solve (~2 ms of work, ~18 KB answered)
+that hand-off cost the server process about as much CPU as HTTP, validation and the
+response together (bench/load.py with the solve replaced by a canned answer: the pool
+alone capped the solve endpoint at a third of ``/healthz``'s rate, an in-process call at
+half). Here each worker is a spawned process with one duplex ``multiprocessing.Pipe``;
+the event loop writes the pickled call to it and awaits the answer on the same socket
+(asyncio streams, no thread, no extra copy), framed as ``Connection.send_bytes`` frames it.
+
+What the executor did that matters is kept, and two things are better:
+
+- a worker that dies (killed, out of memory) costs only the call it was running: that call
+  raises :class:`WorkerLost`, the process's exit is seen at once (its sentinel is watched by
+  the loop, idle or busy) and a replacement is started and warmed in the background;
+- a call that outlives its timeout has its worker killed and replaced, so runaway work
+  does not keep holding a core (the executor could only stop waiting for it);
+- a call whose awaiting task is cancelled (a client that went away) lets the worker finish
+  and return to the pool.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import multiprocessing
+import os
+import pickle
+import signal
+import socket
+import struct
+from collections.abc import Callable, Coroutine
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection
+from multiprocessing.process import BaseProcess
+from typing import Any, TypeVar
+
+log = logging.getLogger("kcurve")
+T = TypeVar("T")
+
+#: The first frame a worker sends once its initializer has run.
+READY = b"ready"
+#: Seconds a new worker may take to start and warm up before it counts as failed.
+START_TIMEOUT = 180.0
+#: Read buffer of a worker's stream (answers of several MB arrive in fewer wake-ups).
+STREAM_LIMIT = 4 * 1024 * 1024
+#: Seconds to wait for a worker to exit after its pipe closed, before it is killed.
+EXIT_GRACE = 5.0
+
+
+class WorkerDied(Exception):
+    """The worker process ended while it was running a call."""
+
+
+def _serve(conn: Connection, initializer: Callable[[], None] | None) -> None:
+    """A worker's life: warm up, say ready, then answer calls until the pipe closes."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the server process handles stopping
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if initializer is not None:
+        initializer()
+    conn.send_bytes(READY)
+    while True:
+        try:
+            data = conn.recv_bytes()
+        except (EOFError, OSError):
+            return
+        try:
+            fn, args = pickle.loads(data)
+            out = pickle.dumps((True, fn(*args)), protocol=pickle.HIGHEST_PROTOCOL)
+        except BaseException as exc:  # noqa: BLE001 - every failure goes back to the caller
+            try:
+                out = pickle.dumps((False, exc), protocol=pickle.HIGHEST_PROTOCOL)
+            except Exception:  # noqa: BLE001 - an exception that does not pickle
+                out = pickle.dumps((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
+        conn.send_bytes(out)
+
+
+def _frame(payload: bytes) -> bytes:
+    """``payload`` framed as ``Connection.send_bytes`` frames it (its ``recv_bytes`` reads it)."""
+    n = len(payload)
+    head = struct.pack("!i", n) if n <= 0x7FFFFFFF else struct.pack("!i", -1) + struct.pack("!Q", n)
+    return head + payload
+
+
+async def _read_frame(reader: asyncio.StreamReader) -> bytes:
+    """One frame written by ``Connection.send_bytes``."""
+    (n,) = struct.unpack("!i", await reader.readexactly(4))
+    if n == -1:
+        (n,) = struct.unpack("!Q", await reader.readexactly(8))
+    return await reader.readexactly(n)
+
+
+@dataclass(eq=False)
+class _Worker:
+    proc: BaseProcess
+    reader: asyncio.StreamReader
+    writer: asyncio.StreamWriter
+    dead: bool = False
+    busy: bool = False
+
+
+@dataclass(eq=False)
+class WorkerPool:
+    """``size`` worker processes running ``initializer`` at start, then calls from :meth:`run`.
+
+    Create and use it from one event loop. :meth:`start` spawns the workers;
+    :attr:`ready` is set once all of them have warmed up.
+    """
+
+    size: int
+    initializer: Callable[[], None] | None = None
+    restarts: int = 0
+    ready: asyncio.Event = field(default_factory=asyncio.Event)
+    _idle: asyncio.Queue[_Worker] = field(default_factory=asyncio.Queue)
+    _workers: set[_Worker] = field(default_factory=set)
+    _tasks: set[asyncio.Task[Any]] = field(default_factory=set)
+    _closing: bool = False
+
+    def __post_init__(self) -> None:
+        self._ctx = multiprocessing.get_context("spawn")  # no fork of a threaded server
+
+    @property
+    def pids(self) -> list[int]:
+        """Process ids of the live workers."""
+        return [w.proc.pid for w in self._workers if not w.dead and w.proc.pid is not None]
+
+    async def start(self) -> None:
+        """Spawn every worker; :attr:`ready` is set when all have said ready."""
+        started = [self._background(self._add()) for _ in range(self.size)]
+
+        async def all_ready() -> None:
+            results = await asyncio.gather(*started, return_exceptions=True)
+            if all(r is True for r in results):
+                self.ready.set()
+
+        self._background(all_ready())
+
+    def _background(self, coro: Coroutine[Any, Any, Any]) -> asyncio.Task[Any]:
+        task = asyncio.get_running_loop().create_task(coro)
+        self._tasks.add(task)
+        task.add_done_callback(self._tasks.discard)
+        return task
+
+    def _spawn(self) -> tuple[BaseProcess, socket.socket]:
+        parent, child = self._ctx.Pipe(duplex=True)
+        proc = self._ctx.Process(
+            target=_serve, args=(child, self.initializer), daemon=True, name="kcurve-solve"
+        )
+        proc.start()
+        child.close()
+        sock = socket.socket(fileno=os.dup(parent.fileno()))
+        parent.close()
+        return proc, sock
+
+    async def _add(self) -> bool:
+        """Start one worker and, once it has warmed up, make it available. True on success."""
+        failures = 0
+        while not self._closing:
+            proc, sock = await asyncio.to_thread(self._spawn)
+            reader, writer = await asyncio.open_unix_connection(sock=sock, limit=STREAM_LIMIT)
+            worker = _Worker(proc, reader, writer)
+            self._workers.add(worker)
+            try:
+                hello = await asyncio.wait_for(_read_frame(reader), START_TIMEOUT)
+                if hello != READY:
+                    raise WorkerDied(f"unexpected first frame {hello[:20]!r}")
+            except (OSError, EOFError, TimeoutError, WorkerDied, asyncio.IncompleteReadError) as exc:
+                failures += 1
+                log.error("solve worker failed to start", extra={"error": repr(exc), "failures": failures})
+                self._discard(worker, kill=True)
+                await asyncio.sleep(min(2.0**failures, 30.0))
+                continue
+            if self._closing:
+                self._discard(worker, kill=True)
+                return False
+            asyncio.get_running_loop().add_reader(proc.sentinel, self._exited, worker)
+            self._idle.put_nowait(worker)
+            return True
+        return False
+
+    def _exited(self, worker: _Worker) -> None:
+        """The loop saw a worker's process end (idle or busy): replace it."""
+        if worker.dead:
+            return
+        busy = worker.busy
+        self._discard(worker, kill=False)
+        if self._closing:
+            return
+        self.restarts += 1
+        log.warning("solve worker died; starting a replacement",
+                    extra={"pid": worker.proc.pid, "exitcode": worker.proc.exitcode, "busy": busy,
+                           "restarts": self.restarts})  # fmt: skip
+        self._background(self._add())
+
+    def _discard(self, worker: _Worker, kill: bool) -> None:
+        """Forget ``worker`` (killing its process first if ``kill``)."""
+        worker.dead = True
+        self._workers.discard(worker)
+        with contextlib.suppress(Exception):
+            asyncio.get_running_loop().remove_reader(worker.proc.sentinel)
+        if kill and worker.proc.is_alive():
+            worker.proc.kill()
+        worker.writer.close()
+        if kill:
+            self._background(asyncio.to_thread(worker.proc.join, EXIT_GRACE))
+        else:
+            worker.proc.join(0)  # reap it
+
+    async def _take(self) -> _Worker:
+        while True:
+            worker = await self._idle.get()
+            if not worker.dead and worker.proc.is_alive():
+                return worker
+            if not worker.dead:  # its exit not seen by the loop yet
+                self._exited(worker)
+
+    async def run(self, fn: Callable[..., T], *args: Any, timeout: float | None = None) -> T:
+        """``fn(*args)`` in a worker; its exception is raised here.
+
+        Raises :class:`WorkerDied` if the worker's process ends during the call and
+        ``TimeoutError`` after ``timeout`` seconds (counted from the call, waiting for a free
+        worker included; a worker running the call then is killed and replaced).
+        """
+        payload = _frame(pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL))
+        loop = asyncio.get_running_loop()
+        deadline = None if timeout is None else loop.time() + timeout
+        async with asyncio.timeout_at(deadline):
+            worker = await self._take()
+        worker.busy = True
+        exchange = asyncio.ensure_future(self._exchange(worker, payload))
+        try:
+            remaining = None if deadline is None else max(deadline - loop.time(), 0.0)
+            ok, value = await asyncio.wait_for(asyncio.shield(exchange), remaining)
+        except TimeoutError:
+            exchange.cancel()
+            self._discard(worker, kill=True)
+            if not self._closing:
+                self.restarts += 1
+                self._background(self._add())
+            raise
+        except asyncio.CancelledError:
+            # the caller went away: let the worker finish this call, then take new ones
+            self._background(self._release_after(worker, exchange))
+            raise
+        except (OSError, asyncio.IncompleteReadError) as exc:
+            if not worker.dead:
+                self._exited(worker)
+            raise WorkerDied(str(exc) or type(exc).__name__) from exc
+        self._release(worker)
+        if not ok:
+            raise value
+        return value  # type: ignore[no-any-return]
+
+    async def _exchange(self, worker: _Worker, payload: bytes) -> tuple[bool, Any]:
+        worker.writer.write(payload)
+        await worker.writer.drain()
+        data = await _read_frame(worker.reader)
+        try:
+            result: tuple[bool, Any] = pickle.loads(data)
+        except Exception as exc:  # noqa: BLE001 - e.g. an exception class that does not unpickle
+            return False, RuntimeError(f"the worker's answer could not be read: {exc!r}")
+        return result
+
+    async def _release_after(self, worker: _Worker, exchange: asyncio.Future[Any]) -> None:
+        with contextlib.suppress(Exception):
+            await exchange
+            self._release(worker)
+
+    def _release(self, worker: _Worker) -> None:
+        worker.busy = False
+        if not worker.dead:
+            self._idle.put_nowait(worker)
+
+    async def close(self) -> None:
+        """Close every worker's pipe (it exits), wait for them, kill the stragglers."""
+        self._closing = True
+        for task in list(self._tasks):
+            task.cancel()
+        workers = list(self._workers)
+        for w in workers:
+            w.dead = True
+            with contextlib.suppress(Exception):
+                asyncio.get_running_loop().remove_reader(w.proc.sentinel)
+            w.writer.close()
+        await asyncio.gather(*(asyncio.to_thread(w.proc.join, EXIT_GRACE) for w in workers))
+        for w in workers:
+            if w.proc.is_alive():
+                w.proc.kill()
+                w.proc.join(1.0)
+        self._workers.clear()

@@ -1,0 +1,122 @@
+"""The solve pool (service.pool) on its own: answers, errors, deaths, timeouts, cancellation.
+
+The workers are real spawned processes (no initializer, so they start in a fraction of a
+second); the calls are stdlib functions, importable in the child.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import operator
+import os
+import signal
+import time
+from collections.abc import Awaitable, Callable
+from typing import Any
+
+import pytest
+
+from service.pool import WorkerDied, WorkerPool
+
+
+def run(body: Callable[[WorkerPool], Awaitable[Any]], size: int = 1) -> Any:
+    async def main() -> Any:
+        pool = WorkerPool(size)
+        await pool.start()
+        await asyncio.wait_for(pool.ready.wait(), 60)
+        try:
+            return await body(pool)
+        finally:
+            await pool.close()
+
+    return asyncio.run(main())
+
+
+async def until(check: Callable[[], bool], seconds: float = 30.0) -> None:
+    deadline = time.monotonic() + seconds
+    while not check():
+        assert time.monotonic() < deadline, "condition not met in time"
+        await asyncio.sleep(0.02)
+
+
+def test_answers_come_back_and_exceptions_are_raised_with_their_type():
+    async def body(pool: WorkerPool) -> None:
+        assert await pool.run(operator.add, 2, 3) == 5
+        big = b"x" * (3 * 1024 * 1024)  # larger than a pipe buffer both ways
+        assert await pool.run(operator.add, big, b"y") == big + b"y"
+        with pytest.raises(ZeroDivisionError):
+            await pool.run(operator.truediv, 1, 0)
+        # the worker survives its call's exception
+        assert await pool.run(os.getpid) == pool.pids[0]
+
+    run(body)
+
+
+def test_calls_run_in_parallel_on_every_worker():
+    async def body(pool: WorkerPool) -> None:
+        assert len(set(pool.pids)) == 2
+        started = time.monotonic()
+        await asyncio.gather(*(pool.run(time.sleep, 0.5) for _ in range(2)))
+        assert time.monotonic() - started < 0.95  # two half-second calls at once, not one after the other
+
+    run(body, size=2)
+
+
+def test_a_worker_killed_mid_call_raises_workerdied_and_is_replaced():
+    async def body(pool: WorkerPool) -> None:
+        (old,) = pool.pids
+        call = asyncio.ensure_future(pool.run(time.sleep, 5))
+        await asyncio.sleep(0.3)
+        os.kill(old, signal.SIGKILL)
+        with pytest.raises(WorkerDied):
+            await asyncio.wait_for(call, 5)  # at once, not after the 5 s sleep
+        assert await asyncio.wait_for(pool.run(os.getpid), 30) != old
+        assert pool.restarts == 1
+
+    run(body)
+
+
+def test_an_idle_worker_that_dies_is_replaced_before_the_next_call():
+    async def body(pool: WorkerPool) -> None:
+        (old,) = pool.pids
+        os.kill(old, signal.SIGKILL)
+        await until(lambda: pool.restarts == 1)
+        assert await asyncio.wait_for(pool.run(os.getpid), 30) not in (old, None)
+
+    run(body)
+
+
+def test_a_call_past_its_timeout_is_stopped_and_its_worker_replaced():
+    async def body(pool: WorkerPool) -> None:
+        (old,) = pool.pids
+        started = time.monotonic()
+        with pytest.raises(TimeoutError):
+            await pool.run(time.sleep, 30, timeout=0.3)
+        assert time.monotonic() - started < 2.0
+        await until(lambda: not _alive(old))  # killed, not left running the 30 s call
+        assert await asyncio.wait_for(pool.run(os.getpid), 30) != old
+
+    run(body)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_a_cancelled_call_lets_its_worker_finish_and_serve_again():
+    async def body(pool: WorkerPool) -> None:
+        (old,) = pool.pids
+        call = asyncio.ensure_future(pool.run(time.sleep, 0.3))
+        await asyncio.sleep(0.1)
+        call.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await call
+        # the same worker takes the next call once it has finished the cancelled one
+        assert await asyncio.wait_for(pool.run(os.getpid), 10) == old
+        assert pool.restarts == 0
+
+    run(body)
