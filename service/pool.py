@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import logging
 import multiprocessing
 import os
@@ -60,6 +61,10 @@ def _serve(conn: Connection, initializer: Callable[[], None] | None) -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if initializer is not None:
         initializer()
+    # what warm-up loaded (modules, compiled kernels, the model) lives as long as the worker:
+    # keep the collector's full passes from walking it after every few hundred requests
+    gc.collect()
+    gc.freeze()
     conn.send_bytes(READY)
     while True:
         try:

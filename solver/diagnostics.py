@@ -481,20 +481,23 @@ def point_reports(
     peak_points = {p.point for p in peaks if p.point is not None}
     plateau = plateau_maxima(ss, closed, seg_of_point)
     dropped_set = set(dropped)
+    big = float(np.finfo(float).max)
+    # as Python values once (indexing numpy arrays element by element cost more than the rest)
+    ts, ks, es = t_of_point.tolist(), kappa.tolist(), errors.tolist()
+    segs, kept, flat = seg_of_point.tolist(), kept_input.tolist(), plateau.tolist()
     reports = []
     for i, j in enumerate(merged_source.tolist()):
-        t = float(t_of_point[j])
-        k = float(kappa[j])
+        k = ks[j]
         reports.append(
             PointReport(
                 index=i,
-                segment=int(seg_of_point[j]),
-                t=t,
-                curvature=k if np.isfinite(k) else float(np.sign(k) * np.finfo(float).max),
-                error=float(errors[j]),
-                local_max=int(kept_input[j]) in peak_points or bool(plateau[j]),
+                segment=segs[j],
+                t=ts[j],
+                curvature=math.copysign(big, k) if math.isinf(k) else k,
+                error=es[j],
+                local_max=kept[j] in peak_points or flat[j],
                 boundary=j in boundary,
-                merged_into=int(kept_input[j]) if i in dropped_set else None,
+                merged_into=kept[j] if i in dropped_set else None,
             )
         )
     return reports, errors

@@ -586,12 +586,14 @@ def newton_system(
 def newton_step(
     family: int, mode: int, shape: FloatArray, mu: FloatArray, points: FloatArray, closed: bool,
     c: FloatArray, lam: FloatArray, t: FloatArray, active: np.ndarray, halvings: int,
-    zone: float, freeze: bool, damping: float, relax_below: float = 0.0,
-) -> tuple[bool, float, bool]:  # fmt: skip
+    zone: float, freeze: bool, damping: float, relax_below: float = 0.0, known: float = np.nan,
+) -> tuple[bool, float, bool, float]:  # fmt: skip
     """One semismooth Newton step with backtracking, in place.
 
     When the merit is below ``relax_below`` the full step is taken whenever its merit is
-    finite (see ``RELAXED_STEPS``).
+    finite (see ``RELAXED_STEPS``). ``known``, if not NaN, is the merit of the iterate under
+    ``active`` (the previous step's result): it is reused when the step keeps that active
+    set, instead of being evaluated again.
 
     With ``freeze`` the active set is kept as it is (``active`` in): near the end of an
     attempt a set that still flips between steps chatters forever, so it is frozen and
@@ -605,6 +607,9 @@ def newton_step(
         Largest change of c, λ or t made by the step.
     active_changed : bool
         Whether the set of points at a bound of t changed.
+    merit : float
+        The merit of the iterate left in place under the returned ``active`` (the accepted
+        step's, or the unchanged iterate's); NaN when the linear solve failed.
     """
     n = c.shape[0]
     band, rhs, kl, ku, pos, base, coef, new_active, changed = newton_system(
@@ -615,11 +620,11 @@ def newton_step(
         band, rhs = damped_normal(band, kl, ku, rhs, damping)
         kl = ku = kl + ku
     if not band_factor_solve(band, kl, ku, rhs):
-        return False, 0.0, changed
+        return False, 0.0, changed, np.nan
     dy = rhs[:, 0]
     for v in dy:
         if not np.isfinite(v):
-            return False, 0.0, changed
+            return False, 0.0, changed, np.nan
     dc = np.empty((n, 2))
     dl = np.empty(n)
     dt = np.empty(n)
@@ -656,7 +661,10 @@ def newton_step(
             dc[k, 0] *= MAX_DC * edge / size
             dc[k, 1] *= MAX_DC * edge / size
     alpha = 1.0
-    f0 = merit(family, mode, shape, mu, points, closed, c, lam, t, new_active)
+    if changed or not np.isfinite(known):
+        f0 = merit(family, mode, shape, mu, points, closed, c, lam, t, new_active)
+    else:
+        f0 = known
     c1 = np.empty_like(c)
     l1 = np.empty_like(lam)
     t1 = np.empty_like(t)
@@ -679,11 +687,11 @@ def newton_step(
                 lam[k] = l1[k]
                 t[k] = t1[k]
                 active[k] = new_active[k]
-            return True, change, changed
+            return True, change, changed, f1
         alpha *= 0.5
     for k in range(n):
         active[k] = new_active[k]
-    return False, 0.0, changed
+    return False, 0.0, changed, f0
 
 
 @njit(cache=True, error_model="numpy")
@@ -887,23 +895,27 @@ def solve(
         # the merit below which this attempt's first steps are taken whole (RELAXED_STEPS)
         relax = RELAX_BELOW if warmup > 0 or attempt == 0 else RELAX_WARM_BELOW
         done = False
+        # the merit of the iterate under ``active``, while known (NaN: to be evaluated)
+        known = np.nan
         for step in range(attempt_steps):
             if steps >= max_iter:
                 break
             freeze = step >= FREEZE_AFTER
-            ok, change, changed = newton_step(
+            ok, change, changed, f = newton_step(
                 family, mode, shape, mu, points, closed, c, lam, t, active, halvings, zone, freeze,
-                damping, relax if step < RELAXED_STEPS else 0.0,
+                damping, relax if step < RELAXED_STEPS else 0.0, known,
             )  # fmt: skip
             newton_steps += 1
             steps += 1
-            f = merit(family, mode, shape, mu, points, closed, c, lam, t, active)
+            known = f
             if ok and not changed and f < res_tol and change < tol:
                 if release_violations(family, mode, shape, mu, points, closed, c, lam, t, active) == 0:
                     done = True
                     break
+                known = np.nan
             elif ok and freeze and f < EARLY_RELEASE:
-                release_violations(family, mode, shape, mu, points, closed, c, lam, t, active)
+                if release_violations(family, mode, shape, mu, points, closed, c, lam, t, active):
+                    known = np.nan
             if not ok:
                 break
         if done:

@@ -21,6 +21,12 @@ def number(v: float) -> str:
     return r[:-2] if r.endswith(".0") else r
 
 
+def _pair(p: list[float]) -> str:
+    """``x y`` of a point given as Python floats, each as :func:`number` writes it."""
+    x, y = repr(p[0]), repr(p[1])
+    return f"{x[:-2] if x.endswith('.0') else x} {y[:-2] if y.endswith('.0') else y}"
+
+
 def elliptical_arc(
     q0: FloatArray, c: FloatArray, q2: FloatArray, w: float
 ) -> tuple[float, float, float, int, int]:
@@ -54,19 +60,20 @@ def path_data(curve: Curve, cubic_only: bool = False) -> str:
     from solver.export.cubic import default_tolerance, segment_cubics
 
     c = curve.controls
-    parts = [f"M {number(c[0, 0, 0])} {number(c[0, 0, 1])}"]
+    # coordinates as Python floats once: formatting numpy scalars one by one cost ~4x more
+    plain = [[_pair(p) for p in seg] for seg in c.tolist()]
+    weights = curve.shapes.tolist() if curve.shapes is not None else None
+    parts = [f"M {plain[0][0]}"]
     tol = None
     for i, (kind, seg) in enumerate(zip(curve.kinds, c, strict=True)):
-        end = f"{number(seg[-1, 0])} {number(seg[-1, 1])}"
-        w = float(curve.shapes[i]) if curve.shapes is not None else 1.0
+        end = plain[i][-1]
+        w = float(weights[i]) if weights is not None else 1.0
         if kind == "line" and not cubic_only:
             parts.append(f"L {end}")
         elif (kind == "quadratic" or (kind == "rational" and w == 1.0)) and not cubic_only:
-            parts.append(f"Q {number(seg[1, 0])} {number(seg[1, 1])} {end}")
+            parts.append(f"Q {plain[i][1]} {end}")
         elif kind == "cubic" and not cubic_only:
-            parts.append(
-                f"C {number(seg[1, 0])} {number(seg[1, 1])} {number(seg[2, 0])} {number(seg[2, 1])} {end}"
-            )
+            parts.append(f"C {plain[i][1]} {plain[i][2]} {end}")
         elif kind == "rational" and w < 1.0 and not cubic_only:
             rx, ry, rot, large, sweep = elliptical_arc(seg[0], seg[1], seg[2], w)
             parts.append(f"A {number(rx)} {number(ry)} {number(rot)} {large} {sweep} {end}")
@@ -91,10 +98,11 @@ def approximation_error(curve: Curve, cubic_only: bool = False) -> float:
     """Largest distance between the path's cubics and the segments they stand for (0: exact)."""
     from solver.export.cubic import default_tolerance, segment_cubics
 
-    tol = default_tolerance(curve)
+    tol = None
     worst = 0.0
     for i in range(len(curve.kinds)):
         if approximated(curve, i) or (cubic_only and curve.kinds[i] == "rational"):
+            tol = default_tolerance(curve) if tol is None else tol
             worst = max(worst, segment_cubics(curve, i, tol)[1])
     return worst
 
