@@ -9,15 +9,25 @@ half). Here each worker is a spawned process with one duplex ``multiprocessing.P
 the event loop writes the pickled call to it and awaits the answer on the same socket
 (asyncio streams, no thread, no extra copy), framed as ``Connection.send_bytes`` frames it.
 
-What the executor did that matters is kept, and two things are better:
+A call goes to an idle worker, or is written behind the one a worker is running (up to
+``depth`` = 2 per worker): the worker finds it waiting instead of idling while the loop
+answers the last call and hands over the next (the 20-point load: +13-20% solves/s).
+
+What the executor did that matters is kept, and some things are better:
 
 - a worker that dies (killed, out of memory) costs only the call it was running: that call
-  raises :class:`WorkerLost`, the process's exit is seen at once (its sentinel is watched by
-  the loop, idle or busy) and a replacement is started and warmed in the background;
-- a call that outlives its timeout has its worker killed and replaced, so runaway work
-  does not keep holding a core (the executor could only stop waiting for it);
-- a call whose awaiting task is cancelled (a client that went away) lets the worker finish
-  and return to the pool.
+  raises :class:`WorkerDied` (the service answers 503 ``worker-lost``), the calls written
+  behind it, which had not started, run on another worker, the process's exit is seen at
+  once (its sentinel is watched by the loop, idle or busy) and a replacement is started and
+  warmed in the background;
+- a call that outlives its timeout while running has its worker killed and replaced, so
+  runaway work does not keep holding a core (the executor could only stop waiting for it);
+- a call whose awaiting task is cancelled (a client that went away) or times out while it
+  still waits in the pool's queue is dropped; one already written to a worker runs there,
+  its answer discarded, and the worker serves on.
+
+The price of writing calls ahead: a short call written behind a long one (a large
+vectorize) waits for it even if another worker falls idle meanwhile.
 """
 
 from __future__ import annotations
@@ -32,6 +42,7 @@ import pickle
 import signal
 import socket
 import struct
+from collections import deque
 from collections.abc import Callable, Coroutine
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
@@ -98,12 +109,21 @@ async def _read_frame(reader: asyncio.StreamReader) -> bytes:
 
 
 @dataclass(eq=False)
+class _Call:
+    payload: bytes
+    future: asyncio.Future[tuple[bool, Any]]
+    worker: _Worker | None = None
+
+
+@dataclass(eq=False)
 class _Worker:
     proc: BaseProcess
     reader: asyncio.StreamReader
     writer: asyncio.StreamWriter
+    #: Calls written to this worker, oldest first: the first is running, the rest wait in
+    #: its pipe (it reads the next one only after answering).
+    line: deque[_Call] = field(default_factory=deque)
     dead: bool = False
-    busy: bool = False
 
 
 @dataclass(eq=False)
@@ -111,14 +131,18 @@ class WorkerPool:
     """``size`` worker processes running ``initializer`` at start, then calls from :meth:`run`.
 
     Create and use it from one event loop. :meth:`start` spawns the workers;
-    :attr:`ready` is set once all of them have warmed up.
+    :attr:`ready` is set once all of them have warmed up. A call goes to an idle worker if
+    there is one, else it is written behind a running call (up to ``depth`` calls per
+    worker), so that a worker finds its next call waiting instead of idling while the event
+    loop answers the last one and hands over the next.
     """
 
     size: int
     initializer: Callable[[], None] | None = None
+    depth: int = 2
     restarts: int = 0
     ready: asyncio.Event = field(default_factory=asyncio.Event)
-    _idle: asyncio.Queue[_Worker] = field(default_factory=asyncio.Queue)
+    _queue: deque[_Call] = field(default_factory=deque)
     _workers: set[_Worker] = field(default_factory=set)
     _tasks: set[asyncio.Task[Any]] = field(default_factory=set)
     _closing: bool = False
@@ -166,117 +190,110 @@ class WorkerPool:
             proc, sock = await asyncio.to_thread(self._spawn)
             reader, writer = await asyncio.open_unix_connection(sock=sock, limit=STREAM_LIMIT)
             worker = _Worker(proc, reader, writer)
-            self._workers.add(worker)
             try:
                 hello = await asyncio.wait_for(_read_frame(reader), START_TIMEOUT)
                 if hello != READY:
                     raise WorkerDied(f"unexpected first frame {hello[:20]!r}")
-            except (OSError, EOFError, TimeoutError, WorkerDied, asyncio.IncompleteReadError) as exc:
+            except (OSError, EOFError, TimeoutError, WorkerDied) as exc:
                 failures += 1
                 log.error("solve worker failed to start", extra={"error": repr(exc), "failures": failures})
-                self._discard(worker, kill=True)
+                self._kill(worker)
                 await asyncio.sleep(min(2.0**failures, 30.0))
                 continue
             if self._closing:
-                self._discard(worker, kill=True)
+                self._kill(worker)
                 return False
-            asyncio.get_running_loop().add_reader(proc.sentinel, self._exited, worker)
-            self._idle.put_nowait(worker)
+            self._workers.add(worker)
+            asyncio.get_running_loop().add_reader(proc.sentinel, self._lost, worker)
+            self._background(self._answers(worker))
+            self._assign()
             return True
         return False
 
-    def _exited(self, worker: _Worker) -> None:
-        """The loop saw a worker's process end (idle or busy): replace it."""
-        if worker.dead:
-            return
-        busy = worker.busy
-        self._discard(worker, kill=False)
-        if self._closing:
-            return
-        self.restarts += 1
-        log.warning("solve worker died; starting a replacement",
-                    extra={"pid": worker.proc.pid, "exitcode": worker.proc.exitcode, "busy": busy,
-                           "restarts": self.restarts})  # fmt: skip
-        self._background(self._add())
-
-    def _discard(self, worker: _Worker, kill: bool) -> None:
-        """Forget ``worker`` (killing its process first if ``kill``)."""
+    def _kill(self, worker: _Worker) -> None:
         worker.dead = True
+        if worker.proc.is_alive():
+            worker.proc.kill()
+        worker.writer.close()
+        self._background(asyncio.to_thread(worker.proc.join, EXIT_GRACE))
+
+    async def _answers(self, worker: _Worker) -> None:
+        """Read ``worker``'s answers in order, completing its calls; on EOF it is lost."""
+        try:
+            while True:
+                data = await _read_frame(worker.reader)
+                call = worker.line.popleft()
+                if not call.future.done():
+                    try:
+                        call.future.set_result(pickle.loads(data))
+                    except Exception as exc:  # noqa: BLE001 - e.g. an exception class that does not unpickle
+                        call.future.set_result((False, RuntimeError(f"the answer could not be read: {exc!r}")))
+                self._assign()
+        except (OSError, EOFError, IndexError):
+            self._lost(worker)
+
+    def _lost(self, worker: _Worker) -> None:
+        """``worker`` ended (died, or was killed): fail its running call, requeue the others."""
+        if worker.dead and worker not in self._workers:
+            return
         self._workers.discard(worker)
         with contextlib.suppress(Exception):
             asyncio.get_running_loop().remove_reader(worker.proc.sentinel)
-        if kill and worker.proc.is_alive():
-            worker.proc.kill()
-        worker.writer.close()
-        if kill:
-            self._background(asyncio.to_thread(worker.proc.join, EXIT_GRACE))
-        else:
-            worker.proc.join(0)  # reap it
+        killed = worker.dead  # killed by us (a timeout) rather than found dead
+        self._kill(worker)
+        if worker.line:
+            head = worker.line.popleft()
+            if not head.future.done():
+                head.future.set_exception(WorkerDied(f"worker {worker.proc.pid} exited ({worker.proc.exitcode})"))
+            # the calls behind it never started (a worker reads one only after answering)
+            self._queue.extendleft(reversed(worker.line))
+            worker.line.clear()
+        if self._closing:
+            return
+        self.restarts += 1
+        if not killed:
+            log.warning("solve worker died; starting a replacement",
+                        extra={"pid": worker.proc.pid, "exitcode": worker.proc.exitcode,
+                               "restarts": self.restarts})  # fmt: skip
+        self._background(self._add())
+        self._assign()
 
-    async def _take(self) -> _Worker:
-        while True:
-            worker = await self._idle.get()
-            if not worker.dead and worker.proc.is_alive():
-                return worker
-            if not worker.dead:  # its exit not seen by the loop yet
-                self._exited(worker)
+    def _assign(self) -> None:
+        """Write waiting calls to the least loaded live workers, up to ``depth`` each."""
+        while self._queue:
+            live = [w for w in self._workers if not w.dead and len(w.line) < self.depth]
+            if not live:
+                return
+            worker = min(live, key=lambda w: len(w.line))
+            call = self._queue.popleft()
+            if call.future.done():  # timed out or cancelled while it waited
+                continue
+            call.worker = worker
+            worker.line.append(call)
+            worker.writer.write(call.payload)
 
     async def run(self, fn: Callable[..., T], *args: Any, timeout: float | None = None) -> T:
         """``fn(*args)`` in a worker; its exception is raised here.
 
         Raises :class:`WorkerDied` if the worker's process ends during the call and
-        ``TimeoutError`` after ``timeout`` seconds (counted from the call, waiting for a free
-        worker included; a worker running the call then is killed and replaced).
+        ``TimeoutError`` after ``timeout`` seconds (counted from the call, waiting included;
+        a worker still running the call then is killed and replaced).
         """
         payload = _frame(pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL))
-        loop = asyncio.get_running_loop()
-        deadline = None if timeout is None else loop.time() + timeout
-        async with asyncio.timeout_at(deadline):
-            worker = await self._take()
-        worker.busy = True
-        exchange = asyncio.ensure_future(self._exchange(worker, payload))
+        call = _Call(payload, asyncio.get_running_loop().create_future())
+        self._queue.append(call)
+        self._assign()
         try:
-            remaining = None if deadline is None else max(deadline - loop.time(), 0.0)
-            ok, value = await asyncio.wait_for(asyncio.shield(exchange), remaining)
+            ok, value = await asyncio.wait_for(call.future, timeout)
         except TimeoutError:
-            exchange.cancel()
-            self._discard(worker, kill=True)
-            if not self._closing:
-                self.restarts += 1
-                self._background(self._add())
+            worker = call.worker
+            if worker is not None and worker.line and worker.line[0] is call:
+                worker.dead = True  # killed for the timeout, not found dead
+                self._lost(worker)
             raise
-        except asyncio.CancelledError:
-            # the caller went away: let the worker finish this call, then take new ones
-            self._background(self._release_after(worker, exchange))
-            raise
-        except (OSError, asyncio.IncompleteReadError) as exc:
-            if not worker.dead:
-                self._exited(worker)
-            raise WorkerDied(str(exc) or type(exc).__name__) from exc
-        self._release(worker)
         if not ok:
             raise value
         return value  # type: ignore[no-any-return]
-
-    async def _exchange(self, worker: _Worker, payload: bytes) -> tuple[bool, Any]:
-        worker.writer.write(payload)
-        await worker.writer.drain()
-        data = await _read_frame(worker.reader)
-        try:
-            result: tuple[bool, Any] = pickle.loads(data)
-        except Exception as exc:  # noqa: BLE001 - e.g. an exception class that does not unpickle
-            return False, RuntimeError(f"the worker's answer could not be read: {exc!r}")
-        return result
-
-    async def _release_after(self, worker: _Worker, exchange: asyncio.Future[Any]) -> None:
-        with contextlib.suppress(Exception):
-            await exchange
-            self._release(worker)
-
-    def _release(self, worker: _Worker) -> None:
-        worker.busy = False
-        if not worker.dead:
-            self._idle.put_nowait(worker)
 
     async def close(self) -> None:
         """Close every worker's pipe (it exits), wait for them, kill the stragglers."""
@@ -284,6 +301,7 @@ class WorkerPool:
         for task in list(self._tasks):
             task.cancel()
         workers = list(self._workers)
+        self._workers.clear()
         for w in workers:
             w.dead = True
             with contextlib.suppress(Exception):
@@ -294,4 +312,3 @@ class WorkerPool:
             if w.proc.is_alive():
                 w.proc.kill()
                 w.proc.join(1.0)
-        self._workers.clear()

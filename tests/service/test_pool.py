@@ -120,3 +120,32 @@ def test_a_cancelled_call_lets_its_worker_finish_and_serve_again():
         assert pool.restarts == 0
 
     run(body)
+
+
+def test_a_call_waiting_behind_a_lost_one_runs_on_the_replacement():
+    async def body(pool: WorkerPool) -> None:
+        (old,) = pool.pids
+        first = asyncio.ensure_future(pool.run(time.sleep, 5))
+        await asyncio.sleep(0.1)
+        second = asyncio.ensure_future(pool.run(os.getpid))  # written behind the first
+        await asyncio.sleep(0.2)
+        os.kill(old, signal.SIGKILL)
+        with pytest.raises(WorkerDied):
+            await asyncio.wait_for(first, 5)
+        # the second had not started: it is not failed but run by the new worker
+        assert await asyncio.wait_for(second, 30) not in (old, None)
+
+    run(body)
+
+
+def test_a_timeout_kills_only_the_running_call_and_the_next_one_is_served():
+    async def body(pool: WorkerPool) -> None:
+        (old,) = pool.pids
+        runaway = asyncio.ensure_future(pool.run(time.sleep, 30, timeout=0.5))
+        await asyncio.sleep(0.1)
+        behind = asyncio.ensure_future(pool.run(os.getpid, timeout=60))
+        with pytest.raises(TimeoutError):
+            await runaway
+        assert await asyncio.wait_for(behind, 30) != old
+
+    run(body)
