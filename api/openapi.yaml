@@ -69,13 +69,15 @@ paths:
               schema:
                 $ref: '#/components/schemas/ProblemOut'
         '503':
-          description: 'Saturated: every solve slot and queue place is taken (see `Retry-After`).'
+          description: 'Saturated (`saturated`): every solve slot and queue place is taken; or the worker
+            process running the request died (`worker-lost`; a replacement starts). See `Retry-After`.'
           content:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/ProblemOut'
         '504':
-          description: The solve took longer than `KCURVE_REQUEST_TIMEOUT` seconds.
+          description: The solve took longer than `KCURVE_REQUEST_TIMEOUT` seconds (a worker process still
+            running it is stopped and replaced).
           content:
             application/problem+json:
               schema:
@@ -255,13 +257,15 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/ProblemOut'
-          description: 'Saturated: every solve slot and queue place is taken (see `Retry-After`).'
+          description: 'Saturated (`saturated`): every solve slot and queue place is taken; or the worker
+            process running the request died (`worker-lost`; a replacement starts). See `Retry-After`.'
         '504':
           content:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/ProblemOut'
-          description: The solve took longer than `KCURVE_REQUEST_TIMEOUT` seconds.
+          description: The solve took longer than `KCURVE_REQUEST_TIMEOUT` seconds (a worker process still
+            running it is stopped and replaced).
       requestBody:
         required: true
         description: 'The image: a multipart form with the file in `image` (option fields may ride along
@@ -398,7 +402,8 @@ paths:
               schema:
                 $ref: '#/components/schemas/Health'
         '503':
-          description: 'Saturated: every solve slot and queue place is taken (see `Retry-After`).'
+          description: 'Saturated (`saturated`): every solve slot and queue place is taken; or the worker
+            process running the request died (`worker-lost`; a replacement starts). See `Retry-After`.'
           content:
             application/problem+json:
               schema:

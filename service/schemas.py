@@ -292,8 +292,10 @@ PROBLEMS: dict[int | str, dict[str, Any]] = {
         "multipart form), or an image format or sample type it does not decode.",
         422: "Invalid field (named by `errors[].pointer`), unknown option or family, degenerate input, "
         "truncated or corrupt image.",
-        503: "Saturated: every solve slot and queue place is taken (see `Retry-After`).",
-        504: "The solve took longer than `KCURVE_REQUEST_TIMEOUT` seconds.",
+        503: "Saturated (`saturated`): every solve slot and queue place is taken; or the worker process "
+        "running the request died (`worker-lost`; a replacement starts). See `Retry-After`.",
+        504: "The solve took longer than `KCURVE_REQUEST_TIMEOUT` seconds (a worker process still running "
+        "it is stopped and replaced).",
     }.items()
 }
 
