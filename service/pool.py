@@ -26,8 +26,10 @@ What the executor did that matters is kept, and some things are better:
   still waits in the pool's queue is dropped; one already written to a worker runs there,
   its answer discarded, and the worker serves on.
 
-The price of writing calls ahead: a short call written behind a long one (a large
-vectorize) waits for it even if another worker falls idle meanwhile.
+The price of writing calls ahead: a call written behind a long one would wait for it even
+if another worker fell idle meanwhile. So a caller says whether its call is ``brief`` (the
+service: curve solves of at most ``PIPELINE_POINTS`` points), and calls are written only
+behind brief ones; a vectorize or a large solve runs alone on its worker.
 """
 
 from __future__ import annotations
@@ -56,6 +58,9 @@ T = TypeVar("T")
 READY = b"ready"
 #: Seconds a new worker may take to start and warm up before it counts as failed.
 START_TIMEOUT = 180.0
+#: Curve solves of at most this many points count as brief (a 200-point closed κ-curve
+#: takes ~25 ms here; bench/solver.py): calls may be written behind them.
+PIPELINE_POINTS = 200
 #: Read buffer of a worker's stream (answers of several MB arrive in fewer wake-ups).
 STREAM_LIMIT = 4 * 1024 * 1024
 #: Seconds to wait for a worker to exit after its pipe closed, before it is killed.
@@ -112,6 +117,7 @@ async def _read_frame(reader: asyncio.StreamReader) -> bytes:
 class _Call:
     payload: bytes
     future: asyncio.Future[tuple[bool, Any]]
+    brief: bool = False
     worker: _Worker | None = None
 
 
@@ -261,7 +267,8 @@ class WorkerPool:
     def _assign(self) -> None:
         """Write waiting calls to the least loaded live workers, up to ``depth`` each."""
         while self._queue:
-            live = [w for w in self._workers if not w.dead and len(w.line) < self.depth]
+            live = [w for w in self._workers
+                    if not w.dead and len(w.line) < self.depth and all(c.brief for c in w.line)]  # fmt: skip
             if not live:
                 return
             worker = min(live, key=lambda w: len(w.line))
@@ -272,15 +279,18 @@ class WorkerPool:
             worker.line.append(call)
             worker.writer.write(call.payload)
 
-    async def run(self, fn: Callable[..., T], *args: Any, timeout: float | None = None) -> T:
+    async def run(
+        self, fn: Callable[..., T], *args: Any, timeout: float | None = None, brief: bool = False
+    ) -> T:
         """``fn(*args)`` in a worker; its exception is raised here.
 
+        ``brief``: the call takes milliseconds, so another may be written behind it.
         Raises :class:`WorkerDied` if the worker's process ends during the call and
         ``TimeoutError`` after ``timeout`` seconds (counted from the call, waiting included;
         a worker still running the call then is killed and replaced).
         """
         payload = _frame(pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL))
-        call = _Call(payload, asyncio.get_running_loop().create_future())
+        call = _Call(payload, asyncio.get_running_loop().create_future(), brief)
         self._queue.append(call)
         self._assign()
         try:

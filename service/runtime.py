@@ -105,8 +105,13 @@ class Runtime:
         self.ready.set()
         log.info("solver warmed up; ready")
 
-    async def run(self, fn: Callable[..., T], *args: Any, timeout: float | None = None) -> T:
+    async def run(
+        self, fn: Callable[..., T], *args: Any, timeout: float | None = None, brief: bool = False
+    ) -> T:
         """Run ``fn(*args)`` in a worker, holding an admission slot until the work ends.
+
+        ``brief``: milliseconds of work, which another call may wait behind
+        (:class:`service.pool.WorkerPool`).
 
         A worker that dies mid-call raises :class:`WorkerLost` (503); one still running at
         ``timeout`` is killed and replaced (``TimeoutError``). With threads, work that
@@ -114,7 +119,7 @@ class Runtime:
         """
         if self.pool is not None:
             try:
-                return await self.pool.run(fn, *args, timeout=timeout)
+                return await self.pool.run(fn, *args, timeout=timeout, brief=brief)
             except WorkerDied as exc:
                 raise WorkerLost("the worker process running this request died; it is being restarted, retry",
                                  retry_after=self.settings.retry_after) from exc  # fmt: skip

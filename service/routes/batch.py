@@ -26,6 +26,7 @@ import solver
 from service import imaging
 from service.jsonio import dumps
 from service.observability import observe_solve, observe_stages
+from service.pool import PIPELINE_POINTS
 from service.problems import (
     PROBLEM_BASE,
     SOLVER_PROBLEMS,
@@ -131,6 +132,7 @@ async def batch(request: Request) -> StreamingResponse:
                     raise LimitExceeded(f'"points" has {len(body.points)} items; the limit is {settings.max_points}',
                                         limit=settings.max_points, actual=len(body.points), field="points")  # fmt: skip
                 job: Callable[[], dict[str, Any]] = partial(_run_curves, body)
+                brief = len(body.points) <= PIPELINE_POINTS
             else:
                 spec = item["vectorize"]
                 if not isinstance(spec, dict) or not isinstance(spec.get("image"), str):
@@ -150,10 +152,11 @@ async def batch(request: Request) -> StreamingResponse:
                         "problem": _validation_problem(exc, "/vectorize/options"),
                     }
                 job = partial(_run_vectorize, data, query, settings.max_image_pixels, settings.max_paths)
+                brief = False
             async with gate:
                 while not runtime.slots.try_acquire():  # share the pool fairly with interactive requests
                     await asyncio.sleep(0.005)
-                result = await runtime.run(job, timeout=settings.request_timeout)
+                result = await runtime.run(job, timeout=settings.request_timeout, brief=brief)
             if "curves" in item:
                 observe_solve(str(item["curves"].get("family", "kappa")), result["diagnostics"])
             else:

@@ -9,6 +9,7 @@ from fastapi import APIRouter, Depends, Request
 import solver
 from service.jsonio import EncodedJSON, dumps
 from service.observability import REJECTED, observe_solve
+from service.pool import PIPELINE_POINTS
 from service.problems import LimitExceeded, Saturated, SolveTimeout, UnsupportedMediaType
 from service.runtime import Runtime
 from service.schemas import PROBLEMS, CurveRequest, CurveResponse
@@ -47,7 +48,8 @@ async def fit_curve(body: CurveRequest, request: Request) -> EncodedJSON:
         raise Saturated("every solve slot is busy; retry shortly", retry_after=runtime.settings.retry_after)
     kwargs = body.to_solver()
     try:
-        encoded, summary = await runtime.run(_solve, kwargs, timeout=runtime.settings.request_timeout)
+        encoded, summary = await runtime.run(_solve, kwargs, timeout=runtime.settings.request_timeout,
+                                             brief=len(body.points) <= PIPELINE_POINTS)  # fmt: skip
     except TimeoutError as exc:
         raise SolveTimeout(
             f"the solve took longer than {runtime.settings.request_timeout} s",

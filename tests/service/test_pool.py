@@ -149,3 +149,26 @@ def test_a_timeout_kills_only_the_running_call_and_the_next_one_is_served():
         assert await asyncio.wait_for(behind, 30) != old
 
     run(body)
+
+
+def test_no_call_is_written_behind_one_that_is_not_brief():
+    async def body(pool: WorkerPool) -> None:
+        long = asyncio.ensure_future(pool.run(time.sleep, 0.6))  # not brief: runs alone
+        await asyncio.sleep(0.1)
+        started = time.monotonic()
+        quick = asyncio.ensure_future(pool.run(os.getpid, brief=True))
+        await asyncio.sleep(0.1)
+        (w,) = pool._workers
+        assert len(w.line) == 1  # the quick call waits in the pool's queue, not in the worker's pipe
+        await long
+        await quick
+        assert time.monotonic() - started >= 0.35
+        # behind a brief call another is written at once
+        first = asyncio.ensure_future(pool.run(time.sleep, 0.3, brief=True))
+        await asyncio.sleep(0.05)
+        second = asyncio.ensure_future(pool.run(os.getpid))
+        await asyncio.sleep(0.05)
+        assert len(w.line) == 2
+        await asyncio.gather(first, second)
+
+    run(body)
