@@ -48,6 +48,10 @@ CAPACITY = Gauge("kcurve_pool_capacity", "Solve slots plus queue places (beyond:
 REJECTED = Counter(
     "kcurve_pool_rejected", "Requests answered 503 because the pool was full.", registry=REGISTRY
 )
+WORKER_RESTARTS = Counter(
+    "kcurve_pool_worker_restarts", "Solve worker processes replaced (died, or killed at a request's timeout).",
+    registry=REGISTRY,
+)  # fmt: skip
 
 
 def route_of(path: str) -> str:

@@ -51,6 +51,8 @@ from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 from typing import Any, TypeVar
 
+from service.observability import WORKER_RESTARTS
+
 log = logging.getLogger("kcurve")
 T = TypeVar("T")
 
@@ -257,6 +259,7 @@ class WorkerPool:
         if self._closing:
             return
         self.restarts += 1
+        WORKER_RESTARTS.inc()
         if not killed:
             log.warning("solve worker died; starting a replacement",
                         extra={"pid": worker.proc.pid, "exitcode": worker.proc.exitcode,

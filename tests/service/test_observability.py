@@ -45,7 +45,9 @@ def test_metrics_count_requests_statuses_solves_and_the_pool(client):
     assert "kcurve_vectorize_stage_seconds" in text and "kcurve_pool_rejected_total" in text
     # unknown paths share one label: no unbounded label values
     client.get("/no/such/path/12345")
-    assert "12345" not in client.get("/metrics").text
+    text = client.get("/metrics").text
+    routes = set(re.findall(r'route="([^"]*)"', text))
+    assert "other" in routes and not any("such" in r for r in routes), routes
 
 
 def test_every_request_is_one_json_log_line_with_its_id(client, server_process):

@@ -15,6 +15,7 @@ import pytest
 
 from tests.service.live import start_server, stop_server
 from tests.service.test_curves import assert_problem
+from tests.service.test_observability import metric
 
 pytestmark = pytest.mark.live
 
@@ -240,5 +241,6 @@ def test_a_worker_killed_mid_request_gives_a_clear_5xx_and_the_pool_recovers():
         assert ok.status_code == 200 and ok.json()["diagnostics"]["converged"]
         assert set(worker_pids(proc.pid)).isdisjoint(pids)
         assert httpx.post(url + "/v1/curves", json=slow_body(300), timeout=60).status_code == 200
+        assert metric(httpx.get(url + "/metrics").text, "kcurve_pool_worker_restarts_total") == 2
     finally:
         stop_server(proc)
