@@ -315,6 +315,11 @@ class WorkerPool:
             task.cancel()
         workers = list(self._workers)
         self._workers.clear()
+        waiting = [*self._queue, *(c for w in workers for c in w.line)]
+        self._queue.clear()
+        for call in waiting:  # none once the server has drained its requests
+            if not call.future.done():
+                call.future.set_exception(WorkerDied("the pool is shutting down"))
         for w in workers:
             w.dead = True
             with contextlib.suppress(Exception):

@@ -172,3 +172,19 @@ def test_no_call_is_written_behind_one_that_is_not_brief():
         await asyncio.gather(first, second)
 
     run(body)
+
+
+def test_closing_fails_the_calls_still_waiting_instead_of_leaving_them_hanging():
+    async def main() -> None:
+        pool = WorkerPool(1)
+        await pool.start()
+        await asyncio.wait_for(pool.ready.wait(), 60)
+        running = asyncio.ensure_future(pool.run(time.sleep, 0.5))
+        waiting = asyncio.ensure_future(pool.run(os.getpid))
+        await asyncio.sleep(0.1)
+        await pool.close()
+        for call in (running, waiting):
+            with pytest.raises(WorkerDied):
+                await asyncio.wait_for(call, 5)
+
+    asyncio.run(main())
