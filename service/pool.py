@@ -97,7 +97,10 @@ def _serve(conn: Connection, initializer: Callable[[], None] | None) -> None:
                 out = pickle.dumps((False, exc), protocol=pickle.HIGHEST_PROTOCOL)
             except Exception:  # noqa: BLE001 - an exception that does not pickle
                 out = pickle.dumps((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
-        conn.send_bytes(out)
+        try:
+            conn.send_bytes(out)
+        except OSError:  # the server closed the pipe (shutting down, or it gave up on this worker)
+            return
 
 
 def _frame(payload: bytes) -> bytes:

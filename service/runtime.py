@@ -70,11 +70,6 @@ class Runtime:
         """Whether solves run in worker processes."""
         return self.settings.executor == "process"
 
-    @property
-    def restarts(self) -> int:
-        """Worker processes replaced so far (died, or killed after a timeout)."""
-        return self.pool.restarts if self.pool is not None else 0
-
     async def start(self) -> None:
         """Start the workers (warming up in the background); :attr:`ready` follows them."""
         n = self.settings.max_concurrency
@@ -132,6 +127,8 @@ class Runtime:
 
     async def close(self) -> None:
         """Stop the workers (after the server has drained its requests)."""
+        if self._follow is not None:
+            self._follow.cancel()
         if self.pool is not None:
             await self.pool.close()
         if self.threads is not None:
