@@ -23,8 +23,7 @@ def number(v: float) -> str:
 
 def _pair(p: list[float]) -> str:
     """``x y`` of a point given as Python floats, each as :func:`number` writes it."""
-    x, y = repr(p[0]), repr(p[1])
-    return f"{x[:-2] if x.endswith('.0') else x} {y[:-2] if y.endswith('.0') else y}"
+    return f"{number(p[0])} {number(p[1])}"
 
 
 def elliptical_arc(
