@@ -14,7 +14,7 @@ Conventions
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -63,9 +63,12 @@ class CurveState:
         )
 
 
-@dataclass(frozen=True, slots=True)
-class Peak:
-    """A local maximum of |κ| found on the returned curve by dense sampling."""
+class Peak(NamedTuple):
+    """A local maximum of |κ| found on the returned curve by dense sampling.
+
+    Peak, Join and PointReport are named tuples: immutable, and built in half the time of a
+    frozen dataclass (a 20-point answer makes ~60 of them).
+    """
 
     u: float
     location: tuple[float, float]
@@ -74,11 +77,10 @@ class Peak:
     distance: float
 
 
-@dataclass(frozen=True, slots=True)
-class Join:
+class Join(NamedTuple):
     """Continuity measured at the join between segment ``index`` and the next one."""
 
-    index: int
+    index: int  # type: ignore[assignment]  # the field shadows tuple.index, by design
     location: tuple[float, float]
     g1_angle: float
     curvature_before: float
@@ -89,11 +91,10 @@ class Join:
     corner: bool = False
 
 
-@dataclass(frozen=True, slots=True)
-class PointReport:
+class PointReport(NamedTuple):
     """What the returned curve does at one input point."""
 
-    index: int
+    index: int  # type: ignore[assignment]  # the field shadows tuple.index, by design
     segment: int
     t: float
     curvature: float

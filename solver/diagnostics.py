@@ -6,7 +6,7 @@ Nothing here trusts the solver: the curve is re-evaluated from its control point
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -137,8 +137,21 @@ def find_peaks(
     d|κ|/dt within its bracket, all candidates at once.
     """
     grid = np.linspace(0.0, 1.0, samples + 1)
-    segs, ts = _sample_layout(len(ss), np.ascontiguousarray(seg_of_point, np.int64),
-                              np.ascontiguousarray(t_of_point, np.float64), grid)  # fmt: skip
+    seg_of_point = np.ascontiguousarray(seg_of_point, np.int64)
+    t_of_point = np.ascontiguousarray(t_of_point, np.float64)
+    if ss.basis is None and ss.controls.shape[1] == 3:
+        diag = scale * np.sqrt(2.0)
+        cs, t_star, loc, kval, nearest, rel, dense = _quadratic_peaks(
+            ss.controls, closed, seg_of_point, t_of_point, grid, FLAT_CURVATURE / scale, CONSTANT,
+            np.ascontiguousarray(points, np.float64), diag, DENSE_NEAREST,
+        )  # fmt: skip
+        if not dense:
+            from scipy.spatial import cKDTree
+
+            d, nearest = cKDTree(points).query(loc)
+            rel = d / diag
+        return _peak_list(cs, t_star, loc, kval, nearest, rel, tolerance, labels)
+    segs, ts = _sample_layout(len(ss), seg_of_point, t_of_point, grid)
     values = _abs_curvature(ss, segs, ts)
     cs, lo, hi, guess = _candidates(len(ss), closed, segs, ts, values, FLAT_CURVATURE / scale, CONSTANT)
     if cs.size == 0:
@@ -169,12 +182,55 @@ def _located(
 
         d, nearest = cKDTree(points).query(loc)
         rel = d / diag
+    return _peak_list(cs, t_star, loc, kval, nearest, rel, tolerance, labels)
+
+
+def _peak_list(
+    cs: IntArray, t_star: FloatArray, loc: FloatArray, kval: FloatArray, nearest: IntArray, rel: FloatArray,
+    tolerance: float, labels: IntArray,
+) -> list[Peak]:  # fmt: skip
+    """:class:`Peak` objects; a peak within ``tolerance`` (relative) of its nearest point is that point's."""
     owner = np.where(rel <= tolerance, labels[nearest], -1)
     return [
-        Peak(u=u, location=(x, y), curvature=k, point=o if o >= 0 else None, distance=r)
+        Peak(u, (x, y), k, o if o >= 0 else None, r)
         for u, x, y, k, o, r in zip((cs + t_star).tolist(), loc[:, 0].tolist(), loc[:, 1].tolist(), kval.tolist(),
                                     owner.tolist(), rel.tolist(), strict=True)
     ]  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _quadratic_peaks(
+    controls: FloatArray, closed: bool, seg_of_point: IntArray, t_of_point: FloatArray, grid: FloatArray,
+    flat: float, constant: float, points: FloatArray, diag: float, dense_limit: int,
+) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, IntArray, FloatArray, bool]:  # fmt: skip
+    """:func:`find_peaks` for quadratic Béziers in one compiled pass (same steps, same values).
+
+    Samples, |κ| (cusps as the largest float), candidates, the closed-form maxima, and up to
+    ``dense_limit`` peak-point pairs each peak's nearest point by brute force (else
+    ``nearest``/``rel`` are left for a k-d tree: the last value returned is False). Returns
+    segments, t*, locations, signed κ, nearest point, relative distance, dense.
+    """
+    big = np.finfo(np.float64).max
+    segs, ts = _sample_layout(controls.shape[0], seg_of_point, t_of_point, grid)
+    values = _quadratic_abs_curvature(controls, segs, ts)
+    cs, lo, hi, guess = _candidates(controls.shape[0], closed, segs, ts, values, flat, constant)
+    t_star, loc, kval = _quadratic_located(controls, cs, lo, hi, guess)
+    k = cs.shape[0]
+    nearest = np.zeros(k, dtype=np.int64)
+    rel = np.zeros(k)
+    dense = k * points.shape[0] <= dense_limit
+    for i in range(k):
+        if not np.isfinite(kval[i]):
+            kval[i] = big if kval[i] > 0.0 else -big
+        if dense:
+            best = np.inf
+            for j in range(points.shape[0]):
+                d = math.hypot(loc[i, 0] - points[j, 0], loc[i, 1] - points[j, 1])
+                if d < best:
+                    best = d
+                    nearest[i] = j
+            rel[i] = best / diag
+    return cs, t_star, loc, kval, nearest, rel, dense
 
 
 @njit(cache=True, error_model="numpy")
@@ -226,37 +282,71 @@ def _sample_layout(
 ) -> tuple[IntArray, FloatArray]:
     """:func:`find_peaks`'s samples as (segment, parameter) arrays ordered by segment.
 
-    Per segment ``grid`` and the points' parameters on it, sorted, exact duplicates once.
+    Per segment ``grid`` (sorted) and the points' parameters on it, merged in order, exact
+    duplicates once: the points are ordered by (segment, t) once, not each segment sorted.
     """
     g = grid.shape[0]
-    count = np.full(m, g, dtype=np.int64)
-    for i in range(seg_of_point.shape[0]):
-        count[seg_of_point[i]] += 1
-    start = np.zeros(m + 1, dtype=np.int64)
-    for s in range(m):
-        start[s + 1] = start[s] + count[s]
-    ts_all = np.empty(start[m])
-    fill = start[:m].copy()
-    for s in range(m):
-        for j in range(g):
-            ts_all[fill[s]] = grid[j]
-            fill[s] += 1
-    for i in range(seg_of_point.shape[0]):
-        s = seg_of_point[i]
-        ts_all[fill[s]] = t_of_point[i]
-        fill[s] += 1
-    segs = np.empty(start[m], dtype=np.int64)
-    ts = np.empty(start[m])
+    n = seg_of_point.shape[0]
+    key = np.empty(n)
+    for i in range(n):
+        key[i] = 2.0 * seg_of_point[i] + t_of_point[i]  # t ∈ [0, 1]: segment first, then t
+    order = np.argsort(key)
+    segs = np.empty(m * g + n, dtype=np.int64)
+    ts = np.empty(m * g + n)
     total = 0
+    j = 0
     for s in range(m):
-        part = np.sort(ts_all[start[s] : start[s + 1]])
-        for j in range(part.shape[0]):
-            if j > 0 and part[j] == part[j - 1]:
+        while j < n and seg_of_point[order[j]] < s:
+            j += 1
+        a = 0
+        first = total
+        while True:
+            if j < n and seg_of_point[order[j]] == s and (a >= g or t_of_point[order[j]] < grid[a]):
+                v = t_of_point[order[j]]
+                j += 1
+            elif a < g:
+                v = grid[a]
+                a += 1
+            else:
+                break
+            if total > first and v == ts[total - 1]:
                 continue
             segs[total] = s
-            ts[total] = part[j]
+            ts[total] = v
             total += 1
     return segs[:total], ts[:total]
+
+
+@njit(cache=True, error_model="numpy")
+def _quadratic_abs_curvature(controls: FloatArray, segs: IntArray, ts: FloatArray) -> FloatArray:
+    """|κ| of quadratic Béziers at (segment, t) samples, cusps as the largest float.
+
+    For the candidates only (the peaks' values come from :func:`poly_curvature`): |v| as a
+    square root and its cube as products, ~2x faster than hypot and a power, no derivative array.
+    """
+    big = np.finfo(np.float64).max
+    k = segs.shape[0]
+    out = np.empty(k)
+    for i in range(k):
+        s = segs[i]
+        u = ts[i]
+        ax = controls[s, 1, 0] - controls[s, 0, 0]
+        ay = controls[s, 1, 1] - controls[s, 0, 1]
+        bx = controls[s, 2, 0] - controls[s, 1, 0]
+        by = controls[s, 2, 1] - controls[s, 1, 1]
+        vx = 2.0 * ((1.0 - u) * ax + u * bx)
+        vy = 2.0 * ((1.0 - u) * ay + u * by)
+        num = vx * (2.0 * (by - ay)) - vy * (2.0 * (bx - ax))
+        speed = math.sqrt(vx * vx + vy * vy)
+        if num == 0.0:
+            out[i] = 0.0
+        elif speed > 0.0:
+            out[i] = abs(num / (speed * speed * speed))
+            if not math.isfinite(out[i]):
+                out[i] = big
+        else:
+            out[i] = big
+    return out
 
 
 @njit(cache=True, error_model="numpy")
@@ -423,8 +513,7 @@ def joins_from(j: dict[str, npt.NDArray[np.generic]]) -> list[Join]:
     """:class:`solver.curve.Join` objects from :func:`join_arrays`."""
     loc = j["location"]
     return [
-        Join(index=i, location=(x, y), g1_angle=g, curvature_before=ke, curvature_after=ks, mismatch=mm,
-             inflection=infl, straight=st)
+        Join(i, (x, y), g, ke, ks, mm, infl, st)  # index, location, g1_angle, κ before, after, mismatch, …
         for i, (x, y, g, ke, ks, mm, infl, st) in enumerate(zip(
             loc[:, 0].tolist(), loc[:, 1].tolist(), j["angle"].tolist(), j["k_end"].tolist(),
             j["k_start"].tolist(), j["mismatch"].tolist(), j["inflection"].tolist(), j["straight"].tolist(),
@@ -439,11 +528,14 @@ def plateau_maxima(ss: SegmentSet, closed: bool, seg_of_point: IntArray) -> npt.
     search, which looks for strict maxima, cannot see it.
     """
     m = len(ss)
-    grid = np.linspace(0.0, 1.0, 9)
-    segs = np.arange(m)
-    k = np.abs(ss.curvature(np.repeat(segs, 9), np.tile(grid, m))).reshape(m, 9)
-    top = np.max(k, axis=1)
-    flat = (np.ptp(k, axis=1) <= CONSTANT * top) & (top > 0.0)
+    if ss.basis is None and 2 <= ss.controls.shape[1] <= 4:
+        flat, top = _poly_flat(ss.controls, CONSTANT)
+    else:
+        grid = np.linspace(0.0, 1.0, 9)
+        segs = np.arange(m)
+        k = np.abs(ss.curvature(np.repeat(segs, 9), np.tile(grid, m))).reshape(m, 9)
+        top = np.max(k, axis=1)
+        flat = (np.ptp(k, axis=1) <= CONSTANT * top) & (top > 0.0)
     ok = flat.copy()
     for s in np.flatnonzero(flat):
         for nb, t in (((s - 1) % m, 0.99), ((s + 1) % m, 0.01)):
@@ -454,6 +546,34 @@ def plateau_maxima(ss: SegmentSet, closed: bool, seg_of_point: IntArray) -> npt.
                 ok[s] = False
     out: npt.NDArray[np.bool_] = ok[seg_of_point]
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def _poly_flat(controls: FloatArray, constant: float) -> tuple[npt.NDArray[np.bool_], FloatArray]:
+    """:func:`plateau_maxima`'s flatness test for Bézier segments, compiled.
+
+    |κ| at t = 0, 1/8, …, 1 varies by at most ``constant`` (relative) and is not 0; returns
+    the flags and each segment's largest |κ|.
+    """
+    m = controls.shape[0]
+    segs = np.empty(9 * m, dtype=np.int64)
+    ts = np.empty(9 * m)
+    for s in range(m):
+        for j in range(9):
+            segs[9 * s + j] = s
+            ts[9 * s + j] = j / 8.0
+    k = np.abs(poly_curvature(controls, segs, ts))
+    flat = np.empty(m, dtype=np.bool_)
+    top = np.empty(m)
+    for s in range(m):
+        hi = k[9 * s]
+        lo = k[9 * s]
+        for j in range(1, 9):
+            hi = max(hi, k[9 * s + j])
+            lo = min(lo, k[9 * s + j])
+        top[s] = hi
+        flat[s] = hi - lo <= constant * hi and hi > 0.0
+    return flat, top
 
 
 def point_reports(
@@ -489,15 +609,15 @@ def point_reports(
     for i, j in enumerate(merged_source.tolist()):
         k = ks[j]
         reports.append(
-            PointReport(
-                index=i,
-                segment=segs[j],
-                t=ts[j],
-                curvature=math.copysign(big, k) if math.isinf(k) else k,
-                error=es[j],
-                local_max=kept[j] in peak_points or flat[j],
-                boundary=j in boundary,
-                merged_into=kept[j] if i in dropped_set else None,
+            PointReport(  # index, segment, t, curvature, error, local_max, boundary, merged_into
+                i,
+                segs[j],
+                ts[j],
+                math.copysign(big, k) if math.isinf(k) else k,
+                es[j],
+                kept[j] in peak_points or flat[j],
+                j in boundary,
+                kept[j] if i in dropped_set else None,
             )
         )
     return reports, errors
@@ -536,7 +656,7 @@ def measure_curve(
     scale = float(np.max(hi - lo)) or 1.0
     labels = np.arange(n)
     peaks = find_peaks(ss, closed, points, seg_of_point, t_of_point, samples, scale, peak_tolerance, labels)
-    joins = [replace(jn, corner=jn.index in corner_joins) for jn in measure_joins(ss, closed, scale)]
+    joins = [jn._replace(corner=jn.index in corner_joins) for jn in measure_joins(ss, closed, scale)]
     reports, errors = point_reports(ss, closed, points, seg_of_point, t_of_point, peaks, labels, [], set(boundary),
                                     labels)  # fmt: skip
     smooth = [jn for jn in joins if not jn.corner]

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import re
 from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
+import orjson
 
 from solver.points import FloatArray
 
@@ -15,15 +18,26 @@ if TYPE_CHECKING:
 MARGIN = 0.05
 
 
+#: A float ending ".0" in the encoder's text: SVG writes integers bare.
+_TRAILING_ZERO = re.compile(r"\.0(?=,|$)")
+
+
+def numbers(values: npt.ArrayLike) -> list[str]:
+    """Shortest decimals that read back as the same float64s (so the SVG is exact).
+
+    orjson's shortest round-trip formatting (exponents as ``1e-7``, valid SVG numbers), one
+    call for all of them: ``repr`` float by float cost ~0.7 µs each, most of a 20-segment path.
+    """
+    flat = np.ravel(np.asarray(values, dtype=np.float64))
+    if flat.size == 0:
+        return []
+    text = orjson.dumps(flat, option=orjson.OPT_SERIALIZE_NUMPY).decode()[1:-1]
+    return _TRAILING_ZERO.sub("", text).split(",")
+
+
 def number(v: float) -> str:
-    """Shortest decimal that reads back as the same float64 (so the SVG is exact)."""
-    r = repr(float(v))
-    return r[:-2] if r.endswith(".0") else r
-
-
-def _pair(p: list[float]) -> str:
-    """``x y`` of a point given as Python floats, each as :func:`number` writes it."""
-    return f"{number(p[0])} {number(p[1])}"
+    """One value as :func:`numbers` writes it."""
+    return numbers([v])[0]
 
 
 def elliptical_arc(
@@ -59,8 +73,10 @@ def path_data(curve: Curve, cubic_only: bool = False) -> str:
     from solver.export.cubic import default_tolerance, segment_cubics
 
     c = curve.controls
-    # coordinates as Python floats once: formatting numpy scalars one by one cost ~4x more
-    plain = [[_pair(p) for p in seg] for seg in c.tolist()]
+    text = numbers(c)
+    pairs = [f"{x} {y}" for x, y in zip(text[0::2], text[1::2], strict=True)]
+    per = c.shape[1]
+    plain = [pairs[i : i + per] for i in range(0, len(pairs), per)]
     weights = curve.shapes.tolist() if curve.shapes is not None else None
     parts = [f"M {plain[0][0]}"]
     tol = None
@@ -75,13 +91,15 @@ def path_data(curve: Curve, cubic_only: bool = False) -> str:
             parts.append(f"C {plain[i][1]} {plain[i][2]} {end}")
         elif kind == "rational" and w < 1.0 and not cubic_only:
             rx, ry, rot, large, sweep = elliptical_arc(seg[0], seg[1], seg[2], w)
-            parts.append(f"A {number(rx)} {number(ry)} {number(rot)} {large} {sweep} {end}")
+            arc = numbers([rx, ry, rot])
+            parts.append(f"A {arc[0]} {arc[1]} {arc[2]} {large} {sweep} {end}")
         else:
             if tol is None:
                 tol = default_tolerance(curve)
             cubics, _ = segment_cubics(curve, i, tol)
             for cb in cubics:
-                parts.append("C " + " ".join(f"{number(x)} {number(y)}" for x, y in cb[1:]))
+                xy = numbers(cb[1:])
+                parts.append("C " + " ".join(f"{xy[j]} {xy[j + 1]}" for j in range(0, len(xy), 2)))
     if curve.closed:
         parts.append("Z")
     return " ".join(parts)
@@ -121,9 +139,10 @@ def svg_document(
     x, y = lo - pad
     w, h = (hi - lo) + 2 * pad
     sw = stroke_width if stroke_width is not None else size / 200.0
+    box = numbers([x, y, w, h, sw])
     return (
         '<svg xmlns="http://www.w3.org/2000/svg" '
-        f'viewBox="{number(x)} {number(y)} {number(w)} {number(h)}">'
-        f'<path d="{path if path is not None else path_data(curve, cubic_only)}" fill="none" stroke="black" stroke-width="{number(sw)}"/>'
+        f'viewBox="{box[0]} {box[1]} {box[2]} {box[3]}">'
+        f'<path d="{path if path is not None else path_data(curve, cubic_only)}" fill="none" stroke="black" stroke-width="{box[4]}"/>'
         "</svg>"
     )

@@ -295,7 +295,13 @@ def test_json_and_svg_exports_carry_exact_numbers():
     assert data["segments"][0]["type"] == "quadratic"
     first = data["segments"][0]["points"][1]
     assert first == curve.controls[0, 1].tolist()
-    assert repr(first[0]) in data["svg"]["path"]
+    # every number of the path reads back as the control point it writes, bit for bit
+    tokens = data["svg"]["path"].split()
+    assert tokens[0] == "M" and tokens[3] == "Q" and set(tokens[3::5]) == {"Q"}
+    written = [float(v) for i, v in enumerate(tokens) if i != 0 and i % 5 != 3]
+    ctrl = curve.controls
+    expected = [*ctrl[0, 0]] + [v for seg in ctrl for v in (*seg[1], *seg[2])]
+    assert written == expected
     assert data["svg"]["document"].startswith("<svg")
     assert data["diagnostics"]["converged"] is True
     assert data["state"]["version"] == 1

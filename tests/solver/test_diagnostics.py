@@ -1,0 +1,77 @@
+"""The compiled quadratic paths of the diagnostics agree with the general ones they shortcut."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import solver
+from solver import diagnostics as dg
+from solver.segments import SegmentSet
+
+
+def _elevated(quadratic: np.ndarray) -> np.ndarray:
+    """The same segments as cubic Béziers (degree elevation: the general path measures them)."""
+    q0, c, q2 = quadratic[:, 0], quadratic[:, 1], quadratic[:, 2]
+    return np.stack([q0, q0 + 2.0 * (c - q0) / 3.0, q2 + 2.0 * (c - q2) / 3.0, q2], axis=1)
+
+
+def _layout_reference(m: int, seg: np.ndarray, t: np.ndarray, grid: np.ndarray) -> tuple[list[int], list[float]]:
+    segs: list[int] = []
+    ts: list[float] = []
+    for s in range(m):
+        values = sorted(set(grid.tolist()) | set(t[seg == s].tolist()))
+        segs += [s] * len(values)
+        ts += values
+    return segs, ts
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_sample_layout_merges_the_grid_and_the_points_in_order(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    m = int(rng.integers(1, 12))
+    n = int(rng.integers(0, 3 * m))
+    seg = rng.integers(0, m, n).astype(np.int64)
+    t = rng.choice(np.r_[rng.random(n), 0.0, 1.0, 0.5, 0.25], n)  # exact grid values too
+    grid = np.linspace(0.0, 1.0, int(rng.integers(2, 20)))
+    segs, ts = dg._sample_layout(m, seg, t, grid)
+    ref_segs, ref_ts = _layout_reference(m, seg, t, grid)
+    assert segs.tolist() == ref_segs and ts.tolist() == ref_ts
+
+
+@pytest.mark.parametrize("closed", [True, False])
+@pytest.mark.parametrize("seed", range(12))
+def test_quadratic_peaks_match_the_general_search_on_the_same_curve(seed: int, closed: bool) -> None:
+    rng = np.random.default_rng(100 + seed)
+    n = int(rng.integers(5, 30))
+    angle = np.sort(rng.random(n)) * 2 * np.pi
+    radius = 1.0 + 0.6 * rng.random(n)
+    pts = np.column_stack([radius * np.cos(angle), radius * np.sin(angle)]) * 50.0
+    curve = solver.fit(pts, closed=closed)
+    assert curve.kinds[0] == "quadratic"
+    seg = np.ascontiguousarray(curve.segment_of_point, np.int64)
+    t = np.ascontiguousarray(curve.t_of_point, np.float64)
+    scale = float(np.max(pts.max(axis=0) - pts.min(axis=0)))
+    labels = np.arange(n)
+    args = (pts, seg, t, 64, scale, 1e-6, labels)
+    fast = dg.find_peaks(SegmentSet(curve.controls, None, None), closed, *args)
+    general = dg.find_peaks(SegmentSet(_elevated(curve.controls), None, None), closed, *args)
+    assert len(fast) == len(general) > 0
+    for a, b in zip(fast, general, strict=True):
+        assert a.point == b.point
+        assert abs(a.u - b.u) < 1e-7
+        assert np.hypot(a.location[0] - b.location[0], a.location[1] - b.location[1]) < 1e-6 * scale
+        assert abs(a.curvature - b.curvature) <= 1e-7 * abs(b.curvature)
+        assert abs(a.distance - b.distance) < 1e-8
+    # the plateau test (no quadratic arc has constant |κ|) agrees with the general one too
+    for ss in (SegmentSet(curve.controls, None, None), SegmentSet(_elevated(curve.controls), None, None)):
+        assert not dg.plateau_maxima(ss, closed, seg).any()
+
+
+def test_a_circle_of_rational_arcs_is_a_plateau_everywhere() -> None:
+    """The general plateau path (not the compiled one) sees constant |κ| at every point."""
+    k = np.arange(8) * np.pi / 4
+    pts = np.column_stack([np.cos(k), np.sin(k)]) * 10.0
+    curve = solver.fit(pts, True, "rational", weights="half-angle")
+    assert curve.basis is not None
+    assert dg.plateau_maxima(curve.segment_set, True, np.ascontiguousarray(curve.segment_of_point)).all()
