@@ -258,16 +258,28 @@ def fit(
         from solver.hermite import fit_hermite
 
         return fit_hermite(pts, closed, params, options, state)
-    frame = Frame.of(pts)
-    unit = frame.to_unit(pts)
-    box = unit.max(axis=0) - unit.min(axis=0)
-    diag = float(np.hypot(*box))
-    merged = merge_duplicates(unit, closed, opts.merge_tolerance * diag)
-    # the first input index of each distinct point (assigned last to first, so the first wins)
-    kept_input = np.empty(len(merged.points), dtype=np.int64)
-    kept_input[merged.source[::-1]] = np.arange(len(merged.source))[::-1]
     warm_note = "cold"
-    solved = _closed_form(merged.points, closed, opts, diag)
+    plain, cx, cy, scale = (
+        _refit_frame(pts, closed, opts.merge_tolerance, opts.collinear_tolerance) if len(pts) >= 3 else (False, 0, 0, 0)
+    )  # fmt: skip
+    if plain:
+        # the usual input, judged in one compiled pass: no coincident neighbours to merge and
+        # not straight, so neither merge_duplicates nor _closed_form has anything to do
+        frame = Frame(center=np.array([cx, cy]), scale=scale)
+        every = np.arange(len(pts), dtype=np.int64)
+        merged = Merged(points=frame.to_unit(pts), source=every, dropped=[])
+        kept_input = every.copy()
+        solved = None
+    else:
+        frame = Frame.of(pts)
+        unit = frame.to_unit(pts)
+        box = unit.max(axis=0) - unit.min(axis=0)
+        diag = float(np.hypot(*box))
+        merged = merge_duplicates(unit, closed, opts.merge_tolerance * diag)
+        # the first input index of each distinct point (assigned last to first, so the first wins)
+        kept_input = np.empty(len(merged.points), dtype=np.int64)
+        kept_input[merged.source[::-1]] = np.arange(len(merged.source))[::-1]
+        solved = _closed_form(merged.points, closed, opts, diag)
     if solved is None:
         init, warm_note = _initial_guess(merged.points, closed, frame, state)
         if init is not None:
@@ -297,6 +309,24 @@ def fit(
 
 
 _REFIT_OPTIONS = Options()
+
+
+@njit(cache=True)
+def _finite(a: FloatArray) -> bool:
+    """Whether every value of ``a`` is finite (one compiled pass: numpy's all(isfinite) cost ~4 µs)."""
+    for v in a.flat:
+        if not np.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _within(a: FloatArray, lo: float, hi: float) -> bool:
+    """Whether every value of ``a`` lies in [lo, hi] (False for NaN)."""
+    for v in a.flat:
+        if not lo <= v <= hi:
+            return False
+    return True
 
 
 @njit(cache=True, error_model="numpy")
@@ -403,7 +433,7 @@ def refit_kappa(
             opts.switch, opts.newton_attempt, opts.halvings, True, opts.tolerance,
             opts.residual_tolerance, opts.max_iterations, 0.0,
         )[0]  # fmt: skip
-    if status != local_global.CONVERGED or not (np.all(np.isfinite(c)) and np.all(np.isfinite(lam))):
+    if status != local_global.CONVERGED or not (_finite(c) and _finite(lam)):
         return None
     ctrl = quadratic_controls(unit, closed, c, lam) * scale + center
     return ctrl, CurveState(closed=closed, controls=c * scale + center, ratios=lam, parameters=t)
@@ -554,12 +584,12 @@ def _initial_guess(
         "state.parameters": state.parameters,
     }
     for name, arr in arrays.items():
-        if not np.all(np.isfinite(arr)):
+        if not _finite(np.ascontiguousarray(arr, dtype=np.float64)):
             raise InvalidOptionError(f'"{name}" must be finite', field=name)
-    if np.any(state.ratios < 0.0) or np.any(state.ratios > 1.0):
+    if not _within(np.ascontiguousarray(state.ratios, dtype=np.float64), 0.0, 1.0):
         # 0 is what a converged solve reports for a join at a vanishing segment end
         raise InvalidOptionError('"state.ratios" must lie in [0, 1]', field="state.ratios")
-    if np.any(state.parameters < 0.0) or np.any(state.parameters > 1.0):
+    if not _within(np.ascontiguousarray(state.parameters, dtype=np.float64), 0.0, 1.0):
         raise InvalidOptionError('"state.parameters" must lie in [0, 1]', field="state.parameters")
     c = frame.to_unit(state.controls)
     lam = state.ratios.copy()
@@ -608,7 +638,7 @@ def _solve_family(
         # at small a) leave the active set on t without a consistent Newton path: bounded least
         # squares on the complementarity form finds the solution from where Newton stopped
         # (from the start if Newton left non-finite numbers)
-        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(lam)) and np.all(np.isfinite(t))):
+        if not (_finite(c) and _finite(lam) and _finite(t)):
             for x, x0 in zip((c, lam, t), start, strict=False):
                 x[...] = x0
         status, extra = _least_squares_fallback(spec.code, spec.mode, shape, mu, m, closed, c, lam, t, opts)
@@ -623,7 +653,7 @@ def _solve_family(
             True, opts.tolerance, opts.residual_tolerance, opts.max_iterations, 1.0,
         )  # fmt: skip
         iters, plain, newton = iters + iters2, plain + plain2, newton + newton2
-    if not (np.all(np.isfinite(c)) and np.all(np.isfinite(lam)) and np.all(np.isfinite(t))):
+    if not (_finite(c) and _finite(lam) and _finite(t)):
         # the start is returned, finite, as a failed solve: fit raises unless a retry helps
         c, lam, t, shape = (x.copy() for x in start)
         status = local_global.NON_FINITE
@@ -788,7 +818,7 @@ def _assemble(
     """Stage 5: input coordinates, measured diagnostics (unless ``measure`` is False), state."""
     unit_ctrl, kinds, basis, shapes = _output_segments(solved, solved.controls)
     ctrl = frame.from_unit(unit_ctrl)
-    if not np.all(np.isfinite(ctrl)):
+    if not _finite(ctrl):
         raise NonFiniteResultError("the curve has non-finite control points", field="points")
     ss_unit = SegmentSet(unit_ctrl, basis, shapes if basis is not None else None)
     ss = SegmentSet(ctrl, basis, shapes if basis is not None else None)
