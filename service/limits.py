@@ -75,10 +75,12 @@ class RequestContext:
         chunks: list[bytes] = []
         size = 0
         more = True
-        deadline = time.monotonic() + self.body_timeout
+        # one deadline for the whole body (a context, not wait_for: no task per chunk)
+        deadline = asyncio.get_running_loop().time() + self.body_timeout
         while more:
             try:
-                message = await asyncio.wait_for(receive(), timeout=max(deadline - time.monotonic(), 0.001))
+                async with asyncio.timeout_at(deadline):
+                    message = await receive()
             except TimeoutError:
                 await self._too_slow(send_with_id, rid, size)
                 return

@@ -300,7 +300,8 @@ class WorkerPool:
         self._queue.append(call)
         self._assign()
         try:
-            ok, value = await asyncio.wait_for(call.future, timeout)
+            async with asyncio.timeout(timeout):  # on expiry the future is cancelled, as wait_for did
+                ok, value = await call.future
         except TimeoutError:
             worker = call.worker
             if worker is not None and worker.line and worker.line[0] is call:
