@@ -55,22 +55,13 @@ def _refine(ss: SegmentSet, segs: IntArray, lo: FloatArray, hi: FloatArray, gues
     κ′ ∝ (v × j)|v|² − 3 (v × a)(v · a) with v, a, j the first three derivatives), all
     brackets at once (about ten steps to 1e-16). Where the slope does not go from + to −
     over [lo, hi] (a maximum at a bracket end: an open curve's end or a join) the sampled
-    ``guess`` is kept.
+    ``guess`` is kept. (Quadratic Béziers never get here: :func:`_quadratic_located` has
+    their maximum in closed form.)
     """
     a, b = lo.copy(), hi.copy()
     ga = ss.kappa_slope(segs, a)
     gb = ss.kappa_slope(segs, b)
     ok = (ga > 0.0) & (gb < 0.0)
-    if ss.basis is None and ss.controls.shape[1] == 3:
-        # a quadratic Bézier: |κ| = |v × a| / |v|³ with a constant, so its one maximum is where
-        # |v| is least, t* = (q0 − c)·A / |A|² with A = q0 − 2c + q2 (closed form, exact)
-        q0, c, q2 = (ss.controls[segs, j] for j in range(3))
-        acc = q0 - 2.0 * c + q2
-        den = np.sum(acc * acc, axis=1)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            star = np.sum((q0 - c) * acc, axis=1) / den
-        inside = ok & (den > 0.0) & (star >= lo) & (star <= hi)
-        return np.where(inside, star, guess)
     ga = np.where(ok, ga, 1.0)
     gb = np.where(ok, gb, -1.0)
     noise = ROOT_SLOPE * np.maximum(np.abs(ga), np.abs(gb))
@@ -163,13 +154,13 @@ def _located(
     ss: SegmentSet, cs: IntArray, lo: FloatArray, hi: FloatArray, guess: FloatArray, points: FloatArray,
     scale: float, tolerance: float, labels: IntArray,
 ) -> list[Peak]:  # fmt: skip
-    """The candidates (segments ``cs``, brackets [lo, hi]) refined, located and matched to points."""
-    if ss.basis is None and ss.controls.shape[1] == 3:
-        t_star, loc, kval = _quadratic_located(ss.controls, cs, lo, hi, guess)
-    else:
-        t_star = _refine(ss, cs, lo, hi, guess)
-        loc = ss.evaluate(cs, t_star)
-        kval = ss.curvature(cs, t_star)
+    """The candidates (segments ``cs``, brackets [lo, hi]) refined, located and matched to points.
+
+    Every segment kind but quadratic Béziers (those take :func:`_quadratic_peaks`).
+    """
+    t_star = _refine(ss, cs, lo, hi, guess)
+    loc = ss.evaluate(cs, t_star)
+    kval = ss.curvature(cs, t_star)
     kval = np.where(np.isfinite(kval), kval, np.sign(kval) * np.finfo(float).max)
     diag = scale * np.sqrt(2.0)
     if len(cs) * len(points) <= DENSE_NEAREST:
@@ -203,7 +194,7 @@ def _quadratic_peaks(
     controls: FloatArray, closed: bool, seg_of_point: IntArray, t_of_point: FloatArray, grid: FloatArray,
     flat: float, constant: float, points: FloatArray, diag: float, dense_limit: int,
 ) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, IntArray, FloatArray, bool]:  # fmt: skip
-    """:func:`find_peaks` for quadratic Béziers in one compiled pass (same steps, same values).
+    """:func:`find_peaks` for quadratic Béziers in one compiled pass (the same steps).
 
     Samples, |κ| (cusps as the largest float), candidates, the closed-form maxima, and up to
     ``dense_limit`` peak-point pairs each peak's nearest point by brute force (else
