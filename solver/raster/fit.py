@@ -245,16 +245,119 @@ def nearest(
 
 
 def _windows(idx: list[int], n: int, closed: bool) -> tuple[IntArray, IntArray]:
-    """Per sample of ``n``: the first and last κ-curve segment around the span it lies in."""
-    m = len(idx) if closed else max(len(idx) - 2, 1)
-    k = np.searchsorted(np.asarray(idx), np.arange(n), side="right") - 1
-    if closed:
-        k = np.where(k < 0, len(idx) - 1, k)
-        lo, hi = k - 1, k + 2
-    else:
-        k = np.clip(k, 0, len(idx) - 2)
-        lo, hi = np.maximum(k - 2, 0), np.minimum(k + 1, m - 1)
-    return lo.astype(np.int64), hi.astype(np.int64)
+    """Per sample of ``n``: the first and last κ-curve segment around the span it lies in.
+
+    ``idx`` are the input samples, ascending; sample j lies in the span of the last of them
+    at or before it (a closed curve's samples before the first: in the last span).
+    """
+    return _spans(np.asarray(idx, dtype=np.int64), n, closed)
+
+
+@njit(cache=True)
+def _spans(idx: IntArray, n: int, closed: bool) -> tuple[IntArray, IntArray]:
+    count = idx.shape[0]
+    m = count if closed else max(count - 2, 1)
+    lo = np.empty(n, dtype=np.int64)
+    hi = np.empty(n, dtype=np.int64)
+    p = 0  # how many input samples are at or before sample j
+    for j in range(n):
+        while p < count and idx[p] <= j:
+            p += 1
+        k = p - 1
+        if closed:
+            k = count - 1 if k < 0 else k
+            lo[j], hi[j] = k - 1, k + 2
+        else:
+            k = min(max(k, 0), count - 2)
+            lo[j], hi[j] = max(k - 2, 0), min(k + 1, m - 1)
+    return lo, hi
+
+
+@njit(cache=True)
+def _block_sum(a: FloatArray, start: int, count: int) -> float:
+    """Numpy's float64 sum of at most 128 values: a plain loop below 8, else 8 accumulators."""
+    if count < 8:
+        res = 0.0
+        for i in range(count):
+            res += a[start + i]
+        return res
+    r0, r1, r2, r3 = a[start], a[start + 1], a[start + 2], a[start + 3]
+    r4, r5, r6, r7 = a[start + 4], a[start + 5], a[start + 6], a[start + 7]
+    i = 8
+    while i < count - count % 8:
+        b = start + i
+        r0, r1, r2, r3 = r0 + a[b], r1 + a[b + 1], r2 + a[b + 2], r3 + a[b + 3]
+        r4, r5, r6, r7 = r4 + a[b + 4], r5 + a[b + 5], r6 + a[b + 6], r7 + a[b + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < count:
+        res += a[start + i]
+        i += 1
+    return float(res)
+
+
+@njit(cache=True)
+def _pairwise_sum(a: FloatArray, start: int, count: int) -> float:
+    """``a[start:start + count].sum()`` as numpy sums float64, bit for bit.
+
+    numpy splits a sum of more than 128 values in two (the first part a multiple of 8 long)
+    and adds the parts' sums; that recursion is walked here with an explicit stack (numba's
+    on-disk cache cannot hold a recursive function).
+    """
+    if count <= 128:
+        return _block_sum(a, start, count)
+    depth = 64
+    s_at = np.empty(depth, dtype=np.int64)
+    s_len = np.empty(depth, dtype=np.int64)
+    stage = np.zeros(depth, dtype=np.int64)
+    vals = np.empty(depth)
+    top, nv = 0, 0
+    s_at[0], s_len[0] = start, count
+    while top >= 0:
+        at, size = s_at[top], s_len[top]
+        if size <= 128:
+            vals[nv] = _block_sum(a, at, size)
+            nv += 1
+            top -= 1
+            continue
+        half = size // 2
+        half -= half % 8
+        if stage[top] == 0:  # the first part next
+            stage[top] = 1
+            top += 1
+            s_at[top], s_len[top], stage[top] = at, half, 0
+        elif stage[top] == 1:  # then the second
+            stage[top] = 2
+            top += 1
+            s_at[top], s_len[top], stage[top] = at + half, size - half, 0
+        else:  # both summed: combine
+            vals[nv - 2] = vals[nv - 2] + vals[nv - 1]
+            nv -= 1
+            top -= 1
+    return float(vals[0])
+
+
+@njit(cache=True)
+def _nudged(
+    pos: FloatArray, off: FloatArray, normals: FloatArray, centre: IntArray, start: IntArray, length: IntArray,
+    closed: bool, gain: float, most: float,
+) -> FloatArray:  # fmt: skip
+    """One nudge round's positions (see :func:`_nudge`).
+
+    Each ``centre`` sample moves along its normal by ``gain`` × the mean offset of its window
+    (``length`` samples from ``start``, cyclic if closed), at most ``most`` px either way.
+    """
+    n = off.shape[0]
+    trial = pos.copy()
+    buf = np.empty(max(length.max(), 1) if length.shape[0] else 1)
+    for q in range(centre.shape[0]):
+        i = centre[q]
+        for r in range(length[q]):
+            buf[r] = off[(start[q] + r) % n] if closed else off[start[q] + r]
+        step = min(max(gain * (_pairwise_sum(buf, 0, length[q]) / length[q]), -most), most)
+        trial[i, 0] = pos[i, 0] + step * normals[i, 0]
+        trial[i, 1] = pos[i, 1] + step * normals[i, 1]
+    return trial
 
 
 @njit(cache=True, error_model="numpy")
@@ -266,6 +369,10 @@ def _project_local(
     Per segment: the best of 9 parameters, then Newton steps on (Q(t) − p)·Q′(t) = 0 within
     [0, 1]. Returns the distance and the offset (p − Q)·normal of the nearest point found,
     and its segment and parameter.
+
+    The window's middle segment is measured first; a segment whose control points' box lies
+    farther than that is skipped (the segment lies inside the box, so it cannot be nearer):
+    the same answer as measuring every segment, in about half the time.
     """
     n = pts.shape[0]
     m = ctrl.shape[0]
@@ -275,48 +382,70 @@ def _project_local(
     par = np.zeros(n)
     for j in range(n):
         px, py = pts[j, 0], pts[j, 1]
+        mid = (lo[j] + hi[j]) // 2
+        mid = mid % m if closed else min(max(mid, 0), m - 1)
+        bound, mid_t = _segment_nearest(ctrl, mid, px, py)
         best = math.inf
         bx = by = 0.0
         for s0 in range(lo[j], hi[j] + 1):
             s = s0 % m if closed else s0
             if s < 0 or s >= m:
                 continue
-            ax, ay = ctrl[s, 0, 0], ctrl[s, 0, 1]
-            cx, cy = ctrl[s, 1, 0], ctrl[s, 1, 1]
-            ex, ey = ctrl[s, 2, 0], ctrl[s, 2, 1]
-            # Q(t) = a + 2t(c − a) + t²(a − 2c + e)
-            ux, uy = cx - ax, cy - ay
-            wx, wy = ax - 2.0 * cx + ex, ay - 2.0 * cy + ey
-            t = 0.0
-            dmin = math.inf
-            for i in range(9):
-                tt = i / 8.0
-                qx = ax + tt * (2.0 * ux + tt * wx) - px
-                qy = ay + tt * (2.0 * uy + tt * wy) - py
-                dd = qx * qx + qy * qy
-                if dd < dmin:
-                    dmin = dd
-                    t = tt
-            for _ in range(4):
-                qx = ax + t * (2.0 * ux + t * wx) - px
-                qy = ay + t * (2.0 * uy + t * wy) - py
-                vx, vy = 2.0 * (ux + t * wx), 2.0 * (uy + t * wy)
-                g = qx * vx + qy * vy
-                h = vx * vx + vy * vy + 2.0 * (qx * wx + qy * wy)
-                if h <= 0.0:
-                    break
-                t = min(1.0, max(0.0, t - g / h))
-            qx = ax + t * (2.0 * ux + t * wx)
-            qy = ay + t * (2.0 * uy + t * wy)
-            dd = (qx - px) ** 2 + (qy - py) ** 2
+            if s == mid:
+                dd, t = bound, mid_t
+            else:
+                gx = max(0.0, min(ctrl[s, 0, 0], ctrl[s, 1, 0], ctrl[s, 2, 0]) - px,
+                         px - max(ctrl[s, 0, 0], ctrl[s, 1, 0], ctrl[s, 2, 0]))  # fmt: skip
+                gy = max(0.0, min(ctrl[s, 0, 1], ctrl[s, 1, 1], ctrl[s, 2, 1]) - py,
+                         py - max(ctrl[s, 0, 1], ctrl[s, 1, 1], ctrl[s, 2, 1]))  # fmt: skip
+                if gx * gx + gy * gy > bound:
+                    continue
+                dd, t = _segment_nearest(ctrl, s, px, py)
             if dd < best:
                 best = dd
-                bx, by = qx, qy
+                ax, ay = ctrl[s, 0, 0], ctrl[s, 0, 1]
+                ux, uy = ctrl[s, 1, 0] - ax, ctrl[s, 1, 1] - ay
+                wx, wy = ax - 2.0 * ctrl[s, 1, 0] + ctrl[s, 2, 0], ay - 2.0 * ctrl[s, 1, 1] + ctrl[s, 2, 1]
+                bx = ax + t * (2.0 * ux + t * wx)
+                by = ay + t * (2.0 * uy + t * wy)
                 seg[j] = s
                 par[j] = t
         dist[j] = math.sqrt(best)
         off[j] = (px - bx) * normals[j, 0] + (py - by) * normals[j, 1]
     return dist, off, seg, par
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _segment_nearest(ctrl: FloatArray, s: int, px: float, py: float) -> tuple[float, float]:
+    """Squared distance from (px, py) to quadratic segment ``s``, and the parameter where it is found."""
+    ax, ay = ctrl[s, 0, 0], ctrl[s, 0, 1]
+    cx, cy = ctrl[s, 1, 0], ctrl[s, 1, 1]
+    ex, ey = ctrl[s, 2, 0], ctrl[s, 2, 1]
+    # Q(t) = a + 2t(c − a) + t²(a − 2c + e)
+    ux, uy = cx - ax, cy - ay
+    wx, wy = ax - 2.0 * cx + ex, ay - 2.0 * cy + ey
+    t = 0.0
+    dmin = math.inf
+    for i in range(9):
+        tt = i / 8.0
+        qx = ax + tt * (2.0 * ux + tt * wx) - px
+        qy = ay + tt * (2.0 * uy + tt * wy) - py
+        dd = qx * qx + qy * qy
+        if dd < dmin:
+            dmin = dd
+            t = tt
+    for _ in range(4):
+        qx = ax + t * (2.0 * ux + t * wx) - px
+        qy = ay + t * (2.0 * uy + t * wy) - py
+        vx, vy = 2.0 * (ux + t * wx), 2.0 * (uy + t * wy)
+        g = qx * vx + qy * vy
+        h = vx * vx + vy * vy + 2.0 * (qx * wx + qy * wy)
+        if h <= 0.0:
+            break
+        t = min(1.0, max(0.0, t - g / h))
+    qx = ax + t * (2.0 * ux + t * wx)
+    qy = ay + t * (2.0 * uy + t * wy)
+    return (qx - px) ** 2 + (qy - py) ** 2, t
 
 
 @njit(cache=True, error_model="numpy")
@@ -378,12 +507,18 @@ def _offset_jacobian(
                 d1[d] = dc[col, s, d]
                 if prev >= 0:
                     lp = lam[prev]
-                    d0[d] = (1.0 - lp) * dc[col, prev, d] + lp * dc[col, s, d] + dl[col, prev] * (c[s, d] - c[prev, d])
+                    d0[d] = (
+                        (1.0 - lp) * dc[col, prev, d]
+                        + lp * dc[col, s, d]
+                        + dl[col, prev] * (c[s, d] - c[prev, d])
+                    )
                 else:
                     d0[d] = 0.0  # an open curve's first end
                 if nxt >= 0:
                     ls = lam[s]
-                    d2[d] = (1.0 - ls) * dc[col, s, d] + ls * dc[col, nxt, d] + dl[col, s] * (c[nxt, d] - c[s, d])
+                    d2[d] = (
+                        (1.0 - ls) * dc[col, s, d] + ls * dc[col, nxt, d] + dl[col, s] * (c[nxt, d] - c[s, d])
+                    )
                 else:
                     d2[d] = 0.0  # its last end
             dqx = a0 * d0[0] + a1 * d1[0] + a2 * d2[0]
@@ -426,24 +561,27 @@ def _nudge(
     """
     n = len(pts)
     ring = [idx[-1] - n, *idx, idx[0] + n] if closed else [idx[0], *idx, idx[-1]]
-    windows = {}
+    centre, start, length = [], [], []
     for k, i in enumerate(idx):
         if (not closed and k in (0, len(idx) - 1)) or check[i] == 0.0:
             continue
         lo, hi = (ring[k] + i) // 2, (i + ring[k + 2]) // 2
-        windows[i] = np.arange(lo, hi + 1) % n if closed else np.arange(max(lo, 0), min(hi, n - 1) + 1)
-    if not windows:
+        if not closed:
+            lo, hi = max(lo, 0), min(hi, n - 1)
+        centre.append(i)
+        start.append(lo % n if closed else lo)
+        length.append(hi - lo + 1)
+    if not centre:
         return curve, where, measured
+    windows = (np.asarray(centre, np.int64), np.asarray(start, np.int64), np.asarray(length, np.int64))
+    at = np.asarray(idx, dtype=np.int64)
     d, off = measured
     best = float(np.abs(off).mean())
     pos = where.copy()
     for _ in range(rounds):
-        trial = pos.copy()
-        for i, w in windows.items():
-            step = float(np.clip(NUDGE_GAIN * float(off[w].mean()), -NUDGE_STEP, NUDGE_STEP))
-            trial[i] = pos[i] + step * normals[i]
+        trial = _nudged(pos, off, normals, *windows, closed, NUDGE_GAIN, NUDGE_STEP)
         try:
-            fitted = _refit(np.array([trial[i] for i in idx]), closed, family, opts, curve.state)
+            fitted = _refit(trial[at], closed, family, opts, curve.state)
         except solver.SolverError:
             break
         if not fitted.diagnostics.converged:

@@ -88,9 +88,14 @@ def test_polish_moves_the_points_to_a_closer_curve_through_them(jacobian, dense,
     curve = solver.fit(pts[idx], closed=True, measure=False)
     check = np.ones(len(pts))
     before = fit.nearest(curve, pts, normals, idx)
-    polished, moved, after = fit._polish(pts, normals, where, idx, True, curve, np.inf, check, before, 20, jacobian)
+    polished, moved, after = fit._polish(
+        pts, normals, where, idx, True, curve, np.inf, check, before, 20, jacobian
+    )
     # least squares on the samples' normal offsets: markedly lower, and the worst sample too
-    assert np.sum(after[1] ** 2) < 0.5 * np.sum(before[1] ** 2), (np.sum(after[1] ** 2), np.sum(before[1] ** 2))
+    assert np.sum(after[1] ** 2) < 0.5 * np.sum(before[1] ** 2), (
+        np.sum(after[1] ** 2),
+        np.sum(before[1] ** 2),
+    )
     assert after[0].max() < before[0].max()
     # the reported distances are those of the returned curve, which passes through the moved points
     again = fit.nearest(polished, pts, normals, idx)
@@ -114,7 +119,9 @@ def test_polish_keeps_the_curve_when_the_tolerance_would_be_broken():
     curve = solver.fit(pts[idx], closed=True, measure=False)
     before = fit.nearest(curve, pts, normals, idx)
     tight = 0.5 * float(before[0].max())  # not even the start meets it
-    kept, where, after = fit._polish(pts, normals, pts.copy(), idx, True, curve, tight, np.ones(len(pts)), before, 20)
+    kept, where, after = fit._polish(
+        pts, normals, pts.copy(), idx, True, curve, tight, np.ones(len(pts)), before, 20
+    )
     assert kept is curve and np.array_equal(where, pts) and after is before
 
 
@@ -153,3 +160,58 @@ def test_polish_jacobian_is_the_derivative_of_the_offsets():
                 offs.append(fit._project_local(ctrl, closed, lo, hi, pts, normals)[1])
             fd = (offs[0] - offs[1]) / (2 * h)
             assert np.abs(fd - jac[:, j]).max() <= 1e-6 + 1e-5 * np.abs(fd).max(), (closed, j)
+
+
+def test_window_mean_sums_as_numpy_does_bit_for_bit():
+    # the compiled nudge takes each window's mean with numpy's own summation order (pairwise,
+    # blocks of 8, split above 128), so that the nudged positions are numpy's to the last bit
+    rng = np.random.default_rng(11)
+    for n in [*range(1, 40), 127, 128, 129, 255, 256, 257, 1000, 4099]:
+        a = rng.normal(size=n) * 10.0 ** rng.uniform(-4, 4, size=n)
+        padded = np.concatenate([rng.normal(size=3), a])
+        assert fit._pairwise_sum(padded, 3, n) / n == a.mean(), n
+
+
+def test_spans_match_the_search_of_every_sample_among_the_input_samples():
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        n = int(rng.integers(5, 300))
+        closed = bool(rng.integers(0, 2))
+        count = int(rng.integers(3 if closed else 2, min(n, 30)))
+        idx = sorted(rng.choice(n, count, replace=False).tolist())
+        if not closed:
+            idx = sorted({0, n - 1, *idx})
+        lo, hi = fit._windows(idx, n, closed)
+        k = np.searchsorted(np.asarray(idx), np.arange(n), side="right") - 1
+        m = len(idx) if closed else max(len(idx) - 2, 1)
+        if closed:
+            k = np.where(k < 0, len(idx) - 1, k)
+            want_lo, want_hi = k - 1, k + 2
+        else:
+            k = np.clip(k, 0, len(idx) - 2)
+            want_lo, want_hi = np.maximum(k - 2, 0), np.minimum(k + 1, m - 1)
+        assert np.array_equal(lo, want_lo) and np.array_equal(hi, want_hi)
+
+
+def test_local_projection_skips_only_segments_that_cannot_be_nearer():
+    # the box test must not change the answer: the same as projecting onto every segment of
+    # each sample's window, one window at a time
+    rng = np.random.default_rng(8)
+    t = np.linspace(0, 2 * np.pi, 9, endpoint=False)
+    ring = np.column_stack([50 * np.cos(t) + rng.normal(0, 4, 9), 30 * np.sin(t) + rng.normal(0, 4, 9)])
+    curve = solver.fit(ring, closed=True, measure=False)
+    m = len(curve.controls)
+    pts = curve.evaluate(np.sort(rng.uniform(0, m, 600))) + rng.normal(0, 1.5, (600, 2))
+    normals = rng.normal(size=(600, 2))
+    lo = rng.integers(-3, m, 600)
+    hi = lo + rng.integers(0, 5, 600)
+    dist, off, seg, par = fit._project_local(curve.controls, True, lo, hi, pts, normals)
+    for j in range(len(pts)):
+        best = None
+        for s0 in range(lo[j], hi[j] + 1):  # one segment at a time: nothing to skip
+            one = fit._project_local(curve.controls, True, np.array([s0]), np.array([s0]), pts[j : j + 1],
+                                     normals[j : j + 1])  # fmt: skip
+            if best is None or one[0][0] < best[0][0]:
+                best = one
+        assert best is not None
+        assert (dist[j], off[j], seg[j], par[j]) == (best[0][0], best[1][0], best[2][0], best[3][0])
