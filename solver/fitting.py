@@ -303,7 +303,9 @@ def fit(
     # automatic weights: measured always, since the retry below is decided on the peaks
     curve = _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, True)
     if not _weights_ok(curve):
-        curve = _raise_tension(curve, pts, closed, family, frame, merged, kept_input, opts, spec, solved.iterations)
+        curve = _raise_tension(
+            curve, pts, closed, family, frame, merged, kept_input, opts, spec, solved.iterations
+        )
     _raise_non_finite(curve.diagnostics.status, spec.name)
     return curve
 
@@ -330,7 +332,9 @@ def _within(a: FloatArray, lo: float, hi: float) -> bool:
 
 
 @njit(cache=True, error_model="numpy")
-def _refit_frame(pts: FloatArray, closed: bool, merge: float, collinear: float) -> tuple[bool, float, float, float]:
+def _refit_frame(
+    pts: FloatArray, closed: bool, merge: float, collinear: float
+) -> tuple[bool, float, float, float]:
     """Whether :func:`refit_kappa` can solve ``pts``, and their unit-box frame (centre, scale).
 
     The frame is :class:`Frame`'s. Solvable: finite, no coincident neighbours (``merge``),

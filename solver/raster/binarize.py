@@ -56,15 +56,22 @@ def remove_speckles(mask: Mask, min_area: int) -> Mask:
     small = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] < min_area)
     small = small[small != 0]
     if len(small):
-        out[np.isin(labels, small)] = False
+        out[_members(n, small)[labels]] = False
     n, labels, stats, _ = cv2.connectedComponentsWithStats((~out).astype(np.uint8), connectivity=4)
     # a background component touching the border is the ground, never a hole
     touching = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
     holes = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] < min_area)
     holes = np.setdiff1d(holes[holes != 0], touching)
     if len(holes):
-        out[np.isin(labels, holes)] = True
+        out[_members(n, holes)[labels]] = True
     return out
+
+
+def _members(count: int, labels: npt.NDArray[np.intp]) -> npt.NDArray[np.bool_]:
+    """A lookup table over ``count`` labels, True at ``labels``: ``table[image]`` is ``np.isin(image, labels)``."""
+    table = np.zeros(count, dtype=bool)
+    table[labels] = True
+    return table
 
 
 def distance_map(mask: Mask) -> npt.NDArray[np.float32]:

@@ -157,7 +157,7 @@ def _centre(
     """Move samples to halfway between the stroke's two edges along the normal; widths."""
     if len(pts) < 3:
         return pts, np.full(len(pts), np.nan)
-    d1, _ = polyline.derivatives(pts, False, 2.0)
+    d1 = polyline.first_derivative(pts, False, 2.0)
     norm = np.maximum(np.hypot(d1[:, 0], d1[:, 1]), 1e-12)[:, None]
     normal = np.column_stack([-d1[:, 1], d1[:, 0]]) / norm
     steps = np.arange(0.0, half + 0.05, 0.1)

@@ -537,7 +537,7 @@ def _offset_jacobian(
 
 def trace_normals(pts: FloatArray, closed: bool) -> FloatArray:
     """Unit normals of a trace (left of its direction), from its smoothed tangent."""
-    d1, _ = polyline.derivatives(pts, closed, 2.0)
+    d1 = polyline.first_derivative(pts, closed, 2.0)
     normals = np.column_stack([-d1[:, 1], d1[:, 0]])
     normals /= np.maximum(np.hypot(normals[:, 0], normals[:, 1]), 1e-12)[:, None]
     return normals

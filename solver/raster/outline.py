@@ -70,7 +70,7 @@ def subpixel(chain: FloatArray, grayf: npt.NDArray[np.float32], level: float, cl
     """Move each point along its normal to the nearest crossing of ``level`` (if any)."""
     if len(chain) < 3:
         return chain
-    d1, _ = polyline.derivatives(chain, closed, 2.0)
+    d1 = polyline.first_derivative(chain, closed, 2.0)
     norm = np.hypot(d1[:, 0], d1[:, 1])[:, None]
     normal = np.column_stack([-d1[:, 1], d1[:, 0]]) / np.maximum(norm, 1e-12)
     steps = np.linspace(-SEARCH, SEARCH, int(round(2 * SEARCH / 0.1)) + 1)

@@ -164,7 +164,7 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
     level = binarize.ink_threshold(gray, opts.threshold)
     mask = binarize.remove_speckles(binarize.binarize(gray, level), opts.speckle)
     edge = binarize.edge_level(gray, level)
-    binary = len(np.unique(gray)) <= 2
+    binary = _distinct_values(gray) <= 2
     n_comp, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
     if n_comp - 1 > opts.max_paths:
         raise ValueError(f"the image has {n_comp - 1} ink components; the limit is {opts.max_paths}")
@@ -189,6 +189,13 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
     if clock:
         clock.lap("classify")
     return Components(level, edge, binary, mask, labels, stats, mode, width)
+
+
+def _distinct_values(gray: np.ndarray) -> int:
+    """How many gray levels ``gray`` uses (a histogram for uint8: no sort of every pixel)."""
+    if gray.dtype == np.uint8:
+        return int(np.count_nonzero(np.bincount(gray.ravel(), minlength=256)))
+    return len(np.unique(gray))
 
 
 def _component_at(labels: np.ndarray, p: FloatArray) -> int:

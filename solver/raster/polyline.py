@@ -60,13 +60,18 @@ def smooth(pts: FloatArray, closed: bool, sigma_samples: float) -> FloatArray:
     return np.asarray(out[pad : pad + len(pts)], dtype=np.float64)
 
 
+def first_derivative(pts: FloatArray, closed: bool, sigma_samples: float) -> FloatArray:
+    """First derivative (per sample) of the Gaussian-smoothed coordinates: the tangent."""
+    mode = "wrap" if closed else "nearest"
+    d1 = gaussian_filter1d(pts, max(sigma_samples, 0.5), axis=0, order=1, mode=mode)
+    return np.asarray(d1, dtype=np.float64)
+
+
 def derivatives(pts: FloatArray, closed: bool, sigma_samples: float) -> tuple[FloatArray, FloatArray]:
     """First and second derivatives (per sample) of the Gaussian-smoothed coordinates."""
     mode = "wrap" if closed else "nearest"
-    s = max(sigma_samples, 0.5)
-    d1 = gaussian_filter1d(pts, s, axis=0, order=1, mode=mode)
-    d2 = gaussian_filter1d(pts, s, axis=0, order=2, mode=mode)
-    return np.asarray(d1, dtype=np.float64), np.asarray(d2, dtype=np.float64)
+    d2 = gaussian_filter1d(pts, max(sigma_samples, 0.5), axis=0, order=2, mode=mode)
+    return first_derivative(pts, closed, sigma_samples), np.asarray(d2, dtype=np.float64)
 
 
 def curvature(pts: FloatArray, closed: bool, sigma_samples: float) -> FloatArray:
