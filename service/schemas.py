@@ -7,6 +7,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from solver import FAMILIES, PLANNED_FAMILIES
+from solver.raster.pipeline import RATIONAL_TENSION
 
 Number = Annotated[float, Field(allow_inf_nan=False)]
 Coordinate = Annotated[float, Field(allow_inf_nan=False, ge=-1e12, le=1e12)]
@@ -337,7 +338,10 @@ class VectorizeQuery(BaseModel):
         "or `learned` (a small MLP over the same features, run with onnxruntime; shipped in the image).",
     )
     family: Literal["kappa", "epsilon", "epsilon-trig", "rational"] = Field(
-        "kappa", description="Curve family fitted through the salient points (default parameters)."
+        "kappa",
+        description="Curve family fitted through the salient points, with its default parameters; "
+        f"`rational`: the clamped weight rule at tension {RATIONAL_TENSION:g} (at the rule's own tension 1 traced outlines "
+        "solve slowly; see the README).",
     )
     tolerance: float = Field(
         1.0, ge=0.1, le=50.0, allow_inf_nan=False,
@@ -386,7 +390,8 @@ class VectorPathDiagnostics(BaseModel):
     mean_error: float = Field(description="Mean distance (px) from the trace samples to the curve.")
     within_tolerance: bool
     points_without_peak: int = Field(
-        0, description="Points whose curvature_peak is false (the curve passes them without a |curvature| maximum)."
+        0,
+        description="Points whose curvature_peak is false (the curve passes them without a |curvature| maximum).",
     )
     max_interpolation_error: float
     max_g1_angle: float

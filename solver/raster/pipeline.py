@@ -23,6 +23,19 @@ from solver.raster import binarize, centerline, outline, salient
 from solver.raster.fit import FittedPath, fit_polyline
 
 MODES = ("outline", "centerline", "auto")
+#: ``family: rational`` fits the traced pieces with the clamped weight rule at this tension μ
+#: (eq. 6.8), not at the rule's own μ = 1. At μ = 1 a traced outline puts most segments next
+#: to their circle weight, where |κ| is nearly constant along the segment and the vertex
+#: condition hardly depends on t: the solves crawl (200 random stars: median 1,058
+#: iterations at μ = 1) or end with the maxima off the points and are retried at 1.1, and
+#: the refinement loop makes dozens of them per piece. Measured (session 10, outline mode):
+#: sk_horse 50 → 2.3 s, syn_wobbly_loop 300 → 10.5 s, three synthetic sketches 35 / 17 / 13 →
+#: 1.2 / 0.1 / 0.2 s, every path within tolerance, SVG segments fewer or about equal (the
+#: rational segments' cubic approximations), mean boundary error within ±0.04 px. A traced
+#: outline is no exact circle, so the exact circles that μ = 1 gives a designer's points
+#: have nothing to reproduce here; the weights stay the rule's, 1% stiffer, and each path
+#: says so in a note. (``/v1/curves`` keeps μ = 1.)
+RATIONAL_TENSION = 1.01
 DETECTORS = ("classical", "learned")
 
 
@@ -132,12 +145,18 @@ def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
         kinds = [ends[0], *[k for k, m in zip(sal.kind, keep, strict=True) if m], ends[1]]
         score = np.concatenate([[1.0], sal.score[keep], [1.0]])
         sal = salient.Salient(index=idx.astype(np.int64), kind=kinds, score=score)
+    rational = opts.family == "rational"
     try:
-        return fit_polyline(pts, closed, sal, spacing=outline.SPACING, family=opts.family,
-                            tolerance=opts.tolerance, corner_zone=zone, max_corner_shift=max(2.5, zone),
-                            simplify=opts.simplify)  # fmt: skip
+        fp = fit_polyline(pts, closed, sal, spacing=outline.SPACING, family=opts.family,
+                          family_options={"tension": RATIONAL_TENSION} if rational else None,
+                          tolerance=opts.tolerance, corner_zone=zone, max_corner_shift=max(2.5, zone),
+                          simplify=opts.simplify)  # fmt: skip
     except SolverError:
         return None
+    if rational:
+        fp.notes.insert(0, f"rational weights: the clamped rule at tension {RATIONAL_TENSION:g} (the vectorize "
+                           "default: at the rule's own tension 1 traced outlines solve slowly)")  # fmt: skip
+    return fp
 
 
 @dataclass(slots=True)

@@ -44,7 +44,9 @@ def test_a_filled_circle_is_one_closed_path_within_half_a_pixel_of_the_circle():
     assert path["diagnostics"]["within_tolerance"]
 
 
-@pytest.mark.parametrize(("family", "kind"), [("epsilon", "cubic"), ("epsilon-trig", "trig"), ("rational", "rational")])
+@pytest.mark.parametrize(
+    ("family", "kind"), [("epsilon", "cubic"), ("epsilon-trig", "trig"), ("rational", "rational")]
+)
 def test_every_family_fits_a_filled_circle_within_tolerance(family, kind):
     """The ``family`` option: the path's segments are that family's, and the fitted curve
     (evaluated in its own basis) stays within the tolerance (1 px) of the true circle: the
@@ -67,6 +69,25 @@ def test_every_family_fits_a_filled_circle_within_tolerance(family, kind):
     on = ss.evaluate(np.repeat(np.arange(len(ctrl)), len(u)), np.tile(u, len(ctrl)))
     radial = np.hypot(on[:, 0] - 100 - OFFSET, on[:, 1] - 100 - OFFSET) - 60.0
     assert np.abs(radial).max() < VectorizeOptions().tolerance, np.abs(radial).max()
+
+
+def test_rational_outlines_use_the_clamped_rule_at_the_vectorize_tension():
+    """``family: rational`` fits traced pieces with the clamped rule at RATIONAL_TENSION
+    (not μ = 1, where traced outlines solve slowly): every returned weight is the rule's at
+    that tension, measured on the returned segments, and the path says so."""
+    from solver import rational
+    from solver.raster.pipeline import RATIONAL_TENSION
+
+    img = images.filled_circle(200, (100.0, 100.0), 60.0)
+    path = vectorize(img, VectorizeOptions(mode="outline", family="rational"))["paths"][0]
+    assert RATIONAL_TENSION > 1.0
+    for seg in path["segments"]:
+        q0, c, q2 = np.asarray(seg["points"])
+        rule = rational.weight(rational.CLAMPED, RATIONAL_TENSION, *(q0 - c), *(q2 - c))[0]
+        assert abs(seg["weight"] - rule) <= 1e-9 * rule, (seg["weight"], rule)
+        at_one = rational.weight(rational.CLAMPED, 1.0, *(q0 - c), *(q2 - c))[0]
+        assert abs(seg["weight"] - at_one) > 1e-6 * at_one  # not the rule's own tension
+    assert any(f"tension {RATIONAL_TENSION:g}" in note for note in path["diagnostics"]["notes"])
 
 
 def test_a_filled_star_gives_its_ten_corners_as_corner_points():
@@ -318,7 +339,9 @@ def test_curvature_peak_says_whether_the_curve_peaks_at_each_point(shared_dir):
             assert 0 < j < len(u) - 1 and at_end > 1e-3
             k = _quad_kappa(best, u)
             assert k[j] >= k.max() * (1 - 1e-3), (k[j], k.max())
-        assert path["diagnostics"]["points_without_peak"] == sum(q["curvature_peak"] is False for q in path["points"])
+        assert path["diagnostics"]["points_without_peak"] == sum(
+            q["curvature_peak"] is False for q in path["points"]
+        )
     assert seen[True] > 0 and seen[False] > 0, seen  # the horse has both
 
 

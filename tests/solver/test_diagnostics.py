@@ -16,7 +16,9 @@ def _elevated(quadratic: np.ndarray) -> np.ndarray:
     return np.stack([q0, q0 + 2.0 * (c - q0) / 3.0, q2 + 2.0 * (c - q2) / 3.0, q2], axis=1)
 
 
-def _layout_reference(m: int, seg: np.ndarray, t: np.ndarray, grid: np.ndarray) -> tuple[list[int], list[float]]:
+def _layout_reference(
+    m: int, seg: np.ndarray, t: np.ndarray, grid: np.ndarray
+) -> tuple[list[int], list[float]]:
     segs: list[int] = []
     ts: list[float] = []
     for s in range(m):
