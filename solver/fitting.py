@@ -285,9 +285,12 @@ def fit(
         if init is not None:
             # a warm start gets a bounded budget: from a state whose active set no longer fits
             # the moved points it can cycle where a cold start converges, so it falls back
+            # and no fallbacks: a warm start that has not converged in its budget is followed by a
+            # cold solve, which has them (the dense least-squares fallback from the warm iterate
+            # took 1.5 s for a 40-point rational piece of a vectorize whose cold solve takes 20 ms)
             budget = min(opts.max_iterations, WARM_BUDGET)
             solved = _solve_family(merged.points, closed, replace(opts, max_iterations=budget), init, spec,
-                                   kept_input)  # fmt: skip
+                                   kept_input, fallbacks=False)  # fmt: skip
             if solved.status != "converged":
                 spent = solved.iterations
                 solved = _solve_family(merged.points, closed, opts, None, spec, kept_input)
@@ -615,8 +618,13 @@ def _solve_family(
     init: tuple[FloatArray, FloatArray, FloatArray] | None,
     spec: FamilySpec,
     kept_input: IntArray,
+    fallbacks: bool = True,
 ) -> _Solved:
-    """Stage 4: unknowns (c, λ, t) of any three-point family through the shared skeleton."""
+    """Stage 4: unknowns (c, λ, t) of any three-point family through the shared skeleton.
+
+    ``fallbacks`` False skips the least-squares and Levenberg–Marquardt retries of a solve
+    that Newton did not converge (for a warm start, which is followed by a cold solve).
+    """
     n = len(m) if closed else len(m) - 2
     off = 0 if closed else 1
     shape = spec.shape[kept_input][off : off + n].copy()
@@ -637,7 +645,8 @@ def _solve_family(
         warmup, switch, opts.newton_attempt, opts.halvings,
         opts.method == "newton", opts.tolerance, opts.residual_tolerance, opts.max_iterations, 0.0,
     )  # fmt: skip
-    if status != local_global.CONVERGED and spec.code != local_global.KAPPA and opts.method == "newton":
+    retry = fallbacks and opts.method == "newton"
+    if status != local_global.CONVERGED and spec.code != local_global.KAPPA and retry:
         # bases that allow curvature minima inside a segment (weights below 1, the trig basis
         # at small a) leave the active set on t without a consistent Newton path: bounded least
         # squares on the complementarity form finds the solution from where Newton stopped
@@ -647,7 +656,7 @@ def _solve_family(
                 x[...] = x0
         status, extra = _least_squares_fallback(spec.code, spec.mode, shape, mu, m, closed, c, lam, t, opts)
         iters += extra
-    if status != local_global.CONVERGED and spec.mode != rational.FIXED and opts.method == "newton":
+    if status != local_global.CONVERGED and spec.mode != rational.FIXED and retry:
         # automatic weights can make the solution set a manifold (co-circular input): retry
         # with Levenberg–Marquardt steps, which converge to it where Newton's J is singular
         c, lam, t, shape = (x.copy() for x in start)

@@ -29,8 +29,8 @@ MODES = ("outline", "centerline", "auto")
 #: condition hardly depends on t: the solves crawl (200 random stars: median 1,058
 #: iterations at μ = 1) or end with the maxima off the points and are retried at 1.1, and
 #: the refinement loop makes dozens of them per piece. Measured (session 10, outline mode):
-#: sk_horse 50 → 2.3 s, syn_wobbly_loop 300 → 10.5 s, three synthetic sketches 35 / 17 / 13 →
-#: 1.2 / 0.1 / 0.2 s, every path within tolerance, SVG segments fewer or about equal (the
+#: sk_horse 50 → 2.5 s, syn_wobbly_loop 300 → 1.4 s (with fit's warm start going cold instead
+#: of to the least-squares fallback), three synthetic sketches 35 / 17 / 13 → 0.4 / 0.1 / 0.3 s, every path within tolerance, SVG segments fewer or about equal (the
 #: rational segments' cubic approximations), mean boundary error within ±0.04 px. A traced
 #: outline is no exact circle, so the exact circles that μ = 1 gives a designer's points
 #: have nothing to reproduce here; the weights stay the rule's, 1% stiffer, and each path
