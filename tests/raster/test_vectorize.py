@@ -347,3 +347,24 @@ def test_curvature_peak_says_whether_the_curve_peaks_at_each_point(shared_dir):
 
 def sample_q(c: np.ndarray, u: np.ndarray) -> np.ndarray:
     return (1 - u)[:, None] ** 2 * c[0] + 2 * (u * (1 - u))[:, None] * c[1] + u[:, None] ** 2 * c[2]
+
+
+@pytest.mark.parametrize("family", ["epsilon", "rational"])
+def test_other_families_vectorize_synthetic_sketches_within_tolerance(family):
+    """Every family's fit of unseen synthetic sketches (outlines and strokes): each path
+    converged and within tolerance. With ``rational`` at the rule's own tension these took
+    13–35 s each (the refits crawl at the circle weight); at RATIONAL_TENSION well under one."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts"))
+    import synthetic
+
+    for seed in (500_005, 500_020, 500_065):
+        sketch = synthetic.make(seed)
+        for mode in ("outline", "auto"):
+            res = vectorize(sketch.image, VectorizeOptions(mode=mode, family=family))
+            assert res["paths"] and not res["failed"], (seed, mode)
+            for path in res["paths"]:
+                d = path["diagnostics"]
+                assert d["converged"] and d["within_tolerance"], (seed, mode, d["status"], d["max_error"])
