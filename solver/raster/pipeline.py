@@ -23,6 +23,7 @@ from solver.raster import binarize, centerline, outline, salient
 from solver.raster.fit import FittedPath, fit_polyline
 
 MODES = ("outline", "centerline", "auto")
+DETECTORS = ("classical", "learned")
 #: ``family: rational`` fits the traced pieces with the clamped weight rule at this tension μ
 #: (eq. 6.8), not at the rule's own μ = 1. At μ = 1 a traced outline puts most segments next
 #: to their circle weight, where |κ| is nearly constant along the segment and the vertex
@@ -30,13 +31,13 @@ MODES = ("outline", "centerline", "auto")
 #: iterations at μ = 1) or end with the maxima off the points and are retried at 1.1, and
 #: the refinement loop makes dozens of them per piece. Measured (session 10, outline mode):
 #: sk_horse 50 → 2.5 s, syn_wobbly_loop 300 → 1.4 s (with fit's warm start going cold instead
-#: of to the least-squares fallback), three synthetic sketches 35 / 17 / 13 → 0.4 / 0.1 / 0.3 s, every path within tolerance, SVG segments fewer or about equal (the
-#: rational segments' cubic approximations), mean boundary error within ±0.04 px. A traced
+#: of to the least-squares fallback), three synthetic sketches 35 / 17 / 13 → 0.4 / 0.1 /
+#: 0.3 s, every path within tolerance, SVG segments fewer or about equal (the rational
+#: segments' cubic approximations), mean boundary error within ±0.04 px. A traced
 #: outline is no exact circle, so the exact circles that μ = 1 gives a designer's points
 #: have nothing to reproduce here; the weights stay the rule's, 1% stiffer, and each path
 #: says so in a note. (``/v1/curves`` keeps μ = 1.)
 RATIONAL_TENSION = 1.01
-DETECTORS = ("classical", "learned")
 
 
 @dataclass(frozen=True, slots=True)
