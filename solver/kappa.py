@@ -145,14 +145,12 @@ def point_rows(
     q1x = (1.0 - l0) * c0[0] + l0 * cp[0]
     q1y = (1.0 - l0) * c0[1] + l0 * cp[1]
     a, b, e = basis(t)
-    res[0] = a * q0x + b * c0[0] + e * q1x - p[0]
-    res[1] = a * q0y + b * c0[1] + e * q1y - p[1]
+    scale = point_residual(cm, c0, cp, lm, l0, t, p, res)
     ux = c0[0] - q0x
     uy = c0[1] - q0y
     dx = q0x - 2.0 * c0[0] + q1x
     dy = q0y - 2.0 * c0[1] + q1y
     dd = dx * dx + dy * dy
-    res[2] = (ux + t * dx) * dx + (uy + t * dy) * dy
     jac[:, :] = 0.0
     # interpolation rows (eq. 5.14 differentiated)
     e0x = c0[0] - cm[0]
@@ -186,12 +184,66 @@ def point_rows(
     jac[2, 6] = l0 * gx
     jac[2, 7] = l0 * gy
     jac_t[2] = dd
-    vx = ux + t * dx
-    vy = uy + t * dy
-    scale = math.sqrt((vx * vx + vy * vy) * dd)
     if dd <= 0.0:
         return t, scale
     return t - res[2] / dd, scale
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def point_residual(
+    cm: FloatArray,
+    c0: FloatArray,
+    cp: FloatArray,
+    lm: float,
+    l0: float,
+    t: float,
+    p: FloatArray,
+    res: FloatArray,
+) -> float:
+    """:func:`point_rows` without the Jacobian (for the merit): ``res`` and the scale.
+
+    The same expressions in the same order, so the same numbers to the last bit.
+    """
+    q0x = (1.0 - lm) * cm[0] + lm * c0[0]
+    q0y = (1.0 - lm) * cm[1] + lm * c0[1]
+    q1x = (1.0 - l0) * c0[0] + l0 * cp[0]
+    q1y = (1.0 - l0) * c0[1] + l0 * cp[1]
+    a, b, e = basis(t)
+    res[0] = a * q0x + b * c0[0] + e * q1x - p[0]
+    res[1] = a * q0y + b * c0[1] + e * q1y - p[1]
+    ux = c0[0] - q0x
+    uy = c0[1] - q0y
+    dx = q0x - 2.0 * c0[0] + q1x
+    dy = q0y - 2.0 * c0[1] + q1y
+    dd = dx * dx + dy * dy
+    res[2] = (ux + t * dx) * dx + (uy + t * dy) * dy
+    vx = ux + t * dx
+    vy = uy + t * dy
+    return math.sqrt((vx * vx + vy * vy) * dd)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def join_residual(
+    cm: FloatArray,
+    c0: FloatArray,
+    cp: FloatArray,
+    cpp: FloatArray,
+    lm: float,
+    l0: float,
+    lp: float,
+    fe: float,
+    fs: float,
+) -> tuple[float, float]:
+    """:func:`join_row` without the Jacobian (for the merit): the residual and its scale, bit for bit."""
+    s0 = abs(triangle(cm[0], cm[1], c0[0], c0[1], cp[0], cp[1]))
+    s1 = abs(triangle(c0[0], c0[1], cp[0], cp[1], cpp[0], cpp[1]))
+    if s0 + s1 <= FLAT_AREA:
+        return l0 - 0.5, 1.0
+    g0 = 1.0 - lm
+    h0 = 1.0 - l0
+    term0 = fe * g0 * s0 * h0 * h0
+    term1 = fs * lp * s1 * l0 * l0
+    return term0 - term1, term0 + term1
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -232,13 +284,12 @@ def join_row(
     s0 = abs(d0)
     s1 = abs(d1)
     jac[:] = 0.0
+    residual, scale = join_residual(cm, c0, cp, cpp, lm, l0, lp, fe, fs)
     if s0 + s1 <= FLAT_AREA:
         jac[5] = 1.0
-        return l0 - 0.5, 1.0
+        return residual, scale
     g0 = 1.0 - lm
     h0 = 1.0 - l0
-    term0 = fe * g0 * s0 * h0 * h0
-    term1 = fs * lp * s1 * l0 * l0
     jac[2] = -fe * s0 * h0 * h0
     jac[5] = -2.0 * fe * g0 * s0 * h0 - 2.0 * fs * lp * s1 * l0
     jac[8] = -fs * s1 * l0 * l0
@@ -261,7 +312,7 @@ def join_row(
     jac[7] = al * cy0 - be * (-ay1 - cy1)
     jac[9] = -be * cx1
     jac[10] = -be * cy1
-    return term0 - term1, term0 + term1
+    return residual, scale
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -176,6 +176,28 @@ def fam_join(family: int, mode: int, s0: float, s1: float, mu0: float, mu1: floa
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def fam_point_residual(family: int, mode: int, sk: float, mu: float, cm, c0, cp, lm, l0, t, p, res, jac,
+                       jac_t) -> float:  # fmt: skip
+    """Point rows' residual and scale alone (the merit's need): κ skips its Jacobian."""
+    if family == KAPPA:
+        return kappa.point_residual(cm, c0, cp, lm, l0, t, p, res)
+    return fam_point(family, mode, sk, mu, cm, c0, cp, lm, l0, t, p, res, jac, jac_t)[1]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def fam_join_residual(family: int, mode: int, s0: float, s1: float, mu0: float, mu1: float, cm, c0, cp, cpp,
+                      lm, l0, lp, jac, buf) -> tuple[float, float]:  # fmt: skip
+    """Join row's residual and scale alone: only automatic rational weights need the full row."""
+    if family == KAPPA:
+        return kappa.join_residual(cm, c0, cp, cpp, lm, l0, lp, 1.0, 1.0)
+    if family == bases.RATIONAL and mode != rational.FIXED:
+        return rational.join_row_auto(mode, mu0, mu1, cm, c0, cp, cpp, lm, l0, lp, jac)
+    fe = fam_factor(family, s0, True, buf)
+    fs = fam_factor(family, s1, False, buf)
+    return kappa.join_residual(cm, c0, cp, cpp, lm, l0, lp, fe, fs)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def workspace() -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """Scratch arrays of the primitives.
 
@@ -317,7 +339,7 @@ def merit(
     res, jac, jac_t, jrow, buf = workspace()
     total = 0.0
     for k in range(n):
-        _, scale = fam_point(
+        scale = fam_point_residual(
             family, mode, shape[k], mu[k], cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k],
             points[k + off], res, jac, jac_t,
         )  # fmt: skip
@@ -332,8 +354,8 @@ def merit(
     last = n if closed else n - 1
     for k in range(last):
         k1 = (k + 1) % n
-        r, s = fam_join(family, mode, shape[k], shape[k1], mu[k], mu[k1], cp[k], cp[k + 1], cp[k + 2],
-                        cp[k + 3], lp[k], lp[k + 1], lp[k + 2], jrow, buf)  # fmt: skip
+        r, s = fam_join_residual(family, mode, shape[k], shape[k1], mu[k], mu[k1], cp[k], cp[k + 1], cp[k + 2],
+                                 cp[k + 3], lp[k], lp[k + 1], lp[k + 2], jrow, buf)  # fmt: skip
         r = r / s if s > 0.0 else r
         total += r * r
     return total

@@ -47,12 +47,22 @@ def band_factor_solve(band: FloatArray, kl: int, ku: int, rhs: FloatArray) -> bo
 
     Notes
     -----
-    O(N·kl·(kl + ku)) time, O(N·(kl + ku)) memory [NR, §2.4]. Each pivot row is used only up
-    to its last nonzero (the same numbers: the skipped terms are exact zeros); the κ Newton
-    systems of closed curves fill a fifth of their band, and the LU costs ~20% less.
+    O(N·kl·(kl + ku)) time, O(N·(kl + ku)) memory [NR, §2.4]. Each row's last nonzero is
+    tracked, and a pivot row is used only up to it (the skipped terms are exact zeros); the
+    κ Newton systems of closed curves fill a fifth of their band. The inner loops index
+    with unsigned offsets (``np.uint64``): numba then omits the negative-index wraparound,
+    and LLVM vectorises them (the closed 20-point load curve's system: 14 → ~9 µs).
     """
     n = band.shape[0]
     m = rhs.shape[1]
+    # rlast[i]: column of row i's last nonzero (fill from row operations moves it right)
+    rlast = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        j = min(n - 1, i + ku)
+        while j > i and band[i, j - i + kl] == 0.0:
+            j -= 1
+        rlast[i] = j
+    one = np.uint64(1)
     for k in range(n):
         last = min(n - 1, k + kl)
         piv = k
@@ -64,39 +74,46 @@ def band_factor_solve(band: FloatArray, kl: int, ku: int, rhs: FloatArray) -> bo
                 piv = r
         if best <= PIVOT_TOL or not np.isfinite(best):
             return False
-        jmax = min(n - 1, k + kl + ku)
         if piv != k:
-            for j in range(k, jmax + 1):
-                a = band[k, j - k + kl]
-                band[k, j - k + kl] = band[piv, j - piv + kl]
-                band[piv, j - piv + kl] = a
+            top = band[k]
+            low = band[piv]
+            a0 = np.uint64(kl)
+            b0 = np.uint64(k - piv + kl)
+            for q in range(np.uint64(max(rlast[k], rlast[piv]) - k) + one):
+                a = top[a0 + q]
+                top[a0 + q] = low[b0 + q]
+                low[b0 + q] = a
+            rlast[k], rlast[piv] = rlast[piv], rlast[k]
             for c in range(m):
                 a = rhs[k, c]
                 rhs[k, c] = rhs[piv, c]
                 rhs[piv, c] = a
-        # the pivot row's last nonzero: the columns beyond it would subtract exact zeros
-        jend = jmax
-        while jend > k and band[k, jend - k + kl] == 0.0:
-            jend -= 1
-        inv = 1.0 / band[k, kl]
+        pivot_row = band[k]
+        src = np.uint64(kl + 1)
+        count = np.uint64(rlast[k] - k)
+        inv = 1.0 / pivot_row[kl]
         for r in range(k + 1, last + 1):
             f = band[r, k - r + kl] * inv
             if f == 0.0:
                 continue
             band[r, k - r + kl] = 0.0
-            for j in range(k + 1, jend + 1):
-                band[r, j - r + kl] -= f * band[k, j - k + kl]
+            row = band[r]
+            dst = np.uint64(k + 1 - r + kl)
+            for q in range(count):
+                row[dst + q] -= f * pivot_row[src + q]
+            if rlast[k] > rlast[r]:
+                rlast[r] = rlast[k]
             for c in range(m):
                 rhs[r, c] -= f * rhs[k, c]
     for k in range(n - 1, -1, -1):
-        jend = min(n - 1, k + kl + ku)
-        while jend > k and band[k, jend - k + kl] == 0.0:
-            jend -= 1
-        inv = 1.0 / band[k, kl]
+        row = band[k]
+        src = np.uint64(kl + 1)
+        count = np.uint64(rlast[k] - k)
+        inv = 1.0 / row[kl]
         for c in range(m):
             s = rhs[k, c]
-            for j in range(k + 1, jend + 1):
-                s -= band[k, j - k + kl] * rhs[j, c]
+            for q in range(count):
+                s -= row[src + q] * rhs[np.uint64(k + 1) + q, c]
             rhs[k, c] = s * inv
     return True
 

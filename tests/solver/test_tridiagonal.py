@@ -64,3 +64,35 @@ def test_banded_solver_matches_dense_solve(n, kl, ku):
     x = rhs.copy()
     assert band_factor_solve(band, kl, ku, x)
     assert np.allclose(x, np.linalg.solve(a, rhs), rtol=1e-8, atol=1e-8)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_banded_solver_on_sparse_bands_with_row_exchanges(seed):
+    """Rows whose last nonzero sits anywhere in the band, weak diagonals (row exchanges move
+    and extend those ends), several right-hand sides: the tracked row ends must cover the fill."""
+    rng = np.random.default_rng(1000 + seed)
+    n = int(rng.integers(2, 70))
+    kl, ku = int(rng.integers(1, 15)), int(rng.integers(1, 15))
+    # diagonally dominant with half its band zero, then random neighbouring rows exchanged
+    # (bands grow by one): well conditioned, and partial pivoting has to exchange them back
+    d = np.zeros((n, n))
+    for i in range(n):
+        for j in range(max(0, i - kl + 1), min(n, i + ku)):
+            if rng.random() < 0.5:
+                d[i, j] = rng.normal()
+        d[i, i] = 2.0 * (kl + ku)
+    a = d.copy()
+    i = 0
+    while i < n - 1:
+        if rng.random() < 0.5:
+            a[[i, i + 1]] = a[[i + 1, i]]
+            i += 1
+        i += 1
+    rhs = rng.normal(size=(n, int(rng.integers(1, 4))))
+    band = np.zeros((n, 2 * kl + ku + 1))
+    for i in range(n):
+        for j in range(max(0, i - kl), min(n, i + ku + 1)):
+            band[i, j - i + kl] = a[i, j]
+    x = rhs.copy()
+    assert band_factor_solve(band, kl, ku, x)
+    assert np.allclose(a @ x, rhs, rtol=1e-10, atol=1e-10)
