@@ -183,10 +183,15 @@ def _centre(
 
 
 def trace(
-    mask: Mask, gray: npt.NDArray[np.uint8], edge_level: float, width: float, spur: float = 1.5
+    mask: Mask,
+    gray: npt.NDArray[np.uint8],
+    edge_level: float,
+    width: float,
+    spur: float = 1.5,
+    skeleton: Mask | None = None,
 ) -> list[Stroke]:
-    """The strokes of one component mask (see the module docstring)."""
-    skel = binarize.skeleton(mask)
+    """The strokes of one component mask (see the module docstring); ``skeleton``: its thinning, if known."""
+    skel = binarize.skeleton(mask) if skeleton is None else skeleton
     g = _graph(skel)
     edges, node_id, rings = _edges(g)
     limit = max(3.0, spur * width)

@@ -9,7 +9,7 @@ stay holes; centrelines stroked with their measured width), ``junctions`` and ``
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import cv2
@@ -172,6 +172,9 @@ class Components:
     stats: np.ndarray
     mode: dict[int, str]
     width: dict[int, float]
+    #: Skeleton of each classified component's bounding box (``auto``, ``centerline``): the
+    #: centreline trace reuses it instead of thinning the component again.
+    skeleton: dict[int, np.ndarray] = field(default_factory=dict)
 
 
 def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = None) -> Components:
@@ -193,6 +196,7 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
         clock.lap("binarize")
     mode: dict[int, str] = {}
     width: dict[int, float] = {}
+    skeletons: dict[int, np.ndarray] = {}
     for c in range(1, n_comp):
         x0, y0, bw, bh = (int(v) for v in stats[c, :4])
         sub = labels[y0 : y0 + bh, x0 : x0 + bw] == c
@@ -200,15 +204,17 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
             width[c] = max(2.0 * float(dist[y0 : y0 + bh, x0 : x0 + bw][sub].max()) - 0.5, 1.0)
             mode[c] = "outline"
             continue
-        w_med, p90 = component_width(dist[y0 : y0 + bh, x0 : x0 + bw], binarize.skeleton(sub))
+        skel = binarize.skeleton(sub)
+        w_med, p90 = component_width(dist[y0 : y0 + bh, x0 : x0 + bw], skel)
         width[c] = max(w_med, 1.0)
+        skeletons[c] = skel
         if opts.mode == "auto":
             mode[c] = "centerline" if is_stroke(w_med, p90, (bw, bh)) else "outline"
         else:
             mode[c] = opts.mode
     if clock:
         clock.lap("classify")
-    return Components(level, edge, binary, mask, labels, stats, mode, width)
+    return Components(level, edge, binary, mask, labels, stats, mode, width, skeletons)
 
 
 def _distinct_values(gray: np.ndarray) -> int:
@@ -259,7 +265,13 @@ def traces(
         xa, ya = max(x0 - 2, 0), max(y0 - 2, 0)
         xb, yb = min(x0 + bw + 2, w), min(y0 + bh + 2, h)
         sub = comps.labels[ya:yb, xa:xb] == c
-        strokes = centerline.trace(sub, gray[ya:yb, xa:xb], comps.edge, comps.width[c])
+        skel = None
+        if c in comps.skeleton:
+            # thinning sees the ground around the box either way (the component touches its
+            # box; outside it is ground), so the box's skeleton, padded, is the margin's
+            skel = np.zeros_like(sub)
+            skel[y0 - ya : y0 - ya + bh, x0 - xa : x0 - xa + bw] = comps.skeleton[c]
+        strokes = centerline.trace(sub, gray[ya:yb, xa:xb], comps.edge, comps.width[c], skeleton=skel)
         for s in strokes:
             s.points = s.points + np.array([xa, ya], dtype=np.float64)
             s.junctions = [(x + xa, y + ya) for x, y in s.junctions]

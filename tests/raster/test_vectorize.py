@@ -368,3 +368,27 @@ def test_other_families_vectorize_synthetic_sketches_within_tolerance(family):
             for path in res["paths"]:
                 d = path["diagnostics"]
                 assert d["converged"] and d["within_tolerance"], (seed, mode, d["status"], d["max_error"])
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_a_components_skeleton_padded_is_the_skeleton_of_its_padded_box(seed):
+    """The centreline trace reuses the skeleton computed to classify a component (on its tight
+    box) for the box with a margin: thinning must not depend on ground added around it."""
+    rng = np.random.default_rng(seed)
+    h, w = (int(v) for v in rng.integers(12, 60, 2))
+    yy, xx = np.mgrid[0:h, 0:w]
+    mask = np.zeros((h, w), bool)
+    for _ in range(int(rng.integers(1, 5))):  # random thick strokes and blobs
+        x0, y0, x1, y1 = rng.uniform(0, [w, h, w, h])
+        t = np.clip(
+            ((xx - x0) * (x1 - x0) + (yy - y0) * (y1 - y0)) / max((x1 - x0) ** 2 + (y1 - y0) ** 2, 1e-9), 0, 1
+        )
+        mask |= np.hypot(xx - x0 - t * (x1 - x0), yy - y0 - t * (y1 - y0)) < rng.uniform(1.0, 6.0)
+    ys, xs = np.nonzero(mask)
+    if len(ys) == 0:
+        pytest.skip("empty draw")
+    box = mask[ys.min() : ys.max() + 1, xs.min() : xs.max() + 1]
+    padded = np.pad(box, 2)
+    expected = np.pad(binarize.skeleton(box), 2)
+    assert binarize.skeleton(box).any()
+    assert np.array_equal(binarize.skeleton(padded), expected)
