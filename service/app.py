@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from functools import partial
@@ -35,6 +36,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         runtime = Runtime(settings)
         app.state.runtime = runtime
         await runtime.start()
+        # what start-up imported and built lives as long as the process: out of the
+        # collector's reach with it, or every full collection walks ~120,000 objects (~30–50 ms
+        # here, a stall of every request in flight; bench/load.py-style runs, 1 worker, 32
+        # connections: p99 46–57 ms before, 39–42 after). The solve workers do the same.
+        gc.collect()
+        gc.freeze()
         yield
         await runtime.close()
 
