@@ -49,6 +49,16 @@ def test_singular_tridiagonal_returns_nan_not_garbage():
     assert np.all(np.isnan(x))
 
 
+def _to_band(a, kl, ku):
+    """``a``'s band in the storage :func:`band_factor_solve` takes (room for the fill)."""
+    n = len(a)
+    band = np.zeros((n, 2 * kl + ku + 1))
+    for i in range(n):
+        for j in range(max(0, i - kl), min(n, i + ku + 1)):
+            band[i, j - i + kl] = a[i, j]
+    return band
+
+
 @pytest.mark.parametrize(("n", "kl", "ku"), [(10, 2, 3), (40, 5, 6), (60, 14, 14)])
 def test_banded_solver_matches_dense_solve(n, kl, ku):
     rng = np.random.default_rng(kl)
@@ -57,10 +67,7 @@ def test_banded_solver_matches_dense_solve(n, kl, ku):
         for j in range(max(0, i - kl), min(n, i + ku + 1)):
             a[i, j] = rng.normal()
     rhs = rng.normal(size=(n, 1))
-    band = np.zeros((n, 2 * kl + ku + 1))
-    for i in range(n):
-        for j in range(max(0, i - kl), min(n, i + ku + 1)):
-            band[i, j - i + kl] = a[i, j]
+    band = _to_band(a, kl, ku)
     x = rhs.copy()
     assert band_factor_solve(band, kl, ku, x)
     assert np.allclose(x, np.linalg.solve(a, rhs), rtol=1e-8, atol=1e-8)
@@ -89,10 +96,7 @@ def test_banded_solver_on_sparse_bands_with_row_exchanges(seed):
             i += 1
         i += 1
     rhs = rng.normal(size=(n, int(rng.integers(1, 4))))
-    band = np.zeros((n, 2 * kl + ku + 1))
-    for i in range(n):
-        for j in range(max(0, i - kl), min(n, i + ku + 1)):
-            band[i, j - i + kl] = a[i, j]
+    band = _to_band(a, kl, ku)
     x = rhs.copy()
     assert band_factor_solve(band, kl, ku, x)
     assert np.allclose(a @ x, rhs, rtol=1e-10, atol=1e-10)
