@@ -172,9 +172,10 @@ class Components:
     stats: np.ndarray
     mode: dict[int, str]
     width: dict[int, float]
-    #: Skeleton of each classified component's bounding box (``auto``, ``centerline``): the
-    #: centreline trace reuses it instead of thinning the component again.
-    skeleton: dict[int, np.ndarray] = field(default_factory=dict)
+    #: Skeleton pixels (rows, columns in its bounding box) of each component to be traced as
+    #: a centreline: the trace reuses them instead of thinning the component again. Pixel
+    #: lists, not masks: an image of many nested rings would hold a box-sized mask per ring.
+    skeleton: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
 
 
 def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = None) -> Components:
@@ -196,7 +197,7 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
         clock.lap("binarize")
     mode: dict[int, str] = {}
     width: dict[int, float] = {}
-    skeletons: dict[int, np.ndarray] = {}
+    skeletons: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     for c in range(1, n_comp):
         x0, y0, bw, bh = (int(v) for v in stats[c, :4])
         sub = labels[y0 : y0 + bh, x0 : x0 + bw] == c
@@ -207,11 +208,13 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
         skel = binarize.skeleton(sub)
         w_med, p90 = component_width(dist[y0 : y0 + bh, x0 : x0 + bw], skel)
         width[c] = max(w_med, 1.0)
-        skeletons[c] = skel
         if opts.mode == "auto":
             mode[c] = "centerline" if is_stroke(w_med, p90, (bw, bh)) else "outline"
         else:
             mode[c] = opts.mode
+        if mode[c] == "centerline":
+            rows, cols = np.nonzero(skel)
+            skeletons[c] = (rows, cols)
     if clock:
         clock.lap("classify")
     return Components(level, edge, binary, mask, labels, stats, mode, width, skeletons)
@@ -269,8 +272,9 @@ def traces(
         if c in comps.skeleton:
             # thinning sees the ground around the box either way (the component touches its
             # box; outside it is ground), so the box's skeleton, padded, is the margin's
+            rows, cols = comps.skeleton[c]
             skel = np.zeros_like(sub)
-            skel[y0 - ya : y0 - ya + bh, x0 - xa : x0 - xa + bw] = comps.skeleton[c]
+            skel[rows + (y0 - ya), cols + (x0 - xa)] = True
         strokes = centerline.trace(sub, gray[ya:yb, xa:xb], comps.edge, comps.width[c], skeleton=skel)
         for s in strokes:
             s.points = s.points + np.array([xa, ya], dtype=np.float64)
