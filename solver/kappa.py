@@ -237,6 +237,14 @@ def join_residual(
     """:func:`join_row` without the Jacobian (for the merit): the residual and its scale, bit for bit."""
     s0 = abs(triangle(cm[0], cm[1], c0[0], c0[1], cp[0], cp[1]))
     s1 = abs(triangle(c0[0], c0[1], cp[0], cp[1], cpp[0], cpp[1]))
+    return join_terms(s0, s1, lm, l0, lp, fe, fs)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def join_terms(
+    s0: float, s1: float, lm: float, l0: float, lp: float, fe: float, fs: float
+) -> tuple[float, float]:
+    """Join row k's residual and scale from its two triangle areas (see :func:`join_row`)."""
     if s0 + s1 <= FLAT_AREA:
         return l0 - 0.5, 1.0
     g0 = 1.0 - lm
@@ -284,7 +292,7 @@ def join_row(
     s0 = abs(d0)
     s1 = abs(d1)
     jac[:] = 0.0
-    residual, scale = join_residual(cm, c0, cp, cpp, lm, l0, lp, fe, fs)
+    residual, scale = join_terms(s0, s1, lm, l0, lp, fe, fs)
     if s0 + s1 <= FLAT_AREA:
         jac[5] = 1.0
         return residual, scale
