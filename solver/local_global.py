@@ -93,6 +93,17 @@ EARLY_RELEASE = 1e-9
 #: - clamped rational design curves n = 10 and 50: 3,106 → 1,566 steps.
 #: RELAX_WARM_BELOW 0.3 left 73 of the wobbly solves over budget and ∞ cost 40% more time
 #: there: the value is a measured compromise, not a derived one.
+#: Flat vertex rows (automatic rational weights and the other non-κ families): where
+#: |h′| and |h| are both below FLAT × the row's scale, |κ| is all but constant along the
+#: segment (automatic weights drive segments towards circular arcs, at which h ≡ 0), so the
+#: vertex estimate t − h/h′ lands anywhere and eliminating t_k by the vertex row divides
+#: by ~0. Such a point is not put at a bound of t on its estimate, and t_k is eliminated by
+#: the interpolation row steepest in t instead, the vertex row (over its scale) joining the
+#: band. Before, bounds activated on those estimates threw nearly converged iterates away
+#: and each Newton attempt failed until the plain iteration had converged alone: clamped
+#: weights on 60 random closed stars took median 1,041 iterations (p90 4,118), now 135;
+#: (see ``tests/solver/test_families.py``). κ keeps its own rows (its vertex is exact).
+FLAT = 1e-3
 RELAXED_STEPS = 5
 RELAX_BELOW = 1e-3
 RELAX_WARM_BELOW = 1.0
@@ -537,12 +548,15 @@ def newton_system(
     r = np.empty(2)
     changed = False
     for k in range(n):
-        vertex, _ = fam_point(
+        vertex, scale = fam_point(
             family, mode, shape[k], mu[k], cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k],
             points[k + off], res, jac, jac_t,
         )  # fmt: skip
+        flat = family != KAPPA and abs(jac_t[2]) < FLAT * scale and abs(res[2]) < FLAT * scale
         if freeze:
             new_active[k] = active[k]
+        elif flat:
+            pass  # |κ| nearly constant along the segment: its vertex estimate means nothing (FLAT)
         elif jac_t[2] <= 0.0 and (vertex < 0.0 or vertex > 1.0):
             # not a maximum of |κ| wherever t lies: only an end of the segment can be; an
             # end once chosen is kept (both ends are maxima, and flipping chatters)
@@ -553,20 +567,31 @@ def newton_system(
             new_active[k] = 1
         if new_active[k] != active[k]:
             changed = True
-        if new_active[k] == 0 and jac_t[2] > 0.0:
-            inv = 1.0 / jac_t[2]
+        # the row that eliminates t_k (its pivot) and the two rows left for the band
+        pivot, keep0, keep1 = 2, 0, 1
+        if new_active[k] == 0 and flat and scale > 0.0 and max(abs(jac_t[0]), abs(jac_t[1])) > 0.0:
+            # a flat vertex row cannot fix t_k (dividing by h′ ≈ 0 drowns the other rows in
+            # rounding): t_k follows the curve through P_k instead, along the interpolation
+            # row steepest in t, and the vertex row, made dimensionless, joins the band as a
+            # condition on the polygon
+            pivot = 0 if abs(jac_t[0]) >= abs(jac_t[1]) else 1
+            keep0, keep1 = 1 - pivot, 2
+        if new_active[k] == 0 and (pivot != 2 or jac_t[2] > 0.0):
+            inv = 1.0 / jac_t[pivot]
             for j in range(9):
-                coef[k, j] = -jac[2, j] * inv
-            base[k] = -res[2] * inv
+                coef[k, j] = -jac[pivot, j] * inv
+            base[k] = -res[pivot] * inv
         else:
             bound = t[k] if jac_t[2] <= 0.0 and new_active[k] == 0 else (0.0 if new_active[k] < 0 else 1.0)
             base[k] = bound - t[k]
             for j in range(9):
                 coef[k, j] = 0.0
         for i in range(2):
-            r[i] = -res[i] - jac_t[i] * base[k]
+            src = keep0 if i == 0 else keep1
+            w = 1.0 / scale if src == 2 else 1.0
+            r[i] = (-res[src] - jac_t[src] * base[k]) * w
             for j in range(9):
-                rows[i, j] = jac[i, j] + jac_t[i] * coef[k, j]
+                rows[i, j] = (jac[src, j] + jac_t[src] * coef[k, j]) * w
         rpos = 3 * pos[k]
         for i in range(2):
             rhs[rpos + i, 0] = r[i]

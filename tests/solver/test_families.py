@@ -382,10 +382,10 @@ def test_tension_is_raised_only_where_needed():
     from tests.solver.test_family_properties import _sample
 
     rng = np.random.default_rng(2026)
-    stars = [_sample(rng, True) for _ in range(6)]
+    stars = [_sample(rng, True) for _ in range(16)]
     raised = [solver.fit(p, True, "rational") for p in stars]
     scales = [c.diagnostics.tension_scale for c in raised]
-    assert scales[0] == 1.0 and scales[5] > 1.0, scales  # measured: star 5 needs 1.1
+    assert scales[0] == 1.0 and scales[15] > 1.0, scales  # measured: star 15 needs 1.1
     for curve, scale in zip(raised, scales, strict=True):
         d = curve.diagnostics
         assert d.converged and d.off_point_peaks == []
@@ -395,9 +395,24 @@ def test_tension_is_raised_only_where_needed():
             rule = rational.weight(rational.CLAMPED, scale, *(q0 - c), *(q2 - c))[0]
             assert abs(w - rule) <= 1e-9 * w
     # the same star at the raised tension, asked for: the same curve, nothing raised
-    asked = solver.fit(stars[5], True, "rational", tension=scales[5])
+    asked = solver.fit(stars[15], True, "rational", tension=scales[15])
     assert asked.diagnostics.tension_scale == 1.0
-    assert np.max(np.abs(asked.controls - raised[5].controls)) <= 1e-9
+    assert np.max(np.abs(asked.controls - raised[15].controls)) <= 1e-9
+
+
+def test_clamped_weights_converge_at_their_own_tension_without_crawling():
+    """Clamped weights make segments nearly circular, where the vertex row goes flat in t
+    (solver.local_global.FLAT): on 40 seeded random stars the rule's own tension (μ = 1)
+    serves at least 36 (before the flat rows were handled: 30, the rest raised to 1.1) in
+    under 40,000 iterations together (27,409 measured; before: 94,382, each Newton attempt
+    thrown off by bounds activated on meaningless vertex estimates)."""
+    from tests.solver.test_family_properties import _sample
+
+    rng = np.random.default_rng(2026)
+    fits = [solver.fit(_sample(rng, True), True, "rational") for _ in range(40)]
+    assert all(c.diagnostics.converged and not c.diagnostics.off_point_peaks for c in fits)
+    assert sum(c.diagnostics.tension_scale == 1.0 for c in fits) >= 36
+    assert sum(c.diagnostics.iterations for c in fits) < 40_000
 
 
 def _extrema_of_abs_curvature(ss, samples=4001):
