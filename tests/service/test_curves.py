@@ -212,7 +212,7 @@ def test_raised_tension_is_reported(client):
     from tests.solver.test_family_properties import _sample
 
     rng = np.random.default_rng(2026)
-    star = [_sample(rng, True) for _ in range(6)][5]
+    star = [_sample(rng, True) for _ in range(16)][15]
     resp = client.post("/v1/curves", json={"points": star.tolist(), "closed": True, "family": "rational"})
     assert resp.status_code == 200, resp.text
     d = resp.json()["diagnostics"]
