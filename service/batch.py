@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import multiprocessing
 import os
 import sys
 import time
@@ -186,8 +187,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--detector", default="classical", choices=["classical", "learned"])
     parser.add_argument("--tolerance", type=float, default=1.0)
     parser.add_argument("--family", default="kappa", choices=["kappa", "epsilon", "epsilon-trig", "rational"])
-    parser.add_argument("--simplify", action="store_true",
-                        help="fewest points within tolerance, polished (3-13x slower; see /v1/vectorize)")
+    parser.add_argument(
+        "--simplify",
+        action="store_true",
+        help="fewest points within tolerance, polished (3-13x slower; see /v1/vectorize)",
+    )
     parser.add_argument("--shards", type=int, default=int(os.environ.get("KCURVE_SHARDS", "1")))
     parser.add_argument("--shard", type=int, default=int(os.environ.get("JOB_COMPLETION_INDEX", "0")))
     args = parser.parse_args(argv)
@@ -202,7 +206,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{len(jobs)} inputs in shard {args.shard}/{args.shards}: {len(todo)} to convert, "
           f"{len(jobs) - len(todo)} already done", file=sys.stderr)  # fmt: skip
     outcomes: list[Outcome] = []
-    pool: Executor = ThreadPoolExecutor(args.jobs) if args.url else ProcessPoolExecutor(args.jobs)
+    if args.url:
+        pool: Executor = ThreadPoolExecutor(args.jobs)
+    else:
+        # spawned, not forked, so that each worker loads its libraries single-threaded
+        # (service.pool.NATIVE_THREAD_VARS): the pool already puts one job on each core
+        from service.pool import limit_native_threads
+
+        limit_native_threads()
+        pool = ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn"))
     with pool:
         futures: list[Future[Outcome]] = [
             pool.submit(run_remote, j, options, args.url.rstrip("/"))

@@ -69,6 +69,20 @@ STREAM_LIMIT = 4 * 1024 * 1024
 EXIT_GRACE = 5.0
 
 
+#: Thread pools of native libraries (OpenBLAS under numpy and under scipy, OpenMP, MKL), set
+#: to one thread for spawned workers unless the operator set them: a worker is one core's
+#: worth of work, and those pools' spinning threads on a core another worker computes on
+#: made two concurrent auto-mode vectorizes of sk_horse take 136 ms each instead of 79 (alone:
+#: 80 either way), and two dense least-squares fallbacks 18 s instead of 5.
+NATIVE_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def limit_native_threads() -> None:
+    """One native thread per process started from here on (each reads the variables as it loads a library)."""
+    for name in NATIVE_THREAD_VARS:
+        os.environ.setdefault(name, "1")
+
+
 class WorkerDied(Exception):
     """The worker process ended while it was running a call."""
 
@@ -160,6 +174,7 @@ class WorkerPool:
 
     def __post_init__(self) -> None:
         self._ctx = multiprocessing.get_context("spawn")  # no fork of a threaded server
+        limit_native_threads()
 
     @property
     def pids(self) -> list[int]:
@@ -238,7 +253,9 @@ class WorkerPool:
                     try:
                         call.future.set_result(pickle.loads(data))
                     except Exception as exc:  # noqa: BLE001 - e.g. an exception class that does not unpickle
-                        call.future.set_result((False, RuntimeError(f"the answer could not be read: {exc!r}")))
+                        call.future.set_result(
+                            (False, RuntimeError(f"the answer could not be read: {exc!r}"))
+                        )
                 self._assign()
         except (OSError, EOFError, IndexError):
             self._lost(worker)
@@ -255,7 +272,9 @@ class WorkerPool:
         if worker.line:
             head = worker.line.popleft()
             if not head.future.done():
-                head.future.set_exception(WorkerDied(f"worker {worker.proc.pid} exited ({worker.proc.exitcode})"))
+                head.future.set_exception(
+                    WorkerDied(f"worker {worker.proc.pid} exited ({worker.proc.exitcode})")
+                )
             # the calls behind it never started (a worker reads one only after answering)
             self._queue.extendleft(reversed(worker.line))
             worker.line.clear()

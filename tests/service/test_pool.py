@@ -188,3 +188,32 @@ def test_closing_fails_the_calls_still_waiting_instead_of_leaving_them_hanging()
                 await asyncio.wait_for(call, 5)
 
     asyncio.run(main())
+
+
+def _native_threads() -> list[int]:
+    """In a worker: the thread count of every BLAS library loaded (numpy's and scipy's OpenBLAS)."""
+    import numpy  # noqa: F401
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_info
+
+    return [int(i["num_threads"]) for i in threadpool_info() if i["user_api"] == "blas"]
+
+
+def test_workers_load_native_libraries_single_threaded(monkeypatch):
+    """Each worker is one core's worth of work: BLAS thread pools of its own would spin on the
+    other workers' cores (service.pool.NATIVE_THREAD_VARS); an operator's setting is kept."""
+    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        monkeypatch.delenv(name, raising=False)
+
+    async def body(pool: WorkerPool) -> None:
+        threads = await pool.run(_native_threads)
+        assert len(threads) >= 1 and all(n == 1 for n in threads), threads
+
+    run(body)
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
+
+    async def kept(pool: WorkerPool) -> None:
+        threads = await pool.run(_native_threads)
+        assert 2 in threads or os.cpu_count() == 1, threads
+
+    run(kept)
