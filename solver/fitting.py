@@ -502,10 +502,15 @@ def _raise_tension(
     factor, the smallest of :data:`TENSION_STEPS` that gives a converged curve with its
     maxima at the points (on the seeded random stars of the tests, 1.1 always did). The
     factor is reported in ``diagnostics.tension_scale`` and a note; the first curve is
-    returned unchanged when no factor helps.
+    returned unchanged when no factor helps, unless it broke down numerically (which fit
+    would answer with an error): then the first finite retry is returned, unconverged,
+    with its factor, a note, and every attempt's iterations.
     """
     d0 = curve.diagnostics
     why = "did not converge" if not d0.converged else "left |κ| maxima off the input points"
+    if d0.status == "non-finite":
+        why = "broke down numerically"
+    finite: tuple[Curve, float] | None = None  # the first finite retry, for a broken-down first solve
     for factor in TENSION_STEPS:
         raised = replace(spec, tension=spec.tension * factor)
         solved = _solve_family(merged.points, closed, opts, None, raised, kept_input)
@@ -517,8 +522,15 @@ def _raise_tension(
                     f"weights the solve {why} (the weights sit at their circle value there, where a "
                     "maximum of |κ| can turn into a minimum)")  # fmt: skip
             return _with_tension(retry, factor, note)
+        if finite is None and retry.diagnostics.status != "non-finite":
+            finite = (retry, factor)
     note = (f"with the rule's weights the solve {why}; raising the tension up to {TENSION_STEPS[-1]:g}x "
             "did not help")  # fmt: skip
+    if d0.status == "non-finite" and finite is not None:
+        # an unconverged curve, reported as such, rather than no curve at all
+        retry, factor = finite
+        retry = replace(retry, diagnostics=replace(retry.diagnostics, iterations=spent))
+        return _with_tension(retry, factor, f"{note}; the curve at {factor:g}x is returned unconverged")
     return _with_tension(curve, 1.0, note)
 
 

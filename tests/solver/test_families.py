@@ -437,3 +437,40 @@ def test_trig_segment_itself_can_have_three_curvature_extrema():
     assert _extrema_of_abs_curvature(SegmentSet(poly, bases.TRIG, np.array([0.9]))) == 1
     # the cubic εκ basis on the same polygon keeps one extremum (its maxima stay at the points)
     assert _extrema_of_abs_curvature(SegmentSet(poly, bases.EPSILON, np.array([0.6 + 0.1]))) == 1
+
+
+def test_a_broken_down_rule_solve_returns_the_first_finite_retry_unconverged(monkeypatch):
+    """When the rule's own weights break down numerically (seen with min-eccentricity weights on
+    a spiky 24-point star, whose retries at raised tensions all ran out of iterations) the fit
+    answers with the first finite retry, reported unconverged with its tension and a note, not
+    with an error. The breakdown is forced here on the first solve: the real case takes a minute."""
+    import solver.fitting as fitting
+    from tests.solver.test_family_properties import _sample
+
+    real = fitting._solve_family
+    calls: list[str] = []
+
+    def first_breaks_down(*args, **kwargs):
+        solved = real(*args, **kwargs)
+        if not calls:
+            solved.status = "non-finite"
+        calls.append(solved.status)
+        return solved
+
+    monkeypatch.setattr(fitting, "_solve_family", first_breaks_down)
+    star = _sample(np.random.default_rng(2026), True)
+    curve = solver.fit(star, True, "rational", max_iterations=3, method="plain")  # no fallbacks: quick
+    d = curve.diagnostics
+    assert calls[0] == "non-finite" and len(calls) == 1 + len(fitting.TENSION_STEPS)
+    assert not d.converged and d.status == "max-iterations"
+    assert d.tension_scale == fitting.TENSION_STEPS[0] and "returned unconverged" in d.notes[-1]
+    assert np.isfinite(curve.controls).all() and d.iterations >= 3 * len(calls)
+    monkeypatch.setattr(fitting, "_solve_family", real)
+    with pytest.raises(solver.SolverError):  # every attempt broken down: still an error
+        monkeypatch.setattr(fitting, "_solve_family", lambda *a, **k: _broken(real(*a, **k)))
+        solver.fit(star, True, "rational", max_iterations=3, method="plain")
+
+
+def _broken(solved):
+    solved.status = "non-finite"
+    return solved
