@@ -8,6 +8,7 @@ closed polylines, edge-held for open ones), so scales are in pixels, not in samp
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from scipy.ndimage import gaussian_filter1d
 
 from solver.points import FloatArray
@@ -146,26 +147,40 @@ def straight_runs(
     gentle curves stay curves.
     """
     out: list[tuple[int, int, FloatArray, FloatArray]] = []
-    todo = [(0, len(pts) - 1)]
+    for lo, hi in _straight_spans(np.ascontiguousarray(pts, dtype=np.float64), eps, min_samples):
+        centre, direction = fit_line(pts[lo : hi + 1])
+        out.append((int(lo), int(hi), centre, direction))
+    return sorted(out, key=lambda r: r[0])
+
+
+@njit(cache=True)
+def _straight_spans(pts: FloatArray, eps: float, min_samples: int) -> list[tuple[int, int]]:
+    """The splitting of :func:`straight_runs`, compiled: its (first, last) stretches, in the order found."""
+    out = [(0, 0)]
+    out.pop()
+    todo = [(0, pts.shape[0] - 1)]
     while todo:
         lo, hi = todo.pop()
         if hi - lo + 1 < min_samples:
             continue
-        chord = pts[hi] - pts[lo]
-        length = float(np.hypot(*chord))
-        rel = pts[lo : hi + 1] - pts[lo]
-        if length > 0.0:
-            off = np.abs(rel[:, 0] * chord[1] - rel[:, 1] * chord[0]) / length
-        else:
-            off = np.hypot(rel[:, 0], rel[:, 1])
-        k = int(np.argmax(off))
-        if off[k] <= eps:
-            centre, direction = fit_line(pts[lo : hi + 1])
-            out.append((lo, hi, centre, direction))
+        cx = pts[hi, 0] - pts[lo, 0]
+        cy = pts[hi, 1] - pts[lo, 1]
+        length = np.hypot(cx, cy)
+        k = 0
+        worst = -1.0
+        for j in range(hi - lo + 1):
+            rx = pts[lo + j, 0] - pts[lo, 0]
+            ry = pts[lo + j, 1] - pts[lo, 1]
+            off = abs(rx * cy - ry * cx) / length if length > 0.0 else np.hypot(rx, ry)
+            if off > worst:
+                worst = off
+                k = j
+        if worst <= eps:
+            out.append((lo, hi))
             continue
         todo.append((lo, lo + k))
         todo.append((lo + k, hi))
-    return sorted(out, key=lambda r: r[0])
+    return out
 
 
 def project(pts: FloatArray, centre: FloatArray, direction: FloatArray) -> FloatArray:
