@@ -404,46 +404,99 @@ def refit_kappa(
     if pts.ndim != 2 or n < 3 or pts.shape[1] != 2:  # two points: fit's closed-form line
         return None
     opts = _REFIT_OPTIONS
-    ok, cx, cy, scale = _refit_frame(pts, closed, opts.merge_tolerance, opts.collinear_tolerance)
-    if not ok:
-        return None
-    center = np.array([cx, cy])
-    unit = (pts - center) / scale
     k = n if closed else n - 2
-    ones = np.ones(k)
-    status = -1
     if state is not None:
         if state.closed != closed or len(state.controls) != k or len(state.ratios) != k:
             return None
-        c = (state.controls - center) / scale
-        lam = np.array(state.ratios, dtype=np.float64)
-        if closed:
-            lam = np.where(lam >= 1.0, 1.0 - 1e-6, lam)
-        else:
-            lam[-1] = 1.0
-            lam = np.concatenate([np.minimum(lam[:-1], 1.0 - 1e-6), lam[-1:]])
-        lam = np.maximum(lam, 1e-6)
-        t = np.array(state.parameters, dtype=np.float64)
+        c0 = np.ascontiguousarray(state.controls, dtype=np.float64)
+        l0 = np.ascontiguousarray(state.ratios, dtype=np.float64)
+        t0 = np.ascontiguousarray(state.parameters, dtype=np.float64)
+    else:
+        c0, l0, t0 = _NO_STATE
+    ok, ctrl, c, lam, t = _refit_solve(
+        pts, closed, state is not None, c0, l0, t0, opts.merge_tolerance, opts.collinear_tolerance,
+        opts.warmup, opts.switch, opts.newton_attempt, opts.halvings, opts.tolerance,
+        opts.residual_tolerance, opts.max_iterations, WARM_BUDGET,
+    )  # fmt: skip
+    if not ok:
+        return None
+    return ctrl, CurveState(closed=closed, controls=c, ratios=lam, parameters=t)
+
+
+_NO_STATE = (np.zeros((0, 2)), np.zeros(0), np.zeros(0))
+
+
+@njit(cache=True, error_model="numpy")
+def _refit_solve(
+    pts: FloatArray, closed: bool, warm: bool, c_state: FloatArray, l_state: FloatArray, t_state: FloatArray,
+    merge: float, collinear: float, warmup: int, switch: float, attempt: int, halvings: int, tol: float,
+    res_tol: float, max_iter: int, warm_budget: int,
+) -> tuple[bool, FloatArray, FloatArray, FloatArray, FloatArray]:  # fmt: skip
+    """:func:`refit_kappa`'s work in one compiled call: frame, warm then cold solve, controls.
+
+    The same operations as :func:`fit`'s normalisation and solve, in the same order (the
+    same numbers bit for bit); ``warm`` says whether ``c_state``/``l_state``/``t_state``
+    (input coordinates) are a start. Returns (ok, controls, c, λ, t), c in input coordinates.
+    """
+    n = pts.shape[0]
+    ok, cx, cy, scale = _refit_frame(pts, closed, merge, collinear)
+    if not ok:
+        return False, np.zeros((0, 3, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros(0)
+    unit = np.empty((n, 2))
+    for i in range(n):
+        unit[i, 0] = (pts[i, 0] - cx) / scale
+        unit[i, 1] = (pts[i, 1] - cy) / scale
+    k = n if closed else n - 2
+    ones = np.ones(k)
+    status = -1
+    c = np.empty((k, 2))
+    lam = np.empty(k)
+    t = np.empty(k)
+    if warm:
+        for j in range(k):
+            c[j, 0] = (c_state[j, 0] - cx) / scale
+            c[j, 1] = (c_state[j, 1] - cy) / scale
+            v = l_state[j]
+            if closed:
+                if v >= 1.0:
+                    v = 1.0 - 1e-6
+            elif j == k - 1:
+                v = 1.0
+            elif v > 1.0 - 1e-6:
+                v = 1.0 - 1e-6
+            if v < 1e-6:
+                v = 1e-6
+            lam[j] = v
+            t[j] = t_state[j]
         status = local_global.solve(
             local_global.KAPPA, rational.FIXED, ones, ones, unit, closed, c, lam, t, 0, np.inf,
-            opts.newton_attempt, opts.halvings, True, opts.tolerance, opts.residual_tolerance,
-            min(opts.max_iterations, WARM_BUDGET), 0.0,
+            attempt, halvings, True, tol, res_tol, min(max_iter, warm_budget), 0.0,
         )[0]  # fmt: skip
     if status != local_global.CONVERGED:
-        c = (unit if closed else unit[1:-1]).copy()
-        lam = np.full(k, 0.5)
-        t = np.full(k, 0.5)
+        off = 0 if closed else 1
+        for j in range(k):
+            c[j, 0] = unit[j + off, 0]
+            c[j, 1] = unit[j + off, 1]
+            lam[j] = 0.5
+            t[j] = 0.5
         if not closed:
-            lam[-1] = 1.0
+            lam[k - 1] = 1.0
         status = local_global.solve(
-            local_global.KAPPA, rational.FIXED, ones, ones, unit, closed, c, lam, t, opts.warmup,
-            opts.switch, opts.newton_attempt, opts.halvings, True, opts.tolerance,
-            opts.residual_tolerance, opts.max_iterations, 0.0,
+            local_global.KAPPA, rational.FIXED, ones, ones, unit, closed, c, lam, t, warmup, switch,
+            attempt, halvings, True, tol, res_tol, max_iter, 0.0,
         )[0]  # fmt: skip
     if status != local_global.CONVERGED or not (_finite(c) and _finite(lam)):
-        return None
-    ctrl = quadratic_controls(unit, closed, c, lam) * scale + center
-    return ctrl, CurveState(closed=closed, controls=c * scale + center, ratios=lam, parameters=t)
+        return False, np.zeros((0, 3, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros(0)
+    ctrl = quadratic_controls(unit, closed, c, lam)
+    for s in range(ctrl.shape[0]):
+        for q in range(3):
+            ctrl[s, q, 0] = ctrl[s, q, 0] * scale + cx
+            ctrl[s, q, 1] = ctrl[s, q, 1] * scale + cy
+    out = np.empty((k, 2))
+    for j in range(k):
+        out[j, 0] = c[j, 0] * scale + cx
+        out[j, 1] = c[j, 1] * scale + cy
+    return True, ctrl, out, lam, t
 
 
 def kappa_sensitivity(
