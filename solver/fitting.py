@@ -406,8 +406,11 @@ def refit_kappa(
     opts = _REFIT_OPTIONS
     k = n if closed else n - 2
     if state is not None:
-        if state.closed != closed or len(state.controls) != k or len(state.ratios) != k:
-            return None
+        if (
+            state.closed != closed
+            or not len(state.controls) == len(state.ratios) == len(state.parameters) == k
+        ):
+            return None  # (the compiled solve reads k of each unchecked)
         c0 = np.ascontiguousarray(state.controls, dtype=np.float64)
         l0 = np.ascontiguousarray(state.ratios, dtype=np.float64)
         t0 = np.ascontiguousarray(state.parameters, dtype=np.float64)

@@ -101,8 +101,9 @@ EARLY_RELEASE = 1e-9
 #: the interpolation row steepest in t instead, the vertex row (over its scale) joining the
 #: band. Before, bounds activated on those estimates threw nearly converged iterates away
 #: and each Newton attempt failed until the plain iteration had converged alone: clamped
-#: weights on 60 random closed stars took median 1,041 iterations (p90 4,118), now 135;
-#: (see ``tests/solver/test_families.py``). κ keeps its own rows (its vertex is exact).
+#: weights on 60 random closed stars took median 1,041 iterations (p90 4,118), now 144, and
+#: 200 seeded stars 452,773 in all, now 86,878 (``tests/solver/test_families.py``). κ keeps
+#: its own rows (its vertex is exact; its outputs are unchanged bit for bit).
 FLAT = 1e-3
 RELAXED_STEPS = 5
 RELAX_BELOW = 1e-3
