@@ -525,7 +525,7 @@ components:
           maximum: 20000.0
           minimum: 1.0
           title: Max Iterations
-          description: Cap on plain plus Newton steps; reaching it is reported in diagnostics.
+          description: Cap on plain plus Newton steps of one solve attempt; reaching it is reported in diagnostics (automatic rational weights may retry at raised tensions; diagnostics.iterations counts every attempt).
           default: 5000
         method:
           type: string

@@ -66,7 +66,12 @@ class CurveOptions(BaseModel):
         1e-12, description="Convergence threshold on the change of c, λ, t per step (unit box)."
     )
     max_iterations: Annotated[int, Field(ge=1, le=20_000)] = Field(
-        5000, description="Cap on plain plus Newton steps; reaching it is reported in diagnostics."
+        5000,
+        description=(
+            "Cap on plain plus Newton steps of one solve attempt; reaching it is reported in diagnostics "
+            "(automatic rational weights may retry at raised tensions; diagnostics.iterations counts "
+            "every attempt)."
+        ),
     )
     method: Literal["newton", "plain"] = Field(
         "newton",

@@ -26,7 +26,9 @@ class Options:
         It is loose because sliver segments (a very sharp turn at a point) keep their rows at
         a rounding floor of about 1e-6; the step size is the criterion. Default 1e-10.
     max_iterations : int
-        Cap on plain plus Newton steps; reaching it is reported, not raised. Default 5000.
+        Cap on plain plus Newton steps of one solve attempt (automatic rational weights may
+        retry at raised tensions, each attempt with this cap); reaching it is reported, not
+        raised. Default 5000.
     method : {"newton", "plain"}
         ``"newton"``: plain warm-up, then semismooth Newton with an active set on t.
         ``"plain"``: the paper's Algorithm 1 alone (for comparison; linear and slow).
