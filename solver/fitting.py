@@ -59,6 +59,10 @@ DENSE_LSQ_POINTS = 60
 #: segments of converged 10,000-point κ-curves reach 1e-4, see README limitations).
 VERTEX_SLACK = 1e-3
 
+#: A straight curve farther than this (relative to the diagonal) from a point says how far:
+#: the points were within ``collinear_tolerance`` of a line but not on it to rounding.
+NEAR_COLLINEAR = 1e-12
+
 #: Iterations a warm-started solve may take before it is abandoned for a cold start.
 WARM_BUDGET = 400
 
@@ -89,6 +93,8 @@ class _Solved:
     straight: bool = False
     code: int = local_global.KAPPA
     shapes: FloatArray | None = None
+    #: > 0: converged at the rounding floor (``local_global.FLOOR_MERIT``) with this last step
+    floor_step: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -708,7 +714,7 @@ def _solve_family(
         c, lam, t = init
         warmup, switch = 0, np.inf
     start = (c.copy(), lam.copy(), t.copy(), shape.copy())
-    status, iters, plain, newton, _, _ = local_global.solve(
+    status, iters, plain, newton, last, _ = local_global.solve(
         spec.code, spec.mode, shape, mu, m, closed, c, lam, t,
         warmup, switch, opts.newton_attempt, opts.halvings,
         opts.method == "newton", opts.tolerance, opts.residual_tolerance, opts.max_iterations, 0.0,
@@ -724,11 +730,12 @@ def _solve_family(
                 x[...] = x0
         status, extra = _least_squares_fallback(spec.code, spec.mode, shape, mu, m, closed, c, lam, t, opts)
         iters += extra
+        last = 0.0
     if status != local_global.CONVERGED and spec.mode != rational.FIXED and retry:
         # automatic weights can make the solution set a manifold (co-circular input): retry
         # with Levenberg–Marquardt steps, which converge to it where Newton's J is singular
         c, lam, t, shape = (x.copy() for x in start)
-        status, iters2, plain2, newton2, _, _ = local_global.solve(
+        status, iters2, plain2, newton2, last, _ = local_global.solve(
             spec.code, spec.mode, shape, mu, m, closed, c, lam, t,
             warmup, switch, opts.newton_attempt, opts.halvings,
             True, opts.tolerance, opts.residual_tolerance, opts.max_iterations, 1.0,
@@ -751,8 +758,10 @@ def _solve_family(
         tt = np.concatenate([[0.0], t, [1.0]])
     off = 0 if closed else 1
     boundary = {int(k + off) for k in np.flatnonzero((t <= 0.0) | (t >= 1.0))}
+    floor = float(last) if status == local_global.CONVERGED and last >= opts.tolerance else 0.0
     return _Solved(ctrl, ("quadratic",) * n, seg, tt, boundary, _STATUS[int(status)],
-                   int(iters), int(plain), int(newton), (c, lam, t), code=spec.code, shapes=shape)  # fmt: skip
+                   int(iters), int(plain), int(newton), (c, lam, t), code=spec.code, shapes=shape,
+                   floor_step=floor)  # fmt: skip
 
 
 def _least_squares_fallback(
@@ -932,7 +941,12 @@ def _assemble(
     notes: list[str] = [] if measure else ["diagnostics not measured (measure=False)"]
     if merged.dropped:
         notes.append(f"merged coincident neighbours: input indices {merged.dropped}")
-    if solved.straight:
+    if solved.straight and max_err > NEAR_COLLINEAR * diag:
+        notes.append(f"the points lie within {max_err:.2e} of one line (collinear_tolerance = {opts.collinear_tolerance:g} "
+                     "of the diagonal): the curve is straight, through the first and last point and within that "
+                     "distance of the others, and has no curvature maxima (a κ-curve's cannot be placed in "
+                     "float64 arithmetic this close to a line)")  # fmt: skip
+    elif solved.straight:
         notes.append("the points are collinear: the curve is straight and has no curvature maxima")
     status = solved.status
     if status == "converged" and residuals["vertex"] > VERTEX_SLACK:
@@ -940,6 +954,11 @@ def _assemble(
         # below 1 and the trigonometric basis): not the curve that was asked for
         status = "curvature-minimum"
         notes.append("some points sit at a minimum of |κ| on their segment (see points[].local_max)")
+    if solved.floor_step > 0.0:
+        notes.append(f"converged at the rounding floor: every residual is below 1e-8, but the last Newton steps "
+                     f"still moved the unknowns by up to {solved.floor_step:.1e} (unit box; the tolerance is "
+                     f"{opts.tolerance:g}): rounding limits how exactly the curvature maxima of nearly straight "
+                     "segments can be placed")  # fmt: skip
     notes.extend(off_point_notes(peaks))
     ends = {0, len(pts) - 1} if not closed else set()
     flat = [r.index for r in reports if not r.local_max and r.index not in ends and r.merged_into is None]

@@ -37,7 +37,7 @@ from scipy.optimize import least_squares
 from solver.curve import Curve
 from solver.diagnostics import OFF_POINT_NOTE, measure_curve, off_point_notes
 from solver.errors import InvalidOptionError
-from solver.points import FloatArray, Frame
+from solver.points import FloatArray, Frame, IntArray
 from solver.segments import SegmentSet
 
 #: Relative residual (curvatures times the chord) below which a span counts as solved.
@@ -49,6 +49,8 @@ MONOTONE_SLACK = 1e-9
 RESTARTS = (1.0 / 3.0, 0.5, 0.2, 1.0)
 #: Lower bound of a, b (relative to the chord) and distance of λ from 0 and 1.
 MIN_ARM = 1e-9
+#: A tangent shorter than this (unit box) is a collapsed segment's: it has no direction.
+DEGENERATE_SPEED = 1e-12
 
 
 def hybrid(q0: FloatArray, q1: FloatArray, q2: FloatArray) -> FloatArray:
@@ -142,6 +144,41 @@ def _per_point(name: str, value: Any, n: int, positive: bool) -> list[float | No
     return out
 
 
+def _point_frames(
+    ss: SegmentSet, segs: IntArray, ts: FloatArray, closed: bool, pts: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Unit tangent and signed curvature of the κ-curve at each input point.
+
+    A boundary solution can collapse a point's segment to the point itself (all three
+    control points equal: integer-grid input does this), where the segment has no tangent
+    and |κ| is undefined; such a point takes both from the neighbouring segment that meets it
+    there (the κ-curve is G1 through the point), and the chord of its neighbours if that one
+    is degenerate too.
+    """
+    m = len(ss)
+    tan = ss.tangent(segs, ts)
+    kap = ss.curvature(segs, ts)
+    speed = np.hypot(tan[:, 0], tan[:, 1])
+    for i in np.flatnonzero(~(speed > DEGENERATE_SPEED)).tolist():
+        s, before = int(segs[i]), float(ts[i]) <= 0.5
+        # the segment before meets the point at its end, the one after at its start
+        other, at = (s - 1, np.ones(1)) if before else (s + 1, np.zeros(1))
+        if closed:
+            other %= m
+        if 0 <= other < m and other != s:
+            v = ss.tangent(np.array([other]), at)[0]
+            if np.hypot(*v) > DEGENERATE_SPEED:
+                tan[i] = v
+                kap[i] = ss.curvature(np.array([other]), at)[0]
+                continue
+        n = len(pts)
+        lo, hi = (i - 1) % n if closed else max(i - 1, 0), (i + 1) % n if closed else min(i + 1, n - 1)
+        tan[i] = pts[hi] - pts[lo]
+        kap[i] = 0.0
+    tan = tan / np.hypot(tan[:, 0], tan[:, 1])[:, None]
+    return tan, kap
+
+
 def fit_hermite(points: FloatArray, closed: bool, params: dict[str, Any], options: dict[str, Any],
                 state: Any) -> Curve:  # fmt: skip
     """Fit the Hermite family (see the module notes); ``params`` holds ``tangents``/``curvatures``."""
@@ -168,9 +205,7 @@ def fit_hermite(points: FloatArray, closed: bool, params: dict[str, Any], option
     unit_pts = frame.to_unit(points)
     ss = SegmentSet(frame.to_unit(base.controls))
     segs, ts = base.segment_of_point, base.t_of_point
-    tan = ss.tangent(segs, ts)
-    tan = tan / np.hypot(tan[:, 0], tan[:, 1])[:, None]
-    kap = ss.curvature(segs, ts)
+    tan, kap = _point_frames(ss, segs, ts, closed, unit_pts)
     t_dir = tan.copy()
     k_val = kap.copy()
     for i in range(n):

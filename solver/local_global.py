@@ -105,6 +105,16 @@ EARLY_RELEASE = 1e-9
 #: 200 seeded stars 452,773 in all, now 86,878 (``tests/solver/test_families.py``). κ keeps
 #: its own rows (its vertex is exact; its outputs are unchanged bit for bit).
 FLAT = 1e-3
+#: The rounding floor: Newton steps whose merit stays below FLOOR_MERIT (every residual
+#: below 1e-8) FLOOR_STEPS times in a row, with the active set unchanged, end the solve as
+#: converged even if they still move the unknowns by more than the tolerance. Quadratic
+#: convergence from there takes one step to the tolerance, so only a solution that rounding
+#: cannot pin down gets here: near-straight segments, whose vertex parameter t̃ = t − B/|d|²
+#: divides rounding errors of the control polygon by |d|² (points within 1e-7 of a line:
+#: steps of 1e-10–1e-8 at a merit of 1e-20 forever, which used to run every attempt to its
+#: end and the solve to ``max_iterations``). ``solve`` returns the last change, which says so.
+FLOOR_MERIT = 1e-16
+FLOOR_STEPS = 4
 RELAXED_STEPS = 5
 RELAX_BELOW = 1e-3
 RELAX_WARM_BELOW = 1.0
@@ -945,6 +955,7 @@ def solve(
         done = False
         # the merit of the iterate under ``active``, while known (NaN: to be evaluated)
         known = np.nan
+        floor_steps = 0
         for step in range(attempt_steps):
             if steps >= max_iter:
                 break
@@ -956,11 +967,13 @@ def solve(
             newton_steps += 1
             steps += 1
             known = f
-            if ok and not changed and f < res_tol and change < tol:
+            floor_steps = floor_steps + 1 if ok and not changed and f < FLOOR_MERIT else 0
+            if ok and not changed and f < res_tol and (change < tol or floor_steps >= FLOOR_STEPS):
                 if release_violations(family, mode, shape, mu, points, closed, c, lam, t, active) == 0:
                     done = True
                     break
                 known = np.nan
+                floor_steps = 0
             elif ok and freeze and f < EARLY_RELEASE:
                 if release_violations(family, mode, shape, mu, points, closed, c, lam, t, active):
                     known = np.nan

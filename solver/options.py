@@ -45,7 +45,12 @@ class Options:
         point. Default 1e-9.
     collinear_tolerance : float
         An input whose points all lie within this distance (relative to the diagonal) of one
-        line is treated as straight. Default 1e-12.
+        line is treated as straight: a straight curve through its first and last point,
+        within this distance of the others (the distance is reported). Default 1e-7: closer
+        to a line, rounding in float64 decides where a κ-curve's segments have their
+        curvature maxima (their vertex parameter divides the polygon's rounding errors by
+        its tiny bend), and the solve failed on most such inputs (points within 1e-8 of a
+        line: 2 of 75 converged; 1e-7–3e-7: 40 of 50, 1e-12 was the default).
     samples : int
         Samples of |κ| per segment for the diagnostics. Default 64.
     peak_tolerance : float
@@ -62,7 +67,7 @@ class Options:
     newton_attempt: int = 30
     halvings: int = 8
     merge_tolerance: float = 1e-9
-    collinear_tolerance: float = 1e-12
+    collinear_tolerance: float = 1e-7
     samples: int = 64
     peak_tolerance: float = 1e-6
 

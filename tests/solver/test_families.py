@@ -11,6 +11,9 @@ from solver import bases, generic
 from solver.errors import InvalidOptionError
 from solver.export.cubic import to_cubics
 from solver.export.svg import elliptical_arc
+from solver.hermite import _point_frames
+from solver.points import Frame
+from solver.segments import SegmentSet
 from tests.conftest import SHARED
 
 SHAPE = [(0, 0), (1, 0.2), (2, 1.5), (1.2, 2.2), (0.1, 1.8), (-0.5, 1.0)]
@@ -301,6 +304,33 @@ def test_hermite_honours_tangent_and_curvature_overrides(closed):
     for i in sorted(set(range(len(sharper.controls))) - touched):
         piece = replace(sharper, controls=sharper.controls[i : i + 1], kinds=("cubic",), closed=False)
         assert _distance_to(kappa, piece) <= 1e-12, i
+
+
+def test_hermite_next_to_a_collapsed_segment_has_its_tangent():
+    # integer-grid input whose κ-curve collapses point 6's segment to the point (a boundary
+    # solution): its tangent was 0/0, and an override next to it raised scipy's
+    # "Residuals are not finite" (a 500 through the API)
+    pts = [[-1, -3], [-1, 2], [0, -1], [-3, -2], [-5, 0], [1, 1], [-1, 4], [1, 1], [-4, -1], [-2, 3], [-1, -1],
+           [-1, 4], [-2, -3], [0, 0], [4, 3], [1, -1], [0, 4], [1, 2]]  # fmt: skip
+    kappa = solver.fit(pts, True)
+    seg, t = kappa.segment_of_point, kappa.t_of_point
+    assert np.all(kappa.controls[seg[6]] == kappa.controls[seg[6]][0])  # collapsed
+    frame = Frame.of(np.asarray(pts, float))
+    ss = SegmentSet(frame.to_unit(kappa.controls))
+    tan, kap = _point_frames(ss, seg, t, True, frame.to_unit(np.asarray(pts, float)))
+    assert np.all(np.isfinite(tan)) and np.all(np.isfinite(kap))
+    assert np.allclose(np.hypot(tan[:, 0], tan[:, 1]), 1.0)
+    # the collapsed point takes the tangent of the segment that meets it
+    other = seg[6] - 1 if t[6] <= 0.5 else seg[6] + 1
+    v = ss.tangent(np.array([other % len(ss)]), np.array([1.0 if t[6] <= 0.5 else 0.0]))[0]
+    u = v / np.hypot(*v)
+    assert abs(float(tan[6, 0] * u[1] - tan[6, 1] * u[0])) <= 1e-12 and float(tan[6] @ u) > 0.0
+    d = ss.tangent(seg[7:8], t[7:8])[0]
+    angles: list[float | None] = [None] * len(pts)
+    angles[7] = float(np.arctan2(d[1], d[0]))
+    curve = solver.fit(pts, True, "hermite", tangents=angles)
+    assert np.all(np.isfinite(curve.controls))
+    assert curve.diagnostics.max_interpolation_error <= 1e-9
 
 
 def test_hermite_reports_what_it_cannot_honour():

@@ -143,6 +143,48 @@ def test_collinear_open_points_give_a_straight_curve():
     assert np.all(k == 0)
 
 
+def test_points_within_rounding_distance_of_a_line_give_a_straight_curve():
+    # 1e-9 of the size off a line (a guide-snapped path through float noise): the κ-curve's
+    # curvature maxima cannot be placed in float64 there; this used to run 5,000 iterations
+    # and return max-iterations or curvature-minimum on 98% of such inputs
+    rng = np.random.default_rng(4)
+    x = np.linspace(0.0, 1.0, 9)
+    base = np.column_stack([x, 1e-9 * rng.normal(size=9)])
+    rot = np.array([[0.6, -0.8], [0.8, 0.6]])
+    pts = base @ rot.T * 700.0 + np.array([-350.0, 820.0])
+    curve = solver.fit(pts)
+    d = curve.diagnostics
+    assert d.straight and d.converged and d.iterations == 0
+    diag = float(np.hypot(*(pts.max(axis=0) - pts.min(axis=0))))
+    assert 0.0 < d.max_interpolation_error <= 1e-7 * diag
+    # straight pieces: |κ| is rounding (the controls are collinear in the unit box)
+    assert np.abs(curve.curvature(np.linspace(0, len(curve.controls), 200))).max() * diag <= 1e-9
+    assert d.peaks == []
+    assert any("lie within" in note and "of one line" in note for note in d.notes)
+    # the threshold is an option: asked for exactly collinear only, the solver is tried
+    strict = solver.fit(pts, collinear_tolerance=1e-12).diagnostics
+    assert not strict.straight and strict.iterations > 0
+
+
+def test_near_straight_segments_converge_at_the_rounding_floor():
+    # 7e-7 of the size off a line: above the collinear tolerance, so solved as a κ-curve; its
+    # nearly straight segments place their vertex parameter only to rounding, so Newton steps
+    # kept moving by 1e-10–1e-8 at a merit of 1e-20 and the solve ran to max_iterations
+    # (vertex residual 0.72); it now stops there and says so
+    pts = [[100.584508, 559.949488], [134.147463, 580.159038], [280.478754, 668.27041],
+           [289.410932, 673.648931], [329.232945, 697.627692], [389.948116, 734.186308]]  # fmt: skip
+    curve = solver.fit(pts)
+    d = curve.diagnostics
+    assert d.converged and not d.straight
+    assert d.iterations < 1000
+    assert d.residuals["vertex"] <= 1e-3
+    assert d.max_interpolation_error <= 1e-10
+    assert any("rounding floor" in note for note in d.notes)
+    # an ordinary curve converges by the step criterion and carries no such note
+    plain = solver.fit([(0, 0), (1, 2), (3, 1), (4, 3)]).diagnostics
+    assert plain.converged and not any("rounding floor" in note for note in plain.notes)
+
+
 def test_collinear_points_that_reverse_are_degenerate():
     with pytest.raises(DegenerateCurveError, match="reverse"):
         solver.fit([(0, 0), (2, 0), (1, 0)])
