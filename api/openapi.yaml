@@ -525,7 +525,9 @@ components:
           maximum: 20000.0
           minimum: 1.0
           title: Max Iterations
-          description: Cap on plain plus Newton steps of one solve attempt; reaching it is reported in diagnostics (automatic rational weights may retry at raised tensions; diagnostics.iterations counts every attempt).
+          description: Cap on plain plus Newton steps of one solve attempt; reaching it is reported in
+            diagnostics (automatic rational weights may retry at raised tensions; diagnostics.iterations
+            counts every attempt).
           default: 5000
         method:
           type: string
@@ -724,11 +726,17 @@ components:
         straight:
           type: boolean
           title: Straight
+          description: 'The points lie within 1e-7 of the bounding-box diagonal of one line (the solver''s
+            collinear tolerance): the curve is straight, through the first and last point and within that
+            distance of the others (a note gives it); closer to a line float64 cannot place a κ-curve''s
+            curvature maxima.'
         notes:
           items:
             type: string
           type: array
           title: Notes
+          description: 'What the numbers above do not say: merged points, boundary solutions, off-point
+            maxima, a solve that stopped at the rounding floor of nearly straight segments, and the like.'
         cubic_error:
           anyOf:
           - type: number

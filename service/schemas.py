@@ -227,8 +227,16 @@ class DiagnosticsOut(BaseModel):
     points: list[PointReportOut]
     merged: list[int]
     warm_start: str
-    straight: bool
-    notes: list[str]
+    straight: bool = Field(
+        description="The points lie within 1e-7 of the bounding-box diagonal of one line (the solver's "
+        "collinear tolerance): the curve is straight, through the first and last point and within that "
+        "distance of the others (a note gives it); closer to a line float64 cannot place a κ-curve's "
+        "curvature maxima."
+    )
+    notes: list[str] = Field(
+        description="What the numbers above do not say: merged points, boundary solutions, off-point "
+        "maxima, a solve that stopped at the rounding floor of nearly straight segments, and the like."
+    )
     cubic_error: float | None = Field(None, description="With `output: cubic`: largest approximation error.")
     corners: list[int] = Field(default_factory=list, description="Input points made corners.")
     tension_scale: float = Field(
