@@ -164,7 +164,9 @@ def fit_with_corners(
         iterations=sum(d.iterations for d in ds),
         plain_iterations=sum(d.plain_iterations for d in ds),
         newton_iterations=sum(d.newton_iterations for d in ds),
-        residuals={key: max(d.residuals[key] for d in ds) for key in ds[0].residuals},
+        # every piece's keys (a straight Hermite piece has no span residual of its own)
+        residuals={key: max(d.residuals[key] for d in ds if key in d.residuals)
+                   for key in dict.fromkeys(k for d in ds for k in d.residuals)},  # fmt: skip
         merged=sorted({int(idx[m]) for idx, d in zip(spans, ds, strict=True) for m in d.merged}),
         warm_start="ignored: warm starts are per piece and not kept for curves with corners",
         straight=all(d.straight for d in ds),

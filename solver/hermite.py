@@ -200,7 +200,9 @@ def fit_hermite(points: FloatArray, closed: bool, params: dict[str, Any], option
         if any(v is not None for v in tangents + curvatures):
             raise InvalidOptionError("tangent and curvature overrides need distinct, non-collinear points",
                                      field="options.tangents")  # fmt: skip
-        return replace(base, family="hermite")
+        # no span to solve: the κ-curve's straight or merged answer, its Hermite residual 0
+        return replace(base, family="hermite",
+                       diagnostics=replace(base.diagnostics, residuals={**base.diagnostics.residuals, "hermite": 0.0}))  # fmt: skip
     frame = Frame.of(points)
     unit_pts = frame.to_unit(points)
     ss = SegmentSet(frame.to_unit(base.controls))

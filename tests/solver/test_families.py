@@ -333,6 +333,18 @@ def test_hermite_next_to_a_collapsed_segment_has_its_tangent():
     assert curve.diagnostics.max_interpolation_error <= 1e-9
 
 
+def test_hermite_with_corners_and_a_straight_piece():
+    # the straight middle piece's diagnostics had no "hermite" residual: a KeyError (a 500)
+    pts = [(0, 0), (1, 2), (2, 0), (3, 0), (4, 0), (5, 2), (6, 0)]
+    curve = solver.fit(pts, family="hermite", corners=[False, False, True, False, True, False, False])
+    d = curve.diagnostics
+    assert d.converged and d.corners == [2, 4]
+    assert set(d.residuals) == {"interpolation", "vertex", "curvature", "hermite"}
+    assert d.max_interpolation_error <= 1e-12
+    straight = solver.fit([(0, 0), (1, 0), (2, 0)], family="hermite").diagnostics
+    assert straight.straight and straight.residuals["hermite"] == 0.0
+
+
 def test_hermite_reports_what_it_cannot_honour():
     base = solver.fit(SHAPE, False, "hermite")
     p = base.diagnostics.points[2]
