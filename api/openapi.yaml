@@ -667,7 +667,7 @@ components:
             type: number
           type: object
           title: Residuals
-          description: interpolation, vertex, curvature (unit box).
+          description: interpolation, vertex, curvature (unit box); `hermite` adds its largest span residual.
         max_interpolation_error:
           type: number
           title: Max Interpolation Error

@@ -213,7 +213,9 @@ class DiagnosticsOut(BaseModel):
     iterations: int
     plain_iterations: int
     newton_iterations: int
-    residuals: dict[str, float] = Field(description="interpolation, vertex, curvature (unit box).")
+    residuals: dict[str, float] = Field(
+        description="interpolation, vertex, curvature (unit box); `hermite` adds its largest span residual."
+    )
     max_interpolation_error: float
     max_interpolation_error_relative: float
     max_g1_angle: float
