@@ -49,8 +49,9 @@ class Options:
         within this distance of the others (the distance is reported). Default 1e-7: closer
         to a line, rounding in float64 decides where a κ-curve's segments have their
         curvature maxima (their vertex parameter divides the polygon's rounding errors by
-        its tiny bend), and the solve failed on most such inputs (points within 1e-8 of a
-        line: 2 of 75 converged; 1e-7–3e-7: 40 of 50, 1e-12 was the default).
+        its tiny bend), and the solve fails on most such inputs (600 random near-line inputs,
+        with the rounding-floor stop: within 1e-8 of the size 4 of 239 converged, 1e-8–1e-7
+        37 of 89, 1e-7–3e-7 40 of 50; the default was 1e-12).
     samples : int
         Samples of |κ| per segment for the diagnostics. Default 64.
     peak_tolerance : float
