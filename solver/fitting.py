@@ -942,8 +942,8 @@ def _assemble(
     if merged.dropped:
         notes.append(f"merged coincident neighbours: input indices {merged.dropped}")
     if solved.straight and max_err > NEAR_COLLINEAR * diag:
-        notes.append(f"the points lie within {max_err:.2e} of one line (collinear_tolerance = {opts.collinear_tolerance:g} "
-                     "of the diagonal): the curve is straight, through the first and last point and within that "
+        notes.append(f"the points lie within {max_err:.2e} (input units) of one line, under collinear_tolerance "
+                     f"({opts.collinear_tolerance:g} of the diagonal): the curve is straight, through the first and last point and within that "
                      "distance of the others, and has no curvature maxima (a κ-curve's cannot be placed in "
                      "float64 arithmetic this close to a line)")  # fmt: skip
     elif solved.straight:
