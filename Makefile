@@ -52,6 +52,7 @@ test: lint unit e2e
 bench: $(VENV)/.dev
 	$(PY) bench/solver.py
 	$(PY) bench/vectorize.py
+	$(PY) bench/hermite.py
 	$(PY) bench/playground.py
 
 openapi: $(VENV)/.dev

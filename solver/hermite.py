@@ -13,8 +13,11 @@ when (Q₂ − Q₁)·(Q₁ − Q₀) >= |Q₁ − Q₀|² (its vertex is at or 
 monotonically from Q₀) and otherwise the restricted cubic of eq. 4.14, whose |κ| also falls
 from Q₀ over a larger region (−2a <= x <= 4a in the frame of §4.3.3); on the boundary the
 two coincide. Three conditions fix (a, b, λ): κ at P_i is k_i, κ at P_{i+1} is k_{i+1}, and
-|κ| is continuous at Q₂ (eq. 7.2/7.3). They are solved per span, locally, by a bounded
-least-squares Newton (scipy) from the κ-curve's own values.
+|κ| is continuous at Q₂ (eq. 7.2/7.3). They are solved per span, locally, from the κ-curve's
+own values and then 12 fixed starts: MINPACK's hybrid Powell method (``scipy.optimize.root``,
+``hybr``) on (log a, log b, logit λ), which keeps the bounds without a bounded solver, stops
+at the first root whose pieces keep |κ| monotone; a span that no start solves gets one
+bounded least-squares polish (scipy's ``trf``) of its best start, the curve it returns.
 
 An open curve's first and last spans have one primitive each (the κ-curve's end pieces):
 the one from P_1 backwards to P_0 with b the only unknown, likewise at the other end; the
@@ -28,11 +31,12 @@ the span could do, never a silently different one.
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, root
 
 from solver.curve import Curve
 from solver.diagnostics import OFF_POINT_NOTE, measure_curve, off_point_notes
@@ -49,6 +53,12 @@ MONOTONE_SLACK = 1e-9
 RESTARTS = (1.0 / 3.0, 0.5, 0.2, 1.0)
 #: Lower bound of a, b (relative to the chord) and distance of λ from 0 and 1.
 MIN_ARM = 1e-9
+#: Function evaluations per start of the root finder (one evaluation is ~4 µs), and of the
+#: least-squares polish of an unsolved span's best start.
+ROOT_EVALS = 200
+POLISH_EVALS = 100
+#: |κ| standing in for a cusp's (a zero first derivative): large, finite for the solvers.
+CUSP_CURVATURE = 1e12
 #: A tangent shorter than this (unit box) is a collapsed segment's: it has no direction.
 DEGENERATE_SPEED = 1e-12
 
@@ -64,12 +74,34 @@ def hybrid(q0: FloatArray, q1: FloatArray, q2: FloatArray) -> FloatArray:
     return np.array([q0, c1, c2, q2])
 
 
+def _start_curvature(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
+    """Signed curvature at t = 0 of a cubic whose first control points are a, b, c (2/3·d₀×d₁/|d₀|³)."""
+    d0x, d0y, d1x, d1y = bx - ax, by - ay, cx - bx, cy - by
+    cross = d0x * d1y - d0y * d1x
+    speed = math.hypot(d0x, d0y) ** 3
+    if speed == 0.0:
+        return math.copysign(CUSP_CURVATURE, cross)
+    return 2.0 / 3.0 * cross / speed
+
+
 def end_curvatures(c: FloatArray) -> tuple[float, float]:
-    """Signed curvature of a cubic Bézier at t = 0 and t = 1 (2/3·(d₀ × d₁)/|d₀|³)."""
-    d0, d1, d2 = c[1] - c[0], c[2] - c[1], c[3] - c[2]
-    k0 = 2.0 / 3.0 * float(d0[0] * d1[1] - d0[1] * d1[0]) / float(np.hypot(*d0)) ** 3
-    k1 = 2.0 / 3.0 * float(d1[0] * d2[1] - d1[1] * d2[0]) / float(np.hypot(*d2)) ** 3
-    return k0, k1
+    """Signed curvature of a cubic Bézier at t = 0 and t = 1 (a cusp: ±``CUSP_CURVATURE``)."""
+    (p0x, p0y), (p1x, p1y), (p2x, p2y), (p3x, p3y) = (map(float, q) for q in c)
+    return _start_curvature(p0x, p0y, p1x, p1y, p2x, p2y), -_start_curvature(p3x, p3y, p2x, p2y, p1x, p1y)
+
+
+def _hybrid_inner(
+    q0x: float, q0y: float, q1x: float, q1y: float, q2x: float, q2y: float
+) -> tuple[float, float, float, float]:
+    """The inner control points of :func:`hybrid` (floats: the span residual's hot path)."""
+    ex, ey = q1x - q0x, q1y - q0y
+    ee = ex * ex + ey * ey
+    if (q2x - q1x) * ex + (q2y - q1y) * ey >= ee or ee == 0.0:  # the quadratic
+        return (q0x + 2.0 / 3.0 * ex, q0y + 2.0 / 3.0 * ey,
+                q2x + 2.0 / 3.0 * (q1x - q2x), q2y + 2.0 / 3.0 * (q1y - q2y))  # fmt: skip
+    c2x, c2y = (2.0 * q1x + q2x) / 3.0, (2.0 * q1y + q2y) / 3.0
+    f = 0.5 * ((c2x - q0x) * ex + (c2y - q0y) * ey) / ee
+    return q0x + f * ex, q0y + f * ey, c2x, c2y
 
 
 def span_pieces(
@@ -85,10 +117,86 @@ def span_pieces(
 
 def _span_residual(x: FloatArray, p0: FloatArray, t0: FloatArray, k0: float, p1: FloatArray, t1: FloatArray,
                    k1: float, chord: float) -> FloatArray:  # fmt: skip
-    left, right = span_pieces(p0, t0, p1, t1, x)
-    kl0, kl1 = end_curvatures(left)
-    kr0, kr1 = end_curvatures(right)
+    """The three conditions of :func:`span_pieces` at x = (a, b, λ), times the chord.
+
+    Scalar arithmetic (4 µs, where the same with numpy's small arrays took 45): the solvers
+    evaluate it hundreds of times per span. Equal to building the pieces and taking
+    :func:`end_curvatures` to the last bit or two (a test compares them).
+    """
+    a, b, lam = float(x[0]), float(x[1]), float(x[2])
+    p0x, p0y, p1x, p1y = float(p0[0]), float(p0[1]), float(p1[0]), float(p1[1])
+    q1x, q1y = p0x + a * float(t0[0]), p0y + a * float(t0[1])
+    q3x, q3y = p1x - b * float(t1[0]), p1y - b * float(t1[1])
+    q2x, q2y = (1.0 - lam) * q1x + lam * q3x, (1.0 - lam) * q1y + lam * q3y
+    l1x, l1y, l2x, l2y = _hybrid_inner(p0x, p0y, q1x, q1y, q2x, q2y)  # left: P_i, l1, l2, Q₂
+    h1x, h1y, h2x, h2y = _hybrid_inner(p1x, p1y, q3x, q3y, q2x, q2y)  # right, reversed: P_j, h1, h2, Q₂
+    kl0 = _start_curvature(p0x, p0y, l1x, l1y, l2x, l2y)
+    kl1 = -_start_curvature(q2x, q2y, l2x, l2y, l1x, l1y)
+    kr0 = _start_curvature(q2x, q2y, h2x, h2y, h1x, h1y)
+    kr1 = -_start_curvature(p1x, p1y, h1x, h1y, h2x, h2y)
     return np.array([(kl0 - k0) * chord, (kr1 - k1) * chord, (abs(kl1) - abs(kr0)) * chord])
+
+
+def _solve_span(
+    args: tuple[Any, ...], starts: list[list[float]], chord: float
+) -> tuple[FloatArray, FloatArray, int, bool]:
+    """(a, b, λ) of a span from the first start that reaches a valid root; see the module notes.
+
+    Returns x, the residual there, the evaluations spent, and whether x is a valid root
+    (residual within ``SPAN_TOLERANCE``, a and b at least ``MIN_ARM`` chords, λ within
+    ``MIN_ARM`` of (0, 1), and both pieces' |κ| monotone away from the points). The root finder
+    works on u = (log(a/chord), log(b/chord), logit λ): any u is a valid (a, b, λ), so no
+    bounds are needed. scipy's bounded ``trf`` on (a, b, λ) directly, used before, spent
+    ~0.5 ms of its own per evaluation and ran every start of an unsolvable span to its 300
+    evaluations: 1.4 s per such span, where this takes ~20–35 ms (``bench/hermite.py``, 167
+    spans of seeded overrides: 78 solved where trf solved 76, the 75 both solve at the same root).
+    """
+    p0, t0, _, p1, t1, _, _ = args
+    lo = MIN_ARM * chord
+
+    def x_of(u: FloatArray) -> FloatArray:
+        v = np.clip(u, -40.0, 40.0)
+        return np.array([chord * math.exp(v[0]), chord * math.exp(v[1]), 1.0 / (1.0 + math.exp(-v[2]))])
+
+    def u_of(x: FloatArray | list[float]) -> FloatArray:
+        a, b, lam = (
+            max(float(x[0]), 2.0 * lo),
+            max(float(x[1]), 2.0 * lo),
+            min(max(float(x[2]), MIN_ARM), 1.0 - MIN_ARM),
+        )
+        return np.array([math.log(a / chord), math.log(b / chord), math.log(lam / (1.0 - lam))])
+
+    def valid(x: FloatArray, fun: FloatArray) -> bool:
+        if not (float(np.max(np.abs(fun))) <= SPAN_TOLERANCE and x[0] >= lo and x[1] >= lo):
+            return False
+        if not MIN_ARM <= x[2] <= 1.0 - MIN_ARM:
+            return False
+        lp, rp = span_pieces(p0, t0, p1, t1, x)
+        return monotone(lp, from_start=True) and monotone(rp, from_start=False)
+
+    evals = 0
+    best: tuple[float, FloatArray, FloatArray] | None = None
+    for start in starts:
+        got = root(lambda u: _span_residual(x_of(u), *args), u_of(start), method="hybr",
+                   options={"xtol": 1e-15, "maxfev": ROOT_EVALS})  # fmt: skip
+        evals += int(got.nfev)
+        x = x_of(got.x)
+        fun = _span_residual(x, *args)
+        if valid(x, fun):
+            return x, fun, evals, True
+        cost = float(fun @ fun)
+        if best is None or cost < best[0]:
+            best = (cost, x, fun)
+    assert best is not None
+    box = ([lo, lo, MIN_ARM], [np.inf, np.inf, 1.0 - MIN_ARM])
+    x0 = np.clip(best[1], box[0], box[1])
+    polished = least_squares(_span_residual, x0, args=args, bounds=box, xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                             max_nfev=POLISH_EVALS)  # fmt: skip
+    evals += int(polished.nfev)
+    fun = np.asarray(polished.fun)
+    if float(fun @ fun) < best[0]:
+        return polished.x, fun, evals, valid(polished.x, fun)
+    return best[1], best[2], evals, False
 
 
 def _end_piece(p_in: FloatArray, t_in: FloatArray, p_end: FloatArray, b: float, at_start: bool) -> FloatArray:
@@ -281,9 +389,6 @@ def fit_hermite(points: FloatArray, closed: bool, params: dict[str, Any], option
             if not (a0 > MIN_ARM * chord and b0 > MIN_ARM * chord and MIN_ARM < lam0 < 1 - MIN_ARM):
                 a0, b0, lam0 = chord / 3.0, chord / 3.0, 0.5  # a κ boundary solution: start afresh
             args = (p0, t_dir[i], float(k_val[i]), p1, t_dir[j], float(k_val[j]), chord)
-            box = ([MIN_ARM * chord, MIN_ARM * chord, MIN_ARM], [np.inf, np.inf, 1 - MIN_ARM])
-            sol = None
-            ok = False
             # the κ-curve's own arms first; the system may have several roots (eq. 7.2 is a
             # cubic in λ) and only those whose pieces keep |κ| monotone are the curve asked
             # for, so other starts are tried until one gives such a root
@@ -291,21 +396,10 @@ def fit_hermite(points: FloatArray, closed: bool, params: dict[str, Any], option
                 [a0, b0, lam0],
                 *([f * chord, f * chord, lam] for lam in (0.5, 0.25, 0.75) for f in RESTARTS),
             ]
-            for start in starts:
-                trial = least_squares(
-                    _span_residual, start, args=args, bounds=box, xtol=1e-15, ftol=1e-15, gtol=1e-15
-                )
-                iterations += int(trial.nfev)
-                solved = float(np.max(np.abs(trial.fun))) <= SPAN_TOLERANCE
-                lp, rp = span_pieces(p0, t_dir[i], p1, t_dir[j], trial.x)
-                good = solved and monotone(lp, from_start=True) and monotone(rp, from_start=False)
-                if sol is None or good or (not ok and trial.cost < sol.cost):
-                    sol, ok = trial, good
-                if good:
-                    break
-            assert sol is not None
-            lp, rp = span_pieces(p0, t_dir[i], p1, t_dir[j], sol.x)
-            resid = float(np.max(np.abs(sol.fun)))
+            x, fun, evals, ok = _solve_span(args, starts, chord)
+            iterations += evals
+            lp, rp = span_pieces(p0, t_dir[i], p1, t_dir[j], x)
+            resid = float(np.max(np.abs(fun)))
             cubics.extend([lp, rp])
         worst = max(worst, resid)
         if resid > SPAN_TOLERANCE or not ok:

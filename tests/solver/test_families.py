@@ -11,7 +11,7 @@ from solver import bases, generic
 from solver.errors import InvalidOptionError
 from solver.export.cubic import to_cubics
 from solver.export.svg import elliptical_arc
-from solver.hermite import _point_frames
+from solver.hermite import _point_frames, _span_residual, span_pieces
 from solver.points import Frame
 from solver.segments import SegmentSet
 from tests.conftest import SHARED
@@ -363,6 +363,31 @@ def test_hermite_reports_what_it_cannot_honour():
     with pytest.raises(InvalidOptionError) as info:
         solver.fit(SHAPE, True, "hermite", tangents=[None] * 5)
     assert info.value.field == "options.tangents"
+
+
+def test_hermite_span_residual_is_the_curvature_of_its_pieces():
+    """The scalar span residual (the solvers' hot path) against the pieces it describes, their
+    curvature measured by the segment evaluator: κ at P_i and at P_j as asked, |κ| continuous
+    at the join, all times the chord; both hybrid branches (quadratic and restricted cubic) occur."""
+    rng = np.random.default_rng(4)
+    worst, cubic_branch = 0.0, 0
+    for _ in range(400):
+        p0, p1 = rng.normal(size=2), rng.normal(size=2)
+        t0, t1 = (np.array([np.cos(a), np.sin(a)]) for a in rng.uniform(-np.pi, np.pi, 2))
+        k0, k1 = rng.normal(size=2)
+        chord = float(np.hypot(*(p1 - p0)))
+        x = np.array([rng.uniform(0.05, 1.5), rng.uniform(0.05, 1.5), rng.uniform(0.05, 0.95)])
+        left, right = span_pieces(p0, t0, p1, t1, x)
+        ss = SegmentSet(np.array([left, right]))
+        kl0, kl1 = ss.curvature(np.array([0, 0]), np.array([0.0, 1.0]))
+        kr0, kr1 = ss.curvature(np.array([1, 1]), np.array([0.0, 1.0]))
+        want = np.array([(kl0 - k0) * chord, (kr1 - k1) * chord, (abs(kl1) - abs(kr0)) * chord])
+        got = _span_residual(x, p0, t0, float(k0), p1, t1, float(k1), chord)
+        worst = max(worst, float(np.max(np.abs(got - want) / (1.0 + np.abs(want)))))
+        quadratic = np.allclose(left[1], left[0] + 2.0 / 3.0 * (p0 + x[0] * t0 - left[0]))
+        cubic_branch += not quadratic
+    assert worst <= 1e-9
+    assert 0 < cubic_branch < 400
 
 
 def test_hermite_with_a_corner():
