@@ -120,7 +120,7 @@ def signed_area(pts: FloatArray) -> float:
 def fit_line(pts: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Least-squares line through ``pts``: its centroid and unit direction."""
     centre = pts.mean(axis=0)
-    _, _, vt = np.linalg.svd(pts - centre)
+    _, _, vt = np.linalg.svd(pts - centre, full_matrices=False)  # not the N × N U: 6 ms at N = 400
     return np.asarray(centre, dtype=np.float64), np.asarray(vt[0], dtype=np.float64)
 
 
