@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import solver
-from solver import bases, generic
+from solver import bases, generic, hermite
 from solver.errors import InvalidOptionError
 from solver.export.cubic import to_cubics
 from solver.export.svg import elliptical_arc
@@ -354,6 +354,11 @@ def test_hermite_reports_what_it_cannot_honour():
     dg = curve.diagnostics
     assert not dg.converged and dg.status == "unreachable"
     assert any("input points 1 and 2" in note for note in dg.notes)
+    # declared with bounded work: the failed span's 13 starts of at most ROOT_EVALS evaluations
+    # and one polish, and a little for the span 2-3 that solves (bounded trf, before, ran each
+    # start of the failed span to its 300 evaluations: 3,900)
+    failed = (1 + 3 * len(hermite.RESTARTS)) * hermite.ROOT_EVALS + hermite.POLISH_EVALS
+    assert dg.iterations - base.diagnostics.iterations <= failed + 300
     with pytest.raises(InvalidOptionError) as info:
         solver.fit(SHAPE, False, "hermite", tangents=[0.0, None, None, None, None, None])
     assert info.value.field == "options.tangents[0]"
