@@ -49,6 +49,13 @@ WEIGHT_RULES = {"unit": rational.FIXED, "half-angle": rational.HALF_ANGLE,
 #: Factors tried on the tension of automatic rational weights when the rule's own weights
 #: give no curve with its maxima at the points (:func:`_raise_tension`).
 TENSION_STEPS = (1.1, 1.25, 1.5, 2.0, 3.0)
+#: Automatic weights whose Newton solve fails try the raised tensions by Newton alone before
+#: any least-squares or Levenberg–Marquardt fallback (:func:`fit`): on the 347-input corpus
+#: (published shapes, random closed and open curves) the μ = 1 Newton solve failed on 15 fits,
+#: and its dense least-squares fallback, ~10 s for a 39-point curve, rescued μ = 1 on one of
+#: them; the other 14 converged at 1.1 by Newton alone in ~0.02 s, after the fallbacks had
+#: run in vain. The one fallback-rescued fit now gets 1.1 (reported, as every raised tension).
+STAGED_FALLBACKS = True
 #: Largest explicit weight and tension accepted (beyond it a segment is its control polygon).
 MAX_WEIGHT = 1e6
 
@@ -265,6 +272,8 @@ def fit(
 
         return fit_hermite(pts, closed, params, options, state)
     warm_note = "cold"
+    # automatic weights: Newton alone first, the fallbacks after (STAGED_FALLBACKS)
+    staged = STAGED_FALLBACKS and spec.mode != rational.FIXED and opts.method == "newton"
     plain, cx, cy, scale = (
         _refit_frame(pts, closed, opts.merge_tolerance, opts.collinear_tolerance) if len(pts) >= 3 else (False, 0, 0, 0)
     )  # fmt: skip
@@ -299,11 +308,13 @@ def fit(
                                    kept_input, fallbacks=False)  # fmt: skip
             if solved.status != "converged":
                 spent = solved.iterations
-                solved = _solve_family(merged.points, closed, opts, None, spec, kept_input)
+                solved = _solve_family(
+                    merged.points, closed, opts, None, spec, kept_input, fallbacks=not staged
+                )
                 solved.iterations += spent
                 warm_note = f"tried, then cold: the warm start had not converged after {spent} iterations"
         else:
-            solved = _solve_family(merged.points, closed, opts, init, spec, kept_input)
+            solved = _solve_family(merged.points, closed, opts, init, spec, kept_input, fallbacks=not staged)
     elif state is not None:
         warm_note = "ignored: this input has a closed-form solution"
     if spec.mode == rational.FIXED or solved.straight:
@@ -311,10 +322,29 @@ def fit(
         return _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, measure)
     # automatic weights: measured always, since the retry below is decided on the peaks
     curve = _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, True)
-    if not _weights_ok(curve):
+    if _weights_ok(curve):
+        pass
+    elif not staged or solved.status == "converged":
+        # (a converged solve ran no fallbacks: the staged order changes nothing for it)
         curve = _raise_tension(
             curve, pts, closed, family, frame, merged, kept_input, opts, spec, solved.iterations
         )
+    else:
+        # Newton alone did not converge with the rule's own weights: Newton alone on the raised
+        # tensions first, and only if none gives the curve, the rule's own weights again with the
+        # fallbacks, then the raised tensions with them (see STAGED_FALLBACKS)
+        quick, _, spent = _tension_ladder(pts, closed, family, frame, merged, kept_input, opts, spec,
+                                          solved.iterations, "did not converge (Newton)", False)  # fmt: skip
+        if quick is not None:
+            curve = quick
+        else:
+            solved = _solve_family(merged.points, closed, opts, None, spec, kept_input)
+            solved.iterations += spent
+            curve = _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, True)
+            if not _weights_ok(curve):
+                curve = _raise_tension(
+                    curve, pts, closed, family, frame, merged, kept_input, opts, spec, solved.iterations
+                )
     _raise_non_finite(curve.diagnostics.status, spec.name)
     return curve
 
@@ -572,20 +602,10 @@ def _raise_tension(
     why = "did not converge" if not d0.converged else "left |κ| maxima off the input points"
     if d0.status == "non-finite":
         why = "broke down numerically"
-    finite: tuple[Curve, float] | None = None  # the first finite retry, for a broken-down first solve
-    for factor in TENSION_STEPS:
-        raised = replace(spec, tension=spec.tension * factor)
-        solved = _solve_family(merged.points, closed, opts, None, raised, kept_input)
-        spent += solved.iterations
-        solved.iterations = spent
-        retry = _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, "cold", True)
-        if _weights_ok(retry):
-            note = (f"the weights' tension was raised to {factor:g}x at every point: with the rule's own "
-                    f"weights the solve {why} (the weights sit at their circle value there, where a "
-                    "maximum of |κ| can turn into a minimum)")  # fmt: skip
-            return _with_tension(retry, factor, note)
-        if finite is None and retry.diagnostics.status != "non-finite":
-            finite = (retry, factor)
+    raised, finite, spent = _tension_ladder(pts, closed, family, frame, merged, kept_input, opts, spec, spent,
+                                            why, True)  # fmt: skip
+    if raised is not None:
+        return raised
     note = (f"with the rule's weights the solve {why}; raising the tension up to {TENSION_STEPS[-1]:g}x "
             "did not help")  # fmt: skip
     if d0.status == "non-finite" and finite is not None:
@@ -594,6 +614,33 @@ def _raise_tension(
         retry = replace(retry, diagnostics=replace(retry.diagnostics, iterations=spent))
         return _with_tension(retry, factor, f"{note}; the curve at {factor:g}x is returned unconverged")
     return _with_tension(curve, 1.0, note)
+
+
+def _tension_ladder(
+    pts: FloatArray, closed: bool, family: str, frame: Frame, merged: Merged, kept_input: IntArray,
+    opts: Options, spec: FamilySpec, spent: int, why: str, fallbacks: bool,
+) -> tuple[Curve | None, tuple[Curve, float] | None, int]:  # fmt: skip
+    """Cold solves at each tension of :data:`TENSION_STEPS` until one gives the curve.
+
+    Returns that curve (with its factor and a note saying the rule's own weights' solve
+    ``why``) or None, the first finite retry and its factor (None if every one broke down),
+    and the iterations spent in all, ``spent`` included.
+    """
+    finite: tuple[Curve, float] | None = None
+    for factor in TENSION_STEPS:
+        raised = replace(spec, tension=spec.tension * factor)
+        solved = _solve_family(merged.points, closed, opts, None, raised, kept_input, fallbacks=fallbacks)
+        spent += solved.iterations
+        solved.iterations = spent
+        retry = _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, "cold", True)
+        if _weights_ok(retry):
+            note = (f"the weights' tension was raised to {factor:g}x at every point: with the rule's own "
+                    f"weights the solve {why} (the weights sit at their circle value there, where a "
+                    "maximum of |κ| can turn into a minimum)")  # fmt: skip
+            return _with_tension(retry, factor, note), finite, spent
+        if finite is None and retry.diagnostics.status != "non-finite":
+            finite = (retry, factor)
+    return None, finite, spent
 
 
 def _with_tension(curve: Curve, factor: float, note: str) -> Curve:

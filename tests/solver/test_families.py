@@ -472,6 +472,37 @@ def test_tension_is_raised_only_where_needed():
     assert np.max(np.abs(asked.controls - raised[15].controls)) <= 1e-9
 
 
+#: A random wavy closed curve (4 decimals) whose clamped weights at μ = 1 give no Newton
+#: solution in 5,000 steps; at μ = 1.1 Newton converges in ~70.
+NO_NEWTON_AT_OWN_TENSION = [
+    [0.6365, 0.3154], [-0.118, 1.2544], [-0.5969, 1.2707], [-1.0172, 1.0969], [-1.2667, 0.384],
+    [-1.2211, 0.2365], [-0.9742, -0.1338], [0.0575, -0.9109], [0.3618, -0.8713], [0.7019, -0.1405],
+]  # fmt: skip
+
+
+def test_raised_tension_by_newton_comes_before_the_least_squares_fallbacks(monkeypatch):
+    """Automatic weights whose own Newton solve fails try the raised tensions by Newton before
+    the dense least-squares fallback (seconds on 30-40 points; it rescued μ = 1 on 1 of 15 such
+    corpus fits): here 1.1 converges at once and the fallback never runs. On this input the
+    fallback would have found a μ = 1 curve (the order before session 14 returned that one):
+    the price of the order, paid with a reported tension of 1.1."""
+    import solver.fitting as fitting
+
+    real = fitting._least_squares_fallback
+    calls = []
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(fitting, "_least_squares_fallback", counted)
+    d = solver.fit(NO_NEWTON_AT_OWN_TENSION, True, "rational").diagnostics
+    assert d.converged and d.tension_scale == fitting.TENSION_STEPS[0]
+    assert any("did not converge (Newton)" in note for note in d.notes)
+    assert calls == []
+    assert d.off_point_peaks == [] and d.max_curvature_mismatch <= 1e-6
+
+
 def test_clamped_weights_converge_at_their_own_tension_without_crawling():
     """Clamped weights make segments nearly circular, where the vertex row goes flat in t
     (solver.local_global.FLAT): on 40 seeded random stars the rule's own tension (μ = 1)
