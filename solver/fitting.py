@@ -322,29 +322,10 @@ def fit(
         return _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, measure)
     # automatic weights: measured always, since the retry below is decided on the peaks
     curve = _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, True)
-    if _weights_ok(curve):
-        pass
-    elif not staged or solved.status == "converged":
-        # (a converged solve ran no fallbacks: the staged order changes nothing for it)
-        curve = _raise_tension(
-            curve, pts, closed, family, frame, merged, kept_input, opts, spec, solved.iterations
-        )
-    else:
-        # Newton alone did not converge with the rule's own weights: Newton alone on the raised
-        # tensions first, and only if none gives the curve, the rule's own weights again with the
-        # fallbacks, then the raised tensions with them (see STAGED_FALLBACKS)
-        quick, _, spent = _tension_ladder(pts, closed, family, frame, merged, kept_input, opts, spec,
-                                          solved.iterations, "did not converge (Newton)", False)  # fmt: skip
-        if quick is not None:
-            curve = quick
-        else:
-            solved = _solve_family(merged.points, closed, opts, None, spec, kept_input)
-            solved.iterations += spent
-            curve = _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, True)
-            if not _weights_ok(curve):
-                curve = _raise_tension(
-                    curve, pts, closed, family, frame, merged, kept_input, opts, spec, solved.iterations
-                )
+    if not _weights_ok(curve):
+        # a converged solve ran no fallbacks: the staged order changes nothing for it
+        retry = _staged_retry if staged and solved.status != "converged" else _raise_tension
+        curve = retry(curve, pts, closed, family, frame, merged, kept_input, opts, spec, solved.iterations)
     _raise_non_finite(curve.diagnostics.status, spec.name)
     return curve
 
@@ -614,6 +595,31 @@ def _raise_tension(
         retry = replace(retry, diagnostics=replace(retry.diagnostics, iterations=spent))
         return _with_tension(retry, factor, f"{note}; the curve at {factor:g}x is returned unconverged")
     return _with_tension(curve, 1.0, note)
+
+
+def _staged_retry(
+    curve: Curve, pts: FloatArray, closed: bool, family: str, frame: Frame, merged: Merged,
+    kept_input: IntArray, opts: Options, spec: FamilySpec, spent: int,
+) -> Curve:  # fmt: skip
+    """:func:`_raise_tension` for a rule's own weights whose Newton solve did not converge.
+
+    That solve ran without fallbacks: Newton alone on the raised tensions comes first, and only
+    if none gives the curve, the rule's own weights again with the fallbacks, then the raised
+    tensions with them (:data:`STAGED_FALLBACKS`).
+    """
+    quick, _, spent = _tension_ladder(pts, closed, family, frame, merged, kept_input, opts, spec, spent,
+                                      "did not converge (Newton)", False)  # fmt: skip
+    if quick is not None:
+        return quick
+    solved = _solve_family(merged.points, closed, opts, None, spec, kept_input)
+    solved.iterations += spent
+    warm_note = curve.diagnostics.warm_start
+    curve = _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, True)
+    if _weights_ok(curve):
+        return curve
+    return _raise_tension(
+        curve, pts, closed, family, frame, merged, kept_input, opts, spec, solved.iterations
+    )
 
 
 def _tension_ladder(
