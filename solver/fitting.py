@@ -192,6 +192,7 @@ def fit(
     *,
     state: CurveState | dict[str, Any] | None = None,
     measure: bool = True,
+    fallbacks: bool = True,
     **options: Any,
 ) -> Curve:
     """Fit a κ-family curve through ``points``.
@@ -221,6 +222,11 @@ def fit(
         refit in a loop and measure only the curve they keep. Families other than κ and the
         εκ/rational bases (Hermite, corners) and rational curves with automatic weights
         (whose tension retry is decided on the peaks) always measure.
+    fallbacks : bool
+        False: when Newton does not converge (warm, then cold), the curve is returned as it
+        stands (status ``max-iterations``), without the least-squares and
+        Levenberg–Marquardt fallback solves or a raised tension, for callers that try small
+        moves of a converged curve and drop the ones that fail.
     **options
         Fields of :class:`solver.options.Options`.
 
@@ -274,6 +280,7 @@ def fit(
     warm_note = "cold"
     # automatic weights: Newton alone first, the fallbacks after (STAGED_FALLBACKS)
     staged = STAGED_FALLBACKS and spec.mode != rational.FIXED and opts.method == "newton"
+    retries = fallbacks and not staged  # the fallback solves right after a failed Newton solve
     plain, cx, cy, scale = (
         _refit_frame(pts, closed, opts.merge_tolerance, opts.collinear_tolerance) if len(pts) >= 3 else (False, 0, 0, 0)
     )  # fmt: skip
@@ -309,12 +316,12 @@ def fit(
             if solved.status != "converged":
                 spent = solved.iterations
                 solved = _solve_family(
-                    merged.points, closed, opts, None, spec, kept_input, fallbacks=not staged
+                    merged.points, closed, opts, None, spec, kept_input, fallbacks=retries
                 )
                 solved.iterations += spent
                 warm_note = f"tried, then cold: the warm start had not converged after {spent} iterations"
         else:
-            solved = _solve_family(merged.points, closed, opts, init, spec, kept_input, fallbacks=not staged)
+            solved = _solve_family(merged.points, closed, opts, init, spec, kept_input, fallbacks=retries)
     elif state is not None:
         warm_note = "ignored: this input has a closed-form solution"
     if spec.mode == rational.FIXED or solved.straight:
@@ -322,7 +329,7 @@ def fit(
         return _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, measure)
     # automatic weights: measured always, since the retry below is decided on the peaks
     curve = _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, True)
-    if not _weights_ok(curve):
+    if not _weights_ok(curve) and (fallbacks or solved.status == "converged"):
         # a converged solve ran no fallbacks: the staged order changes nothing for it
         retry = _staged_retry if staged and solved.status != "converged" else _raise_tension
         curve = retry(curve, pts, closed, family, frame, merged, kept_input, opts, spec, solved.iterations)

@@ -63,6 +63,15 @@ NUDGE_GAIN = 0.8
 NUDGE_STEP = 0.5
 NUDGE_START = 3.0
 NUDGE_FINAL = 2
+#: A nudge's refit with a family other than κ (``solver.fit``) may take at most this many
+#: iterations warm and as many cold, without the fallback solves or a raised tension
+#: (``fallbacks=False``): it starts from the converged curve a fraction of a pixel away, and
+#: one that does not converge is dropped anyway. Before, a hopeless nudge (the trigonometric
+#: basis can have no solution near the moved points) ran the warm budget, a cold solve of
+#: 5,000 iterations and the least-squares fallback: 6,100 iterations, ~4 s on an 80-point
+#: piece. A warm start that fails can still converge cold in a few dozen steps, so the cold
+#: try stays.
+NUDGE_MAX_ITERATIONS = 400
 #: ``simplify``: a point whose removal leaves the curve within PRUNE_NUDGE × tolerance gets
 #: one nudge round (κ family: a polish, below) to bring it back within tolerance; a removal
 #: is kept only while the mean distance of the checked samples stays within PRUNE_MEAN ×
@@ -162,16 +171,20 @@ Fitted = Curve | _Quick
 
 
 def _refit(
-    at: FloatArray, closed: bool, family: str, opts: dict[str, Any], state: CurveState | None
-) -> Fitted:
-    """The curve through ``at``: the fast κ path where it applies, else :func:`solver.fit`."""
+    at: FloatArray, closed: bool, family: str, opts: dict[str, Any], state: CurveState | None,
+    fallbacks: bool = True,
+) -> Fitted:  # fmt: skip
+    """The curve through ``at``: the fast κ path where it applies, else :func:`solver.fit`.
+
+    ``fallbacks`` False is :func:`solver.fit`'s (the fast κ path has none).
+    """
     if family == "kappa" and not opts:
         from solver.fitting import refit_kappa
 
         got = refit_kappa(at, closed, state)
         if got is not None:
             return _Quick(got[0], got[1], closed)
-    return solver.fit(at, closed=closed, family=family, measure=False, state=state, **opts)
+    return solver.fit(at, closed=closed, family=family, measure=False, state=state, fallbacks=fallbacks, **opts)
 
 
 def _settle(curve: Fitted, at: FloatArray, closed: bool) -> Curve:
@@ -578,10 +591,14 @@ def _nudge(
     d, off = measured
     best = float(np.abs(off).mean())
     pos = where.copy()
+    fast = family == "kappa" and not opts
+    if not fast:
+        opts = {**opts, "max_iterations": min(int(opts.get("max_iterations", NUDGE_MAX_ITERATIONS)),
+                                              NUDGE_MAX_ITERATIONS)}  # fmt: skip
     for _ in range(rounds):
         trial = _nudged(pos, off, normals, *windows, closed, NUDGE_GAIN, NUDGE_STEP)
         try:
-            fitted = _refit(trial[at], closed, family, opts, curve.state)
+            fitted = _refit(trial[at], closed, family, opts, curve.state, fallbacks=False)
         except solver.SolverError:
             break
         if not fitted.diagnostics.converged:

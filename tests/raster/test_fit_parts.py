@@ -215,3 +215,31 @@ def test_local_projection_skips_only_segments_that_cannot_be_nearer():
                 best = one
         assert best is not None
         assert (dist[j], off[j], seg[j], par[j]) == (best[0][0], best[1][0], best[2][0], best[3][0])
+
+
+def test_nudges_of_other_families_give_up_within_their_budget(monkeypatch):
+    """A ring traced at a tight tolerance with the εκ trigonometric basis: some nudges move the
+    points where that basis has no solution. Each such refit stops within
+    NUDGE_MAX_ITERATIONS warm and as many cold (before: warm budget, a 5,000-step cold solve
+    and the least-squares fallback, 6,100 iterations and ~4 s each), and the fit goes on."""
+    import cv2
+
+    from solver.raster.pipeline import VectorizeOptions, vectorize
+
+    gray = np.full((73, 92), 255, np.uint8)
+    cv2.circle(gray, (46, 36), 24, 0, 3)
+    real = solver.fit
+    warm: list[tuple[bool, int]] = []
+
+    def recorded(*args, **kwargs):
+        curve = real(*args, **kwargs)
+        if kwargs.get("state") is not None:
+            warm.append((curve.diagnostics.converged, curve.diagnostics.iterations))
+        return curve
+
+    monkeypatch.setattr(fit.solver, "fit", recorded)
+    res = vectorize(gray, VectorizeOptions(mode="outline", family="epsilon-trig", tolerance=0.342))
+    failed = [it for ok, it in warm if not ok]
+    assert failed, "the input no longer exercises a hopeless nudge"
+    assert max(failed) <= 2 * fit.NUDGE_MAX_ITERATIONS
+    assert len(res["paths"]) == 2 and not res["failed"]

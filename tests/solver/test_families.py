@@ -503,6 +503,42 @@ def test_raised_tension_by_newton_comes_before_the_least_squares_fallbacks(monke
     assert d.off_point_peaks == [] and d.max_curvature_mismatch <= 1e-6
 
 
+#: A random wavy closed curve (4 decimals) on which the εκ trigonometric basis at its default
+#: a gets no Newton solution (5,000 steps, then the least-squares fallback: ~0.9 s).
+NO_NEWTON_TRIG = [
+    [1.0652, 0.2926], [1.0655, 0.3198], [1.065, 0.348], [0.9917, 0.6457], [0.0746, 0.8881],
+    [-1.2494, 0.0013], [-1.2158, -0.033], [-0.4421, -0.3133], [-0.3482, -0.3135], [-0.2302, -0.35],
+    [-0.2059, -0.3851], [-0.0695, -0.6535], [-0.0576, -0.67], [0.8185, -0.6765], [0.844, -0.6338],
+]  # fmt: skip
+
+
+def test_without_fallbacks_a_failed_newton_solve_is_returned_as_it_stands(monkeypatch):
+    """``fallbacks=False`` (the raster fit's nudges): no least-squares fallback, no raised
+    tension; the curve comes back unconverged within ``max_iterations``, warm and cold."""
+    import solver.fitting as fitting
+
+    real = fitting._least_squares_fallback
+    calls = []
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(fitting, "_least_squares_fallback", counted)
+    d = solver.fit(NO_NEWTON_AT_OWN_TENSION, True, "rational", fallbacks=False, max_iterations=300).diagnostics
+    assert d.status == "max-iterations" and d.tension_scale == 1.0 and d.iterations <= 300
+    trig = solver.fit(NO_NEWTON_TRIG, True, "epsilon-trig", fallbacks=False, max_iterations=300)
+    assert trig.diagnostics.status == "max-iterations" and trig.diagnostics.iterations <= 300
+    warm = solver.fit(np.asarray(NO_NEWTON_TRIG) * 1.001, True, "epsilon-trig", state=trig.state,
+                      fallbacks=False, max_iterations=300)  # fmt: skip
+    assert not warm.diagnostics.converged and warm.diagnostics.iterations <= 600
+    assert calls == []
+    # with them (the default), the same solves call the fallback or raise the tension
+    assert solver.fit(NO_NEWTON_AT_OWN_TENSION, True, "rational", max_iterations=300).diagnostics.tension_scale > 1.0
+    solver.fit(NO_NEWTON_TRIG, True, "epsilon-trig", max_iterations=300)
+    assert calls
+
+
 def test_clamped_weights_converge_at_their_own_tension_without_crawling():
     """Clamped weights make segments nearly circular, where the vertex row goes flat in t
     (solver.local_global.FLAT): on 40 seeded random stars the rule's own tension (μ = 1)
