@@ -1216,6 +1216,13 @@ components:
           description: Points whose curvature_peak is false (the curve passes them without a |curvature|
             maximum).
           default: 0
+        svg_error:
+          type: number
+          title: Svg Error
+          description: 'Largest distance (px) between the path''s SVG cubics and the fitted segments they
+            stand for: 0 where the SVG is exact (lines, quadratics, cubics, rational arcs); trigonometric
+            segments and rational ones with weights above 1 are written within 0.01 px.'
+          default: 0.0
         max_interpolation_error:
           type: number
           title: Max Interpolation Error

@@ -6,7 +6,7 @@ import math
 from typing import TYPE_CHECKING, Any
 
 from solver.errors import NonFiniteResultError
-from solver.export.svg import approximation_error, path_data, svg_document
+from solver.export.svg import path_data_and_error, svg_document
 
 if TYPE_CHECKING:
     from solver.curve import Curve, Diagnostics, Join, Peak, PointReport
@@ -92,7 +92,7 @@ def curve_to_json(curve: Curve, output: str = "native") -> dict[str, Any]:
         segments = [{"type": "cubic", "points": cb.tolist(), "segment": i}
                     for i, cubics in enumerate(pieces) for cb in cubics]  # fmt: skip
         diag["cubic_error"] = worst
-    path = path_data(curve, cubic_only=cubic)
+    path, approx = path_data_and_error(curve, cubic_only=cubic)
     return {
         "family": curve.family,
         "closed": curve.closed,
@@ -100,7 +100,7 @@ def curve_to_json(curve: Curve, output: str = "native") -> dict[str, Any]:
         "svg": {
             "path": path,
             "document": svg_document(curve, cubic_only=cubic, path=path),
-            "max_error": approximation_error(curve, cubic_only=cubic),
+            "max_error": approx,
         },
         "diagnostics": diag,
         "state": curve.state.to_json() if curve.state is not None else None,

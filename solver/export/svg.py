@@ -62,14 +62,19 @@ def elliptical_arc(
     return float(radii[0]), float(radii[1]), angle, 0, 1 if turn > 0 else 0
 
 
-def path_data(curve: Curve, cubic_only: bool = False) -> str:
+def path_data(curve: Curve, cubic_only: bool = False, tolerance: float | None = None) -> str:
     """``d`` attribute: ``M``, one command per segment, ``Z`` if closed.
 
     Per segment: ``L`` (line), ``Q`` (quadratic, rational w = 1), ``C`` (cubic), ``A``
-    (rational w < 1, exact), or cubics within the tolerance of :mod:`solver.export.cubic`
-    (rational w > 1, trigonometric).
-    With ``cubic_only`` every segment is written as ``C``.
+    (rational w < 1, exact), or cubics within ``tolerance`` (input units; by default that
+    of :mod:`solver.export.cubic`, relative to the curve's size) of the segment (rational
+    w > 1, trigonometric). With ``cubic_only`` every segment is written as ``C``.
     """
+    return path_data_and_error(curve, cubic_only, tolerance)[0]
+
+
+def path_data_and_error(curve: Curve, cubic_only: bool = False, tolerance: float | None = None) -> tuple[str, float]:
+    """:func:`path_data` and its :func:`approximation_error`, from one conversion of each segment."""
     from solver.export.cubic import default_tolerance, segment_cubics
 
     c = curve.controls
@@ -79,7 +84,8 @@ def path_data(curve: Curve, cubic_only: bool = False) -> str:
     plain = [pairs[i : i + per] for i in range(0, len(pairs), per)]
     weights = curve.shapes.tolist() if curve.shapes is not None else None
     parts = [f"M {plain[0][0]}"]
-    tol = None
+    tol = tolerance
+    worst = 0.0
     for i, (kind, seg) in enumerate(zip(curve.kinds, c, strict=True)):
         end = plain[i][-1]
         w = float(weights[i]) if weights is not None else 1.0
@@ -96,13 +102,14 @@ def path_data(curve: Curve, cubic_only: bool = False) -> str:
         else:
             if tol is None:
                 tol = default_tolerance(curve)
-            cubics, _ = segment_cubics(curve, i, tol)
+            cubics, err = segment_cubics(curve, i, tol)
+            worst = max(worst, err)  # 0 for the polynomials that cubic_only sends here
             for cb in cubics:
                 xy = numbers(cb[1:])
                 parts.append("C " + " ".join(f"{xy[j]} {xy[j + 1]}" for j in range(0, len(xy), 2)))
     if curve.closed:
         parts.append("Z")
-    return " ".join(parts)
+    return " ".join(parts), worst
 
 
 def approximated(curve: Curve, index: int) -> bool:
@@ -111,17 +118,12 @@ def approximated(curve: Curve, index: int) -> bool:
     return kind == "trig" or (kind == "rational" and curve.shapes is not None and curve.shapes[index] > 1.0)
 
 
-def approximation_error(curve: Curve, cubic_only: bool = False) -> float:
-    """Largest distance between the path's cubics and the segments they stand for (0: exact)."""
-    from solver.export.cubic import default_tolerance, segment_cubics
+def approximation_error(curve: Curve, cubic_only: bool = False, tolerance: float | None = None) -> float:
+    """Largest distance between the path's cubics and the segments they stand for (0: exact).
 
-    tol = None
-    worst = 0.0
-    for i in range(len(curve.kinds)):
-        if approximated(curve, i) or (cubic_only and curve.kinds[i] == "rational"):
-            tol = default_tolerance(curve) if tol is None else tol
-            worst = max(worst, segment_cubics(curve, i, tol)[1])
-    return worst
+    ``tolerance``: the one :func:`path_data` was given.
+    """
+    return path_data_and_error(curve, cubic_only, tolerance)[1]
 
 
 def svg_document(

@@ -57,6 +57,14 @@ STRAIGHT_INSET = 1.0
 STRAIGHT_PIECE = 0.5
 STRAIGHT_END = 0.5
 
+#: Segments without an exact SVG form (the trigonometric basis, rational weights above 1)
+#: go into the SVG as cubics within this distance, px, of the fitted segment: a tenth of
+#: the trace's own accuracy, far inside the fit's tolerance. The default of
+#: :mod:`solver.export.cubic` (1e-6 of the curve's size, for a designer's points) split each
+#: trigonometric segment of a traced outline into ~13 cubics: syn_circles with
+#: ``epsilon-trig`` had 1,248 SVG segments for 96 fitted ones (now 352), sk_horse 1,129 (375);
+#: ``rational`` sk_horse 166 → 139, syn_sketch_junctions 184 → 115; boundary errors unchanged.
+SVG_TOLERANCE = 0.01
 #: Points are nudged off the trace (:func:`_nudge`) once per refit round when the curve is
 #: within NUDGE_START × tolerance, and NUDGE_FINAL rounds on the final curve.
 NUDGE_GAIN = 0.8
@@ -129,19 +137,26 @@ class FittedPath:
         """Every piece's segments, in path order."""
         return [s for c in self.curves for s in c.segments]
 
-    def path_data(self) -> str:
-        """SVG path data: one ``M``, every piece's commands, ``Z`` when closed."""
-        from solver.export.svg import path_data
+    def path_data(self) -> tuple[str, float]:
+        """SVG path data (one ``M``, every piece's commands, ``Z`` when closed) and its error.
+
+        Segments without an exact SVG form (trigonometric, rational w > 1) are written as
+        cubics within ``SVG_TOLERANCE`` px of them; the error is the largest distance (px)
+        between those cubics and the segments (0: exact).
+        """
+        from solver.export.svg import path_data_and_error
 
         parts = []
+        worst = 0.0
         for k, c in enumerate(self.curves):
-            d = path_data(c)
+            d, err = path_data_and_error(c, tolerance=SVG_TOLERANCE)
+            worst = max(worst, err)
             if d.endswith(" Z"):
                 d = d[:-2]
             if k:
                 d = d.split(" ", 3)[3] if d.count(" ") >= 3 else ""
             parts.append(d)
-        return " ".join(p for p in parts if p) + (" Z" if self.closed else "")
+        return " ".join(p for p in parts if p) + (" Z" if self.closed else ""), worst
 
 
 @dataclass(frozen=True)

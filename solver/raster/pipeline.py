@@ -38,6 +38,12 @@ DETECTORS = ("classical", "learned")
 #: have nothing to reproduce here; the weights stay the rule's, 1% stiffer, and each path
 #: says so in a note. (``/v1/curves`` keeps μ = 1.)
 RATIONAL_TENSION = 1.01
+#: … and at most this many Newton steps per solve (the default is 5,000). Traced pieces whose
+#: solve converges at that tension take at most ~700 (sample images and 700 fuzzed images,
+#: measured in session 15); one that has not converged by 1,000 does not, and goes up the
+#: tension steps sooner: a fuzzed 23 × 80 sketch 3.6 → 0.9 s, the samples' output unchanged.
+RATIONAL_MAX_ITERATIONS = 1000
+RATIONAL_OPTIONS = {"tension": RATIONAL_TENSION, "max_iterations": RATIONAL_MAX_ITERATIONS}
 
 
 @dataclass(frozen=True, slots=True)
@@ -109,13 +115,14 @@ def _path_json(fp: FittedPath, kind: str, pts: FloatArray, extra: dict[str, Any]
         j for c in fp.curves for j in measure_joins(c.segment_set, c.closed, max(float(np.ptp(pts)), 1.0))
     ]
     notes = [*fp.notes, *(n for d in diags for n in d.notes if not n.startswith("diagnostics not measured"))]
+    path, svg_error = fp.path_data()
     return {
         "kind": kind,
         "closed": fp.closed,
         **extra,
         "points": points,
         "segments": fp.segments,
-        "path": fp.path_data(),
+        "path": path,
         "diagnostics": {
             "status": status,
             "converged": all(d.converged for d in diags),
@@ -129,6 +136,7 @@ def _path_json(fp: FittedPath, kind: str, pts: FloatArray, extra: dict[str, Any]
             "max_curvature_mismatch": max((j.mismatch for j in joins if not j.straight), default=0.0),
             "trace_samples": len(pts),
             "points_without_peak": flat,
+            "svg_error": svg_error,
             "notes": notes[:20],
         },
     }
@@ -149,7 +157,7 @@ def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
     rational = opts.family == "rational"
     try:
         fp = fit_polyline(pts, closed, sal, spacing=outline.SPACING, family=opts.family,
-                          family_options={"tension": RATIONAL_TENSION} if rational else None,
+                          family_options=RATIONAL_OPTIONS if rational else None,
                           tolerance=opts.tolerance, corner_zone=zone, max_corner_shift=max(2.5, zone),
                           simplify=opts.simplify)  # fmt: skip
     except SolverError:

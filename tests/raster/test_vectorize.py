@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -392,3 +393,22 @@ def test_a_components_skeleton_padded_is_the_skeleton_of_its_padded_box(seed):
     expected = np.pad(binarize.skeleton(box), 2)
     assert binarize.skeleton(box).any()
     assert np.array_equal(binarize.skeleton(padded), expected)
+
+
+def test_svg_of_trigonometric_fits_is_within_its_pixel_tolerance():
+    """Segments without an SVG form go in as cubics within fit.SVG_TOLERANCE px (the
+    default relative tolerance, meant for designers' points, split each traced trig segment
+    into ~13 cubics); each path says how close (svg_error), 0 where the SVG is exact."""
+    from solver.raster import fit
+
+    gray = images.ring()
+    for family in ("epsilon-trig", "kappa"):
+        res = vectorize(gray, VectorizeOptions(mode="outline", family=family))
+        for p in res["paths"]:
+            err = p["diagnostics"]["svg_error"]
+            commands = len(re.findall(r"[LQCA] ", p["path"]))
+            if family == "kappa":
+                assert err == 0.0 and commands == len(p["segments"])
+            else:
+                assert 0.0 < err <= fit.SVG_TOLERANCE
+                assert commands <= 4 * len(p["segments"]), (commands, len(p["segments"]))

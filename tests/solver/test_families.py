@@ -158,6 +158,45 @@ def test_cubic_output_is_exact_for_polynomials_and_bounded_otherwise():
             assert np.allclose(cubics[-1][-1], curve.controls[i, -1])
 
 
+def _dense_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest distance from a sample of ``a`` to the polyline through the samples of ``b``."""
+    q0, q1 = b[:-1], b[1:]
+    e = q1 - q0
+    rel = a[:, None, :] - q0[None, :, :]
+    t = np.clip((rel * e).sum(-1) / np.maximum((e * e).sum(-1), 1e-300), 0.0, 1.0)
+    return float(np.sqrt(((rel - t[..., None] * e) ** 2).sum(-1).min(axis=1)).max())
+
+
+def test_cubics_of_trigonometric_segments_are_within_their_reported_error_and_fewer(monkeypatch):
+    """The cubics' tangent lengths come from least squares (export.cubic._hermite_fit): on
+    this trig curve at a tolerance of 1e-4 of its size they need fewer cubics than the plain
+    Hermite interpolants (19 against 21; at the default 1e-6, 52 against 78), and a dense
+    check of each segment against its cubics, both ways, stays within the reported error
+    (plus the dense polylines' own chord error)."""
+    from solver.export import cubic
+
+    curve = solver.fit(SHAPE, True, "epsilon-trig", a=0.6)
+    size = float(np.max(np.ptp(curve.controls.reshape(-1, 2), axis=0)))
+    tol = 1e-4 * size
+    pieces, err = to_cubics(curve, tol)
+    assert 0.0 < err <= tol
+    u = np.linspace(0.0, 1.0, 600)
+    for i, cubics in enumerate(pieces):
+        true = curve.evaluate(i + u * 0.999999)
+        approx = np.vstack([cubic._cubic_points(cb, u) for cb in cubics])
+        assert max(_dense_distance(true, approx), _dense_distance(approx, true)) <= err + 0.05 * tol
+        assert np.allclose(cubics[0][0], curve.controls[i, 0]) and np.allclose(cubics[-1][-1], curve.controls[i, -1])
+
+    def interpolant(p0, v0, p1, v1, true, uu):
+        plain = np.array([p0, p0 + v0, p1 - v1, p1])
+        return plain, float(np.max(np.hypot(*(true - cubic._cubic_points(plain, uu)).T)))
+
+    monkeypatch.setattr(cubic, "_hermite_fit", interpolant)
+    plain_pieces, plain_err = to_cubics(curve, tol)
+    assert plain_err <= tol
+    assert sum(map(len, pieces)) < sum(map(len, plain_pieces))
+
+
 def test_per_point_options_are_checked():
     with pytest.raises(InvalidOptionError) as info:
         solver.fit(SHAPE, True, "epsilon", a=[0.7] * 5)
