@@ -1221,7 +1221,7 @@ components:
           title: Svg Error
           description: 'Largest distance (px) between the path''s SVG cubics and the fitted segments they
             stand for: 0 where the SVG is exact (lines, quadratics, cubics, rational arcs); trigonometric
-            segments and rational ones with weights above 1 are written within 0.01 px.'
+            segments and rational ones with weights above 1 are written within 0.05 × tolerance.'
           default: 0.0
         max_interpolation_error:
           type: number

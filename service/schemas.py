@@ -412,7 +412,7 @@ class VectorPathDiagnostics(BaseModel):
         0.0,
         description="Largest distance (px) between the path's SVG cubics and the fitted segments they stand "
         "for: 0 where the SVG is exact (lines, quadratics, cubics, rational arcs); trigonometric segments "
-        "and rational ones with weights above 1 are written within 0.01 px.",
+        "and rational ones with weights above 1 are written within 0.05 × tolerance.",
     )
     max_interpolation_error: float
     max_g1_angle: float

@@ -26,6 +26,8 @@ TOLERANCE = 1e-6
 #: Samples per piece for the error estimate, and the deepest split.
 SAMPLES = 33
 MAX_DEPTH = 12
+#: Reparametrization rounds of each cubic's fit (:func:`_hermite_fit`).
+REPARAMETRIZE = 4
 
 
 def _elevate(ctrl: FloatArray) -> FloatArray:
@@ -50,6 +52,24 @@ def _cubic_points(c: FloatArray, t: FloatArray) -> FloatArray:
     return out
 
 
+def _lengths(p0: FloatArray, v0: FloatArray, p1: FloatArray, v1: FloatArray, true: FloatArray,
+             u: FloatArray) -> FloatArray | None:  # fmt: skip
+    """The cubic p0, p0 + α·v0, p1 − β·v1, p1 nearest ``true`` at parameters ``u`` (α, β > 0), or None."""
+    s = 1.0 - u
+    rest = true - ((s**3 + 3.0 * s * s * u)[:, None] * p0 + (3.0 * s * u * u + u**3)[:, None] * p1)
+    ga = (3.0 * s * s * u)[:, None] * v0
+    gb = (-3.0 * s * u * u)[:, None] * v1
+    aa, ab, bb = float(np.sum(ga * ga)), float(np.sum(ga * gb)), float(np.sum(gb * gb))
+    ra, rb = float(np.sum(ga * rest)), float(np.sum(gb * rest))
+    det = aa * bb - ab * ab
+    if not det > 1e-12 * max(aa * bb, 1e-300):
+        return None
+    alpha, beta = (ra * bb - rb * ab) / det, (rb * aa - ra * ab) / det
+    if not (alpha > 0.0 and beta > 0.0 and np.isfinite(alpha) and np.isfinite(beta)):
+        return None
+    return np.array([p0, p0 + alpha * v0, p1 - beta * v1, p1])
+
+
 def _hermite_fit(
     p0: FloatArray, v0: FloatArray, p1: FloatArray, v1: FloatArray, true: FloatArray, u: FloatArray
 ) -> tuple[FloatArray, float]:
@@ -57,28 +77,39 @@ def _hermite_fit(
 
     The Hermite interpolant has inner points p0 + v0 and p1 − v1; scaling them to p0 + α·v0
     and p1 − β·v1 keeps the ends and their tangent directions (G1 joins stay exact). The
-    offsets at equal parameters are linear in (α, β): a 2 × 2 least-squares solve. The
-    better of that and the plain interpolant (α = β = 1) is returned, so the fit is never
-    worse than the interpolant; the error is the largest offset at the samples.
+    offsets from the samples at given cubic parameters are linear in (α, β): a 2 × 2
+    least-squares solve. The parameters start equal to the segment's and are then moved, up
+    to ``REPARAMETRIZE`` times, to each sample's nearest point on the cubic (one Newton
+    step each, as in Schneider's curve fitting), as long as they stay increasing from 0 to
+    1: the cubic need not move along the curve at the segment's speed. The error is the
+    largest distance between each sample and its cubic point; the best cubic found is
+    returned, never worse than the interpolant at equal parameters.
     """
     plain = np.array([p0, p0 + v0, p1 - v1, p1])
     best, err = plain, float(np.max(np.hypot(*(true - _cubic_points(plain, u)).T)))
-    s = 1.0 - u
-    base = np.array([p0, p0, p1, p1])
-    rest = true - _cubic_points(base, u)
-    ga = (3.0 * s * s * u)[:, None] * v0
-    gb = (-3.0 * s * u * u)[:, None] * v1
-    m = np.array([[np.sum(ga * ga), np.sum(ga * gb)], [np.sum(ga * gb), np.sum(gb * gb)]])
-    rhs = np.array([np.sum(ga * rest), np.sum(gb * rest)])
-    det = m[0, 0] * m[1, 1] - m[0, 1] ** 2
-    if det > 1e-12 * max(m[0, 0] * m[1, 1], 1e-300):
-        alpha = (rhs[0] * m[1, 1] - rhs[1] * m[0, 1]) / det
-        beta = (rhs[1] * m[0, 0] - rhs[0] * m[0, 1]) / det
-        if alpha > 0.0 and beta > 0.0 and np.isfinite(alpha) and np.isfinite(beta):
-            cub = np.array([p0, p0 + alpha * v0, p1 - beta * v1, p1])
-            e = float(np.max(np.hypot(*(true - _cubic_points(cub, u)).T)))
-            if e < err:
-                best, err = cub, e
+    uu = u
+    for k in range(REPARAMETRIZE + 1):
+        cub = _lengths(p0, v0, p1, v1, true, uu)
+        if cub is None:
+            break
+        off = _cubic_points(cub, uu) - true
+        e = float(np.max(np.hypot(*off.T)))
+        if e < err:
+            best, err = cub, e
+        if k == REPARAMETRIZE:
+            break
+        s = 1.0 - uu
+        d1 = 3.0 * ((s * s)[:, None] * (cub[1] - cub[0]) + (2.0 * s * uu)[:, None] * (cub[2] - cub[1])
+                    + (uu * uu)[:, None] * (cub[3] - cub[2]))  # fmt: skip
+        d2 = 6.0 * (s[:, None] * (cub[2] - 2.0 * cub[1] + cub[0]) + uu[:, None] * (cub[3] - 2.0 * cub[2] + cub[1]))
+        num = np.sum(off * d1, axis=1)
+        den = np.sum(d1 * d1, axis=1) + np.sum(off * d2, axis=1)
+        step = np.where(den > 0.0, num / np.where(den > 0.0, den, 1.0), 0.0)
+        nxt = np.clip(uu - step, 0.0, 1.0)
+        nxt[0], nxt[-1] = 0.0, 1.0
+        if not (np.all(np.isfinite(nxt)) and np.all(np.diff(nxt) > 0.0)):
+            break
+        uu = nxt
     return best, err
 
 

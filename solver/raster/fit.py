@@ -58,13 +58,15 @@ STRAIGHT_PIECE = 0.5
 STRAIGHT_END = 0.5
 
 #: Segments without an exact SVG form (the trigonometric basis, rational weights above 1)
-#: go into the SVG as cubics within this distance, px, of the fitted segment: a tenth of
-#: the trace's own accuracy, far inside the fit's tolerance. The default of
-#: :mod:`solver.export.cubic` (1e-6 of the curve's size, for a designer's points) split each
-#: trigonometric segment of a traced outline into ~13 cubics: syn_circles with
-#: ``epsilon-trig`` had 1,248 SVG segments for 96 fitted ones (now 352), sk_horse 1,129 (375);
-#: ``rational`` sk_horse 166 → 139, syn_sketch_junctions 184 → 115; boundary errors unchanged.
-SVG_TOLERANCE = 0.01
+#: go into the SVG as cubics within SVG_SHARE × ``tolerance`` px of the fitted segment (0.05
+#: px at the default 1 px: a quarter of the boundary errors measured against potrace, far
+#: inside the fit's guarantee, which thus holds for the SVG to 1.05 × tolerance). The
+#: default of :mod:`solver.export.cubic` (1e-6 of the curve's size, for a designer's points)
+#: split each trigonometric segment of a traced outline into ~13 cubics. ``epsilon-trig``
+#: SVG segments (fitted ones in brackets), session 15: sk_horse 1,129 → 98 (98), syn_circles
+#: 1,248 → 88 (88), syn_sketch_junctions 1,083 → 88 (86), syn_wobbly_loop 562 → 51 (50);
+#: ``rational`` sk_horse 166 → 139 (139); mean boundary errors unchanged or lower.
+SVG_SHARE = 0.05
 #: Points are nudged off the trace (:func:`_nudge`) once per refit round when the curve is
 #: within NUDGE_START × tolerance, and NUDGE_FINAL rounds on the final curve.
 NUDGE_GAIN = 0.8
@@ -131,6 +133,8 @@ class FittedPath:
     mean_error: float
     within_tolerance: bool
     notes: list[str] = field(default_factory=list)
+    #: how close (px) the SVG's cubics stay to segments without an SVG form (SVG_SHARE)
+    svg_tolerance: float = SVG_SHARE
 
     @property
     def segments(self) -> list[dict[str, Any]]:
@@ -141,7 +145,7 @@ class FittedPath:
         """SVG path data (one ``M``, every piece's commands, ``Z`` when closed) and its error.
 
         Segments without an exact SVG form (trigonometric, rational w > 1) are written as
-        cubics within ``SVG_TOLERANCE`` px of them; the error is the largest distance (px)
+        cubics within ``svg_tolerance`` px of them; the error is the largest distance (px)
         between those cubics and the segments (0: exact).
         """
         from solver.export.svg import path_data_and_error
@@ -149,7 +153,7 @@ class FittedPath:
         parts = []
         worst = 0.0
         for k, c in enumerate(self.curves):
-            d, err = path_data_and_error(c, tolerance=SVG_TOLERANCE)
+            d, err = path_data_and_error(c, tolerance=self.svg_tolerance)
             worst = max(worst, err)
             if d.endswith(" Z"):
                 d = d[:-2]
@@ -1081,4 +1085,5 @@ def fit_polyline(
         curves=curves, closed=closed, index=np.asarray(final, np.int64), kind=kinds, score=np.asarray(scores),
         inserted=inserted, peak=peaks, position=where[np.asarray(final, np.int64)], rounds=rounds, max_error=max_err,
         mean_error=float(dist.mean()) if n else 0.0, within_tolerance=checked <= tolerance, notes=notes,
+        svg_tolerance=SVG_SHARE * tolerance,
     )  # fmt: skip

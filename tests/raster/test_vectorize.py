@@ -396,19 +396,19 @@ def test_a_components_skeleton_padded_is_the_skeleton_of_its_padded_box(seed):
 
 
 def test_svg_of_trigonometric_fits_is_within_its_pixel_tolerance():
-    """Segments without an SVG form go in as cubics within fit.SVG_TOLERANCE px (the
-    default relative tolerance, meant for designers' points, split each traced trig segment
+    """Segments without an SVG form go in as cubics within fit.SVG_SHARE × tolerance px (the
+    export's relative default, meant for designers' points, split each traced trig segment
     into ~13 cubics); each path says how close (svg_error), 0 where the SVG is exact."""
     from solver.raster import fit
 
     gray = images.ring()
-    for family in ("epsilon-trig", "kappa"):
-        res = vectorize(gray, VectorizeOptions(mode="outline", family=family))
+    for family, tolerance in (("epsilon-trig", 1.0), ("epsilon-trig", 0.4), ("kappa", 1.0)):
+        res = vectorize(gray, VectorizeOptions(mode="outline", family=family, tolerance=tolerance))
         for p in res["paths"]:
             err = p["diagnostics"]["svg_error"]
             commands = len(re.findall(r"[LQCA] ", p["path"]))
             if family == "kappa":
                 assert err == 0.0 and commands == len(p["segments"])
             else:
-                assert 0.0 < err <= fit.SVG_TOLERANCE
-                assert commands <= 4 * len(p["segments"]), (commands, len(p["segments"]))
+                assert 0.0 < err <= fit.SVG_SHARE * tolerance
+                assert commands <= 2 * len(p["segments"]), (commands, len(p["segments"]))

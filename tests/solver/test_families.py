@@ -168,11 +168,12 @@ def _dense_distance(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def test_cubics_of_trigonometric_segments_are_within_their_reported_error_and_fewer(monkeypatch):
-    """The cubics' tangent lengths come from least squares (export.cubic._hermite_fit): on
-    this trig curve at a tolerance of 1e-4 of its size they need fewer cubics than the plain
-    Hermite interpolants (19 against 21; at the default 1e-6, 52 against 78), and a dense
-    check of each segment against its cubics, both ways, stays within the reported error
-    (plus the dense polylines' own chord error)."""
+    """The cubics' tangent lengths come from least squares, with the samples' cubic
+    parameters moved to their nearest points (export.cubic._hermite_fit): on this trig curve
+    at a tolerance of 1e-4 of its size they need fewer cubics than the plain Hermite
+    interpolants (11 against 21; at the default 1e-6, 40 against 78), and a dense check of
+    each segment against its cubics, both ways, stays within the reported error (plus the
+    dense polylines' own chord error)."""
     from solver.export import cubic
 
     curve = solver.fit(SHAPE, True, "epsilon-trig", a=0.6)
