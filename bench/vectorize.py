@@ -10,7 +10,9 @@ Every tool's SVG is measured by the same code in the same run, on every image of
   of the two directed means, and the Hausdorff distance;
 - ms: potrace as a whole process (as a user runs it), VTracer and kcurve in process.
 
-``kcurve`` runs with the defaults (tolerance 1 px); ``kcurve-s`` adds ``simplify``.
+``kcurve`` runs with the defaults (tolerance 1 px); ``kcurve-s`` adds ``simplify``;
+``kcurve-t`` fits the εκ-curves of the trigonometric basis (``family: epsilon-trig``, a =
+0.75) with the other defaults.
 
 Targets (issue 4): mean boundary within potrace's + 0.05 px with no more segments than
 potrace; kcurve's sk_horse end to end within 25 ms. Run: ``.venv/bin/python bench/vectorize.py``.
@@ -121,8 +123,8 @@ def run_vtracer(gray: np.ndarray) -> tuple[str, float]:
     return svg, (time.perf_counter() - t) * 1e3
 
 
-def run_kcurve(gray: np.ndarray, simplify: bool = False) -> tuple[str, float]:
-    opts = VectorizeOptions(mode="outline", simplify=simplify)
+def run_kcurve(gray: np.ndarray, simplify: bool = False, family: str = "kappa") -> tuple[str, float]:
+    opts = VectorizeOptions(mode="outline", simplify=simplify, family=family)
     vectorize(gray, opts)  # warm (numba, caches)
     t = time.perf_counter()
     res = vectorize(gray, opts)
@@ -131,6 +133,10 @@ def run_kcurve(gray: np.ndarray, simplify: bool = False) -> tuple[str, float]:
 
 def run_kcurve_simplified(gray: np.ndarray) -> tuple[str, float]:
     return run_kcurve(gray, simplify=True)
+
+
+def run_kcurve_trig(gray: np.ndarray) -> tuple[str, float]:
+    return run_kcurve(gray, family="epsilon-trig")
 
 
 HELD_OUT = range(200_000, 200_200)
@@ -217,7 +223,8 @@ def salient_f1() -> None:
 def _outline_table() -> None:
     """Every sample image, every tool, one metric."""
     images = sorted(SAMPLES.glob("*.png"))
-    tools = [("kcurve", run_kcurve), ("kcurve-s", run_kcurve_simplified), ("vtracer", run_vtracer)]
+    tools = [("kcurve", run_kcurve), ("kcurve-s", run_kcurve_simplified), ("kcurve-t", run_kcurve_trig),
+             ("vtracer", run_vtracer)]  # fmt: skip
     if shutil.which("potrace"):
         tools.insert(0, ("potrace", run_potrace))
     else:
@@ -225,7 +232,7 @@ def _outline_table() -> None:
     print(
         f"{'image':22} {'tool':8} {'segs':>5} {'IoU':>6} {'mean px':>8} {'max px':>7} {'ms':>7}   vs potrace"
     )
-    met: dict[str, list[str]] = {"kcurve": [], "kcurve-s": []}
+    met: dict[str, list[str]] = {"kcurve": [], "kcurve-s": [], "kcurve-t": []}
     horse_ms = None
     for path in images:
         gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
