@@ -22,6 +22,26 @@ BASIS_TYPES = {bases.TRIG: "trig", bases.RATIONAL: "rational"}
 
 
 @njit(cache=True, error_model="numpy")
+def basis_derivatives(kind: int, controls: FloatArray, shapes: FloatArray, segs: IntArray, t: FloatArray) -> FloatArray:
+    """Point and first three derivatives of three-point basis segments, shape (k, 4, 2).
+
+    Σ_j b_j⁽ᵒ⁾(t; s)·P_j per sample (:func:`solver.bases.series`), summed j = 0, 1, 2 in that
+    order as numpy's einsum did (the same numbers), in one compiled pass.
+    """
+    k = segs.shape[0]
+    out = np.empty((k, 4, 2))
+    buf = np.empty((3, bases.ORDER))
+    for i in range(k):
+        sg = segs[i]
+        bases.series(kind, t[i], shapes[sg], buf)
+        for o in range(4):
+            for d in range(2):
+                out[i, o, d] = (buf[0, o] * controls[sg, 0, d] + buf[1, o] * controls[sg, 1, d]) \
+                    + buf[2, o] * controls[sg, 2, d]
+    return out
+
+
+@njit(cache=True, error_model="numpy")
 def poly_derivatives(controls: FloatArray, segs: IntArray, t: FloatArray) -> FloatArray:
     """Point and first three derivatives of Bézier segments of degree 1–3, shape (k, 4, 2).
 
@@ -124,16 +144,15 @@ class SegmentSet:
         if self.basis is None and 2 <= self.controls.shape[1] <= 4:
             der = poly_derivatives(self.controls, segs, t)
             return der[:, 0], der[:, 1], der[:, 2], der[:, 3]
-        ctrl = self.controls[segs]
         if self._hodographs is not None:
+            ctrl = self.controls[segs]
             out = [bezier.evaluate_at(ctrl, t)]
             for d in self._hodographs:
                 out.append(bezier.evaluate_at(d[segs], t) if d.shape[1] else np.zeros((len(segs), 2)))
             return out[0], out[1], out[2], out[3]
         assert self.shapes is not None and self.basis is not None
-        b = bases.series_many(self.basis, t, self.shapes[segs])
-        res = [np.einsum("kj,kjd->kd", b[:, :, order], ctrl) for order in range(4)]
-        return res[0], res[1], res[2], res[3]
+        der = basis_derivatives(self.basis, self.controls, self.shapes, segs, t)
+        return der[:, 0], der[:, 1], der[:, 2], der[:, 3]
 
     def evaluate(self, segs: IntArray, t: FloatArray) -> FloatArray:
         """Points, shape (k, 2)."""
