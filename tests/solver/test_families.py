@@ -653,3 +653,26 @@ def test_a_broken_down_rule_solve_returns_the_first_finite_retry_unconverged(mon
 def _broken(solved):
     solved.status = "non-finite"
     return solved
+
+
+@pytest.mark.parametrize("kind", ["trig", "rational"])
+def test_basis_segment_derivatives_are_those_of_the_points(kind):
+    """SegmentSet.derivatives of the basis families (one compiled pass): each order matches
+    central differences of the order below, and the points are those of the basis sum."""
+    from solver.segments import SegmentSet
+
+    rng = np.random.default_rng(5)
+    code = bases.TRIG if kind == "trig" else bases.RATIONAL
+    ctrl = rng.normal(size=(6, 3, 2))
+    shapes = rng.uniform(0.55, 0.95, 6) if kind == "trig" else rng.uniform(0.3, 3.0, 6)
+    ss = SegmentSet(ctrl, code, shapes)
+    segs = np.repeat(np.arange(6), 5)
+    t = np.tile(np.linspace(0.1, 0.9, 5), 6)
+    h = 1e-5
+    lo, hi = ss.derivatives(segs, t - h), ss.derivatives(segs, t + h)
+    der = ss.derivatives(segs, t)
+    for order in range(3):
+        assert np.allclose((hi[order] - lo[order]) / (2 * h), der[order + 1], rtol=1e-6, atol=1e-6)
+    b = np.array([bases.series_many(code, np.array([u]), np.array([shapes[s]]))[0, :, 0]
+                  for s, u in zip(segs, t, strict=True)])
+    assert np.allclose(der[0], np.einsum("kj,kjd->kd", b, ctrl[segs]), rtol=0, atol=1e-14)
