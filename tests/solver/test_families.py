@@ -520,7 +520,23 @@ NO_NEWTON_AT_OWN_TENSION = [
 ]  # fmt: skip
 
 
-def test_raised_tension_by_newton_comes_before_the_least_squares_fallbacks(monkeypatch):
+@pytest.fixture
+def fallback_calls(monkeypatch) -> list[int]:
+    """Calls of the dense least-squares fallback (solver.fitting._least_squares_fallback)."""
+    import solver.fitting as fitting
+
+    real = fitting._least_squares_fallback
+    calls: list[int] = []
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(fitting, "_least_squares_fallback", counted)
+    return calls
+
+
+def test_raised_tension_by_newton_comes_before_the_least_squares_fallbacks(fallback_calls):
     """Automatic weights whose own Newton solve fails try the raised tensions by Newton before
     the dense least-squares fallback (seconds on 30-40 points; it rescued μ = 1 on 1 of 15 such
     corpus fits): here 1.1 converges at once and the fallback never runs. On this input the
@@ -528,18 +544,10 @@ def test_raised_tension_by_newton_comes_before_the_least_squares_fallbacks(monke
     the price of the order, paid with a reported tension of 1.1."""
     import solver.fitting as fitting
 
-    real = fitting._least_squares_fallback
-    calls = []
-
-    def counted(*args, **kwargs):
-        calls.append(1)
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(fitting, "_least_squares_fallback", counted)
     d = solver.fit(NO_NEWTON_AT_OWN_TENSION, True, "rational").diagnostics
     assert d.converged and d.tension_scale == fitting.TENSION_STEPS[0]
     assert any("did not converge (Newton)" in note for note in d.notes)
-    assert calls == []
+    assert fallback_calls == []
     assert d.off_point_peaks == [] and d.max_curvature_mismatch <= 1e-6
 
 
@@ -552,19 +560,9 @@ NO_NEWTON_TRIG = [
 ]  # fmt: skip
 
 
-def test_without_fallbacks_a_failed_newton_solve_is_returned_as_it_stands(monkeypatch):
+def test_without_fallbacks_a_failed_newton_solve_is_returned_as_it_stands(fallback_calls):
     """``fallbacks=False`` (the raster fit's nudges): no least-squares fallback, no raised
     tension; the curve comes back unconverged within ``max_iterations``, warm and cold."""
-    import solver.fitting as fitting
-
-    real = fitting._least_squares_fallback
-    calls = []
-
-    def counted(*args, **kwargs):
-        calls.append(1)
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(fitting, "_least_squares_fallback", counted)
     d = solver.fit(NO_NEWTON_AT_OWN_TENSION, True, "rational", fallbacks=False, max_iterations=300).diagnostics
     assert d.status == "max-iterations" and d.tension_scale == 1.0 and d.iterations <= 300
     trig = solver.fit(NO_NEWTON_TRIG, True, "epsilon-trig", fallbacks=False, max_iterations=300)
@@ -572,11 +570,11 @@ def test_without_fallbacks_a_failed_newton_solve_is_returned_as_it_stands(monkey
     warm = solver.fit(np.asarray(NO_NEWTON_TRIG) * 1.001, True, "epsilon-trig", state=trig.state,
                       fallbacks=False, max_iterations=300)  # fmt: skip
     assert not warm.diagnostics.converged and warm.diagnostics.iterations <= 600
-    assert calls == []
+    assert fallback_calls == []
     # with them (the default), the same solves call the fallback or raise the tension
     assert solver.fit(NO_NEWTON_AT_OWN_TENSION, True, "rational", max_iterations=300).diagnostics.tension_scale > 1.0
     solver.fit(NO_NEWTON_TRIG, True, "epsilon-trig", max_iterations=300)
-    assert calls
+    assert fallback_calls
 
 
 def test_clamped_weights_converge_at_their_own_tension_without_crawling():
