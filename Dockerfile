@@ -11,9 +11,12 @@ WORKDIR /app
 COPY solver/ solver/
 COPY service/ service/
 COPY api/ api/
-# Compile the numba kernels once, into the image (a cold start would spend ~15 s here).
+# Compile the numba kernels once, into the image: what every worker's start-up warm-up runs
+# (every family, its export, the vectorizer; ~75 s cold, ~2 s from this cache). The
+# running container's root filesystem is read-only, so a kernel left out here would be
+# compiled again by every worker of every pod.
 ENV NUMBA_CACHE_DIR=/app/.numba-cache
-RUN /opt/venv/bin/python -c "import solver; solver.fit([(-1, 0), (0, 1), (1, 0), (2, 1)]); solver.fit([(0, 0), (1, 0), (1, 1)], closed=True)"
+RUN /opt/venv/bin/python -c "from service.runtime import warm; warm()"
 
 FROM ${BASE}
 RUN (getent passwd kcurve >/dev/null || useradd --system --uid 10001 --home-dir /nonexistent --shell /usr/sbin/nologin kcurve)

@@ -29,6 +29,16 @@ log = logging.getLogger("kcurve")
 T = TypeVar("T")
 
 
+#: The families (and options) :func:`warm` fits once each: every basis kernel and export.
+WARM_FAMILIES: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("rational", {}),
+    ("rational", {"weights": [1.5, 0.8, 1.2, 1.0]}),
+    ("epsilon", {"a": 0.8}),
+    ("epsilon-trig", {}),
+    ("hermite", {"tangents": [0.0, None, None, None]}),
+)
+
+
 def warm() -> None:
     """Compile (or load from cache) the numba kernels, the vectorizer and the learned model."""
     import numpy as np
@@ -37,6 +47,13 @@ def warm() -> None:
 
     solver.fit([(-1, 0), (0, 1), (1, 0), (2, 1)])
     solver.fit([(0, 0), (1, 0), (1, 1), (0, 1)], closed=True)
+    # every family and its export, so that no first request compiles (a trig curve's SVG
+    # alone took ~6 s of compiling on its first call)
+    square = [(0, 0), (1, 0.1), (1.1, 1), (0, 0.9)]
+    for family, extra in WARM_FAMILIES:
+        curve = solver.fit(square, closed=True, family=family, **extra)
+        curve.to_json("native")
+        curve.to_json("cubic")
     img = np.full((64, 128), 255, np.uint8)
     img[8:56, 8:56] = 0
     img[24:40, 24:40] = 255

@@ -12,9 +12,11 @@ maximum is reported.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
 
 from solver.points import FloatArray
 
@@ -52,24 +54,56 @@ def _cubic_points(c: FloatArray, t: FloatArray) -> FloatArray:
     return out
 
 
+@njit(cache=True, error_model="numpy")
+def _offsets(c: FloatArray, true: FloatArray, u: FloatArray, off: FloatArray) -> float:
+    """``off`` = cubic ``c`` at ``u`` − ``true``; returns the largest |off|."""
+    worst = 0.0
+    for i in range(u.shape[0]):
+        t = u[i]
+        s = 1.0 - t
+        b0, b1, b2, b3 = s * s * s, 3.0 * s * s * t, 3.0 * s * t * t, t * t * t
+        for d in range(2):
+            off[i, d] = b0 * c[0, d] + b1 * c[1, d] + b2 * c[2, d] + b3 * c[3, d] - true[i, d]
+        worst = max(worst, math.hypot(off[i, 0], off[i, 1]))
+    return worst
+
+
+@njit(cache=True, error_model="numpy")
 def _lengths(p0: FloatArray, v0: FloatArray, p1: FloatArray, v1: FloatArray, true: FloatArray,
-             u: FloatArray) -> FloatArray | None:  # fmt: skip
-    """The cubic p0, p0 + α·v0, p1 − β·v1, p1 nearest ``true`` at parameters ``u`` (α, β > 0), or None."""
-    s = 1.0 - u
-    rest = true - ((s**3 + 3.0 * s * s * u)[:, None] * p0 + (3.0 * s * u * u + u**3)[:, None] * p1)
-    ga = (3.0 * s * s * u)[:, None] * v0
-    gb = (-3.0 * s * u * u)[:, None] * v1
-    aa, ab, bb = float(np.sum(ga * ga)), float(np.sum(ga * gb)), float(np.sum(gb * gb))
-    ra, rb = float(np.sum(ga * rest)), float(np.sum(gb * rest))
+             u: FloatArray, out: FloatArray) -> bool:  # fmt: skip
+    """``out`` = the cubic p0, p0 + α·v0, p1 − β·v1, p1 nearest ``true`` at parameters ``u``.
+
+    False (``out`` untouched) when the 2 × 2 system is singular or α or β is not positive.
+    """
+    aa = ab = bb = ra = rb = 0.0
+    for i in range(u.shape[0]):
+        t = u[i]
+        s = 1.0 - t
+        ca, cb = 3.0 * s * s * t, -3.0 * s * t * t
+        wa, wb = s * s * s + 3.0 * s * s * t, 3.0 * s * t * t + t * t * t
+        for d in range(2):
+            rest = true[i, d] - (wa * p0[d] + wb * p1[d])
+            ga, gb = ca * v0[d], cb * v1[d]
+            aa += ga * ga
+            ab += ga * gb
+            bb += gb * gb
+            ra += ga * rest
+            rb += gb * rest
     det = aa * bb - ab * ab
     if not det > 1e-12 * max(aa * bb, 1e-300):
-        return None
+        return False
     alpha, beta = (ra * bb - rb * ab) / det, (rb * aa - ra * ab) / det
-    if not (alpha > 0.0 and beta > 0.0 and np.isfinite(alpha) and np.isfinite(beta)):
-        return None
-    return np.array([p0, p0 + alpha * v0, p1 - beta * v1, p1])
+    if not (alpha > 0.0 and beta > 0.0 and math.isfinite(alpha) and math.isfinite(beta)):
+        return False
+    for d in range(2):
+        out[0, d] = p0[d]
+        out[1, d] = p0[d] + alpha * v0[d]
+        out[2, d] = p1[d] - beta * v1[d]
+        out[3, d] = p1[d]
+    return True
 
 
+@njit(cache=True, error_model="numpy")
 def _hermite_fit(
     p0: FloatArray, v0: FloatArray, p1: FloatArray, v1: FloatArray, true: FloatArray, u: FloatArray
 ) -> tuple[FloatArray, float]:
@@ -83,31 +117,50 @@ def _hermite_fit(
     step each, as in Schneider's curve fitting), as long as they stay increasing from 0 to
     1: the cubic need not move along the curve at the segment's speed. The error is the
     largest distance between each sample and its cubic point; the best cubic found is
-    returned, never worse than the interpolant at equal parameters.
+    returned, never worse than the interpolant at equal parameters. Compiled: ~300 µs per
+    piece in numpy, most of a trig curve's SVG.
     """
-    plain = np.array([p0, p0 + v0, p1 - v1, p1])
-    best, err = plain, float(np.max(np.hypot(*(true - _cubic_points(plain, u)).T)))
-    uu = u
-    for k in range(REPARAMETRIZE + 1):
-        cub = _lengths(p0, v0, p1, v1, true, uu)
-        if cub is None:
+    k = u.shape[0]
+    best = np.empty((4, 2))
+    for d in range(2):
+        best[0, d] = p0[d]
+        best[1, d] = p0[d] + v0[d]
+        best[2, d] = p1[d] - v1[d]
+        best[3, d] = p1[d]
+    off = np.empty((k, 2))
+    err = _offsets(best, true, u, off)
+    uu = u.copy()
+    cub = np.empty((4, 2))
+    for rnd in range(REPARAMETRIZE + 1):
+        if not _lengths(p0, v0, p1, v1, true, uu, cub):
             break
-        off = _cubic_points(cub, uu) - true
-        e = float(np.max(np.hypot(*off.T)))
+        e = _offsets(cub, true, uu, off)
         if e < err:
-            best, err = cub, e
-        if k == REPARAMETRIZE:
+            best[:, :] = cub
+            err = e
+        if rnd == REPARAMETRIZE:
             break
-        s = 1.0 - uu
-        d1 = 3.0 * ((s * s)[:, None] * (cub[1] - cub[0]) + (2.0 * s * uu)[:, None] * (cub[2] - cub[1])
-                    + (uu * uu)[:, None] * (cub[3] - cub[2]))  # fmt: skip
-        d2 = 6.0 * (s[:, None] * (cub[2] - 2.0 * cub[1] + cub[0]) + uu[:, None] * (cub[3] - 2.0 * cub[2] + cub[1]))
-        num = np.sum(off * d1, axis=1)
-        den = np.sum(d1 * d1, axis=1) + np.sum(off * d2, axis=1)
-        step = np.where(den > 0.0, num / np.where(den > 0.0, den, 1.0), 0.0)
-        nxt = np.clip(uu - step, 0.0, 1.0)
-        nxt[0], nxt[-1] = 0.0, 1.0
-        if not (np.all(np.isfinite(nxt)) and np.all(np.diff(nxt) > 0.0)):
+        nxt = np.empty(k)
+        ok = True
+        for i in range(k):
+            t = uu[i]
+            s = 1.0 - t
+            num = den = 0.0
+            for d in range(2):
+                d1 = 3.0 * (s * s * (cub[1, d] - cub[0, d]) + 2.0 * s * t * (cub[2, d] - cub[1, d])
+                            + t * t * (cub[3, d] - cub[2, d]))  # fmt: skip
+                d2 = 6.0 * (s * (cub[2, d] - 2.0 * cub[1, d] + cub[0, d]) + t * (cub[3, d] - 2.0 * cub[2, d] + cub[1, d]))
+                num += off[i, d] * d1
+                den += d1 * d1 + off[i, d] * d2
+            v = t - num / den if den > 0.0 else t
+            nxt[i] = min(max(v, 0.0), 1.0)
+            if not math.isfinite(nxt[i]):
+                ok = False
+        nxt[0], nxt[k - 1] = 0.0, 1.0
+        for i in range(1, k):
+            if not nxt[i] > nxt[i - 1]:
+                ok = False
+        if not ok:
             break
         uu = nxt
     return best, err
