@@ -15,7 +15,7 @@ from numba import njit
 from solver import bezier
 from solver.curve import Join, Peak, PointReport
 from solver.points import FloatArray, IntArray
-from solver.segments import SegmentSet, poly_curvature, poly_derivatives
+from solver.segments import SegmentSet, basis_derivatives, poly_curvature, poly_derivatives
 
 #: Cap on the root-finding steps that locate a sampled |κ| maximum, and the parameter step
 #: below which they stop (near the root d|κ|/dt is rounding noise and steps creep by ulps).
@@ -49,6 +49,97 @@ def _abs_curvature(ss: SegmentSet, segs: IntArray, t: FloatArray) -> FloatArray:
 
 
 def _refine(ss: SegmentSet, segs: IntArray, lo: FloatArray, hi: FloatArray, guess: FloatArray) -> FloatArray:
+    """Each candidate's |κ| maximum in its bracket (see :func:`_refine_numpy`).
+
+    One compiled call where the segments allow (polynomial of degree 1–3, or a three-point
+    basis): the same steps and numbers, bit for bit; numpy otherwise.
+    """
+    segs = np.ascontiguousarray(segs, dtype=np.int64)
+    if ss.basis is None and 2 <= ss.controls.shape[1] <= 4:
+        return _refine_compiled(-1, ss.controls, _NO_SHAPES, segs, lo, hi, guess, REFINE_STEPS, ROOT_STEP, ROOT_SLOPE)
+    if ss.basis is not None and ss.shapes is not None:
+        shapes = np.ascontiguousarray(ss.shapes, dtype=np.float64)
+        return _refine_compiled(ss.basis, ss.controls, shapes, segs, lo, hi, guess, REFINE_STEPS, ROOT_STEP,
+                                ROOT_SLOPE)  # fmt: skip
+    return _refine_numpy(ss, segs, lo, hi, guess)
+
+
+_NO_SHAPES = np.zeros(0)
+
+
+@njit(cache=True, error_model="numpy")
+def _slopes(kind: int, controls: FloatArray, shapes: FloatArray, segs: IntArray, t: FloatArray) -> FloatArray:
+    """:meth:`SegmentSet.kappa_slope` (``kind`` −1: polynomial segments, else a basis kind)."""
+    if kind < 0:
+        der = poly_derivatives(controls, segs, t)
+    else:
+        der = basis_derivatives(kind, controls, shapes, segs, t)
+    out = np.empty(t.shape[0])
+    for i in range(t.shape[0]):
+        vx, vy = der[i, 1, 0], der[i, 1, 1]
+        ax, ay = der[i, 2, 0], der[i, 2, 1]
+        jx, jy = der[i, 3, 0], der[i, 3, 1]
+        va = vx * ay - vy * ax
+        slope = (vx * jy - vy * jx) * (vx * vx + vy * vy) - 3.0 * va * (vx * ax + vy * ay)
+        out[i] = np.sign(va) * slope
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _refine_compiled(
+    kind: int, controls: FloatArray, shapes: FloatArray, segs: IntArray, lo: FloatArray, hi: FloatArray,
+    guess: FloatArray, steps: int, root_step: float, root_slope: float,
+) -> FloatArray:  # fmt: skip
+    """:func:`_refine_numpy`'s loop, every candidate in step (the same stopping test on all)."""
+    n = lo.shape[0]
+    a, b = lo.copy(), hi.copy()
+    ga = _slopes(kind, controls, shapes, segs, a)
+    gb = _slopes(kind, controls, shapes, segs, b)
+    ok = np.empty(n, dtype=np.bool_)
+    noise = np.empty(n)
+    for i in range(n):
+        ok[i] = ga[i] > 0.0 and gb[i] < 0.0
+        if not ok[i]:
+            ga[i], gb[i] = 1.0, -1.0
+        noise[i] = root_slope * max(abs(ga[i]), abs(gb[i]))
+    side = np.zeros(n)
+    x_old = np.full(n, np.inf)
+    x = 0.5 * (a + b)
+    for _ in range(steps):
+        for i in range(n):
+            xi = b[i] - gb[i] * (b[i] - a[i]) / (gb[i] - ga[i])
+            x[i] = xi if (xi > a[i] and xi < b[i]) else 0.5 * (a[i] + b[i])
+        gx = _slopes(kind, controls, shapes, segs, x)
+        done = True
+        for i in range(n):
+            pos = gx[i] > 0.0
+            if pos and side[i] > 0:
+                gb[i] = 0.5 * gb[i]
+            if not pos and side[i] < 0:
+                ga[i] = 0.5 * ga[i]
+            if pos:
+                a[i], ga[i] = x[i], gx[i]
+            else:
+                b[i], gb[i] = x[i], gx[i]
+            side[i] = 1.0 if pos else -1.0
+            if not (b[i] - a[i] <= 4e-16 or abs(x[i] - x_old[i]) <= root_step or abs(gx[i]) <= noise[i]
+                    or not ok[i]):  # fmt: skip
+                done = False
+        if done:
+            break
+        x_old[:] = x
+    out = np.empty(n)
+    for i in range(n):
+        if not ok[i]:
+            out[i] = guess[i]
+        elif b[i] - a[i] <= 4e-16:
+            out[i] = 0.5 * (a[i] + b[i])
+        else:
+            out[i] = x[i]
+    return out
+
+
+def _refine_numpy(ss: SegmentSet, segs: IntArray, lo: FloatArray, hi: FloatArray, guess: FloatArray) -> FloatArray:
     """Locate each sampled maximum of |κ| to rounding: a root of d|κ|/dt in its bracket.
 
     The Illinois variant of regula falsi on the exact slope (:meth:`SegmentSet.kappa_slope`:

@@ -77,3 +77,33 @@ def test_a_circle_of_rational_arcs_is_a_plateau_everywhere() -> None:
     curve = solver.fit(pts, True, "rational", weights="half-angle")
     assert curve.basis is not None
     assert dg.plateau_maxima(curve.segment_set, True, np.ascontiguousarray(curve.segment_of_point)).all()
+
+
+@pytest.mark.parametrize("family", ["cubic", "trig", "rational"])
+def test_peak_refinement_finds_the_maximum_of_curvature_in_each_bracket(family):
+    """The compiled Illinois refinement (diagnostics._refine): in every bracket where d|κ|/dt
+    goes from + to −, the returned t has |κ| at least that of the bracket's ends and of a
+    dense scan of the bracket (to 1e-9 relative), and it is the numpy loop's t bit for bit."""
+    from solver import bases, diagnostics
+    from solver.segments import SegmentSet
+
+    rng = np.random.default_rng(11)
+    m = 12
+    if family == "cubic":
+        ss = SegmentSet(rng.normal(size=(m, 4, 2)))
+    else:
+        code = bases.TRIG if family == "trig" else bases.RATIONAL
+        shapes = rng.uniform(0.55, 0.95, m) if family == "trig" else rng.uniform(0.3, 3.0, m)
+        ss = SegmentSet(rng.normal(size=(m, 3, 2)), code, shapes)
+    segs = np.repeat(np.arange(m), 8)
+    lo = np.tile(np.linspace(0.0, 0.875, 8), m)
+    hi = lo + 0.125
+    guess = 0.5 * (lo + hi)
+    t = diagnostics._refine(ss, segs, lo, hi, guess)
+    assert np.array_equal(t, diagnostics._refine_numpy(ss, segs, lo, hi, guess))
+    bracketed = (ss.kappa_slope(segs, lo) > 0) & (ss.kappa_slope(segs, hi) < 0)
+    assert bracketed.sum() >= 5
+    for s, a, b, ts in zip(segs[bracketed], lo[bracketed], hi[bracketed], t[bracketed], strict=True):
+        scan = np.abs(ss.curvature(np.full(201, s), np.linspace(a, b, 201)))
+        at = abs(float(ss.curvature(np.array([s]), np.array([ts]))[0]))
+        assert a <= ts <= b and at >= scan.max() * (1 - 1e-9)
