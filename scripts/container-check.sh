@@ -54,11 +54,14 @@ echo ">> podman run on 127.0.0.1:$PORT, read-only root filesystem, /tmp a tmpfs 
 podman run -d --name "$NAME" --read-only --tmpfs /tmp:rw,size=64m -p "127.0.0.1:$PORT:8080" localhost/kcurve:ci >/dev/null
 
 ok=""
+started=$(date +%s)
 for _ in $(seq 1 90); do
   if curl -fsS "http://127.0.0.1:$PORT/readyz" >/dev/null 2>&1; then ok=1; break; fi
   sleep 1
 done
 [ -n "$ok" ] || { echo "container never became ready"; podman logs "$NAME" | tail -30; exit 1; }
+# every worker warms up from the kernels compiled into the image: seconds, not a compile
+echo ">> /readyz: ready after $(( $(date +%s) - started )) s"
 echo ">> /healthz: $(curl -fsS "http://127.0.0.1:$PORT/healthz")"
 body=$(curl -fsS -X POST "http://127.0.0.1:$PORT/v1/curves" -H 'content-type: application/json' \
   -d '{"points": [[-1, 0], [0, 1], [1, 0], [2, 1]]}')
