@@ -74,7 +74,10 @@ def path_data(curve: Curve, cubic_only: bool = False, tolerance: float | None = 
 
 
 def path_data_and_error(curve: Curve, cubic_only: bool = False, tolerance: float | None = None) -> tuple[str, float]:
-    """:func:`path_data` and its :func:`approximation_error`, from one conversion of each segment."""
+    """:func:`path_data`, and the largest distance between its cubics and their segments.
+
+    0 where the path is exact; one conversion of each segment gives both.
+    """
     from solver.export.cubic import default_tolerance, segment_cubics
 
     c = curve.controls
@@ -110,20 +113,6 @@ def path_data_and_error(curve: Curve, cubic_only: bool = False, tolerance: float
     if curve.closed:
         parts.append("Z")
     return " ".join(parts), worst
-
-
-def approximated(curve: Curve, index: int) -> bool:
-    """Whether the native path writes segment ``index`` as approximating cubics (trig, w > 1)."""
-    kind = curve.kinds[index]
-    return kind == "trig" or (kind == "rational" and curve.shapes is not None and curve.shapes[index] > 1.0)
-
-
-def approximation_error(curve: Curve, cubic_only: bool = False, tolerance: float | None = None) -> float:
-    """Largest distance between the path's cubics and the segments they stand for (0: exact).
-
-    ``tolerance``: the one :func:`path_data` was given.
-    """
-    return path_data_and_error(curve, cubic_only, tolerance)[1]
 
 
 def svg_document(
