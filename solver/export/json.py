@@ -85,14 +85,15 @@ def curve_to_json(curve: Curve, output: str = "native") -> dict[str, Any]:
     check_finite(diag)
     segments = curve.segments
     cubic = output == "cubic"
+    converted = None
     if cubic:
         from solver.export.cubic import to_cubics
 
-        pieces, worst = to_cubics(curve)
+        converted = pieces, worst = to_cubics(curve)
         segments = [{"type": "cubic", "points": cb.tolist(), "segment": i}
                     for i, cubics in enumerate(pieces) for cb in cubics]  # fmt: skip
         diag["cubic_error"] = worst
-    path, approx = path_data_and_error(curve, cubic_only=cubic)
+    path, approx = path_data_and_error(curve, cubic_only=cubic, converted=converted)
     return {
         "family": curve.family,
         "closed": curve.closed,

@@ -73,10 +73,15 @@ def path_data(curve: Curve, cubic_only: bool = False, tolerance: float | None = 
     return path_data_and_error(curve, cubic_only, tolerance)[0]
 
 
-def path_data_and_error(curve: Curve, cubic_only: bool = False, tolerance: float | None = None) -> tuple[str, float]:
+def path_data_and_error(
+    curve: Curve, cubic_only: bool = False, tolerance: float | None = None,
+    converted: tuple[list[list[FloatArray]], float] | None = None,
+) -> tuple[str, float]:  # fmt: skip
     """:func:`path_data`, and the largest distance between its cubics and their segments.
 
-    0 where the path is exact; one conversion of each segment gives both.
+    0 where the path is exact; one conversion of each segment gives both. ``converted``:
+    with ``cubic_only``, :func:`solver.export.cubic.to_cubics` of the curve when the caller
+    has it already (the segments are not converted again).
     """
     from solver.export.cubic import default_tolerance, segment_cubics
 
@@ -103,9 +108,12 @@ def path_data_and_error(curve: Curve, cubic_only: bool = False, tolerance: float
             arc = numbers([rx, ry, rot])
             parts.append(f"A {arc[0]} {arc[1]} {arc[2]} {large} {sweep} {end}")
         else:
-            if tol is None:
-                tol = default_tolerance(curve)
-            cubics, err = segment_cubics(curve, i, tol)
+            if converted is not None and cubic_only:
+                cubics, err = converted[0][i], converted[1]
+            else:
+                if tol is None:
+                    tol = default_tolerance(curve)
+                cubics, err = segment_cubics(curve, i, tol)
             worst = max(worst, err)  # 0 for the polynomials that cubic_only sends here
             for cb in cubics:
                 xy = numbers(cb[1:])
