@@ -103,10 +103,14 @@ POLISH_EVALS = 8
 POLISH_FINAL_EVALS = 20
 POLISH_XTOL = 1e-3
 #: Above POLISH_DENSE moves the exact Jacobian is sparse (entries within POLISH_REACH + 1
-#: segments of each move's point) and least_squares solves its trust-region steps by LSMR, at
-#: most POLISH_LSMR_STEPS iterations each. The 4× upscaled horse (1312 × 1600), simplify: dense
-#: 19 s, sparse 6.5 s, with the LSMR cap 5.5 s (finite differences: 10 s); the wobbly loop
-#: (one 64-point closed piece) 1.0 → 0.66 s.
+#: segments of each move's point) and its normal equations are summed row by row (below, by
+#: BLAS from the dense Jacobian). scipy's ``least_squares`` (``method="trf"``, kept to compare
+#: with) solves its trust-region steps by LSMR, at most POLISH_LSMR_STEPS iterations each. The
+#: 4× upscaled horse (1312 × 1600), simplify, session 7: dense 19 s, sparse 6.5 s, with the
+#: LSMR cap 5.5 s (finite differences: 10 s). Session 16, :func:`_box_lm` instead of scipy's
+#: trust region (the step's solve by LSMR or an SVD of the tall Jacobian cost more than the
+#: refits): the polishes of sk_horse's simplify 230 → 120 ms, the wobbly loop's 650 → 230
+#: ms; 40 synthetic sketches 6.5 → 3.9 s with 659 segments at 0.219 px against 655 at 0.218.
 POLISH_DENSE = 40
 POLISH_LSMR_STEPS = 20
 
@@ -508,6 +512,10 @@ def _offset_jacobian(
     d0 = np.empty(2)
     d1 = np.empty(2)
     d2 = np.empty(2)
+    # the moves by their point's segment (``near`` is ascending): those of segment k are
+    # columns first[k] … first[k + 1] − 1, so each row visits only the segments within reach
+    first = np.searchsorted(near, np.arange(n + 1))
+    span = min(2 * reach + 1, n) if closed else 2 * reach + 1
     for j in range(rows):
         s = seg[j]
         t = par[j]
@@ -528,42 +536,45 @@ def _offset_jacobian(
         nx, ny = normals[j, 0], normals[j, 1]
         prev = s - 1 if s > 0 else (n - 1 if closed else -1)
         nxt = s + 1 if s < n - 1 else (0 if closed else -1)
-        for col in range(q):
-            gap = abs(near[col] - s)
+        for step in range(span):
+            k = s - reach + step
             if closed:
-                gap = min(gap, n - gap)
-            if gap > reach:
+                k %= n
+            elif k < 0 or k >= n:
                 continue
-            # the segment's control derivatives: Q_{s,0} = (1 − λ_{s−1}) c_{s−1} + λ_{s−1} c_s, …
-            for d in range(2):
-                d1[d] = dc[col, s, d]
-                if prev >= 0:
-                    lp = lam[prev]
-                    d0[d] = (
-                        (1.0 - lp) * dc[col, prev, d]
-                        + lp * dc[col, s, d]
-                        + dl[col, prev] * (c[s, d] - c[prev, d])
-                    )
-                else:
-                    d0[d] = 0.0  # an open curve's first end
-                if nxt >= 0:
-                    ls = lam[s]
-                    d2[d] = (
-                        (1.0 - ls) * dc[col, s, d] + ls * dc[col, nxt, d] + dl[col, s] * (c[nxt, d] - c[s, d])
-                    )
-                else:
-                    d2[d] = 0.0  # its last end
-            dqx = a0 * d0[0] + a1 * d1[0] + a2 * d2[0]
-            dqy = a0 * d0[1] + a1 * d1[1] + a2 * d2[1]
-            dtau = 0.0
-            if inside:
-                dvx = b0 * d0[0] + b1 * d1[0] + b2 * d2[0]
-                dvy = b0 * d0[1] + b1 * d1[1] + b2 * d2[1]
-                dtau = -(dqx * vx + dqy * vy + ex * dvx + ey * dvy) / h
-            out_r[count] = j
-            out_c[count] = col
-            out_v[count] = -(nx * (dqx + vx * dtau) + ny * (dqy + vy * dtau))
-            count += 1
+            for col in range(first[k], first[k + 1]):
+                # the segment's control derivatives: Q_{s,0} = (1 − λ_{s−1}) c_{s−1} + λ_{s−1} c_s, …
+                for d in range(2):
+                    d1[d] = dc[col, s, d]
+                    if prev >= 0:
+                        lp = lam[prev]
+                        d0[d] = (
+                            (1.0 - lp) * dc[col, prev, d]
+                            + lp * dc[col, s, d]
+                            + dl[col, prev] * (c[s, d] - c[prev, d])
+                        )
+                    else:
+                        d0[d] = 0.0  # an open curve's first end
+                    if nxt >= 0:
+                        ls = lam[s]
+                        d2[d] = (
+                            (1.0 - ls) * dc[col, s, d]
+                            + ls * dc[col, nxt, d]
+                            + dl[col, s] * (c[nxt, d] - c[s, d])
+                        )
+                    else:
+                        d2[d] = 0.0  # its last end
+                dqx = a0 * d0[0] + a1 * d1[0] + a2 * d2[0]
+                dqy = a0 * d0[1] + a1 * d1[1] + a2 * d2[1]
+                dtau = 0.0
+                if inside:
+                    dvx = b0 * d0[0] + b1 * d1[0] + b2 * d2[0]
+                    dvy = b0 * d0[1] + b1 * d1[1] + b2 * d2[1]
+                    dtau = -(dqx * vx + dqy * vy + ex * dvx + ey * dvy) / h
+                out_r[count] = j
+                out_c[count] = col
+                out_v[count] = -(nx * (dqx + vx * dtau) + ny * (dqy + vy * dtau))
+                count += 1
     return out_r[:count], out_c[:count], out_v[:count]
 
 
@@ -630,10 +641,171 @@ def _nudge(
     return curve, pos, (d, off)
 
 
+@njit(cache=True, error_model="numpy")
+def _normal_equations(
+    r: IntArray, col: IntArray, v: FloatArray, res: FloatArray, q: int
+) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """JᵀJ (q × q) and Jᵀ res from a Jacobian's entries (row, column, value), grouped by row."""
+    a = np.zeros((q, q))
+    g = np.zeros(q)
+    k = 0
+    count = r.shape[0]
+    while k < count:
+        end = k
+        while end < count and r[end] == r[k]:
+            end += 1
+        rk = res[r[k]]
+        for i in range(k, end):
+            ci, vi = col[i], v[i]
+            g[ci] += vi * rk
+            a[ci, ci] += vi * vi
+            for j in range(i + 1, end):
+                cj = col[j]
+                if cj > ci:
+                    a[ci, cj] += vi * v[j]
+                else:
+                    a[cj, ci] += vi * v[j]
+        k = end
+    for i in range(q):  # the lower triangle from the upper
+        for j in range(i + 1, q):
+            a[j, i] = a[i, j]
+    return a, g
+
+
+@njit(cache=True, error_model="numpy")
+def _cholesky(a: FloatArray, shift: float, low: FloatArray) -> bool:
+    """Lower Cholesky factor of a + shift·I into ``low``; False if it is not positive definite."""
+    q = a.shape[0]
+    for j in range(q):
+        d = a[j, j] + shift
+        for k in range(j):
+            d -= low[j, k] * low[j, k]
+        if not d > 0.0:
+            return False
+        d = math.sqrt(d)
+        low[j, j] = d
+        for i in range(j + 1, q):
+            v = a[i, j]
+            for k in range(j):
+                v -= low[i, k] * low[j, k]
+            low[i, j] = v / d
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _tr_step(a: FloatArray, g: FloatArray, radius: float, mu: float) -> tuple[FloatArray, float]:
+    """The step p minimising gᵀp + ½ pᵀAp within |p| ≤ ``radius`` (A = JᵀJ ⪰ 0), and its μ.
+
+    The Gauss–Newton step if it fits, else (A + μI)p = −g with μ > 0 found by Newton's
+    iteration on 1/|p(μ)| = 1/radius (Nocedal & Wright, Algorithm 4.3) to within 10%,
+    starting from ``mu`` (the previous step's). Compiled: the systems are small (two
+    unknowns per point of a piece), and the factorisations' call overhead was most of it.
+    """
+    q = g.shape[0]
+    low = np.zeros((q, q))
+    w = np.empty(q)
+    step = np.zeros(q)
+    top = 0.0
+    for i in range(q):
+        top = max(top, abs(a[i, i]))
+    tiny = 1e-12 * top
+    for attempt in range(2):
+        if attempt == 1:
+            mu = 0.0  # the carried μ overshot: start again from Gauss–Newton
+        for _ in range(12):
+            if not _cholesky(a, mu + tiny, low):
+                mu = max(2.0 * mu, 1e-6 * top)
+                continue
+            for i in range(q):  # L w = −g, Lᵀ p = w
+                v = -g[i]
+                for k in range(i):
+                    v -= low[i, k] * w[k]
+                w[i] = v / low[i, i]
+            for i in range(q - 1, -1, -1):
+                v = w[i]
+                for k in range(i + 1, q):
+                    v -= low[k, i] * step[k]
+                step[i] = v / low[i, i]
+            size = math.sqrt(np.sum(step * step))
+            if size <= 1.1 * radius and (mu == 0.0 or size >= 0.9 * radius):
+                return step, mu
+            if size < 0.9 * radius and attempt == 0 and mu > 0.0:
+                break  # too short with the carried μ: Gauss–Newton may fit
+            for i in range(q):  # L u = p
+                v = step[i]
+                for k in range(i):
+                    v -= low[i, k] * w[k]
+                w[i] = v / low[i, i]
+            mu = max(mu + (size / math.sqrt(np.sum(w * w))) ** 2 * (size - radius) / radius, 0.0)
+        else:
+            break
+    size = math.sqrt(np.sum(step * step))
+    if size > radius:
+        step *= radius / size
+    return step, mu
+
+
+def _box_lm(
+    fun: Any, normal: Any, q: int, bound: float, max_nfev: int, xtol: float, ftol: float
+) -> FloatArray:  # fmt: skip
+    """Minimise |fun(x)|² over the box |x_i| ≤ ``bound`` from x = 0: Levenberg–Marquardt (Moré's form).
+
+    ``normal(x, r)`` gives JᵀJ and Jᵀr at x (r = fun(x)); it is called only at taken points,
+    right after ``fun`` there. Each step is the exact trust-region step of the quadratic
+    model (:func:`_tr_step`, by Cholesky factorisations of the small q × q system) over the
+    variables not held at the box (at a bound, with the gradient pushing out), clipped to
+    the box; it is taken when it lowers the sum of squares. The radius starts at 1 and
+    follows the gain ratio as in scipy's ``least_squares`` (``trf``), as do the stopping
+    rules: ``max_nfev`` evaluations of ``fun``, a step below ``xtol`` × (``xtol`` + |x|), a
+    relative decrease below ``ftol`` (with a gain ratio above ¼), or a vanishing JᵀJ. scipy's
+    own trust-region steps, by LSMR for a sparse Jacobian (~20 products with J each, in Python)
+    or an SVD of the tall J, cost more than the refits themselves on a 64-point piece.
+    """
+    x = np.zeros(q)
+    r = fun(x)
+    cost = float(r @ r)
+    nfev = 1
+    a, g = normal(x, r)
+    radius = 1.0
+    mu = 0.0
+    while nfev < max_nfev:
+        top = float(np.diagonal(a).max(initial=0.0))
+        if not np.isfinite(top) or top <= 0.0 or not np.isfinite(g).all():
+            break  # a zero Jacobian: nothing to go on
+        # variables held at the box by the gradient stay there; the step is over the others
+        free = ~(((x >= bound * (1.0 - 1e-9)) & (g < 0.0)) | ((x <= -bound * (1.0 - 1e-9)) & (g > 0.0)))
+        step = np.zeros(q)
+        if free.all():
+            step, mu = _tr_step(a, g, radius, mu)
+        elif free.any():
+            step[free], mu = _tr_step(np.ascontiguousarray(a[np.ix_(free, free)]), g[free], radius, mu)
+        trial = np.clip(x + step, -bound, bound)
+        s = trial - x
+        size = float(np.linalg.norm(s))
+        if size <= xtol * (xtol + float(np.linalg.norm(x))):
+            break
+        r_t = fun(trial)
+        nfev += 1
+        cost_t = float(r_t @ r_t)
+        predicted = -(2.0 * float(g @ s) + float(s @ (a @ s)))
+        rho = (cost - cost_t) / predicted if predicted > 0.0 else 0.0
+        if rho < 0.25:
+            radius = 0.25 * size
+        elif rho > 0.75 and size >= 0.95 * radius:
+            radius *= 2.0
+        if cost_t < cost:
+            small = cost - cost_t <= ftol * cost and rho > 0.25
+            x, r, cost = trial, r_t, cost_t
+            if small or nfev >= max_nfev:
+                break
+            a, g = normal(x, r)
+    return x
+
+
 def _polish(
     pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, curve: Fitted,
     tolerance: float, check: FloatArray, measured: tuple[FloatArray, FloatArray], evals: int,
-    jacobian: str = "implicit",
+    jacobian: str = "implicit", method: str = "lm",
 ) -> tuple[Fitted, FloatArray, tuple[FloatArray, FloatArray]]:  # fmt: skip
     """Least-squares positions of a κ-curve's input points (see ``POLISH_MOVE``).
 
@@ -643,11 +815,13 @@ def _polish(
     exact and costs one factorisation: the solution's derivatives by the point moves come
     from the implicit function theorem (:func:`solver.fitting.kappa_sensitivity`), and each
     offset's from them and its moving nearest point (:func:`_offset_jacobian`). A singular
-    Newton matrix gives a zero Jacobian, which ends the polish where it is. ``"2-point"``
-    takes finite differences grouped by the Jacobian's sparsity instead (a point acts on
-    ``POLISH_REACH`` spans either side), one warm refit per group, kept to compare with.
-    The result is kept only if it lowers the squared offsets and keeps the checked maximum
-    within ``tolerance``. Same arguments and returns as :func:`_nudge`.
+    Newton matrix gives a zero Jacobian, which ends the polish where it is. The steps are
+    :func:`_box_lm`'s (``method="lm"``) on the normal equations, or (``method="trf"``, kept
+    to compare with) scipy's ``least_squares``, which ``"2-point"`` always uses: finite
+    differences grouped by the Jacobian's sparsity (a point acts on ``POLISH_REACH`` spans
+    either side), one warm refit per group. The result is kept only if it lowers the
+    squared offsets and keeps the checked maximum within ``tolerance``. Same arguments and
+    returns as :func:`_nudge`.
     """
     from scipy.optimize import least_squares
     from scipy.sparse import coo_matrix, csr_matrix
@@ -706,10 +880,9 @@ def _polish(
         seen[0] = (x.copy(), ctrl, seg, par)
         return off
 
-    def exact(x: FloatArray) -> Any:
+    def entries(x: FloatArray) -> tuple[IntArray, IntArray, FloatArray]:
         if seen[0] is None or not np.array_equal(seen[0][0], x):
             residuals(x)  # least_squares asks for the Jacobian where it last evaluated; else refit
-        shape = (len(rows), len(which))
         r, col, v = np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)  # zero: ends the polish
         got = None
         if seen[0] is not None and last[0] is not None:
@@ -718,6 +891,17 @@ def _polish(
             _, ctrl, seg, par = seen[0]
             r, col, v = _offset_jacobian(ctrl, closed, seg, par, at_pts, at_normals, last[0].controls,
                                          np.asarray(last[0].ratios, dtype=np.float64), *got, near, reach)  # fmt: skip
+        return r, col, v
+
+    def normal(x: FloatArray, res: FloatArray) -> tuple[FloatArray, FloatArray]:
+        if sparse:  # a few entries per row: summed row by row
+            return _normal_equations(*entries(x), res, len(which))
+        jd = exact(x)  # dense: by BLAS
+        return jd.T @ jd, jd.T @ res
+
+    def exact(x: FloatArray) -> Any:
+        shape = (len(rows), len(which))
+        r, col, v = entries(x)
         if sparse:
             return csr_matrix((v, (r, col)), shape=shape)
         out = np.zeros(shape)
@@ -742,19 +926,22 @@ def _polish(
         r_all, c_all = np.concatenate(r_list), np.concatenate(c_list)
         sparsity = coo_matrix((np.ones(len(r_all)), (r_all, c_all)), shape=(len(rows), 2 * len(mv))).tocsr()
         sparsity.data[:] = 1.0
-    jac: Any = exact if jacobian == "implicit" else "2-point"
-    result = least_squares(residuals, np.zeros(2 * len(mv)), jac=jac, jac_sparsity=sparsity,
-                           bounds=(-POLISH_MOVE, POLISH_MOVE), diff_step=1e-4, max_nfev=evals,
-                           xtol=POLISH_XTOL, ftol=POLISH_XTOL,
-                           tr_options={"maxiter": POLISH_LSMR_STEPS} if sparse else {})  # fmt: skip
-    best = fitted(result.x)
+    if jacobian == "implicit" and method == "lm":
+        x = _box_lm(residuals, normal, 2 * len(mv), POLISH_MOVE, evals, POLISH_XTOL, POLISH_XTOL)
+    else:
+        jac: Any = exact if jacobian == "implicit" else "2-point"
+        x = least_squares(residuals, np.zeros(2 * len(mv)), jac=jac, jac_sparsity=sparsity,
+                          bounds=(-POLISH_MOVE, POLISH_MOVE), diff_step=1e-4, max_nfev=evals,
+                          xtol=POLISH_XTOL, ftol=POLISH_XTOL,
+                          tr_options={"maxiter": POLISH_LSMR_STEPS} if sparse else {}).x  # fmt: skip
+    best = fitted(x)
     if best is None:
         return curve, where, measured
     d, off = nearest(best, pts, normals, idx)
     if float((d * check).max()) > tolerance or float(np.sum(off[rows] ** 2)) >= float(np.sum(start**2)):
         return curve, where, measured
     out = where.copy()
-    out[np.asarray(idx)] = positions(result.x)
+    out[np.asarray(idx)] = positions(x)
     return best, out, (d, off)
 
 

@@ -78,9 +78,12 @@ def test_local_projection_of_a_two_point_piece_is_the_distance_to_its_line():
     assert np.allclose(off[inside], push[inside], atol=1e-9)
 
 
-@pytest.mark.parametrize(("jacobian", "dense"), [("implicit", 1000), ("implicit", 0), ("2-point", 1000)])
-def test_polish_moves_the_points_to_a_closer_curve_through_them(jacobian, dense, monkeypatch):
-    monkeypatch.setattr(fit, "POLISH_DENSE", dense)  # 0: the sparse exact Jacobian, by LSMR
+@pytest.mark.parametrize(
+    ("jacobian", "dense", "method"),
+    [("implicit", 1000, "lm"), ("implicit", 0, "lm"), ("implicit", 0, "trf"), ("2-point", 1000, "trf")],
+)
+def test_polish_moves_the_points_to_a_closer_curve_through_them(jacobian, dense, method, monkeypatch):
+    monkeypatch.setattr(fit, "POLISH_DENSE", dense)  # 0: the sparse exact Jacobian (trf: by LSMR)
     pts = _wobbly_trace()
     normals = fit.trace_normals(pts, True)
     idx = [int(i) for i in np.linspace(0, len(pts), 16, endpoint=False)]
@@ -89,7 +92,7 @@ def test_polish_moves_the_points_to_a_closer_curve_through_them(jacobian, dense,
     check = np.ones(len(pts))
     before = fit.nearest(curve, pts, normals, idx)
     polished, moved, after = fit._polish(
-        pts, normals, where, idx, True, curve, np.inf, check, before, 20, jacobian
+        pts, normals, where, idx, True, curve, np.inf, check, before, 20, jacobian, method
     )
     # least squares on the samples' normal offsets: markedly lower, and the worst sample too
     assert np.sum(after[1] ** 2) < 0.5 * np.sum(before[1] ** 2), (
@@ -110,6 +113,98 @@ def test_polish_moves_the_points_to_a_closer_curve_through_them(jacobian, dense,
     assert np.hypot(*shift.T).max() <= np.sqrt(2) * fit.POLISH_MOVE + 1e-9
     # samples away from the points were left as they were
     assert np.array_equal(np.delete(moved, idx, axis=0), np.delete(pts, idx, axis=0))
+
+
+def test_polish_steps_go_as_far_down_as_scipys_trust_region():
+    """The compiled steps (``lm``) end where scipy's ``least_squares`` does, within 2%, on the same budget."""
+    pts = _wobbly_trace()
+    normals = fit.trace_normals(pts, True)
+    idx = [int(i) for i in np.linspace(0, len(pts), 16, endpoint=False)]
+    curve = solver.fit(pts[idx], closed=True, measure=False)
+    before = fit.nearest(curve, pts, normals, idx)
+    costs = {}
+    for method in ("lm", "trf"):
+        _, _, after = fit._polish(pts, normals, pts.copy(), idx, True, curve, np.inf, np.ones(len(pts)),
+                                  before, fit.POLISH_EVALS, "implicit", method)  # fmt: skip
+        costs[method] = float(np.sum(after[1] ** 2))
+    assert costs["lm"] <= 1.02 * costs["trf"], costs
+    assert costs["lm"] < 0.6 * float(np.sum(before[1] ** 2)), costs
+
+
+def _box_problem(m: np.ndarray, b: np.ndarray):
+    def fun(x):
+        return m @ x - b
+
+    def normal(x, r):
+        return m.T @ m, m.T @ r
+
+    return fun, normal
+
+
+def test_box_lm_solves_a_bounded_linear_least_squares_problem_as_lsq_linear_does():
+    from scipy.optimize import lsq_linear
+
+    rng = np.random.default_rng(3)
+    m = rng.normal(size=(60, 8))
+    b = m @ rng.uniform(-1.0, 1.0, 8) + 0.1 * rng.normal(size=60)
+    expected = lsq_linear(m, b, bounds=(-0.4, 0.4), tol=1e-12).x
+    assert np.sum(np.abs(expected) > 0.4 - 1e-9) >= 2  # some bounds are active at the answer
+    x = fit._box_lm(*_box_problem(m, b), 8, 0.4, 200, 1e-12, 1e-15)
+    assert np.abs(x).max() <= 0.4
+    assert np.allclose(x, expected, atol=1e-6), (x, expected)
+
+
+def test_box_lm_follows_a_curved_valley_to_the_boxed_minimum():
+    # Rosenbrock's residuals: the minimum (1, 1) is outside the box; within |x| ≤ 0.5 it is at (0.5, 0.25)
+    def fun(x):
+        return np.array([10.0 * (x[1] - x[0] ** 2), 1.0 - x[0]])
+
+    def normal(x, r):
+        jm = np.array([[-20.0 * x[0], 10.0], [-1.0, 0.0]])
+        return jm.T @ jm, jm.T @ r
+
+    x = fit._box_lm(fun, normal, 2, 0.5, 100, 1e-12, 1e-15)
+    assert np.allclose(x, [0.5, 0.25], atol=1e-6), x
+
+
+@pytest.mark.parametrize("radius", [1e-3, 0.05, 0.3, 100.0])
+def test_trust_region_step_is_the_constrained_minimiser_of_the_model(radius):
+    rng = np.random.default_rng(11)
+    jm = rng.normal(size=(30, 10))
+    a, g = jm.T @ jm, jm.T @ rng.normal(size=30)
+    gauss_newton = -np.linalg.solve(a, g)
+    for carried in (0.0, 5.0):
+        step, mu = fit._tr_step(a, g, radius, carried)
+        size = float(np.linalg.norm(step))
+        assert size <= 1.1 * radius
+        # the optimality conditions: (A + μI) p = −g, μ ≥ 0, and μ > 0 only on the boundary
+        assert mu >= 0.0
+        assert np.allclose((a + mu * np.eye(10)) @ step, -g, atol=1e-8 * np.abs(g).max())
+        if size < 0.9 * radius:
+            assert mu == 0.0 and np.allclose(step, gauss_newton)
+    # no step within the radius lowers the model more (against random ones on the sphere's inside)
+    model = lambda p: g @ p + 0.5 * p @ a @ p  # noqa: E731
+    trial = rng.normal(size=(2000, 10))
+    trial *= (radius * rng.uniform(0, 1, 2000) ** 0.1 / np.linalg.norm(trial, axis=1))[:, None]
+    best = min(model(p) for p in trial)
+    assert model(fit._tr_step(a, g, radius, 0.0)[0]) <= best + 1e-12
+
+
+def test_normal_equations_from_entries_are_those_of_the_dense_jacobian():
+    rng = np.random.default_rng(5)
+    rows, q = 40, 9
+    jm = np.zeros((rows, q))
+    r_list, c_list = [], []
+    for j in range(rows):
+        cols = rng.choice(q, size=int(rng.integers(0, 5)), replace=False)
+        r_list += [j] * len(cols)
+        c_list += list(cols)
+    r_idx, c_idx = np.asarray(r_list, np.int64), np.asarray(c_list, np.int64)
+    v = rng.normal(size=len(r_idx))
+    jm[r_idx, c_idx] = v
+    res = rng.normal(size=rows)
+    a, g = fit._normal_equations(r_idx, c_idx, v, res, q)
+    assert np.allclose(a, jm.T @ jm, atol=1e-12) and np.allclose(g, jm.T @ res, atol=1e-12)
 
 
 def test_polish_keeps_the_curve_when_the_tolerance_would_be_broken():
