@@ -110,7 +110,9 @@ POLISH_XTOL = 1e-3
 #: LSMR cap 5.5 s (finite differences: 10 s). Session 16, :func:`_box_lm` instead of scipy's
 #: trust region (the step's solve by LSMR or an SVD of the tall Jacobian cost more than the
 #: refits): the polishes of sk_horse's simplify 230 → 120 ms, the wobbly loop's 650 → 230
-#: ms; 40 synthetic sketches 6.5 → 3.9 s with 659 segments at 0.219 px against 655 at 0.218.
+#: ms; 40 synthetic sketches 6.5 → 3.9 s with 659 segments at 0.219 px against 655 at 0.218;
+#: with the factorisation on the envelope (:func:`_cholesky`) 3.2 s, and the 4× upscaled horse
+#: 5.1 → 3.0 s (961 segments either way; the defaults: 0.7 s, 1,075).
 POLISH_DENSE = 40
 POLISH_LSMR_STEPS = 20
 
@@ -673,22 +675,40 @@ def _normal_equations(
 
 
 @njit(cache=True, error_model="numpy")
-def _cholesky(a: FloatArray, shift: float, low: FloatArray) -> bool:
-    """Lower Cholesky factor of a + shift·I into ``low``; False if it is not positive definite."""
+def _envelope(a: FloatArray) -> IntArray:
+    """Per row i of a symmetric matrix, its first nonzero column (≤ i): the envelope of its Cholesky factor."""
     q = a.shape[0]
-    for j in range(q):
-        d = a[j, j] + shift
-        for k in range(j):
-            d -= low[j, k] * low[j, k]
-        if not d > 0.0:
-            return False
-        d = math.sqrt(d)
-        low[j, j] = d
-        for i in range(j + 1, q):
-            v = a[i, j]
-            for k in range(j):
+    first = np.empty(q, dtype=np.int64)
+    for i in range(q):
+        j = 0
+        while j < i and a[i, j] == 0.0:
+            j += 1
+        first[i] = j
+    return first
+
+
+@njit(cache=True, error_model="numpy")
+def _cholesky(a: FloatArray, shift: float, first: IntArray, low: FloatArray) -> bool:
+    """Lower Cholesky factor of a + shift·I into ``low``; False if it is not positive definite.
+
+    Only the envelope is computed (row i from column ``first[i]``, :func:`_envelope`), which
+    the factor keeps: a long piece's normal equations are banded but for a closed curve's
+    wrap-around rows, so this costs ~q·b² for bandwidth b, not q³/6.
+    """
+    q = a.shape[0]
+    for i in range(q):
+        fi = first[i]
+        for j in range(fi, i + 1):
+            lo = max(fi, first[j])
+            v = a[i, j] + (shift if i == j else 0.0)
+            for k in range(lo, j):
                 v -= low[i, k] * low[j, k]
-            low[i, j] = v / d
+            if i == j:
+                if not v > 0.0:
+                    return False
+                low[i, i] = math.sqrt(v)
+            else:
+                low[i, j] = v / low[j, j]
     return True
 
 
@@ -703,6 +723,7 @@ def _tr_step(a: FloatArray, g: FloatArray, radius: float, mu: float) -> tuple[Fl
     """
     q = g.shape[0]
     low = np.zeros((q, q))
+    first = _envelope(a)
     w = np.empty(q)
     step = np.zeros(q)
     top = 0.0
@@ -713,19 +734,19 @@ def _tr_step(a: FloatArray, g: FloatArray, radius: float, mu: float) -> tuple[Fl
         if attempt == 1:
             mu = 0.0  # the carried μ overshot: start again from Gauss–Newton
         for _ in range(12):
-            if not _cholesky(a, mu + tiny, low):
+            if not _cholesky(a, mu + tiny, first, low):
                 mu = max(2.0 * mu, 1e-6 * top)
                 continue
-            for i in range(q):  # L w = −g, Lᵀ p = w
+            for i in range(q):  # L w = −g
                 v = -g[i]
-                for k in range(i):
+                for k in range(first[i], i):
                     v -= low[i, k] * w[k]
                 w[i] = v / low[i, i]
+            step[:] = w  # Lᵀ p = w, column by column of L's rows
             for i in range(q - 1, -1, -1):
-                v = w[i]
-                for k in range(i + 1, q):
-                    v -= low[k, i] * step[k]
-                step[i] = v / low[i, i]
+                step[i] /= low[i, i]
+                for k in range(first[i], i):
+                    step[k] -= low[i, k] * step[i]
             size = math.sqrt(np.sum(step * step))
             if size <= 1.1 * radius and (mu == 0.0 or size >= 0.9 * radius):
                 return step, mu
@@ -733,7 +754,7 @@ def _tr_step(a: FloatArray, g: FloatArray, radius: float, mu: float) -> tuple[Fl
                 break  # too short with the carried μ: Gauss–Newton may fit
             for i in range(q):  # L u = p
                 v = step[i]
-                for k in range(i):
+                for k in range(first[i], i):
                     v -= low[i, k] * w[k]
                 w[i] = v / low[i, i]
             mu = max(mu + (size / math.sqrt(np.sum(w * w))) ** 2 * (size - radius) / radius, 0.0)

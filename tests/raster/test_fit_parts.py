@@ -167,11 +167,23 @@ def test_box_lm_follows_a_curved_valley_to_the_boxed_minimum():
     assert np.allclose(x, [0.5, 0.25], atol=1e-6), x
 
 
+def _cyclic_band(rng: np.random.Generator, q: int, width: int) -> np.ndarray:
+    """A tall Jacobian whose rows each touch ``width`` cyclically consecutive columns (a closed piece's)."""
+    jm = np.zeros((3 * q, q))
+    for r in range(3 * q):
+        cols = (r // 3 + np.arange(width)) % q
+        jm[r, cols] = rng.normal(size=width)
+    return jm
+
+
 @pytest.mark.parametrize("radius", [1e-3, 0.05, 0.3, 100.0])
-def test_trust_region_step_is_the_constrained_minimiser_of_the_model(radius):
+@pytest.mark.parametrize("shape", ["dense", "cyclic band"])
+def test_trust_region_step_is_the_constrained_minimiser_of_the_model(radius, shape):
     rng = np.random.default_rng(11)
-    jm = rng.normal(size=(30, 10))
-    a, g = jm.T @ jm, jm.T @ rng.normal(size=30)
+    jm = rng.normal(size=(30, 10)) if shape == "dense" else _cyclic_band(rng, 10, 3)
+    a, g = jm.T @ jm, jm.T @ rng.normal(size=len(jm))
+    if shape != "dense":  # the envelope skips zeros: a band, and full rows where it wraps
+        assert a[5, 0] == 0.0 and a[9, 0] != 0.0
     gauss_newton = -np.linalg.solve(a, g)
     for carried in (0.0, 5.0):
         step, mu = fit._tr_step(a, g, radius, carried)
