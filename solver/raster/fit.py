@@ -486,6 +486,15 @@ def _segment_nearest(ctrl: FloatArray, s: int, px: float, py: float) -> tuple[fl
     return (qx - px) ** 2 + (qy - py) ** 2, t
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _join_move(
+    dc: FloatArray, dl: FloatArray, c: FloatArray, lam: FloatArray, col: int, a: int, b: int, d: int
+) -> float:  # fmt: skip
+    """Coordinate d of the move of the join (1 − λ_a) c_a + λ_a c_b by move ``col``."""
+    la = float(lam[a])
+    return float((1.0 - la) * dc[col, a, d] + la * dc[col, b, d] + dl[col, a] * (c[b, d] - c[a, d]))
+
+
 @njit(cache=True, error_model="numpy")
 def _offset_jacobian(
     ctrl: FloatArray, closed: bool, seg: IntArray, par: FloatArray, pts: FloatArray, normals: FloatArray,
@@ -548,24 +557,9 @@ def _offset_jacobian(
                 # the segment's control derivatives: Q_{s,0} = (1 − λ_{s−1}) c_{s−1} + λ_{s−1} c_s, …
                 for d in range(2):
                     d1[d] = dc[col, s, d]
-                    if prev >= 0:
-                        lp = lam[prev]
-                        d0[d] = (
-                            (1.0 - lp) * dc[col, prev, d]
-                            + lp * dc[col, s, d]
-                            + dl[col, prev] * (c[s, d] - c[prev, d])
-                        )
-                    else:
-                        d0[d] = 0.0  # an open curve's first end
-                    if nxt >= 0:
-                        ls = lam[s]
-                        d2[d] = (
-                            (1.0 - ls) * dc[col, s, d]
-                            + ls * dc[col, nxt, d]
-                            + dl[col, s] * (c[nxt, d] - c[s, d])
-                        )
-                    else:
-                        d2[d] = 0.0  # its last end
+                    # an open curve's first and last ends do not move
+                    d0[d] = _join_move(dc, dl, c, lam, col, prev, s, d) if prev >= 0 else 0.0
+                    d2[d] = _join_move(dc, dl, c, lam, col, s, nxt, d) if nxt >= 0 else 0.0
                 dqx = a0 * d0[0] + a1 * d1[0] + a2 * d2[0]
                 dqy = a0 * d0[1] + a1 * d1[1] + a2 * d2[1]
                 dtau = 0.0

@@ -78,19 +78,24 @@ def test_local_projection_of_a_two_point_piece_is_the_distance_to_its_line():
     assert np.allclose(off[inside], push[inside], atol=1e-9)
 
 
+def _sixteen_points():
+    """The wobbly trace, 16 evenly spaced points on it, their κ-curve and its distances."""
+    pts = _wobbly_trace()
+    normals = fit.trace_normals(pts, True)
+    idx = [int(i) for i in np.linspace(0, len(pts), 16, endpoint=False)]
+    curve = solver.fit(pts[idx], closed=True, measure=False)
+    return pts, normals, idx, curve, fit.nearest(curve, pts, normals, idx)
+
+
 @pytest.mark.parametrize(
     ("jacobian", "dense", "method"),
     [("implicit", 1000, "lm"), ("implicit", 0, "lm"), ("implicit", 0, "trf"), ("2-point", 1000, "trf")],
 )
 def test_polish_moves_the_points_to_a_closer_curve_through_them(jacobian, dense, method, monkeypatch):
     monkeypatch.setattr(fit, "POLISH_DENSE", dense)  # 0: the sparse exact Jacobian (trf: by LSMR)
-    pts = _wobbly_trace()
-    normals = fit.trace_normals(pts, True)
-    idx = [int(i) for i in np.linspace(0, len(pts), 16, endpoint=False)]
+    pts, normals, idx, curve, before = _sixteen_points()
     where = pts.copy()
-    curve = solver.fit(pts[idx], closed=True, measure=False)
     check = np.ones(len(pts))
-    before = fit.nearest(curve, pts, normals, idx)
     polished, moved, after = fit._polish(
         pts, normals, where, idx, True, curve, np.inf, check, before, 20, jacobian, method
     )
@@ -117,11 +122,7 @@ def test_polish_moves_the_points_to_a_closer_curve_through_them(jacobian, dense,
 
 def test_polish_steps_go_as_far_down_as_scipys_trust_region():
     """The compiled steps (``lm``) end where scipy's ``least_squares`` does, within 2%, on the same budget."""
-    pts = _wobbly_trace()
-    normals = fit.trace_normals(pts, True)
-    idx = [int(i) for i in np.linspace(0, len(pts), 16, endpoint=False)]
-    curve = solver.fit(pts[idx], closed=True, measure=False)
-    before = fit.nearest(curve, pts, normals, idx)
+    pts, normals, idx, curve, before = _sixteen_points()
     costs = {}
     for method in ("lm", "trf"):
         _, _, after = fit._polish(pts, normals, pts.copy(), idx, True, curve, np.inf, np.ones(len(pts)),
@@ -220,11 +221,7 @@ def test_normal_equations_from_entries_are_those_of_the_dense_jacobian():
 
 
 def test_polish_keeps_the_curve_when_the_tolerance_would_be_broken():
-    pts = _wobbly_trace()
-    normals = fit.trace_normals(pts, True)
-    idx = [int(i) for i in np.linspace(0, len(pts), 16, endpoint=False)]
-    curve = solver.fit(pts[idx], closed=True, measure=False)
-    before = fit.nearest(curve, pts, normals, idx)
+    pts, normals, idx, curve, before = _sixteen_points()
     tight = 0.5 * float(before[0].max())  # not even the start meets it
     kept, where, after = fit._polish(
         pts, normals, pts.copy(), idx, True, curve, tight, np.ones(len(pts)), before, 20
