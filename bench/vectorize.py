@@ -8,7 +8,8 @@ Every tool's SVG is measured by the same code in the same run, on every image of
 - mean and max boundary distance, px: between the SVG's boundary (sampled every 0.1 px) and
   the image's sub-pixel iso-contour at gray 127.5 (skimage.measure.find_contours), the mean
   of the two directed means, and the Hausdorff distance;
-- ms: potrace as a whole process (as a user runs it), VTracer and kcurve in process.
+- ms: potrace as a whole process (as a user runs it), VTracer and kcurve in process; the
+  least of ``REPEATS`` (5) runs after a warm one.
 
 ``kcurve`` runs with the defaults (tolerance 1 px); ``kcurve-s`` adds ``simplify``;
 ``kcurve-t`` fits the εκ-curves of the trigonometric basis (``family: epsilon-trig``, a =
@@ -28,6 +29,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import cv2
@@ -102,33 +104,48 @@ def resample(c: np.ndarray, step: float) -> np.ndarray:
     return np.column_stack([np.interp(u, s, c[:, 0]), np.interp(u, s, c[:, 1])])
 
 
+#: Every tool's time is the least of REPEATS runs after a warm one: this machine's run-to-run
+#: swings (2 shared cores) reach 2× on a single run, the least of several is what the code costs.
+REPEATS = int(os.environ.get("KCURVE_BENCH_REPEATS", "5"))
+
+
+def _least_ms(run: Callable[[], str]) -> tuple[str, float]:
+    """``run()``'s answer, and the least of REPEATS timed calls (ms) after an untimed one."""
+    out = run()
+    best = np.inf
+    for _ in range(REPEATS):
+        t = time.perf_counter()
+        out = run()
+        best = min(best, (time.perf_counter() - t) * 1e3)
+    return out, best
+
+
 def run_potrace(gray: np.ndarray) -> tuple[str, float]:
     with tempfile.TemporaryDirectory() as tmp:
         pbm = Path(tmp) / "in.pbm"
         out = Path(tmp) / "out.svg"
         ok, buf = cv2.imencode(".pbm", np.where(gray < 128, 0, 255).astype(np.uint8))
         pbm.write_bytes(buf.tobytes())
-        t = time.perf_counter()
-        subprocess.run(["potrace", "-s", "-o", str(out), str(pbm)], check=True)
-        ms = (time.perf_counter() - t) * 1e3
-        return out.read_text(), ms
+
+        def run() -> str:
+            subprocess.run(["potrace", "-s", "-o", str(out), str(pbm)], check=True)
+            return out.read_text()
+
+        return _least_ms(run)
 
 
 def run_vtracer(gray: np.ndarray) -> tuple[str, float]:
     import vtracer
 
     ok, buf = cv2.imencode(".png", np.where(gray < 128, 0, 255).astype(np.uint8))
-    t = time.perf_counter()
-    svg = vtracer.convert_raw_image_to_svg(buf.tobytes(), img_format="png", colormode="binary", mode="spline")
-    return svg, (time.perf_counter() - t) * 1e3
+    data = buf.tobytes()
+    return _least_ms(lambda: vtracer.convert_raw_image_to_svg(data, img_format="png", colormode="binary",
+                                                              mode="spline"))  # fmt: skip
 
 
 def run_kcurve(gray: np.ndarray, simplify: bool = False, family: str = "kappa") -> tuple[str, float]:
     opts = VectorizeOptions(mode="outline", simplify=simplify, family=family)
-    vectorize(gray, opts)  # warm (numba, caches)
-    t = time.perf_counter()
-    res = vectorize(gray, opts)
-    return res["svg"], (time.perf_counter() - t) * 1e3
+    return _least_ms(lambda: vectorize(gray, opts)["svg"])
 
 
 def run_kcurve_simplified(gray: np.ndarray) -> tuple[str, float]:
