@@ -43,6 +43,7 @@ def warm() -> None:
     """Compile (or load from cache) the numba kernels, the vectorizer and the learned model."""
     import numpy as np
 
+    from solver.raster import fit as raster_fit
     from solver.raster.pipeline import VectorizeOptions, vectorize
 
     solver.fit([(-1, 0), (0, 1), (1, 0), (2, 1)])
@@ -61,6 +62,12 @@ def warm() -> None:
     r = np.hypot(xx - 96, yy - 32)
     img[(r > 18) & (r < 22)] = 0
     vectorize(img, VectorizeOptions(mode="auto"))
+    # simplify's prune and polish: without them the first simplify request compiled for ~15 s
+    # in every worker (the image's root filesystem is read-only, so nothing is cached there);
+    # the sparse polish's normal equations (pieces of more than POLISH_DENSE / 2 points, which
+    # this image has not) directly
+    vectorize(img, VectorizeOptions(mode="outline", simplify=True))
+    raster_fit._normal_equations(np.zeros(1, np.int64), np.zeros(1, np.int64), np.ones(1), np.ones(1), 1)
     from solver.raster import learned
 
     if learned.available():
