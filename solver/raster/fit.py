@@ -1006,14 +1006,15 @@ def _initial(n: int, closed: bool, salient: Salient, spacing: float, max_gap_px:
 
 
 def _straighten(
-    pts: FloatArray, where: FloatArray, idx: list[int], spacing: float, zone: int
+    pts: FloatArray, where: FloatArray, idx: list[int], spacing: float
 ) -> tuple[list[int], npt.NDArray[np.bool_]]:
     """Straight stretches of an open piece (see ``STRAIGHT_EPS``): points at their insets, on their lines.
 
-    ``where`` is updated in place for the stretches' samples; the piece's ends keep theirs, and
-    a stretch reaching within ``zone`` samples of one gets no inset point there. Returns the
-    input indices (inset points added, those inside a stretch dropped) and which samples lie
-    strictly inside a stretch.
+    ``where`` is updated in place for the stretches' samples; the piece's ends keep theirs
+    (a stretch that reaches one still gets its inset point: without it, the curve from the
+    last point before the stretch to a corner strayed more, junctions 100 → 95 segments at
+    0.153 → 0.201 px, session 17). Returns the input indices (inset points added, those
+    inside a stretch dropped) and which samples lie strictly inside a stretch.
     """
     n = len(pts)
     straight = np.zeros(n, dtype=bool)
@@ -1237,7 +1238,7 @@ def fit_polyline(
     peaks: list[bool | None] = []
     if not corner_idx:
         idx = _initial(n, closed, salient, spacing, max_gap_px=max(perim / 4.0, 8.0) if closed else np.inf)
-        idx, straight = _straighten(pts, where, idx, spacing, 0)
+        idx, straight = _straighten(pts, where, idx, spacing)
         curve, idx, dist, rounds = _refine(pts, where, idx, closed, family, opts, tolerance, max_rounds,
                                            sharpness, check, snap, notes, simplify=simplify,
                                            straight=straight)  # fmt: skip
@@ -1256,7 +1257,7 @@ def fit_polyline(
             if a % n == b % n and len(local) < 4:
                 local += [(b - a) // 3, 2 * (b - a) // 3]  # one corner on a loop: ends coincide
             sub_pts, sub_where = pts[span], where[span]
-            local, straight = _straighten(sub_pts, sub_where, sorted(set(local)), spacing, zone)
+            local, straight = _straighten(sub_pts, sub_where, sorted(set(local)), spacing)
             curve, loc, d, r = _refine(sub_pts, sub_where, local, False, family, opts, tolerance,
                                        max_rounds, sharpness[span], check[span], snap, notes,
                                        simplify=simplify, straight=straight)  # fmt: skip
