@@ -66,6 +66,23 @@ NOISE_GROWTH = 10.0
 #: vertex alone; a narrow one (0.01) is safe when the solution is interior but an
 #: intermediate vertex strays. Measured on the bench and 250 random inputs, this order
 #: needs 25% fewer steps than alternating 0.01 and 1.0. A failed attempt is undone.
+#: Where the plain iteration reaches a fixed point (a step below the tolerance) that is no
+#: solution (its merit above the residual tolerance), further plain steps cannot move it:
+#: the next attempt starts at once, and once an attempt in each zone has failed from there
+#: the solve ends unconverged (for the caller's fallbacks) instead of running plain steps to
+#: ``max_iter``. A 30-point closed εκ-curve (trigonometric basis, a = 0.75) of the wobbly
+#: loop's centreline sat at such a point with merit 0.48 from step ~170 and ran 4,962 plain
+#: steps to its 5,000 (1.1 s) before its fallback solved it: that vectorize 1.4 → 0.22 s.
+#: Attempts from the same fixed point differ only by rounding-level moves, yet their outcome
+#: is that sensitive: with more of them (session 17, 247 reference and random shapes,
+#: trigonometric a = 0.55, where 138 have no solution) 2 / 10 / 15 of the old 30
+#: curvature-minimum answers became unconverged ones with unlimited / 12 / 3 attempts, in
+#: 142 / 39 / 32 s (the old schedule: 110 s). The rest of that corpus came out the same bit
+#: for bit, and so did the samples' vectorizes (every family, outline and centreline) but
+#: six with the same segment counts: κ simplify of the horse's centreline and the
+#: junctions' outline (one warm refit 3e-14 apart steered later choices), and trigonometric
+#: centrelines (wobbly loop 1.7 → 0.22 s, with simplify 1.9 → 0.65; star 0.33 → 0.22, with
+#: simplify 2.0 → 0.7); the learned model rebuilds identically.
 ZONES = (0.2, 1.0, 0.01)
 #: Newton steps of an attempt after which its active set is frozen, and the slack of the
 #: complementarity check made once a frozen attempt has converged.
@@ -927,8 +944,10 @@ def solve(
     c_save = c.copy()
     l_save = lam.copy()
     t_save = t.copy()
+    stalled = 0  # attempts made from a fixed point of the plain step that is no solution
     while steps < max_iter:
         ran = 0
+        fixed = False
         while steps < max_iter and (ran < budget or (attempt == 0 and change > switch) or not newton):
             change = plain_step(family, mode, shape, mu, points, closed, c, lam, t)
             plain += 1
@@ -943,8 +962,13 @@ def solve(
                 f = merit(family, mode, shape, mu, points, closed, c, lam, t, active)
                 if not newton or f < res_tol:
                     return CONVERGED, steps, plain, newton_steps, change, f
+                fixed = True  # a fixed point that is no solution: more plain steps cannot leave it
+                break
         if steps >= max_iter:
             break
+        stalled = stalled + 1 if fixed else 0
+        if stalled > len(ZONES):
+            break  # an attempt in every zone has failed from this fixed point (see ZONES)
         c_save[:] = c
         l_save[:] = lam
         t_save[:] = t

@@ -577,6 +577,22 @@ def test_without_fallbacks_a_failed_newton_solve_is_returned_as_it_stands(fallba
     assert fallback_calls
 
 
+def test_a_plain_fixed_point_that_is_no_solution_ends_newton_after_one_attempt_per_zone():
+    """The elephant's 5-point open curve, trigonometric basis at a = 0.55: the plain
+    iteration settles on a fixed point whose merit is not small, and every Newton attempt
+    from it fails. The solve stops once each activation zone has failed from there,
+    unconverged (before: plain steps at that point until all 5,000 steps were spent); with
+    the fallbacks (the default) the curve still interpolates its points."""
+    curve = json.loads((SHARED / "reference-shapes" / "salvipeter-ekcurves-elephant.json").read_text())["curves"][8]
+    assert not curve["closed"] and len(curve["points"]) == 5
+    d = solver.fit(curve["points"], False, "epsilon-trig", a=0.55, fallbacks=False).diagnostics
+    assert d.status == "max-iterations"
+    assert d.iterations < 500 and d.plain_iterations < d.iterations
+    full = solver.fit(curve["points"], False, "epsilon-trig", a=0.55).diagnostics
+    assert full.iterations < 1000
+    assert full.max_interpolation_error <= 1e-9 * np.hypot(*np.ptp(np.asarray(curve["points"]), axis=0))
+
+
 def test_clamped_weights_converge_at_their_own_tension_without_crawling():
     """Clamped weights make segments nearly circular, where the vertex row goes flat in t
     (solver.local_global.FLAT): on 40 seeded random stars the rule's own tension (μ = 1)
