@@ -220,8 +220,9 @@ def fit(
         False skips the diagnostics measured by dense sampling (peaks, joins, per-point
         reports stay empty; status, iterations and residuals are kept), for callers that
         refit in a loop and measure only the curve they keep. Families other than κ and the
-        εκ/rational bases (Hermite, corners) and rational curves with automatic weights
-        (whose tension retry is decided on the peaks) always measure.
+        εκ/rational bases (Hermite, corners) always measure; rational curves with automatic
+        weights find their peaks even so (their tension retry is decided on them), and a
+        curve from a raised tension is measured in full.
     fallbacks : bool
         False: when Newton does not converge (warm, then cold), the curve is returned as it
         stands (status ``max-iterations``), without the least-squares and
@@ -327,8 +328,10 @@ def fit(
     if spec.mode == rational.FIXED or solved.straight:
         _raise_non_finite(solved.status, spec.name)
         return _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, measure)
-    # automatic weights: measured always, since the retry below is decided on the peaks
-    curve = _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, True)
+    # automatic weights: the retry below is decided on the peaks, which are found even when
+    # the rest is not measured
+    curve = _assemble(pts, closed, family, frame, merged, kept_input, solved, opts, warm_note, measure,
+                      peaks=True)  # fmt: skip
     if not _weights_ok(curve) and (fallbacks or solved.status == "converged"):
         # a converged solve ran no fallbacks: the staged order changes nothing for it
         retry = _staged_retry if staged and solved.status != "converged" else _raise_tension
@@ -964,8 +967,14 @@ def _assemble(
     opts: Options,
     warm_note: str,
     measure: bool = True,
+    peaks: bool = False,
 ) -> Curve:
-    """Stage 5: input coordinates, measured diagnostics (unless ``measure`` is False), state."""
+    """Stage 5: input coordinates, measured diagnostics (unless ``measure`` is False), state.
+
+    ``peaks`` finds the |κ| peaks (``diagnostics.peaks``, ``off_point_peaks``) even when
+    ``measure`` is False: automatic rational weights decide their tension retry on them;
+    joins and per-point reports stay unmeasured then.
+    """
     unit_ctrl, kinds, basis, shapes = _output_segments(solved, solved.controls)
     ctrl = frame.from_unit(unit_ctrl)
     if not _finite(ctrl):
@@ -986,19 +995,26 @@ def _assemble(
         residuals["interpolation"] = float(np.max(np.hypot(*(on - merged.points).T)))
     else:
         residuals = _residuals(solved, ss_unit, merged.points, closed, worst_mismatch)
+    found = (
+        find_peaks(ss, closed, distinct, solved.seg_of_point, solved.t_of_point, opts.samples, frame.scale,
+                   opts.peak_tolerance, kept_input)
+        if measure or peaks
+        else []
+    )  # fmt: skip
     if measure:
-        peaks = find_peaks(ss, closed, distinct, solved.seg_of_point, solved.t_of_point,
-                           opts.samples, frame.scale, opts.peak_tolerance, kept_input)  # fmt: skip
-        reports, errors = point_reports(ss, closed, distinct, solved.seg_of_point, solved.t_of_point, peaks,
+        reports, errors = point_reports(ss, closed, distinct, solved.seg_of_point, solved.t_of_point, found,
                                         merged.source, merged.dropped, solved.boundary, kept_input)  # fmt: skip
     else:
-        peaks, reports = [], []
+        reports = []
         joins = []
         on = ss.evaluate(solved.seg_of_point, solved.t_of_point)
         errors = np.hypot(*(on - distinct).T)
     diag = frame.scale * float(np.hypot(*(merged.points.max(axis=0) - merged.points.min(axis=0))))
     max_err = float(errors.max()) if len(errors) else 0.0
-    notes: list[str] = [] if measure else ["diagnostics not measured (measure=False)"]
+    notes: list[str] = []
+    if not measure:
+        notes.append("diagnostics not measured (measure=False)" if not peaks else
+                     "diagnostics not measured but for the peaks (measure=False)")  # fmt: skip
     if merged.dropped:
         notes.append(f"merged coincident neighbours: input indices {merged.dropped}")
     if solved.straight and max_err > NEAR_COLLINEAR * diag:
@@ -1019,7 +1035,7 @@ def _assemble(
                      f"still moved the unknowns by up to {solved.floor_step:.1e} (unit box; the tolerance is "
                      f"{opts.tolerance:g}): rounding limits how exactly the curvature maxima of nearly straight "
                      "segments can be placed")  # fmt: skip
-    notes.extend(off_point_notes(peaks))
+    notes.extend(off_point_notes(found))
     ends = {0, len(pts) - 1} if not closed else set()
     flat = [r.index for r in reports if not r.local_max and r.index not in ends and r.merged_into is None]
     if flat and not solved.straight and measure:
@@ -1039,8 +1055,8 @@ def _assemble(
         inflections=[j.index for j in joins if j.inflection],
         straight_joins=[j.index for j in joins if j.straight],
         boundary_points=sorted(int(kept_input[b]) for b in solved.boundary),
-        peaks=peaks,
-        off_point_peaks=[p for p in peaks if p.point is None],
+        peaks=found,
+        off_point_peaks=[p for p in found if p.point is None],
         joins=joins,
         points=reports,
         merged=merged.dropped,

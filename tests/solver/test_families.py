@@ -510,6 +510,15 @@ def test_tension_is_raised_only_where_needed():
     asked = solver.fit(stars[15], True, "rational", tension=scales[15])
     assert asked.diagnostics.tension_scale == 1.0
     assert np.max(np.abs(asked.controls - raised[15].controls)) <= 1e-9
+    # without measuring (the raster fit's refits) the peaks are still found, so the same
+    # stars get the same tension and the same curves; joins and point reports stay empty
+    for star, curve in zip(stars, raised, strict=True):
+        quick = solver.fit(star, True, "rational", measure=False)
+        assert quick.diagnostics.tension_scale == curve.diagnostics.tension_scale
+        assert np.array_equal(quick.controls, curve.controls)
+        if curve.diagnostics.tension_scale == 1.0:
+            assert quick.diagnostics.points == [] and quick.diagnostics.joins == []
+            assert quick.diagnostics.peaks == curve.diagnostics.peaks
 
 
 #: A random wavy closed curve (4 decimals) whose clamped weights at μ = 1 give no Newton
