@@ -73,6 +73,14 @@ NUDGE_GAIN = 0.8
 NUDGE_STEP = 0.5
 NUDGE_START = 3.0
 NUDGE_FINAL = 2
+#: A nudged point stays within NUDGE_REACH × tolerance of its traced sample. The curve passes
+#: through the point, so that sample is then within tolerance of it; an insertion round's
+#: nudge (which takes any maximum: insertions follow) could otherwise leave the curve beyond
+#: tolerance exactly at an input point, where no insertion helps: a Hermite piece of the
+#: horse at the default 1 px, its point nudged twice by 0.5 px, ended 1 + 3e-14 px from the
+#: curve and its path was reported not within tolerance (session 17; κ outputs of the
+#: samples kept their segments and errors to the bench's digits).
+NUDGE_REACH = 0.95
 #: A nudge's refit with a family other than κ (``solver.fit``) may take at most this many
 #: iterations warm and as many cold, without the fallback solves or a raised tension
 #: (``fallbacks=False``): it starts from the converged curve a fraction of a pixel away, and
@@ -378,12 +386,13 @@ def _pairwise_sum(a: FloatArray, start: int, count: int) -> float:
 @njit(cache=True)
 def _nudged(
     pos: FloatArray, off: FloatArray, normals: FloatArray, centre: IntArray, start: IntArray, length: IntArray,
-    closed: bool, gain: float, most: float,
+    closed: bool, gain: float, most: float, anchor: FloatArray, reach: float,
 ) -> FloatArray:  # fmt: skip
     """One nudge round's positions (see :func:`_nudge`).
 
     Each ``centre`` sample moves along its normal by ``gain`` × the mean offset of its window
-    (``length`` samples from ``start``, cyclic if closed), at most ``most`` px either way.
+    (``length`` samples from ``start``, cyclic if closed), at most ``most`` px either way, and
+    stays within ``reach`` px of its ``anchor`` (its traced sample).
     """
     n = off.shape[0]
     trial = pos.copy()
@@ -393,8 +402,12 @@ def _nudged(
         for r in range(length[q]):
             buf[r] = off[(start[q] + r) % n] if closed else off[start[q] + r]
         step = min(max(gain * (_pairwise_sum(buf, 0, length[q]) / length[q]), -most), most)
-        trial[i, 0] = pos[i, 0] + step * normals[i, 0]
-        trial[i, 1] = pos[i, 1] + step * normals[i, 1]
+        x = pos[i, 0] + step * normals[i, 0] - anchor[i, 0]
+        y = pos[i, 1] + step * normals[i, 1] - anchor[i, 1]
+        far = math.hypot(x, y)
+        shrink = reach / far if far > reach else 1.0
+        trial[i, 0] = anchor[i, 0] + shrink * x
+        trial[i, 1] = anchor[i, 1] + shrink * y
     return trial
 
 
@@ -585,7 +598,7 @@ def trace_normals(pts: FloatArray, closed: bool) -> FloatArray:
 def _nudge(
     pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str,
     opts: dict[str, Any], curve: Fitted, rounds: int, tolerance: float, check: FloatArray,
-    measured: tuple[FloatArray, FloatArray],
+    measured: tuple[FloatArray, FloatArray], reach: float = np.inf,
 ) -> tuple[Fitted, FloatArray, tuple[FloatArray, FloatArray]]:  # fmt: skip
     """Move the input points off the trace along its normal where that brings the curve closer.
 
@@ -594,7 +607,8 @@ def _nudge(
     movable point (not an open piece's ends, not in a corner zone) by ``NUDGE_GAIN`` × the
     mean signed offset of the trace around it (from half-way to the previous point to half-way
     to the next), at most ``NUDGE_STEP`` px, and refits from the last solution; a round is kept
-    only if the mean distance falls and the checked maximum stays within ``tolerance``.
+    only if the mean distance falls and the checked maximum stays within ``tolerance``. A
+    point moves no farther than ``reach`` px from its traced sample (``NUDGE_REACH``).
     ``measured`` is :func:`nearest` of ``curve``. Returns the curve, the positions (``where``
     with the kept moves) and :func:`nearest` of the returned curve.
     """
@@ -622,7 +636,7 @@ def _nudge(
         opts = {**opts, "max_iterations": min(int(opts.get("max_iterations", NUDGE_MAX_ITERATIONS)),
                                               NUDGE_MAX_ITERATIONS)}  # fmt: skip
     for _ in range(rounds):
-        trial = _nudged(pos, off, normals, *windows, closed, NUDGE_GAIN, NUDGE_STEP)
+        trial = _nudged(pos, off, normals, *windows, closed, NUDGE_GAIN, NUDGE_STEP, pts, reach)
         try:
             fitted = _refit(trial[at], closed, family, opts, curve.state, fallbacks=False)
         except solver.SolverError:
@@ -1131,7 +1145,7 @@ def _refine(
         measured = nearest(curve, pts, normals, idx)
         if float((measured[0] * check).max()) <= NUDGE_START * tolerance:
             curve, moved, measured = _nudge(pts, normals, where, idx, closed, family, opts, curve, 1, np.inf,
-                                            check, measured)  # fmt: skip
+                                            check, measured, NUDGE_REACH * tolerance)  # fmt: skip
             where[:] = moved
         d = measured[0]
         d_check = d * check
@@ -1171,10 +1185,21 @@ def _refine(
             break
         previous = idx
         idx = sorted({*idx, *added})
+    else:
+        # the rounds ran out with points just inserted: fit them and measure that curve (the
+        # distances and the curve returned are then the same curve's, and the closest one)
+        try:
+            curve = _refit(np.array([where[i] for i in idx]), closed, family, opts, None)
+            last_state = curve.state
+            d = nearest(curve, pts, normals, idx)[0]
+        except solver.SolverError as exc:
+            notes.append(f"the last refit failed ({exc}); the previous fit is kept")
+            idx = previous
     assert curve is not None
     if float((d * check).max()) <= tolerance:
         curve, moved, measured = _nudge(pts, normals, where, idx, closed, family, opts, curve, NUDGE_FINAL,
-                                        tolerance, check, nearest(curve, pts, normals, idx))  # fmt: skip
+                                        tolerance, check, nearest(curve, pts, normals, idx),
+                                        NUDGE_REACH * tolerance)  # fmt: skip
         where[:] = moved
         d = measured[0]
         last_state = curve.state

@@ -342,8 +342,50 @@ def test_nudges_of_other_families_give_up_within_their_budget(monkeypatch):
         return curve
 
     monkeypatch.setattr(fit.solver, "fit", recorded)
+    # nudges as far as before NUDGE_REACH (session 17), which keeps this ring's points close
+    # enough to their samples that no nudge is hopeless any more
+    monkeypatch.setattr(fit, "NUDGE_REACH", 100.0)
     res = vectorize(gray, VectorizeOptions(mode="outline", family="epsilon-trig", tolerance=0.342))
     failed = [it for ok, it in warm if not ok]
     assert failed, "the input no longer exercises a hopeless nudge"
     assert max(failed) <= 2 * fit.NUDGE_MAX_ITERATIONS
     assert len(res["paths"]) == 2 and not res["failed"]
+
+
+def test_a_nudge_keeps_each_point_within_reach_of_its_traced_sample():
+    """However far the trace's offsets push, a nudged point stays within ``reach`` of its sample."""
+    n = 40
+    t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    pts = np.column_stack([np.cos(t), np.sin(t)]) * 20.0
+    normals = pts / 20.0
+    centre = np.arange(0, n, 5, dtype=np.int64)
+    start = (centre - 2) % n
+    length = np.full(len(centre), 5, dtype=np.int64)
+    pos = pts.copy()
+    off = np.full(n, 3.0)  # every window asks for 0.8 x 3 px, capped at 0.5 per round
+    for _ in range(6):
+        pos = fit._nudged(pos, off, normals, centre, start, length, True, 0.8, 0.5, pts, 0.95)
+    moved = np.hypot(*(pos - pts).T)
+    assert np.all(moved[centre] <= 0.95 + 1e-12) and moved[centre].max() > 0.9
+    assert np.all(moved[np.setdiff1d(np.arange(n), centre)] == 0.0)
+
+
+def test_rounds_that_run_out_report_the_curve_they_return():
+    """With the rounds spent right after an insertion, the inserted points are fitted and
+    that curve is the one measured: the reported distances are the returned curve's."""
+    from scipy.spatial import cKDTree
+
+    from solver.raster.salient import CURVATURE_MAX, Salient
+
+    n = 400
+    t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    pts = np.column_stack([np.cos(t), 0.45 * np.sin(t)]) * 60.0 + 100.0
+    spacing = float(polyline.perimeter(pts, True)) / n
+    sal = Salient(index=np.array([0, 100, 200, 300]), kind=[CURVATURE_MAX] * 4, score=np.ones(4))
+    for rounds in (1, 2):
+        fp = fit.fit_polyline(pts, True, sal, spacing=spacing, tolerance=0.02, max_rounds=rounds)
+        dense = np.vstack([c.evaluate(np.linspace(0.0, len(c.controls), 1000 * len(c.controls))) for c in fp.curves])
+        d = cKDTree(dense).query(pts)[0]  # the returned curve's distances, by dense samples
+        assert len(fp.index) > 4 * rounds  # points were inserted in the last round
+        assert abs(fp.max_error - float(d.max())) <= 0.003
+        assert fp.within_tolerance == (fp.max_error <= 0.02)
