@@ -56,6 +56,19 @@ STRAIGHT_INSET = 1.0
 #: their sides meet) within STRAIGHT_END px of the stretch's line, is a polygon's side.
 STRAIGHT_PIECE = 0.5
 STRAIGHT_END = 0.5
+#: Where the curve strays inside a straight stretch, the bends next to it get a point (see
+#: ``_refine``); a stretch whose stray grew after the last round's bend points (its checked
+#: maximum above BEND_PROGRESS × the one before them) gets its point on the line at its worst
+#: sample instead. Bend points alone could not reach a tight tolerance: at 0.5 px 13 of the
+#: samples' 102 paths (κ, Hermite, ``epsilon-trig``; outline and centreline) ended beyond it
+#: after 12 rounds, a bend point per round without effect (the horse's belly 2.596 px off for
+#: 4 rounds); now 7, none of them κ (κ: 2 → 0, and at 0.25 px 5 → 0, with the exact projections
+#: of ``_segment_nearest``; the 7 are Hermite but one ``epsilon-trig``). Going onto
+#: the line when the stray merely did not fall (or fell by less than 1%, 5%, 10%) changed κ
+#: outputs at 1 px (junctions 0.153 → 0.159 px at the same segments), and a point on the line
+#: in every straying span of the stretch instead of one (0.5 px: 4 paths beyond) took the
+#: junctions to 101 segments at 0.179 px: not kept.
+BEND_PROGRESS = 1.0
 
 #: Segments without an exact SVG form (the trigonometric basis, rational weights above 1)
 #: go into the SVG as cubics within SVG_SHARE × ``tolerance`` px of the fitted segment (0.05
@@ -95,7 +108,18 @@ NUDGE_MAX_ITERATIONS = 400
 #: is kept only while the mean distance of the checked samples stays within PRUNE_MEAN ×
 #: tolerance as well, so that fewer segments do not cost more than a fraction of the bound.
 PRUNE_NUDGE = 1.5
-PRUNE_MEAN = 0.3
+PRUNE_MEAN = 0.28
+#: ``simplify``, κ family: the prune and the final polish run again while the polished
+#: positions let more points go, at most PRUNE_PASSES times in all (the polish moves every
+#: point, so removals that failed before can succeed after it). Session 18, outline mode, with
+#: PRUNE_MEAN 0.3 → 0.28 (bench figures: segments at mean boundary px): sk_horse 90 at 0.297
+#: → 84 at 0.292, syn_wobbly_loop 49 at 0.188 → 44 at 0.187, syn_sketch_junctions 64 at 0.085
+#: → 60 at 0.094, at 1.0–1.4× the time; the circles and the star unchanged. With 0.3 the
+#: passes took the horse to 82 at 0.301 (above potrace's 0.250 + 0.05); a fourth pass
+#: removed nothing on the samples. The other families (no polish, one pass) lose a few
+#: removals to the smaller budget: ``epsilon-trig`` horse, junctions, wobbly +1 segment each,
+#: at 0.004, 0.001 and 0.031 px less.
+PRUNE_PASSES = 4
 #: ``simplify``, κ family: the input points are polished by least squares (:func:`_polish`):
 #: each movable point moves along the trace's normal and tangent, at most POLISH_MOVE px
 #: either way, to minimise the squared offsets of the checked samples from the curve; at
@@ -468,35 +492,81 @@ def _project_local(
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _segment_nearest(ctrl: FloatArray, s: int, px: float, py: float) -> tuple[float, float]:
-    """Squared distance from (px, py) to quadratic segment ``s``, and the parameter where it is found."""
+    """Squared distance from (px, py) to quadratic segment ``s``, and the parameter where it is found.
+
+    The nearest point is an end of the segment or a root of g(t) = (Q(t) − p)·Q′(t)/2, a
+    cubic. The roots of g′ (a quadratic, in closed form) cut [0, 1] into at most three
+    stretches where g is monotone; in each where g rises through zero (a local minimum of
+    the distance) the root is found by Newton's method kept inside its bracket (bisection
+    where a step would leave it). Exact for any segment: a grid of start parameters with
+    plain Newton steps (until session 18) overshot on segments whose speed varies a lot
+    along them, as a κ-curve's long segment next to a short one does, and reported the
+    distance to the segment's end: 0.5 px for a sample 0.02 px from the curve.
+    """
     ax, ay = ctrl[s, 0, 0], ctrl[s, 0, 1]
-    cx, cy = ctrl[s, 1, 0], ctrl[s, 1, 1]
-    ex, ey = ctrl[s, 2, 0], ctrl[s, 2, 1]
-    # Q(t) = a + 2t(c − a) + t²(a − 2c + e)
-    ux, uy = cx - ax, cy - ay
-    wx, wy = ax - 2.0 * cx + ex, ay - 2.0 * cy + ey
-    t = 0.0
-    dmin = math.inf
-    for i in range(9):
-        tt = i / 8.0
-        qx = ax + tt * (2.0 * ux + tt * wx) - px
-        qy = ay + tt * (2.0 * uy + tt * wy) - py
+    ux, uy = ctrl[s, 1, 0] - ax, ctrl[s, 1, 1] - ay
+    wx, wy = ax - 2.0 * ctrl[s, 1, 0] + ctrl[s, 2, 0], ay - 2.0 * ctrl[s, 1, 1] + ctrl[s, 2, 1]
+    dx, dy = ax - px, ay - py
+    # Q(t) − p = d + 2t u + t² w and Q′(t)/2 = u + t w: g(t) = c3 t³ + c2 t² + c1 t + c0
+    c3 = wx * wx + wy * wy
+    c2 = 3.0 * (ux * wx + uy * wy)
+    c1 = dx * wx + dy * wy + 2.0 * (ux * ux + uy * uy)
+    c0 = dx * ux + dy * uy
+    # the stretches' ends: 0, the roots of g′ = 3 c3 t² + 2 c2 t + c1 inside (0, 1), 1
+    cuts = np.empty(4)
+    cuts[0] = 0.0
+    count = 1
+    qa, qb, qc = 3.0 * c3, 2.0 * c2, c1
+    disc = qb * qb - 4.0 * qa * qc
+    if qa != 0.0 and disc > 0.0:
+        root = math.sqrt(disc)
+        q = -0.5 * (qb + root) if qb >= 0.0 else -0.5 * (qb - root)
+        r1 = q / qa
+        r2 = qc / q if q != 0.0 else r1
+        for r in (min(r1, r2), max(r1, r2)):
+            if 0.0 < r < 1.0:
+                cuts[count] = r
+                count += 1
+    cuts[count] = 1.0
+    count += 1
+    best = math.inf
+    best_t = 0.0
+    for k in range(count):  # the ends of the stretches: candidates too (the segment's ends)
+        tt = cuts[k]
+        qx = dx + tt * (2.0 * ux + tt * wx)
+        qy = dy + tt * (2.0 * uy + tt * wy)
         dd = qx * qx + qy * qy
-        if dd < dmin:
-            dmin = dd
-            t = tt
-    for _ in range(4):
-        qx = ax + t * (2.0 * ux + t * wx) - px
-        qy = ay + t * (2.0 * uy + t * wy) - py
-        vx, vy = 2.0 * (ux + t * wx), 2.0 * (uy + t * wy)
-        g = qx * vx + qy * vy
-        h = vx * vx + vy * vy + 2.0 * (qx * wx + qy * wy)
-        if h <= 0.0:
-            break
-        t = min(1.0, max(0.0, t - g / h))
-    qx = ax + t * (2.0 * ux + t * wx)
-    qy = ay + t * (2.0 * uy + t * wy)
-    return (qx - px) ** 2 + (qy - py) ** 2, t
+        if dd < best:
+            best, best_t = dd, tt
+    for k in range(count - 1):
+        lo, hi = cuts[k], cuts[k + 1]
+        g_lo = ((c3 * lo + c2) * lo + c1) * lo + c0
+        g_hi = ((c3 * hi + c2) * hi + c1) * hi + c0
+        if not (g_lo < 0.0 < g_hi):
+            continue
+        tt = 0.5 * (lo + hi)
+        for _ in range(60):
+            g = ((c3 * tt + c2) * tt + c1) * tt + c0
+            if g < 0.0:
+                lo = tt
+            elif g > 0.0:
+                hi = tt
+            else:
+                break
+            dg = (3.0 * c3 * tt + 2.0 * c2) * tt + c1
+            step = tt - g / dg if dg > 0.0 else 0.5 * (lo + hi)
+            if not lo < step < hi:
+                step = 0.5 * (lo + hi)
+            if abs(step - tt) <= 1e-15 or hi - lo <= 1e-15:
+                tt = step
+                break
+            tt = step
+        qx = dx + tt * (2.0 * ux + tt * wx)
+        qy = dy + tt * (2.0 * uy + tt * wy)
+        dd = qx * qx + qy * qy
+        if dd < best:
+            best, best_t = dd, tt
+    return best, best_t
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -1130,6 +1200,9 @@ def _refine(
     previous = idx
     rounds = 0
     last_state = None
+    # the straight stretches, numbered 1, 2, … (0: not in one)
+    run = None if straight is None else np.cumsum(np.diff(straight.astype(np.int64), prepend=0) > 0) * straight
+    bent: dict[int, float] = {}  # stretch → its stray when bend points last went in for it
     for rounds in range(1, max_rounds + 1):
         at = np.array([where[i] for i in idx])
         try:
@@ -1152,23 +1225,33 @@ def _refine(
         ring = [*idx, idx[0] + n] if closed else idx
         spans = [np.arange(a + 1, b) % n for a, b in zip(ring[:-1], ring[1:], strict=True)]
         added: list[int] = []
-        bend: set[int] = set()
+        bend: dict[int, int] = {}  # span → the stretch whose stray it is to take
+        stray: dict[int, tuple[float, int]] = {}  # stretch → its worst checked distance, sample
         for k, span in enumerate(spans):
             if len(span) < 1:
                 continue
             worst = int(np.argmax(d_check[span]))
             if d_check[span[worst]] <= tolerance:
                 continue
-            if straight is not None and straight[span[worst]]:
+            if straight is not None and run is not None and run[span[worst]]:
+                r = int(run[span[worst]])
+                if d_check[span[worst]] > stray.get(r, (0.0, 0))[0]:
+                    stray[r] = (float(d_check[span[worst]]), int(span[worst]))
                 if (~straight[span]).any():
-                    bend.add(k)
+                    bend[k] = r
                 else:
-                    bend |= {(k - 1) % len(spans), (k + 1) % len(spans)} if closed else {k - 1, k + 1}
+                    near = [(k - 1) % len(spans), (k + 1) % len(spans)] if closed else [k - 1, k + 1]
+                    bend.update(dict.fromkeys(near, r))
                 continue
             lo, hi = max(0, worst - snap), min(len(span), worst + snap + 1)
             added.append(int(span[lo + int(np.argmax(sharpness[span[lo:hi]]))]))
+        # a stretch whose stray grew after the last bend points (BEND_PROGRESS) gets its point
+        # on the line, at its worst sample, instead of more bend points
+        stalled = {r for r, (v, _) in stray.items() if v > BEND_PROGRESS * bent.get(r, np.inf)}
+        added.extend(stray[r][1] for r in stalled)
+        bent = {r: v for r, (v, _) in stray.items() if r not in stalled}
         for k in sorted(bend):
-            if not 0 <= k < len(spans) or straight is None:
+            if not 0 <= k < len(spans) or straight is None or bend[k] in stalled:
                 continue
             span = spans[k]
             margin = 4 * snap  # away from the points at the span's ends
@@ -1211,6 +1294,18 @@ def _refine(
                                              nearest(curve, pts, normals, idx), POLISH_FINAL_EVALS)  # fmt: skip
             where[:] = moved
             d = measured[0]
+            for _ in range(PRUNE_PASSES - 1):
+                if float((d * check).max()) > tolerance:
+                    break
+                before = len(idx)
+                curve, idx, d, last_state = _prune(pts, where, idx, closed, family, opts, tolerance, sharpness,
+                                                   check, keep, curve, d, last_state)  # fmt: skip
+                if len(idx) == before:
+                    break
+                curve, moved, measured = _polish(pts, normals, where, idx, closed, curve, tolerance, check,
+                                                 nearest(curve, pts, normals, idx), POLISH_FINAL_EVALS)  # fmt: skip
+                where[:] = moved
+                d = measured[0]
     return _settle(curve, np.array([where[i] for i in idx]), closed), idx, d, rounds
 
 

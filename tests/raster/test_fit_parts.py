@@ -51,6 +51,26 @@ def test_local_projection_gives_the_exact_distance_to_a_kappa_curve():
     assert np.allclose(off, push, atol=1e-7)
 
 
+def test_projection_onto_a_segment_whose_speed_varies_finds_its_nearest_point():
+    """A long segment after a short one (the κ-curve of a straight side with close points):
+    its speed falls ~20× along it, and a full Newton step from the best of the 9 start
+    parameters overshot the minimum. Measured against dense sampling of the segment."""
+    ctrl = np.array([[[157.206, 56.84], [152.315, 56.574], [61.552, 56.81]]])
+    t = np.linspace(0.0, 1.0, 2_000_001)[:, None]
+    dense = (1 - t) ** 2 * ctrl[0, 0] + 2 * t * (1 - t) * ctrl[0, 1] + t**2 * ctrl[0, 2]
+    rng = np.random.default_rng(5)
+    probe = np.vstack([[156.71, 56.84], [156.21, 56.84],
+                       dense[rng.integers(0, len(dense), 300)] + rng.normal(0.0, 0.6, (300, 2))])  # fmt: skip
+    lo = hi = np.zeros(len(probe), dtype=np.int64)
+    dist, _, _, par = fit._project_local(ctrl, False, lo, hi, probe, np.zeros_like(probe))
+    from scipy.spatial import cKDTree
+
+    exact, _ = cKDTree(dense).query(probe)
+    # dense samples are at most ~5e-5 px apart: their distance is the exact one to ~1e-9
+    assert np.abs(dist - exact).max() < 1e-7, np.abs(dist - exact).max()
+    assert dist[0] < 0.03 and 0.0 < par[0] < 0.1  # it was 0.5 px, at the segment's start
+
+
 def _wobbly_trace(spacing: float = 0.5) -> np.ndarray:
     """Samples every ``spacing`` px (to within 1%) of a closed wobbly curve, ~60 px across."""
     u = np.linspace(0.0, 2 * np.pi, 20000, endpoint=False)
@@ -243,7 +263,8 @@ def test_polish_jacobian_is_the_derivative_of_the_offsets():
         curve = solver.fit(at, closed=closed, measure=False)
         lo, hi = fit._windows(idx, len(pts), closed)
         _, _, seg, par = fit._project_local(curve.controls, closed, lo, hi, pts, normals)
-        assert np.any(par == 1.0) or np.any(par == 0.0)  # samples at joins, where τ* crosses over
+        # samples next to joins, where τ* crosses over into the next segment
+        assert np.any(np.minimum(par, 1.0 - par) < 0.01)
         inner = np.arange(len(idx)) if closed else np.arange(1, len(idx) - 1)
         which = np.repeat(inner, 2)
         dirs = np.empty((len(which), 2))

@@ -213,6 +213,40 @@ def test_fidelity_loop_keeps_every_trace_within_tolerance_on_a_wobbly_shape():
         assert path["diagnostics"]["max_error"] <= tol
 
 
+def test_kappa_paths_of_the_reference_sketches_keep_a_tight_tolerance(shared_dir):
+    """At 0.5 px every κ path of the horse and the junction sketch (outlines and centrelines)
+    is within tolerance, measured here on dense samples of the returned curves. Until session
+    18 the horse's belly and a junction outline's straight side were not (bend points that did
+    not help, and projections that overshot on a long segment: 0.5 px for 0.02)."""
+    import cv2
+
+    from solver.raster import fit, outline, pipeline
+
+    tol = 0.5
+    for name in ("sk_horse", "syn_sketch_junctions"):
+        gray = cv2.imread(str(shared_dir / "raster-samples" / f"{name}.png"), cv2.IMREAD_GRAYSCALE)
+        for mode in ("outline", "centerline"):
+            opts = VectorizeOptions(mode=mode, tolerance=tol)
+            _, found = pipeline.traces(gray, opts)
+            for tr in found:
+                ends = tr.stroke.ends if tr.stroke is not None else ("endpoint", "endpoint")
+                fp = pipeline._fit(tr.points, tr.closed, tr.width, opts, ends, zone=tr.reach)
+                assert fp is not None and fp.within_tolerance, (name, mode, fp and fp.max_error)
+                dense = []
+                for c in fp.curves:  # every 0.01 px or closer
+                    length = float(np.hypot(*np.diff(c.controls, axis=1).reshape(-1, 2).T).sum())
+                    dense.append(c.evaluate(np.linspace(0.0, len(c.controls), int(length / 0.01) + 2)))
+                d, _ = cKDTree(np.vstack(dense)).query(tr.points)
+                # the rounded trace next to a corner point is not checked (fit_polyline's zone)
+                n = len(tr.points)
+                zone = max(2, round(tr.reach / outline.SPACING))
+                checked = np.ones(n, bool)
+                for i in fp.index[[k == fit.CORNER for k in fp.kind]]:
+                    j = i + np.arange(-zone, zone + 1)
+                    checked[(j % n) if tr.closed else j[(j >= 0) & (j < n)]] = False
+                assert d[checked].max() <= tol + 1e-4, (name, mode, d[checked].max())
+
+
 def test_every_reported_point_lies_on_its_fitted_curve(shared_dir):
     import cv2
 
@@ -280,6 +314,21 @@ def test_simplify_keeps_the_guarantee_with_fewer_segments():
     on = sample_segments(path["segments"], per=4001)
     d, _ = cKDTree(on).query(np.array([p["position"] for p in path["points"]]))
     assert d.max() < 1e-2, d.max()
+
+
+def test_simplify_passes_again_while_the_polish_frees_more_points(monkeypatch):
+    from solver.raster import fit
+
+    img = wobbly_shape()
+    opts = VectorizeOptions(mode="outline", simplify=True)
+    again = vectorize(img, opts)["paths"][0]
+    monkeypatch.setattr(fit, "PRUNE_PASSES", 1)
+    once = vectorize(img, opts)["paths"][0]
+    # the polished positions of one pass let the next remove points that failed before
+    assert len(again["segments"]) < len(once["segments"])
+    for path in (again, once):
+        assert path["diagnostics"]["within_tolerance"] and path["diagnostics"]["max_error"] <= 1.0
+        assert path["diagnostics"]["mean_error"] <= fit.PRUNE_MEAN * 1.0
 
 
 def test_classical_detector_finds_curvature_maxima_of_an_ellipse():
