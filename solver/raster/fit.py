@@ -111,14 +111,15 @@ PRUNE_NUDGE = 1.5
 PRUNE_MEAN = 0.28
 #: ``simplify``, κ family: the prune and the final polish run again while the polished
 #: positions let more points go, at most PRUNE_PASSES times in all (the polish moves every
-#: point, so removals that failed before can succeed after it). Session 18, outline mode, with
-#: PRUNE_MEAN 0.3 → 0.28 (bench figures: segments at mean boundary px): sk_horse 90 at 0.297
-#: → 84 at 0.292, syn_wobbly_loop 49 at 0.188 → 44 at 0.187, syn_sketch_junctions 64 at 0.085
-#: → 60 at 0.094, at 1.0–1.4× the time; the circles and the star unchanged. With 0.3 the
-#: passes took the horse to 82 at 0.301 (above potrace's 0.250 + 0.05); a fourth pass
-#: removed nothing on the samples. The other families (no polish, one pass) lose a few
-#: removals to the smaller budget: ``epsilon-trig`` horse, junctions, wobbly +1 segment each,
-#: at 0.004, 0.001 and 0.031 px less.
+#: point, so removals that failed before can succeed after it). Session 18, outline mode,
+#: bench figures (segments at mean boundary px), all with the polish held within reach of
+#: the trace (:func:`_polish`): one pass at PRUNE_MEAN 0.3 sk_horse 90 at 0.298,
+#: syn_sketch_junctions 64 at 0.085, syn_wobbly_loop 49 at 0.198; four passes at 0.3: 82 at
+#: 0.302 (above potrace's 0.250 + 0.05), 61 at 0.088, 44 at 0.235; four at 0.28: 84 at
+#: 0.292, 61 at 0.088, 44 at 0.235, at 1.0–1.6× one pass's time; the circles and the star
+#: unchanged throughout, and no fourth pass removed anything on the samples. The other
+#: families (no polish, one pass) lose a few removals to the smaller budget:
+#: ``epsilon-trig`` horse, junctions, wobbly +1 segment each, at 0.004, 0.001 and 0.031 px less.
 PRUNE_PASSES = 4
 #: ``simplify``, κ family: the input points are polished by least squares (:func:`_polish`):
 #: each movable point moves along the trace's normal and tangent, at most POLISH_MOVE px
@@ -845,9 +846,12 @@ def _tr_step(a: FloatArray, g: FloatArray, radius: float, mu: float) -> tuple[Fl
 
 
 def _box_lm(
-    fun: Any, normal: Any, q: int, bound: float, max_nfev: int, xtol: float, ftol: float
+    fun: Any, normal: Any, q: int, bound: float | tuple[FloatArray, FloatArray], max_nfev: int, xtol: float,
+    ftol: float,
 ) -> FloatArray:  # fmt: skip
     """Minimise |fun(x)|² over the box |x_i| ≤ ``bound`` from x = 0: Levenberg–Marquardt (Moré's form).
+
+    ``bound`` may instead be the box's (lower, upper) arrays, with lower ≤ 0 ≤ upper.
 
     ``normal(x, r)`` gives JᵀJ and Jᵀr at x (r = fun(x)); it is called only at taken points,
     right after ``fun`` there. Each step is the exact trust-region step of the quadratic
@@ -860,6 +864,12 @@ def _box_lm(
     own trust-region steps, by LSMR for a sparse Jacobian (~20 products with J each, in Python)
     or an SVD of the tall J, cost more than the refits themselves on a 64-point piece.
     """
+    if isinstance(bound, tuple):
+        lower, upper = (np.asarray(b, dtype=np.float64) for b in bound)
+    else:
+        lower, upper = np.full(q, -bound), np.full(q, bound)
+    near_upper = upper - 1e-9 * np.abs(upper)
+    near_lower = lower + 1e-9 * np.abs(lower)
     x = np.zeros(q)
     r = fun(x)
     cost = float(r @ r)
@@ -872,13 +882,13 @@ def _box_lm(
         if not np.isfinite(top) or top <= 0.0 or not np.isfinite(g).all():
             break  # a zero Jacobian: nothing to go on
         # variables held at the box by the gradient stay there; the step is over the others
-        free = ~(((x >= bound * (1.0 - 1e-9)) & (g < 0.0)) | ((x <= -bound * (1.0 - 1e-9)) & (g > 0.0)))
+        free = ~(((x >= near_upper) & (g < 0.0)) | ((x <= near_lower) & (g > 0.0)))
         step = np.zeros(q)
         if free.all():
             step, mu = _tr_step(a, g, radius, mu)
         elif free.any():
             step[free], mu = _tr_step(np.ascontiguousarray(a[np.ix_(free, free)]), g[free], radius, mu)
-        trial = np.clip(x + step, -bound, bound)
+        trial = np.clip(x + step, lower, upper)
         s = trial - x
         size = float(np.linalg.norm(s))
         if size <= xtol * (xtol + float(np.linalg.norm(x))):
@@ -904,9 +914,17 @@ def _box_lm(
 def _polish(
     pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, curve: Fitted,
     tolerance: float, check: FloatArray, measured: tuple[FloatArray, FloatArray], evals: int,
-    jacobian: str = "implicit", method: str = "lm",
+    jacobian: str = "implicit", method: str = "lm", reach: float = np.inf,
 ) -> tuple[Fitted, FloatArray, tuple[FloatArray, FloatArray]]:  # fmt: skip
     """Least-squares positions of a κ-curve's input points (see ``POLISH_MOVE``).
+
+    No moved point may end farther than ``reach`` px from the trace: the curve passes
+    through its points, so a point off the trace is the curve off it, which the samples'
+    distances to the curve do not see. A solution that moves points beyond it is solved
+    again with those points held where they are, and not kept if others then go beyond it
+    (each polish moves a point at most ``POLISH_MOVE`` from where it is, and simplify's
+    repeated passes had drifted a point of the junction sketch 4.3 px off its outline, a
+    spike of the curve, in session 18).
 
     The residuals are the signed normal offsets of the checked traced samples from the
     curve, each projected exactly onto the segments around it; every evaluation is a warm
@@ -945,7 +963,7 @@ def _polish(
     # a long piece gets a sparse Jacobian (POLISH_DENSE), which least_squares solves by LSMR
     near = which - (0 if closed else 1)
     sparse = len(which) > POLISH_DENSE
-    reach = POLISH_REACH + 1 if sparse else len(which)
+    band = POLISH_REACH + 1 if sparse else len(which)  # the moves entered per row
     last = [curve.state]  # the state of the latest evaluation: the next one's warm start
     seen: list[Any] = [None]  # (x, controls, segments, parameters) of the latest evaluation
     start = measured[1][rows]
@@ -989,7 +1007,7 @@ def _polish(
         if got is not None and seen[0] is not None and last[0] is not None:
             _, ctrl, seg, par = seen[0]
             r, col, v = _offset_jacobian(ctrl, closed, seg, par, at_pts, at_normals, last[0].controls,
-                                         np.asarray(last[0].ratios, dtype=np.float64), *got, near, reach)  # fmt: skip
+                                         np.asarray(last[0].ratios, dtype=np.float64), *got, near, band)  # fmt: skip
         return r, col, v
 
     def normal(x: FloatArray, res: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -1025,14 +1043,29 @@ def _polish(
         r_all, c_all = np.concatenate(r_list), np.concatenate(c_list)
         sparsity = coo_matrix((np.ones(len(r_all)), (r_all, c_all)), shape=(len(rows), 2 * len(mv))).tocsr()
         sparsity.data[:] = 1.0
-    if jacobian == "implicit" and method == "lm":
-        x = _box_lm(residuals, normal, 2 * len(mv), POLISH_MOVE, evals, POLISH_XTOL, POLISH_XTOL)
-    else:
+    def solve(lower: FloatArray, upper: FloatArray) -> FloatArray:
+        if jacobian == "implicit" and method == "lm":
+            return _box_lm(residuals, normal, 2 * len(mv), (lower, upper), evals, POLISH_XTOL, POLISH_XTOL)
         jac: Any = exact if jacobian == "implicit" else "2-point"
-        x = least_squares(residuals, np.zeros(2 * len(mv)), jac=jac, jac_sparsity=sparsity,
-                          bounds=(-POLISH_MOVE, POLISH_MOVE), diff_step=1e-4, max_nfev=evals,
-                          xtol=POLISH_XTOL, ftol=POLISH_XTOL,
-                          tr_options={"maxiter": POLISH_LSMR_STEPS} if sparse else {}).x  # fmt: skip
+        # scipy wants the start strictly inside: a bound at 0 opens by a hair
+        return np.asarray(least_squares(
+            residuals, np.zeros(2 * len(mv)), jac=jac, jac_sparsity=sparsity,
+            bounds=(np.minimum(lower, -1e-12), np.maximum(upper, 1e-12)), diff_step=1e-4, max_nfev=evals,
+            xtol=POLISH_XTOL, ftol=POLISH_XTOL, tr_options={"maxiter": POLISH_LSMR_STEPS} if sparse else {},
+        ).x)  # fmt: skip
+
+    lower, upper = np.full(2 * len(mv), -POLISH_MOVE), np.full(2 * len(mv), POLISH_MOVE)
+    x = solve(lower, upper)
+    samples = np.asarray(idx)[mv]
+    far = _trace_gaps(pts, positions(x)[mv], samples, closed) > reach
+    if far.any():
+        # once more with the points that went too far off the trace held where they are
+        held = np.repeat(far, 2)
+        lower[held] = upper[held] = 0.0
+        last[0] = curve.state
+        x = solve(lower, upper)
+        if (_trace_gaps(pts, positions(x)[mv], samples, closed) > reach).any():
+            return curve, where, measured
     best = fitted(x)
     if best is None:
         return curve, where, measured
@@ -1042,6 +1075,21 @@ def _polish(
     out = where.copy()
     out[np.asarray(idx)] = positions(x)
     return best, out, (d, off)
+
+
+def _trace_gaps(pts: FloatArray, at: FloatArray, sample: IntArray, closed: bool) -> FloatArray:
+    """Per point of ``at``: an upper bound on its distance from the trace ``pts``.
+
+    The distance to the nearest of the 16 samples either side of the point's own traced
+    sample ``sample`` (8 px at the traces' 0.5 px spacing; a polish moves a point at most
+    1.5 px along each axis).
+    """
+    n = len(pts)
+    window = np.arange(-16, 17)
+    near = sample[:, None] + window[None, :]
+    near = near % n if closed else np.clip(near, 0, n - 1)
+    gap = np.hypot(*(pts[near] - at[:, None, :]).transpose(2, 0, 1)).min(axis=1)
+    return np.asarray(gap, dtype=np.float64)
 
 
 def corner_position(
@@ -1162,7 +1210,7 @@ def _prune(
             # just over: a nudge of the remaining points may bring it back within tolerance
             if family == "kappa" and not opts:
                 fitted, moved, measured = _polish(pts, normals, where, trial, closed, fitted, np.inf, check,
-                                                  measured, POLISH_EVALS)  # fmt: skip
+                                                  measured, POLISH_EVALS, reach=NUDGE_REACH * tolerance)  # fmt: skip
             else:
                 fitted, moved, measured = _nudge(pts, normals, where, trial, closed, family, opts, fitted, 1,
                                                  tolerance, check, measured)  # fmt: skip
@@ -1287,25 +1335,20 @@ def _refine(
         d = measured[0]
         last_state = curve.state
     if simplify and float((d * check).max()) <= tolerance:
-        curve, idx, d, last_state = _prune(pts, where, idx, closed, family, opts, tolerance, sharpness,
-                                           check, keep, curve, d, last_state)  # fmt: skip
-        if family == "kappa" and not opts:
+        polish = family == "kappa" and not opts
+        for step in range(PRUNE_PASSES if polish else 1):
+            before = len(idx)
+            curve, idx, d, last_state = _prune(pts, where, idx, closed, family, opts, tolerance, sharpness,
+                                               check, keep, curve, d, last_state)  # fmt: skip
+            if not polish or (step and len(idx) == before):
+                break
             curve, moved, measured = _polish(pts, normals, where, idx, closed, curve, tolerance, check,
-                                             nearest(curve, pts, normals, idx), POLISH_FINAL_EVALS)  # fmt: skip
+                                             nearest(curve, pts, normals, idx), POLISH_FINAL_EVALS,
+                                             reach=NUDGE_REACH * tolerance)  # fmt: skip
             where[:] = moved
             d = measured[0]
-            for _ in range(PRUNE_PASSES - 1):
-                if float((d * check).max()) > tolerance:
-                    break
-                before = len(idx)
-                curve, idx, d, last_state = _prune(pts, where, idx, closed, family, opts, tolerance, sharpness,
-                                                   check, keep, curve, d, last_state)  # fmt: skip
-                if len(idx) == before:
-                    break
-                curve, moved, measured = _polish(pts, normals, where, idx, closed, curve, tolerance, check,
-                                                 nearest(curve, pts, normals, idx), POLISH_FINAL_EVALS)  # fmt: skip
-                where[:] = moved
-                d = measured[0]
+            if float((d * check).max()) > tolerance:
+                break
     return _settle(curve, np.array([where[i] for i in idx]), closed), idx, d, rounds
 
 

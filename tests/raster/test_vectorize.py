@@ -331,6 +331,33 @@ def test_simplify_passes_again_while_the_polish_frees_more_points(monkeypatch):
         assert path["diagnostics"]["mean_error"] <= fit.PRUNE_MEAN * 1.0
 
 
+def test_simplified_curves_stay_near_the_trace_both_ways(shared_dir):
+    """The fit measures each traced sample's distance to the curve; a point polished off the
+    trace makes the curve leave it there, which those distances do not see. With the polish
+    held within reach of the trace, every part of a simplified curve away from the corner
+    points is within tolerance of the trace too (the horse's came 1.07 px from it, session 17;
+    simplify's passes drifted a junction-sketch point 4.3 px off before the polish was held)."""
+    import cv2
+
+    from solver.raster import pipeline
+
+    for name in ("sk_horse", "syn_sketch_junctions"):
+        gray = cv2.imread(str(shared_dir / "raster-samples" / f"{name}.png"), cv2.IMREAD_GRAYSCALE)
+        opts = VectorizeOptions(mode="outline", simplify=True)
+        _, found = pipeline.traces(gray, opts)
+        for tr in found:
+            fp = pipeline._fit(tr.points, tr.closed, tr.width, opts, zone=tr.reach)
+            assert fp is not None and fp.within_tolerance
+            dense = np.vstack([c.evaluate(np.linspace(0.0, len(c.controls), 400 * len(c.controls)))
+                               for c in fp.curves])  # fmt: skip
+            # to the nearest traced sample (0.5 px apart: at most ~0.03 px more than to the trace)
+            d, _ = cKDTree(tr.points).query(dense)
+            corners = fp.position[[k == "corner" for k in fp.kind]]
+            if len(corners):  # a corner point sits up to 2.5 px off the rounded trace
+                d = d[cKDTree(corners).query(dense)[0] > 3.5]
+            assert d.max(initial=0.0) <= opts.tolerance + 0.05, (name, d.max())
+
+
 def test_classical_detector_finds_curvature_maxima_of_an_ellipse():
     t = np.linspace(0, 2 * np.pi, 2000, endpoint=False)
     pts = np.column_stack([100 + 80 * np.cos(t), 100 + 30 * np.sin(t)])
