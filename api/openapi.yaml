@@ -206,16 +206,20 @@ paths:
         required: false
         schema:
           type: boolean
-          description: After the fit is within tolerance, drop points (least sharp first) while it stays
-            within tolerance and its mean distance within 0.3 x tolerance; with the kappa family the points'
-            positions are then polished by least squares. About 15-35% fewer segments at a similar or
-            lower mean distance, 3-13 times slower (0.1-0.7 s on the reference samples).
+          description: 'After the fit is within tolerance, drop points (least sharp first) while it stays
+            within tolerance and its mean distance within 0.28 x tolerance; with the kappa family the
+            points'' positions are then polished by least squares (each kept within 0.95 x tolerance of
+            the trace), and dropping and polishing repeat while the polish frees more points. Up to ~40%
+            fewer segments (the reference samples: 0-37%) at a mean distance within 0.28 x tolerance,
+            1-12 times slower (0.02-0.45 s on the reference samples).'
           default: false
           title: Simplify
-        description: After the fit is within tolerance, drop points (least sharp first) while it stays
-          within tolerance and its mean distance within 0.3 x tolerance; with the kappa family the points'
-          positions are then polished by least squares. About 15-35% fewer segments at a similar or lower
-          mean distance, 3-13 times slower (0.1-0.7 s on the reference samples).
+        description: 'After the fit is within tolerance, drop points (least sharp first) while it stays
+          within tolerance and its mean distance within 0.28 x tolerance; with the kappa family the points''
+          positions are then polished by least squares (each kept within 0.95 x tolerance of the trace),
+          and dropping and polishing repeat while the polish frees more points. Up to ~40% fewer segments
+          (the reference samples: 0-37%) at a mean distance within 0.28 x tolerance, 1-12 times slower
+          (0.02-0.45 s on the reference samples).'
       responses:
         '200':
           description: Successful Response

@@ -59,14 +59,15 @@ STRAIGHT_END = 0.5
 #: Where the curve strays inside a straight stretch, the bends next to it get a point (see
 #: ``_refine``); a stretch whose stray grew after the last round's bend points (its checked
 #: maximum above BEND_PROGRESS × the one before them) gets its point on the line at its worst
-#: sample instead. Bend points alone could not reach a tight tolerance: at 0.5 px 13 of the
-#: samples' 102 paths (κ, Hermite, ``epsilon-trig``; outline and centreline) ended beyond it
-#: after 12 rounds, a bend point per round without effect (the horse's belly 2.596 px off for
-#: 4 rounds); now 7, none of them κ (κ: 2 → 0, and at 0.25 px 5 → 0, with the exact projections
-#: of ``_segment_nearest``; the 7 are Hermite but one ``epsilon-trig``). Going onto
+#: sample instead. Bend points alone could not reach a tight tolerance: at 0.5 px 7 of the
+#: samples' 102 paths (``kappa``, ``epsilon``, ``epsilon-trig``; outline and centreline) ended
+#: beyond it after 12 rounds, a bend point per round without effect (the horse's belly 2.596 px
+#: off for 4 rounds); now 3, none of them κ (κ: 2 → 0, and at 0.25 px 3 → 0, with the exact
+#: projections of ``_segment_nearest``; the εκ families at 0.25 px: 19 and 20, as before;
+#: Hermite, not offered by the API, 13 → 7 of 102 at 0.5 px with κ and trig). Going onto
 #: the line when the stray merely did not fall (or fell by less than 1%, 5%, 10%) changed κ
 #: outputs at 1 px (junctions 0.153 → 0.159 px at the same segments), and a point on the line
-#: in every straying span of the stretch instead of one (0.5 px: 4 paths beyond) took the
+#: in every straying span of the stretch instead of one (0.5 px, κ, Hermite, trig: 4 beyond) took the
 #: junctions to 101 segments at 0.179 px: not kept.
 BEND_PROGRESS = 1.0
 
