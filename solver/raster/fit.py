@@ -1250,7 +1250,9 @@ def _refine(
     rounds = 0
     last_state = None
     # the straight stretches, numbered 1, 2, … (0: not in one)
-    run = None if straight is None else np.cumsum(np.diff(straight.astype(np.int64), prepend=0) > 0) * straight
+    run: IntArray = np.zeros(n, dtype=np.int64)
+    if straight is not None:
+        run = np.cumsum(np.diff(straight.astype(np.int64), prepend=0) > 0, dtype=np.int64) * straight
     bent: dict[int, float] = {}  # stretch → its stray when bend points last went in for it
     for rounds in range(1, max_rounds + 1):
         at = np.array([where[i] for i in idx])
@@ -1282,7 +1284,7 @@ def _refine(
             worst = int(np.argmax(d_check[span]))
             if d_check[span[worst]] <= tolerance:
                 continue
-            if straight is not None and run is not None and run[span[worst]]:
+            if straight is not None and run[span[worst]]:
                 r = int(run[span[worst]])
                 if d_check[span[worst]] > stray.get(r, (0.0, 0))[0]:
                     stray[r] = (float(d_check[span[worst]]), int(span[worst]))
