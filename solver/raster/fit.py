@@ -514,10 +514,10 @@ def _segment_nearest(ctrl: FloatArray, s: int, px: float, py: float) -> tuple[fl
     c2 = 3.0 * (ux * wx + uy * wy)
     c1 = dx * wx + dy * wy + 2.0 * (ux * ux + uy * uy)
     c0 = dx * ux + dy * uy
-    # the stretches' ends: 0, the roots of g′ = 3 c3 t² + 2 c2 t + c1 inside (0, 1), 1
-    cuts = np.empty(4)
-    cuts[0] = 0.0
-    count = 1
+    # the stretches' ends: 0, the roots of g′ = 3 c3 t² + 2 c2 t + c1 inside (0, 1), 1 (unused
+    # places hold 1: an empty stretch, and an end measured twice), in scalars: no allocation
+    # on this hot path
+    r_a, r_b = 1.0, 1.0
     qa, qb, qc = 3.0 * c3, 2.0 * c2, c1
     disc = qb * qb - 4.0 * qa * qc
     if qa != 0.0 and disc > 0.0:
@@ -527,10 +527,12 @@ def _segment_nearest(ctrl: FloatArray, s: int, px: float, py: float) -> tuple[fl
         r2 = qc / q if q != 0.0 else r1
         for r in (min(r1, r2), max(r1, r2)):
             if 0.0 < r < 1.0:
-                cuts[count] = r
-                count += 1
-    cuts[count] = 1.0
-    count += 1
+                if r_a == 1.0:
+                    r_a = r
+                else:
+                    r_b = r
+    cuts = (0.0, r_a, r_b, 1.0)
+    count = 4
     best = math.inf
     best_t = 0.0
     for k in range(count):  # the ends of the stretches: candidates too (the segment's ends)
