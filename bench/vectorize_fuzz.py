@@ -6,7 +6,10 @@ blurred; each run draws every ``VectorizeOptions`` field at random within the AP
 (``service/schemas.py`` ``VectorizeQuery``). It prints any exception (an answer the service
 would turn into a 500) with its image and options, the count and worst of runs over
 ``--slow`` seconds, and the total time. Results differ between code versions only where
-the code does: the same seed gives the same images and options.
+the code does: the same seed gives the same images and options. The runs start after the
+service's worker warm-up (``service.runtime.warm``), as a request does: with only a blank
+image before them, the first centreline run (image 16 of seed 21, 0.1 s warm) took 19.9 s of
+imports and kernel compiles and was listed as the fourth slowest.
 
 Run: ``.venv/bin/python bench/vectorize_fuzz.py [--count 700] [--seed 21] [--slow 2.0]``.
 """
@@ -26,6 +29,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from service.runtime import warm  # noqa: E402
 from solver.raster.pipeline import VectorizeOptions, vectorize  # noqa: E402
 
 KINDS = ("blank", "full", "noise", "checker", "lines", "text", "polygons", "circles")
@@ -91,7 +95,7 @@ def main() -> None:
     ap.add_argument("--slow", type=float, default=2.0, help="seconds: runs over this are listed")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
-    vectorize(np.full((20, 20), 255, np.uint8))  # imports and compiled kernels, untimed
+    warm()  # what a service worker loads before its first request (modules, kernels, model), untimed
     slow: list[tuple[float, int, str, tuple[int, int], VectorizeOptions]] = []
     errors = 0
     total = time.perf_counter()

@@ -25,6 +25,19 @@ from pathlib import Path
 # one thread everywhere, before numpy loads its BLAS: a reproducible build
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
+#: ... and no AVX-512 code paths in numpy, OpenCV and OpenBLAS, whatever the machine has:
+#: their AVX-512 kernels round a few of the sketches' features (and the training's sums)
+#: differently, so on an AVX-512 machine (session 19) the features' hash changed and the
+#: rebuilt MLP's weights moved by up to 3e-8. With these pins the committed model rebuilds
+#: identically there too (each pin alone did not suffice). A feature the machine lacks is
+#: skipped (numpy silently, OpenCV with a line on stderr).
+SIMD_PINS = {
+    "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",
+    "OPENCV_CPU_DISABLE": "AVX512F",
+    "OPENBLAS_CORETYPE": "Haswell",
+}
+for _var, _value in SIMD_PINS.items():
+    os.environ.setdefault(_var, _value)
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402

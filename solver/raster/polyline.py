@@ -7,9 +7,11 @@ closed polylines, edge-held for open ones), so scales are in pixels, not in samp
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numba import njit
-from scipy.ndimage import gaussian_filter1d
+from scipy.ndimage import correlate1d, gaussian_filter1d
 
 from solver.points import FloatArray
 
@@ -45,34 +47,54 @@ def resample(pts: FloatArray, closed: bool, spacing: float) -> FloatArray:
     return np.column_stack([x, y])
 
 
+@lru_cache(maxsize=512)
+def _kernel(sigma: float, order: int) -> FloatArray:
+    """The correlation weights :func:`scipy.ndimage.gaussian_filter1d` uses for ``sigma``, ``order``.
+
+    Read off as the filter's response to a unit impulse, which is its kernel exactly (each
+    output is one weight times 1 plus zeros), so :func:`_gaussian` gives the same numbers bit
+    for bit; scipy computes the kernel afresh on every call, which was half of a filter's
+    cost on a traced path (~27 of ~90 µs; a path takes 15 filters or more).
+    """
+    radius = int(4.0 * float(sigma) + 0.5)
+    impulse = np.zeros(2 * radius + 1)
+    impulse[radius] = 1.0
+    weights = np.asarray(gaussian_filter1d(impulse, sigma, order=order, mode="constant"), dtype=np.float64)
+    out = np.ascontiguousarray(weights[::-1])
+    out.flags.writeable = False
+    return out
+
+
+def _gaussian(pts: FloatArray, sigma: float, order: int, mode: str) -> FloatArray:
+    """``gaussian_filter1d(pts, sigma, axis=0, order=order, mode=mode)`` with a cached kernel."""
+    return np.asarray(correlate1d(pts, _kernel(float(sigma), order), axis=0, mode=mode), dtype=np.float64)
+
+
 def smooth(pts: FloatArray, closed: bool, sigma_samples: float) -> FloatArray:
     """Gaussian smoothing of the coordinates with ``sigma_samples`` (in samples)."""
     if sigma_samples <= 0 or len(pts) < 3:
         return pts.copy()
     if closed:
-        return np.asarray(gaussian_filter1d(pts, sigma_samples, axis=0, mode="wrap"), dtype=np.float64)
+        return _gaussian(pts, sigma_samples, 0, "wrap")
     # open: hold the ends (reflect about the end point keeps it in place, to first order)
     pad = int(np.ceil(4 * sigma_samples))
     pad = min(pad, len(pts) - 1)
     head = 2 * pts[0] - pts[pad:0:-1]
     tail = 2 * pts[-1] - pts[-2 : -pad - 2 : -1]
     ext = np.vstack([head, pts, tail])
-    out = gaussian_filter1d(ext, sigma_samples, axis=0, mode="nearest")
-    return np.asarray(out[pad : pad + len(pts)], dtype=np.float64)
+    return _gaussian(ext, sigma_samples, 0, "nearest")[pad : pad + len(pts)]
 
 
 def first_derivative(pts: FloatArray, closed: bool, sigma_samples: float) -> FloatArray:
     """First derivative (per sample) of the Gaussian-smoothed coordinates: the tangent."""
     mode = "wrap" if closed else "nearest"
-    d1 = gaussian_filter1d(pts, max(sigma_samples, 0.5), axis=0, order=1, mode=mode)
-    return np.asarray(d1, dtype=np.float64)
+    return _gaussian(pts, max(sigma_samples, 0.5), 1, mode)
 
 
 def derivatives(pts: FloatArray, closed: bool, sigma_samples: float) -> tuple[FloatArray, FloatArray]:
     """First and second derivatives (per sample) of the Gaussian-smoothed coordinates."""
     mode = "wrap" if closed else "nearest"
-    d2 = gaussian_filter1d(pts, max(sigma_samples, 0.5), axis=0, order=2, mode=mode)
-    return first_derivative(pts, closed, sigma_samples), np.asarray(d2, dtype=np.float64)
+    return first_derivative(pts, closed, sigma_samples), _gaussian(pts, max(sigma_samples, 0.5), 2, mode)
 
 
 def curvature(pts: FloatArray, closed: bool, sigma_samples: float) -> FloatArray:

@@ -410,3 +410,19 @@ def test_rounds_that_run_out_report_the_curve_they_return():
         assert len(fp.index) > 4 * rounds  # points were inserted in the last round
         assert abs(fp.max_error - float(d.max())) <= 0.003
         assert fp.within_tolerance == (fp.max_error <= 0.02)
+
+
+def test_cached_gaussian_kernels_filter_as_scipy_does_bit_for_bit():
+    """The trace's smoothing and derivatives reuse scipy's kernels (``polyline._kernel``):
+    the numbers must be those of ``gaussian_filter1d`` exactly, at every order and mode."""
+    from scipy.ndimage import gaussian_filter1d
+
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        n = int(rng.integers(1, 200))
+        pts = rng.normal(size=(n, 2)) * rng.uniform(1.0, 500.0)
+        sigma = float(rng.uniform(0.3, 30.0))
+        order = int(rng.integers(0, 3))
+        mode = str(rng.choice(["wrap", "nearest"]))
+        want = gaussian_filter1d(pts, sigma, axis=0, order=order, mode=mode)
+        assert np.array_equal(polyline._gaussian(pts, sigma, order, mode), want)
