@@ -180,14 +180,14 @@ paths:
           - epsilon-trig
           - rational
           type: string
-          description: 'Curve family fitted through the salient points, with its default parameters; `rational`:
-            the clamped weight rule at tension 1.01 (at the rule''s own tension 1 traced outlines solve
-            slowly; see the README).'
+          description: 'Curve family fitted through the salient points, with its default parameters (`epsilon`
+            at a = 2/3 is the κ-curve as cubic segments); `rational`: the clamped weight rule at tension
+            1.01 (at the rule''s own tension 1 traced outlines solve slowly; see the README).'
           default: kappa
           title: Family
-        description: 'Curve family fitted through the salient points, with its default parameters; `rational`:
-          the clamped weight rule at tension 1.01 (at the rule''s own tension 1 traced outlines solve
-          slowly; see the README).'
+        description: 'Curve family fitted through the salient points, with its default parameters (`epsilon`
+          at a = 2/3 is the κ-curve as cubic segments); `rational`: the clamped weight rule at tension
+          1.01 (at the rule''s own tension 1 traced outlines solve slowly; see the README).'
       - name: tolerance
         in: query
         required: false

@@ -354,7 +354,8 @@ class VectorizeQuery(BaseModel):
     )
     family: Literal["kappa", "epsilon", "epsilon-trig", "rational"] = Field(
         "kappa",
-        description="Curve family fitted through the salient points, with its default parameters; "
+        description="Curve family fitted through the salient points, with its default parameters "
+        "(`epsilon` at a = 2/3 is the κ-curve as cubic segments); "
         f"`rational`: the clamped weight rule at tension {RATIONAL_TENSION:g} (at the rule's own tension 1 traced outlines "
         "solve slowly; see the README).",
     )

@@ -71,6 +71,16 @@ STRAIGHT_END = 0.5
 #: junctions to 101 segments at 0.179 px: not kept.
 BEND_PROGRESS = 1.0
 
+#: ``epsilon`` with its default a = 2/3 is the κ-curve (the εκ cubic degree-elevated from the
+#: κ quadratic; the εκ paper, Fig. 1: "when a = 2/3, κ- and εκ-curves are identical"), and
+#: vectorize offers no other a: each piece is fitted by the κ loop (fast path, exact
+#: projections, simplify's polish) and the final curve is the εκ solve warm from the κ
+#: solution (:func:`_elevated`). Fitted through the generic εκ solver instead, the same curves
+#: took 3-10x longer and missed tight tolerances where κ kept them (sk_horse at 0.5 px: one of
+#: 2 paths beyond; the wobbly centreline at 0.5 px), its nudges and distances being those of
+#: the generic path (warm solves capped at NUDGE_MAX_ITERATIONS, distances to dense samples).
+EPSILON_AS_KAPPA = True
+
 #: Segments without an exact SVG form (the trigonometric basis, rational weights above 1)
 #: go into the SVG as cubics within SVG_SHARE × ``tolerance`` px of the fitted segment (0.05
 #: px at the default 1 px: a quarter of the boundary errors measured against potrace, far
@@ -255,6 +265,27 @@ def _settle(curve: Fitted, at: FloatArray, closed: bool) -> Curve:
     if isinstance(curve, _Quick):
         return solver.fit(at, closed=closed, measure=False, state=curve.state)
     return curve
+
+
+def _elevated(curve: Curve, dist: FloatArray, notes: list[str]) -> Curve:
+    """The εκ-curve (``epsilon``, a = 2/3) through ``curve``'s points, warm from its κ solution.
+
+    At a = 2/3 the εκ cubic is the κ quadratic degree-elevated, and the two curves are one
+    (εκ paper, Fig. 1 and eq. 1): the warm solve starts at its solution. What the κ loop
+    measured holds for the returned curve to within their largest distance, which is measured
+    (~1e-14 px on the samples) and added to ``dist`` (the traced samples' distances) so that
+    the reported errors bound the returned curve's.
+    """
+    got = solver.fit(curve.points, closed=curve.closed, family="epsilon", measure=False, state=curve.state)
+    m = len(curve.controls)
+    u = np.linspace(0.0, m, 16 * m + 1)
+    gap = float(np.hypot(*(got.evaluate(u) - curve.evaluate(u)).T).max()) if m else 0.0
+    if not np.isfinite(gap) or gap > 1e-6 * max(1.0, float(np.ptp(curve.points))):
+        notes.append(f"the εκ solve through the κ points differs from the κ-curve by {gap:.3g} px; "
+                     "the κ-curve is kept")  # fmt: skip
+        return curve
+    dist += gap
+    return got
 
 
 def _peak_flags(curve: Curve, count: int) -> list[bool | None]:
@@ -1386,6 +1417,11 @@ def fit_polyline(
         sharpness = np.abs(polyline.curvature(pts, closed, SHARP_SIGMA / spacing))
     snap = max(1, int(round(SNAP / spacing)))
     opts = dict(family_options or {})
+    # εκ-curves at a = 2/3 (the default, and all that vectorize offers) are the κ-curves
+    # themselves (``EPSILON_AS_KAPPA``): fitted by the κ loop, returned as the εκ solve
+    elevate = EPSILON_AS_KAPPA and family == "epsilon" and not opts
+    if elevate:
+        family = "kappa"
     # corners: at the meeting point of their sides; the rounded trace next to them (within
     # ``corner_zone`` px) is left out of the tolerance check (not of the reported errors)
     zone = max(2, int(round(corner_zone / spacing)))
@@ -1410,6 +1446,8 @@ def fit_polyline(
         curve, idx, dist, rounds = _refine(pts, where, idx, closed, family, opts, tolerance, max_rounds,
                                            sharpness, check, snap, notes, simplify=simplify,
                                            straight=straight)  # fmt: skip
+        if elevate:
+            curve = _elevated(curve, dist, notes)
         curves, final = [curve], idx
         flags = _peak_flags(curve, len(idx))
         peaks = flags if closed else [None, *flags[1:-1], None]
@@ -1429,6 +1467,8 @@ def fit_polyline(
             curve, loc, d, r = _refine(sub_pts, sub_where, local, False, family, opts, tolerance,
                                        max_rounds, sharpness[span], check[span], snap, notes,
                                        simplify=simplify, straight=straight)  # fmt: skip
+            if elevate:
+                curve = _elevated(curve, d, notes)
             where[span[1:-1]] = sub_where[1:-1]  # the nudged positions (the piece's ends stay)
             curves.append(curve)
             final.extend(int(span[j]) for j in loc[:-1])

@@ -426,3 +426,21 @@ def test_cached_gaussian_kernels_filter_as_scipy_does_bit_for_bit():
         mode = str(rng.choice(["wrap", "nearest"]))
         want = gaussian_filter1d(pts, sigma, axis=0, order=order, mode=mode)
         assert np.array_equal(polyline._gaussian(pts, sigma, order, mode), want)
+
+
+def test_epsilon_at_two_thirds_is_returned_as_the_kappa_curve_it_equals():
+    """``_elevated``: the εκ solve (a = 2/3) from a κ solution is the same curve, as cubics;
+    the distances handed in grow by the measured gap only."""
+    t = np.linspace(0.0, 2.0 * np.pi, 9, endpoint=False)
+    ring = np.column_stack([50.0 * np.cos(t) + 7.0 * np.cos(3 * t), 30.0 * np.sin(t)]) + 100.0
+    for closed, pts in ((True, ring), (False, ring[:6])):
+        kappa = solver.fit(pts, closed=closed, measure=False)
+        dist = np.full(4, 0.25)
+        notes: list[str] = []
+        got = fit._elevated(kappa, dist, notes)
+        assert got.family == "epsilon" and not notes
+        assert all(s["type"] == "cubic" and abs(s["a"] - 2.0 / 3.0) < 1e-15 for s in got.segments)
+        u = np.linspace(0.0, len(kappa.controls), 2001)
+        assert np.abs(got.evaluate(u) - kappa.evaluate(u)).max() < 1e-9
+        assert np.all(dist >= 0.25) and np.all(dist - 0.25 < 1e-9)
+        assert got.diagnostics.converged

@@ -213,11 +213,15 @@ def test_fidelity_loop_keeps_every_trace_within_tolerance_on_a_wobbly_shape():
         assert path["diagnostics"]["max_error"] <= tol
 
 
-def test_kappa_paths_of_the_reference_sketches_keep_a_tight_tolerance(shared_dir):
+@pytest.mark.parametrize("family", ["kappa", "epsilon"])
+def test_kappa_paths_of_the_reference_sketches_keep_a_tight_tolerance(shared_dir, family):
     """At 0.5 px every κ path of the horse and the junction sketch (outlines and centrelines)
     is within tolerance, measured here on dense samples of the returned curves. Until session
     18 the horse's belly and a junction outline's straight side were not (bend points that did
-    not help, and projections that overshot on a long segment: 0.5 px for 0.02)."""
+    not help, and projections that overshot on a long segment: 0.5 px for 0.02).
+
+    ``epsilon`` (a = 2/3, the κ-curve as cubics) the same, returned as εκ-curves: through the
+    generic εκ solver (before session 19) a horse outline and a junction centreline missed it."""
     import cv2
 
     from solver.raster import fit, outline, pipeline
@@ -226,12 +230,16 @@ def test_kappa_paths_of_the_reference_sketches_keep_a_tight_tolerance(shared_dir
     for name in ("sk_horse", "syn_sketch_junctions"):
         gray = cv2.imread(str(shared_dir / "raster-samples" / f"{name}.png"), cv2.IMREAD_GRAYSCALE)
         for mode in ("outline", "centerline"):
-            opts = VectorizeOptions(mode=mode, tolerance=tol)
+            opts = VectorizeOptions(mode=mode, tolerance=tol, family=family)
             _, found = pipeline.traces(gray, opts)
             for tr in found:
                 ends = tr.stroke.ends if tr.stroke is not None else ("endpoint", "endpoint")
                 fp = pipeline._fit(tr.points, tr.closed, tr.width, opts, ends, zone=tr.reach)
                 assert fp is not None and fp.within_tolerance, (name, mode, fp and fp.max_error)
+                for c in fp.curves:
+                    assert c.family == family
+                    if family == "epsilon" and len(c.controls) and c.kinds[0] != "line":
+                        assert all(s["type"] == "cubic" and s["a"] == pytest.approx(2 / 3) for s in c.segments)
                 dense = []
                 for c in fp.curves:  # every 0.01 px or closer
                     length = float(np.hypot(*np.diff(c.controls, axis=1).reshape(-1, 2).T).sum())
