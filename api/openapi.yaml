@@ -43,7 +43,8 @@ paths:
                 $ref: '#/components/schemas/ProblemOut'
         '413':
           description: Body larger than `KCURVE_MAX_BODY_BYTES`, more points than `KCURVE_MAX_POINTS`,
-            or an image of more pixels than `KCURVE_MAX_IMAGE_PIXELS` (read from its header, before decoding).
+            or an image of more pixels than `KCURVE_MAX_IMAGE_PIXELS` (read from its header, before decoding),
+            or of more ink components or traced paths (outlines, holes, centrelines) than `KCURVE_MAX_PATHS`.
           content:
             application/problem+json:
               schema:
@@ -239,7 +240,8 @@ paths:
               schema:
                 $ref: '#/components/schemas/ProblemOut'
           description: Body larger than `KCURVE_MAX_BODY_BYTES`, more points than `KCURVE_MAX_POINTS`,
-            or an image of more pixels than `KCURVE_MAX_IMAGE_PIXELS` (read from its header, before decoding).
+            or an image of more pixels than `KCURVE_MAX_IMAGE_PIXELS` (read from its header, before decoding),
+            or of more ink components or traced paths (outlines, holes, centrelines) than `KCURVE_MAX_PATHS`.
         '408':
           content:
             application/problem+json:
@@ -369,7 +371,8 @@ paths:
                 $ref: '#/components/schemas/ProblemOut'
         '413':
           description: Body larger than `KCURVE_MAX_BODY_BYTES`, more points than `KCURVE_MAX_POINTS`,
-            or an image of more pixels than `KCURVE_MAX_IMAGE_PIXELS` (read from its header, before decoding).
+            or an image of more pixels than `KCURVE_MAX_IMAGE_PIXELS` (read from its header, before decoding),
+            or of more ink components or traced paths (outlines, holes, centrelines) than `KCURVE_MAX_PATHS`.
           content:
             application/problem+json:
               schema:

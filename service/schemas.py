@@ -302,7 +302,8 @@ PROBLEMS: dict[int | str, dict[str, Any]] = {
     for code, desc in {
         400: "Malformed JSON.",
         413: "Body larger than `KCURVE_MAX_BODY_BYTES`, more points than `KCURVE_MAX_POINTS`, or an image "
-        "of more pixels than `KCURVE_MAX_IMAGE_PIXELS` (read from its header, before decoding).",
+        "of more pixels than `KCURVE_MAX_IMAGE_PIXELS` (read from its header, before decoding), or of more "
+        "ink components or traced paths (outlines, holes, centrelines) than `KCURVE_MAX_PATHS`.",
         408: "The body did not arrive within `KCURVE_BODY_TIMEOUT` seconds of the headers.",
         415: "The body is not of a media type the endpoint takes (JSON; for `/v1/vectorize` an image or "
         "multipart form), or an image format or sample type it does not decode.",

@@ -30,7 +30,10 @@ class Settings(BaseSettings):
     max_batch_items: int = Field(
         1_000, ge=1, le=1_000_000, description="Most items (lines) in one /v1/batch body."
     )
-    max_paths: int = Field(2_000, ge=1, le=1_000_000, description="Most ink components one image may have.")
+    max_paths: int = Field(
+        2_000, ge=1, le=1_000_000,
+        description="Most ink components, and most traced paths (outlines, holes, centrelines), in one image.",
+    )
     executor: Literal["process", "thread"] = Field(
         "process", description="Where solves run: a pool of worker processes, or threads of this one."
     )

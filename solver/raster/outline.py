@@ -89,9 +89,17 @@ def subpixel(chain: FloatArray, grayf: npt.NDArray[np.float32], level: float, cl
     return np.asarray(chain + s[:, None] * normal, dtype=np.float64)
 
 
-def trace(mask: Mask, gray: Gray, edge: float, smoothing_px: float = 0.8) -> list[Contour]:
-    """Every closed boundary of ``mask`` at sub-pixel accuracy, outer ones first per component."""
+def trace(
+    mask: Mask, gray: Gray, edge: float, smoothing_px: float = 0.8, limit: int | None = None
+) -> list[Contour]:
+    """Every closed boundary of ``mask`` at sub-pixel accuracy, outer ones first per component.
+
+    ``limit``: ValueError when there are more boundaries (outer ones and holes) than this,
+    found before any is refined (a 1-px checkerboard has a hole per white cell).
+    """
     chains, holes, parents = find(mask)
+    if limit is not None and len(chains) > limit:
+        raise ValueError(f"the image has {len(chains)} outlines (outer boundaries and holes); the limit is {limit}")
     grayf = gray.astype(np.float32)
     out: list[Contour] = []
     for i, chain in enumerate(chains):

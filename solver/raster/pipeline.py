@@ -59,7 +59,7 @@ class VectorizeOptions:
     family: str = "kappa"
     tolerance: float = 1.0  # px: largest distance of the trace from the fitted curve
     simplify: bool = False  # drop points while within tolerance (fewer segments, slower)
-    max_paths: int = 2000
+    max_paths: int = 2000  # most ink components, and most traced paths (outlines, holes, centrelines)
 
 
 class _Clock:
@@ -265,7 +265,8 @@ def traces(
     outlined = [c for c, m in comps.mode.items() if m == "outline"]
     if outlined:
         out_mask = comps.mask if len(outlined) == len(comps.mode) else np.isin(comps.labels, outlined)
-        for ci, cont in enumerate(outline.trace(out_mask, gray, comps.edge, 1.5 if comps.binary else 0.8)):
+        contours = outline.trace(out_mask, gray, comps.edge, 1.5 if comps.binary else 0.8, limit=opts.max_paths)
+        for ci, cont in enumerate(contours):
             comp = _component_at(comps.labels, cont.points[0]) or ci
             out.append(Trace(cont.points, True, "outline", min(comps.width.get(comp, 10.0), 10.0), 3.0, comp,
                              hole=cont.hole))  # fmt: skip
@@ -288,6 +289,9 @@ def traces(
             s.points = s.points + np.array([xa, ya], dtype=np.float64)
             s.junctions = [(x + xa, y + ya) for x, y in s.junctions]
             out.append(Trace(s.points, s.closed, "centerline", s.width, max(3.0, 0.6 * s.width), c, stroke=s))
+    if len(out) > opts.max_paths:
+        raise ValueError(f"the image traces to {len(out)} paths (outlines, holes, centrelines); "
+                         f"the limit is {opts.max_paths}")  # fmt: skip
     if clock:
         clock.lap("trace")
     return comps, out

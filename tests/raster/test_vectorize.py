@@ -496,3 +496,17 @@ def test_svg_of_trigonometric_fits_is_within_its_pixel_tolerance():
             else:
                 assert 0.0 < err <= fit.SVG_SHARE * tolerance
                 assert commands <= 2 * len(p["segments"]), (commands, len(p["segments"]))
+
+
+def test_the_path_limit_counts_holes_and_strokes_not_only_components():
+    """``max_paths`` bounds the traced paths too: one component with many holes (a 1-px
+    checkerboard, specks kept: every white cell a hole) is refused before its outlines are refined, and
+    below the limit every hole comes back as a path."""
+    yy, xx = np.mgrid[0:30, 0:30]
+    board = np.where((yy + xx) % 2 == 0, 0, 255).astype(np.uint8)
+    board[0, :] = board[-1, :] = board[:, 0] = board[:, -1] = 0  # one frame: no cell on the border
+    holes = int((board[1:-1, 1:-1] == 255).sum())
+    with pytest.raises(ValueError, match=rf"the image has {holes + 1} outlines .* the limit is 100"):
+        vectorize(board, VectorizeOptions(mode="outline", speckle=0, max_paths=100))
+    res = vectorize(board, VectorizeOptions(mode="outline", speckle=0, max_paths=holes + 1))
+    assert len(res["paths"]) == holes + 1 and sum(p["hole"] for p in res["paths"]) == holes

@@ -109,6 +109,19 @@ def test_image_bomb_header_is_refused_before_decoding(client):
     assert body["field"] == "image" and body["actual"] == 2_500_000_000
 
 
+def test_an_image_of_more_paths_than_the_limit_is_refused(client):
+    """A 1-px checkerboard, specks kept, is one ink component (its cells touch diagonally)
+    with a hole per white cell: ~5,000 outlines, beyond KCURVE_MAX_PATHS (2,000), answered
+    413 before they are refined (fitting them took ~20 s, the request timeout)."""
+    yy, xx = np.mgrid[0:100, 0:100]
+    board = np.where((yy + xx) % 2 == 0, 0, 255).astype(np.uint8)
+    resp = client.post("/v1/vectorize", params={"speckle": 0, "mode": "outline"}, content=images.png(board),
+                       headers={"content-type": "image/png"})  # fmt: skip
+    body = assert_problem(resp, 413, "limit-exceeded")
+    assert body["field"] == "image" and body["limit"] == 2000
+    assert "outlines" in body["detail"] and "the limit is 2000" in body["detail"]
+
+
 def test_bad_images_get_clear_problems(client):
     png = images.png(STAR)
 
