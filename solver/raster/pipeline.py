@@ -44,6 +44,18 @@ RATIONAL_TENSION = 1.01
 #: tension steps sooner: a fuzzed 23 × 80 sketch 3.6 → 0.9 s, the samples' output unchanged.
 RATIONAL_MAX_ITERATIONS = 1000
 RATIONAL_OPTIONS = {"tension": RATIONAL_TENSION, "max_iterations": RATIONAL_MAX_ITERATIONS}
+#: ``epsilon-trig``: at most this many steps per solve (the default is 5,000). Traced pieces
+#: whose solve converges take at most ~300 (the samples at 1, 0.5 and 0.25 px, fuzzed
+#: checkerboards: session 19); one that has not by then runs out (the basis has no solution
+#: near its points; 5,000 steps and the fallbacks took ~2 s on an 80-point piece) and the
+#: loop goes on with its next round's points, as it did after 5,000. The samples' outputs at
+#: 1 and 0.5 px are the same to the SVG's last digit; a fuzzed checkerboard's centrelines at
+#: 0.29 px: 40,379 → 11,984 steps, 25 → 11.5 s.
+TRIG_MAX_ITERATIONS = 1000
+FAMILY_OPTIONS: dict[str, dict[str, Any]] = {
+    "rational": RATIONAL_OPTIONS,
+    "epsilon-trig": {"max_iterations": TRIG_MAX_ITERATIONS},
+}
 
 
 @dataclass(frozen=True, slots=True)
@@ -157,7 +169,7 @@ def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
     rational = opts.family == "rational"
     try:
         fp = fit_polyline(pts, closed, sal, spacing=outline.SPACING, family=opts.family,
-                          family_options=RATIONAL_OPTIONS if rational else None,
+                          family_options=FAMILY_OPTIONS.get(opts.family),
                           tolerance=opts.tolerance, corner_zone=zone, max_corner_shift=max(2.5, zone),
                           simplify=opts.simplify)  # fmt: skip
     except SolverError:

@@ -510,3 +510,23 @@ def test_the_path_limit_counts_holes_and_strokes_not_only_components():
         vectorize(board, VectorizeOptions(mode="outline", speckle=0, max_paths=100))
     res = vectorize(board, VectorizeOptions(mode="outline", speckle=0, max_paths=holes + 1))
     assert len(res["paths"]) == holes + 1 and sum(p["hole"] for p in res["paths"]) == holes
+
+
+def test_trigonometric_refits_run_within_their_step_budget(monkeypatch):
+    """``epsilon-trig`` solves of the fidelity loop get TRIG_MAX_ITERATIONS steps, not the
+    solver's 5,000 (traced pieces that converge take at most ~300; the others had spent
+    ~2 s each on the 5,000)."""
+    from solver.raster import fit, pipeline
+
+    budgets: list[int] = []
+    real = fit.solver.fit
+
+    def recorded(*args, **kwargs):
+        budgets.append(kwargs.get("max_iterations", 5000))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(fit.solver, "fit", recorded)
+    img = images.filled_circle(120, (60.0, 60.0), 40.0)
+    res = vectorize(img, VectorizeOptions(mode="outline", family="epsilon-trig", tolerance=0.5))
+    assert res["paths"] and budgets
+    assert max(budgets) <= pipeline.TRIG_MAX_ITERATIONS
