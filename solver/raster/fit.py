@@ -75,10 +75,11 @@ BEND_PROGRESS = 1.0
 #: κ quadratic; the εκ paper, Fig. 1: "when a = 2/3, κ- and εκ-curves are identical"), and
 #: vectorize offers no other a: each piece is fitted by the κ loop (fast path, exact
 #: projections, simplify's polish) and the final curve is the εκ solve warm from the κ
-#: solution (:func:`_elevated`). Fitted through the generic εκ solver instead, the same curves
-#: took 3-10x longer and missed tight tolerances where κ kept them (sk_horse at 0.5 px: one of
-#: 2 paths beyond; the wobbly centreline at 0.5 px), its nudges and distances being those of
-#: the generic path (warm solves capped at NUDGE_MAX_ITERATIONS, distances to dense samples).
+#: solution (:func:`_elevated`). Fitted through the generic εκ solver instead (until session
+#: 19), the same curves took ~5x (1 px) to ~100x (0.25 px) longer and missed tight
+#: tolerances where κ kept them (of the samples' 34 paths 2 beyond 0.5 px, 19 beyond 0.25;
+#: now none), its nudges and distances being those of the generic path (warm solves capped at
+#: NUDGE_MAX_ITERATIONS, distances to dense samples instead of exact projections).
 EPSILON_AS_KAPPA = True
 
 #: Segments without an exact SVG form (the trigonometric basis, rational weights above 1)
@@ -276,13 +277,19 @@ def _elevated(curve: Curve, dist: FloatArray, notes: list[str]) -> Curve:
     (~1e-14 px on the samples) and added to ``dist`` (the traced samples' distances) so that
     the reported errors bound the returned curve's.
     """
-    got = solver.fit(curve.points, closed=curve.closed, family="epsilon", measure=False, state=curve.state)
     m = len(curve.controls)
-    u = np.linspace(0.0, m, 16 * m + 1)
-    gap = float(np.hypot(*(got.evaluate(u) - curve.evaluate(u)).T).max()) if m else 0.0
+    try:
+        got = solver.fit(curve.points, closed=curve.closed, family="epsilon", measure=False, state=curve.state)
+    except solver.SolverError as exc:
+        notes.append(f"the εκ solve through the κ points failed ({exc}); the κ-curve is kept")
+        return curve
+    gap = np.inf
+    if len(got.controls) == m:
+        u = np.linspace(0.0, m, 16 * m + 1)
+        gap = float(np.hypot(*(got.evaluate(u) - curve.evaluate(u)).T).max()) if m else 0.0
     if not np.isfinite(gap) or gap > 1e-6 * max(1.0, float(np.ptp(curve.points))):
-        notes.append(f"the εκ solve through the κ points differs from the κ-curve by {gap:.3g} px; "
-                     "the κ-curve is kept")  # fmt: skip
+        notes.append(f"the εκ solve through the κ points is not the κ-curve ({len(got.controls)} segments for "
+                     f"{m}, {gap:.3g} px apart); the κ-curve is kept")  # fmt: skip
         return curve
     dist += gap
     return got
