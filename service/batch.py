@@ -111,7 +111,10 @@ def run_local(job: Job, options: dict[str, Any]) -> Outcome:
             from solver.raster.pipeline import VectorizeOptions, vectorize
 
             gray, _ = imaging.decode(job.source.read_bytes(), settings.max_image_pixels)
-            result = vectorize(gray, VectorizeOptions(**options, max_paths=settings.max_paths))
+            try:
+                result = vectorize(gray, VectorizeOptions(**options, max_paths=settings.max_paths))
+            except ValueError as exc:  # more ink components or traced paths than KCURVE_MAX_PATHS
+                return Outcome(job, False, 413, str(exc))
         else:
             import solver
             from service.schemas import CurveRequest
@@ -124,7 +127,7 @@ def run_local(job: Job, options: dict[str, Any]) -> Outcome:
         return Outcome(job, False, exc.status, exc.detail)
     except SolverError as exc:
         return Outcome(job, False, 422, str(exc))
-    except ValueError as exc:  # pydantic validation, too many components
+    except ValueError as exc:  # pydantic validation
         return Outcome(job, False, 422, str(exc).splitlines()[0])
     _write(job, result)
     return Outcome(job, True)

@@ -114,3 +114,17 @@ def test_cli_shards_split_the_inputs_and_the_url_mode_uses_a_server(tmp_path, se
     out = tmp_path / "remote"
     assert cli.main([str(src), str(out), "--url", server, "--jobs", "2"]) == cli.EXIT_OK
     assert len(list(out.rglob("*.svg"))) == 2 and json.loads((out / "failures.json").read_text()) == []
+
+
+def test_an_image_beyond_the_path_limit_fails_as_the_api_answers_it(tmp_path):
+    """The batch tool's outcome for an image of more traced paths than KCURVE_MAX_PATHS is
+    the API's 413 (a 1-px checkerboard with specks kept: a hole per white cell)."""
+    import numpy as np
+
+    yy, xx = np.mgrid[0:100, 0:100]
+    src = tmp_path / "board.png"
+    src.write_bytes(images.png(np.where((yy + xx) % 2 == 0, 0, 255).astype(np.uint8)))
+    job = cli.Job(src, tmp_path / "board.svg", tmp_path / "board.json", "vectorize")
+    outcome = cli.run_local(job, {"mode": "outline", "speckle": 0})
+    assert not outcome.ok and outcome.status == 413 and "the limit is 2000" in outcome.detail
+    assert not job.svg.exists()
