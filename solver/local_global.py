@@ -110,6 +110,23 @@ EARLY_RELEASE = 1e-9
 #: - clamped rational design curves n = 10 and 50: 3,106 → 1,566 steps.
 #: RELAX_WARM_BELOW 0.3 left 73 of the wobbly solves over budget and ∞ cost 40% more time
 #: there: the value is a measured compromise, not a derived one.
+#: κ: an attempt whose line search fails after it has reached a merit below RETRY_BELOW goes
+#: back to its best iterate and goes on from there, with a fresh step budget and that
+#: iterate's active set frozen (checked once converged, as after FREEZE_AFTER), at most
+#: RETRIES times before it is undone. Near boundary solutions a step that changes the
+#: active set can take the merit from 1e-4 to ~1, the next step then finds no decrease, and
+#: the attempt was undone for twice as many plain steps: dense samplings of smooth curves
+#: (half their points at a bound of t) crawled there for thousands of steps. Session 20, a
+#: 275-input corpus (reference shapes, 150 random closed and open curves, 3- and 5-lobed
+#: closed curves and open waves of 20–1,000 points): 92,441 → 83,355 steps, 12 → 11 at
+#: max_iterations; 10 inputs faster by 9,199 steps (a 300-point 3-lobed curve 4,113 →
+#: 1,042, a 200-point open wave 4,136 → 1,061, the 5-lobed 300-point curve now converges),
+#: 26 slower by 113 in all (a retry that fails too), the 20-point load curve unchanged
+#: (30), solutions equal to 6e-13. RETRIES = 2: 83,394. The other families are left out:
+#: εκ (trigonometric) gained nothing on the same corpus and lost 509 steps; clamped rational
+#: weights gained 2.3% (15 inputs faster by 7,809 steps, 129 slower by 941), not pursued.
+RETRY_BELOW = 1e-1
+RETRIES = 1
 #: Flat vertex rows (automatic rational weights and the other non-κ families): where
 #: |h′| and |h| are both below FLAT × the row's scale, |κ| is all but constant along the
 #: segment (automatic weights drive segments towards circular arcs, at which h ≡ 0), so the
@@ -945,6 +962,10 @@ def solve(
     l_save = lam.copy()
     t_save = t.copy()
     stalled = 0  # attempts made from a fixed point of the plain step that is no solution
+    c_best = c.copy()
+    l_best = lam.copy()
+    t_best = t.copy()
+    a_best = active.copy()
     while steps < max_iter:
         ran = 0
         fixed = False
@@ -980,10 +1001,17 @@ def solve(
         # the merit of the iterate under ``active``, while known (NaN: to be evaluated)
         known = np.nan
         floor_steps = 0
-        for step in range(attempt_steps):
+        best = np.inf  # the attempt's lowest merit so far (RETRY_BELOW), its iterate in *_best
+        retries = 0
+        frozen = False
+        step = -1
+        left = attempt_steps  # a retry starts a budget of its own
+        while left > 0:
+            step += 1
+            left -= 1
             if steps >= max_iter:
                 break
-            freeze = step >= FREEZE_AFTER
+            freeze = step >= FREEZE_AFTER or frozen
             ok, change, changed, f = newton_step(
                 family, mode, shape, mu, points, closed, c, lam, t, active, halvings, zone, freeze,
                 damping, relax if step < RELAXED_STEPS else 0.0, known,
@@ -991,6 +1019,12 @@ def solve(
             newton_steps += 1
             steps += 1
             known = f
+            if ok and f < best:
+                best = f
+                c_best[:] = c
+                l_best[:] = lam
+                t_best[:] = t
+                a_best[:] = active
             floor_steps = floor_steps + 1 if ok and not changed and f < FLOOR_MERIT else 0
             if ok and not changed and f < res_tol and (change < tol or floor_steps >= FLOOR_STEPS):
                 if release_violations(family, mode, shape, mu, points, closed, c, lam, t, active) == 0:
@@ -1002,6 +1036,17 @@ def solve(
                 if release_violations(family, mode, shape, mu, points, closed, c, lam, t, active):
                     known = np.nan
             if not ok:
+                if family == KAPPA and best < RETRY_BELOW and retries < RETRIES:
+                    # back to the attempt's best iterate, its active set frozen (RETRY_BELOW)
+                    c[:] = c_best
+                    lam[:] = l_best
+                    t[:] = t_best
+                    active[:] = a_best
+                    known = best
+                    frozen = True
+                    retries += 1
+                    left = attempt_steps
+                    continue
                 break
         if done:
             return CONVERGED, steps, plain, newton_steps, change, f

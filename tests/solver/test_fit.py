@@ -477,3 +477,30 @@ def test_kappa_sensitivity_is_the_derivative_of_the_solution_by_the_points(close
     # an open curve's ends are not unknowns' points: declined
     if not closed:
         assert kappa_sensitivity(pts, closed, base.state, np.array([0]), np.array([[1.0, 0.0]])) is None
+
+
+@pytest.mark.parametrize(
+    ("closed", "n", "lobes", "before"),
+    [(True, 300, 3, 4113), (False, 200, 5, 4136)],
+)
+def test_dense_samplings_near_boundary_solutions_converge_after_a_failed_newton_step(closed, n, lobes, before):
+    # dense samplings of smooth curves put about half their points at a bound of t; a Newton
+    # attempt that got within 1e-2 and then changed its active set found no decrease and was
+    # undone (local_global.RETRY_BELOW): these took ``before`` iterations (now ~1,050), half
+    # of them plain steps after such a failure
+    if closed:
+        u = np.linspace(0, 2 * np.pi, n, endpoint=False)
+        r = 100 + 20 * np.sin(lobes * u) + 5 * np.sin(7 * u)
+        pts = np.column_stack([r * np.cos(u), r * np.sin(u)])
+    else:
+        u = np.linspace(0, 3, n)
+        pts = np.column_stack([100 * u, 20 * np.sin(lobes * u)])
+    curve = solver.fit(pts, closed=closed)
+    d = curve.diagnostics
+    assert d.converged, d.status
+    assert d.iterations <= before // 3, d.iterations
+    assert len(d.boundary_points) >= n // 4
+    # sliver segments next to the boundary points limit the vertex and |κ| residuals and the
+    # peaks' placement (the curve of the old schedule: 3e-10–7e-8 and 3e-6–1.1e-4; README,
+    # Known limitations)
+    assert_kappa_properties(curve, pts, vertex_tol=2e-7, g2_tol=1e-4, peak_tol=1e-8)
