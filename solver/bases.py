@@ -45,18 +45,8 @@ RATIONAL = 3
 
 #: Number of Taylor terms kept (value and four derivatives).
 ORDER = 5
-#: Binomial coefficients C(k, j) for k < ORDER (Leibniz rule).
+#: Binomial coefficients C(k, j) for k < ORDER (quotient rule, :func:`div`).
 _BINOM = np.array([[1.0, 0, 0, 0, 0], [1, 1, 0, 0, 0], [1, 2, 1, 0, 0], [1, 3, 3, 1, 0], [1, 4, 6, 4, 1]])
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def mul(f: np.ndarray, g: np.ndarray, out: np.ndarray) -> None:
-    """Derivatives of f·g from those of f and g (Leibniz rule), into ``out``."""
-    for k in range(ORDER):
-        s = 0.0
-        for j in range(k + 1):
-            s += _BINOM[k, j] * f[j] * g[k - j]
-        out[k] = s
 
 
 @njit(cache=True, inline="always", error_model="numpy")

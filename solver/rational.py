@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from solver import generic, kappa
-from solver.bases import ORDER, RATIONAL, div, mul, series
+from solver.bases import ORDER, RATIONAL, series
 
 FIXED = 0
 HALF_ANGLE = 1
@@ -124,23 +124,31 @@ def weight_partials(t: float, w: float, e0x: float, e0y: float, e2x: float, e2y:
     b = np.empty((3, ORDER))
     series(RATIONAL, t, w, b)
     m = 1.0 - t
-    dd = np.zeros(ORDER)
-    dd[0] = m * m + 2.0 * w * t * m + t * t
-    dd[1] = -2.0 * m + 2.0 * w * (1.0 - 2.0 * t) + 2.0 * t
-    dd[2] = 4.0 - 4.0 * w
-    mm = np.zeros(ORDER)
-    mm[0] = 2.0 * t * m
-    mm[1] = 2.0 - 4.0 * t
-    mm[2] = -4.0
-    tmp = np.empty(ORDER)
-    db0 = np.empty(ORDER)
-    db2 = np.empty(ORDER)
-    mul(b[0], mm, tmp)
-    div(tmp, dd, db0)
-    mul(b[2], mm, tmp)
-    div(tmp, dd, db2)
-    db0 *= -1.0
-    db2 *= -1.0
+    # −(b_j·M)/D with M = 2t(1−t): :func:`mul` then :func:`div` written out in scalars (the
+    # same operations in the same order, zero terms included, so the same numbers bit for
+    # bit, without six temporaries per call)
+    d0 = m * m + 2.0 * w * t * m + t * t
+    d1 = -2.0 * m + 2.0 * w * (1.0 - 2.0 * t) + 2.0 * t
+    d2 = 4.0 - 4.0 * w
+    g0 = 2.0 * t * m
+    g1 = 2.0 - 4.0 * t
+    g2 = -4.0
+    db0 = np.empty(4)
+    db2 = np.empty(4)
+    for row, db in ((0, db0), (2, db2)):
+        f0, f1, f2, f3 = b[row, 0], b[row, 1], b[row, 2], b[row, 3]
+        p0 = 0.0 + f0 * g0
+        p1 = 0.0 + f0 * g1 + f1 * g0
+        p2 = 0.0 + f0 * g2 + 2.0 * f1 * g1 + f2 * g0
+        p3 = 0.0 + f0 * 0.0 + 3.0 * f1 * g2 + 3.0 * f2 * g1 + f3 * g0
+        q0 = p0 / d0
+        q1 = (p1 - q0 * d1) / d0
+        q2 = (p2 - q0 * d2 - 2.0 * q1 * d1) / d0
+        q3 = (p3 - q0 * 0.0 - 3.0 * q1 * d2 - 3.0 * q2 * d1) / d0
+        db[0] = -q0
+        db[1] = -q1
+        db[2] = -q2
+        db[3] = -q3
     out[0] = db0[0] * e0x + db2[0] * e2x
     out[1] = db0[0] * e0y + db2[0] * e2y
     r1x = b[0, 1] * e0x + b[2, 1] * e2x
