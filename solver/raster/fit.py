@@ -113,7 +113,11 @@ NUDGE_REACH = 0.95
 #: basis can have no solution near the moved points) ran the warm budget, a cold solve of
 #: 5,000 iterations and the least-squares fallback: 6,100 iterations, ~4 s on an 80-point
 #: piece. A warm start that fails can still converge cold in a few dozen steps, so the cold
-#: try stays.
+#: try stays. ``simplify``'s prune trials (the curve without one point, warm from the curve
+#: with it; dropped unless converged) get the same budget since session 20: with the
+#: pipeline's 1,000 trig steps and the fallbacks, the 48 trials of one 48-point piece of a
+#: fuzz sketch (118 × 77 noise, 0.1 px) took 4.5 s, now 1.0 s, that sketch 27 → 19 s; the
+#: samples' ``simplify`` outputs (trig and rational) are the same bit for bit.
 NUDGE_MAX_ITERATIONS = 400
 #: ``simplify``: a point whose removal leaves the curve within PRUNE_NUDGE × tolerance gets
 #: one nudge round (κ family: a polish, below) to bring it back within tolerance; a removal
@@ -707,6 +711,14 @@ def trace_normals(pts: FloatArray, closed: bool) -> FloatArray:
     return normals
 
 
+def _trial_options(family: str, opts: dict[str, Any]) -> dict[str, Any]:
+    """Options of a trial refit (nudge, prune) for families other than κ: NUDGE_MAX_ITERATIONS."""
+    if family == "kappa" and not opts:
+        return opts
+    cap = min(int(opts.get("max_iterations", NUDGE_MAX_ITERATIONS)), NUDGE_MAX_ITERATIONS)
+    return {**opts, "max_iterations": cap}
+
+
 def _nudge(
     pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str,
     opts: dict[str, Any], curve: Fitted, rounds: int, tolerance: float, check: FloatArray,
@@ -743,10 +755,7 @@ def _nudge(
     d, off = measured
     best = float(np.abs(off).mean())
     pos = where.copy()
-    fast = family == "kappa" and not opts
-    if not fast:
-        opts = {**opts, "max_iterations": min(int(opts.get("max_iterations", NUDGE_MAX_ITERATIONS)),
-                                              NUDGE_MAX_ITERATIONS)}  # fmt: skip
+    opts = _trial_options(family, opts)
     for _ in range(rounds):
         trial = _nudged(pos, off, normals, *windows, closed, NUDGE_GAIN, NUDGE_STEP, pts, reach)
         try:
@@ -1233,13 +1242,14 @@ def _prune(
         fixed |= {idx[0], idx[-1]}
     order = sorted((i for i in idx if i not in fixed), key=lambda i: float(sharpness[i]))
     normals = trace_normals(pts, closed)
+    trial_opts = _trial_options(family, opts)
     for i in order:
         trial = [j for j in idx if j != i]
         if len(trial) < (3 if closed else 2):
             break
         try:
-            fitted = _refit(np.array([where[j] for j in trial]), closed, family, opts,
-                            _without(curve.state, idx.index(i), closed))  # fmt: skip
+            fitted = _refit(np.array([where[j] for j in trial]), closed, family, trial_opts,
+                            _without(curve.state, idx.index(i), closed), fallbacks=False)  # fmt: skip
         except solver.SolverError:
             continue
         if not fitted.diagnostics.converged:

@@ -444,3 +444,35 @@ def test_epsilon_at_two_thirds_is_returned_as_the_kappa_curve_it_equals():
         assert np.abs(got.evaluate(u) - kappa.evaluate(u)).max() < 1e-9
         assert np.all(dist >= 0.25) and np.all(dist - 0.25 < 1e-9)
         assert got.diagnostics.converged
+
+
+def test_prune_trials_of_other_families_give_up_within_the_nudge_budget(monkeypatch):
+    """``simplify`` with the εκ trigonometric basis: a refit without one point is a trial like
+    a nudge, started warm from the converged curve; one that does not converge is dropped, so
+    it gets the nudges' budget and no fallback solves. Before, each failed trial of a fuzz
+    sketch (118 × 77 noise at 0.1 px) ran 1,000 steps and the least-squares fallbacks: 48
+    trials on a 48-point piece took 4.5 s."""
+    import sys
+
+    import cv2
+
+    from solver.raster.pipeline import VectorizeOptions, vectorize
+
+    rng = np.random.default_rng(0)
+    gray = (cv2.GaussianBlur(rng.uniform(0, 255, (40, 40)), (0, 0), 2.5) > 127).astype(np.uint8) * 255
+    real = solver.fit
+    trials: list[tuple[bool, int, dict]] = []
+
+    def recorded(*args, **kwargs):
+        curve = real(*args, **kwargs)
+        if sys._getframe(2).f_code.co_name == "_prune":
+            trials.append((curve.diagnostics.converged, curve.diagnostics.iterations, kwargs))
+        return curve
+
+    monkeypatch.setattr(fit.solver, "fit", recorded)
+    res = vectorize(gray, VectorizeOptions(mode="outline", family="epsilon-trig", tolerance=0.15, simplify=True))
+    assert all(kw["fallbacks"] is False and kw["max_iterations"] <= fit.NUDGE_MAX_ITERATIONS for _, _, kw in trials)
+    failed = [it for ok, it, _ in trials if not ok]
+    assert failed, "the input no longer exercises a failing prune trial"
+    assert max(failed) <= 2 * fit.NUDGE_MAX_ITERATIONS
+    assert res["paths"] and not res["failed"]
