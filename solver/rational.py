@@ -124,9 +124,10 @@ def weight_partials(t: float, w: float, e0x: float, e0y: float, e2x: float, e2y:
     b = np.empty((3, ORDER))
     series(RATIONAL, t, w, b)
     m = 1.0 - t
-    # −(b_j·M)/D with M = 2t(1−t): :func:`mul` then :func:`div` written out in scalars (the
-    # same operations in the same order, zero terms included, so the same numbers bit for
-    # bit, without six temporaries per call)
+    # −(b_j·M)/D with M = 2t(1−t): the Leibniz product and the quotient rule
+    # (:func:`solver.bases.div`) written out in scalars, as they were computed on arrays
+    # until session 20: the same operations in the same order, zero terms included, so the
+    # same numbers bit for bit, without six temporaries per call
     d0 = m * m + 2.0 * w * t * m + t * t
     d1 = -2.0 * m + 2.0 * w * (1.0 - 2.0 * t) + 2.0 * t
     d2 = 4.0 - 4.0 * w
