@@ -102,7 +102,7 @@ def series(kind: int, t: float, s: float, out: np.ndarray) -> None:
         h = 0.5 * math.pi
         th = h * t
         sn = math.sin(th)
-        cs = math.cos(th)
+        cs = math.sin(h * (1.0 - t))  # cos(πt/2), mirrored: C(t) = S(1 − t) exactly
         s2 = 2.0 * sn * cs  # sin(πt)
         c2 = cs * cs - sn * sn  # cos(πt)
         p = -2.0 * s
@@ -110,16 +110,22 @@ def series(kind: int, t: float, s: float, out: np.ndarray) -> None:
         h2 = h * h
         h3 = h2 * h
         h4 = h3 * h
-        # 1 − S and 1 − C as squares of sines (no cancellation next to t = 1 and t = 0,
-        # where b0 and b2 vanish)
-        u = math.sin(0.25 * math.pi - 0.5 * th)
-        w = math.sin(0.5 * th)
-        out[0, 0] = 2.0 * u * u * (1.0 - r * sn)
+        # 1 − S and 1 − C without cancellation where they vanish (as 2 sin² of half angles),
+        # and exact where they are 1 (t = 0 and 1: b0(0) = b2(1) = 1, b0(1) = b2(0) = 0)
+        if t <= 0.5:
+            one_s = 1.0 - sn
+            half = math.sin(0.5 * th)
+            one_c = 2.0 * half * half
+        else:
+            half = math.sin(0.5 * h * (1.0 - t))
+            one_s = 2.0 * half * half
+            one_c = 1.0 - cs
+        out[0, 0] = one_s * (1.0 - r * sn)
         out[0, 1] = h * (p * cs + r * s2)
         out[0, 2] = h2 * (2.0 * r * c2 - p * sn)
         out[0, 3] = -h3 * (p * cs + 4.0 * r * s2)
         out[0, 4] = h4 * (p * sn - 8.0 * r * c2)
-        out[2, 0] = 2.0 * w * w * (1.0 - r * cs)
+        out[2, 0] = one_c * (1.0 - r * cs)
         out[2, 1] = -h * (p * sn + r * s2)
         out[2, 2] = -h2 * (p * cs + 2.0 * r * c2)
         out[2, 3] = h3 * (p * sn + 4.0 * r * s2)

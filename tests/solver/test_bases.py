@@ -62,3 +62,11 @@ def test_rational_series_is_the_quotient_rule_bit_for_bit():
         bases.div(np.array([t * t, 2 * t, 2, 0, 0]), d, want[1])
         got = bases.series_many(bases.RATIONAL, np.array([t]), np.array([w]))[0]
         assert np.array_equal(got[[0, 2]], want)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_series_ends_are_exact(kind):
+    # r(0) = Q0 and r(1) = Q2 to the last bit: the curve passes its joins exactly
+    s = np.array([np.mean(SHAPE[kind])] * 2)
+    got = bases.series_many(KINDS[kind], np.array([0.0, 1.0]), s)[:, :, 0]
+    assert got.tolist() == [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
