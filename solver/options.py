@@ -75,6 +75,8 @@ class Options:
     @classmethod
     def from_kwargs(cls, **kwargs: Any) -> Options:
         """Build options from keyword arguments, rejecting unknown names and bad values."""
+        if not kwargs and cls is Options:
+            return _DEFAULT  # frozen: the defaults once (a refit loop's fit calls pass none)
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(kwargs) - names)
         if unknown:
@@ -105,3 +107,6 @@ class Options:
                 )
         if self.method not in ("newton", "plain"):
             raise InvalidOptionError('option "method" must be "newton" or "plain"', field="options.method")
+
+
+_DEFAULT = Options()

@@ -98,6 +98,15 @@ NUDGE_GAIN = 0.8
 NUDGE_STEP = 0.5
 NUDGE_START = 3.0
 NUDGE_FINAL = 2
+#: κ: a round whose fitted curve is already within tolerance ends the insertions at once,
+#: without its own nudge (which, unbounded, could push a span out and start another round):
+#: the final nudges follow. Session 21, bench/vectorize.py: the same segments on every
+#: sample, mean boundary px sk_horse 0.312 → 0.313, syn_sketch_junctions 0.154 → 0.149,
+#: syn_wobbly_loop 0.238 → 0.240; ~8% less time (horse ~50 → ~46 ms; a text image of 1,173
+#: glyph outlines 3.43 → 3.19 s, 6,841 → 6,819 segments). The other families keep their
+#: round's nudge: with capped nudge refits the ``epsilon-trig`` wobbly loop went 50 → 49
+#: segments at a mean 0.250 → 0.286 px without it.
+EARLY_FINAL = True
 #: A nudged point stays within NUDGE_REACH × tolerance of its traced sample. The curve passes
 #: through the point, so that sample is then within tolerance of it; an insertion round's
 #: nudge (which takes any maximum: insertions follow) could otherwise leave the curve beyond
@@ -1301,9 +1310,10 @@ def _refine(
     last_state = None
     # the straight stretches, numbered 1, 2, … (0: not in one)
     run: IntArray = np.zeros(n, dtype=np.int64)
-    if straight is not None:
+    if straight is not None and straight.any():
         run = np.cumsum(np.diff(straight.astype(np.int64), prepend=0) > 0, dtype=np.int64) * straight
     bent: dict[int, float] = {}  # stretch → its stray when bend points last went in for it
+    quick = EARLY_FINAL and family == "kappa" and not opts
     for rounds in range(1, max_rounds + 1):
         at = np.array([where[i] for i in idx])
         try:
@@ -1317,6 +1327,11 @@ def _refine(
         curve = fitted
         last_state = fitted.state
         measured = nearest(curve, pts, normals, idx)
+        if quick and float((measured[0] * check).max()) <= tolerance:
+            # within tolerance as fitted: no insertion; the final nudges (bounded by the
+            # tolerance) follow instead of this round's (see EARLY_FINAL)
+            d = measured[0]
+            break
         if float((measured[0] * check).max()) <= NUDGE_START * tolerance:
             curve, moved, measured = _nudge(pts, normals, where, idx, closed, family, opts, curve, 1, np.inf,
                                             check, measured, NUDGE_REACH * tolerance)  # fmt: skip

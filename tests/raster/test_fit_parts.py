@@ -412,6 +412,32 @@ def test_rounds_that_run_out_report_the_curve_they_return():
         assert fp.within_tolerance == (fp.max_error <= 0.02)
 
 
+def test_a_kappa_piece_within_tolerance_at_its_first_fit_goes_straight_to_the_final_nudges(monkeypatch):
+    """EARLY_FINAL: no round nudge (unbounded, it could push a span out) once the curve fits."""
+    from solver.raster.salient import CURVATURE_MAX, Salient
+
+    n = 400
+    t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    pts = np.column_stack([np.cos(t), 0.45 * np.sin(t)]) * 60.0 + 100.0
+    spacing = float(polyline.perimeter(pts, True)) / n
+    sal = Salient(index=np.array([0, 100, 200, 300]), kind=[CURVATURE_MAX] * 4, score=np.ones(4))
+    calls: list[int] = []
+    real = fit._nudge
+
+    def nudge(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202 - records its rounds argument
+        calls.append(args[8])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(fit, "_nudge", nudge)
+    fp = fit.fit_polyline(pts, True, sal, spacing=spacing, tolerance=1.0)
+    assert fp.rounds == 1 and fp.within_tolerance  # one fit, no insertion
+    assert calls == [fit.NUDGE_FINAL]  # the final nudges only
+    calls.clear()
+    monkeypatch.setattr(fit, "EARLY_FINAL", False)
+    fit.fit_polyline(pts, True, sal, spacing=spacing, tolerance=1.0)
+    assert calls == [1, fit.NUDGE_FINAL]  # the round's nudge, then the final ones
+
+
 def test_cached_gaussian_kernels_filter_as_scipy_does_bit_for_bit():
     """The trace's smoothing and derivatives reuse scipy's kernels (``polyline._kernel``):
     the numbers must be those of ``gaussian_filter1d`` exactly, at every order and mode."""
