@@ -122,6 +122,28 @@ def local_parameter(kind: int, s: float, q0x: float, q0y: float, px: float, py: 
 
 
 @njit(cache=True, error_model="numpy")
+def point_residual(kind: int, s: float, cm: np.ndarray, c0: np.ndarray, cp: np.ndarray, lm: float,
+                   l0: float, t: float, p: np.ndarray, res: np.ndarray) -> float:  # fmt: skip
+    """:func:`point_rows`' residuals ``res`` and scale alone, bit for bit (the merit's need)."""
+    b = np.empty((3, 5))
+    series(kind, t, s, b)
+    q0x = (1.0 - lm) * cm[0] + lm * c0[0]
+    q0y = (1.0 - lm) * cm[1] + lm * c0[1]
+    q2x = (1.0 - l0) * c0[0] + l0 * cp[0]
+    q2y = (1.0 - l0) * c0[1] + l0 * cp[1]
+    e0x = q0x - c0[0]
+    e0y = q0y - c0[1]
+    e2x = q2x - c0[0]
+    e2y = q2y - c0[1]
+    res[0] = c0[0] + b[0, 0] * e0x + b[2, 0] * e2x - p[0]
+    res[1] = c0[1] + b[0, 0] * e0y + b[2, 0] * e2y - p[1]
+    r1x, r1y, r2x, r2y, _, _, rho, h = _h_terms(b, e0x, e0y, e2x, e2y)
+    res[2] = h
+    rr = r1x * r1x + r1y * r1y
+    return math.sqrt(rr) * (math.sqrt(r2x * r2x + r2y * r2y) + abs(rho) * math.sqrt(rr))
+
+
+@njit(cache=True, error_model="numpy")
 def point_rows(kind: int, s: float, cm: np.ndarray, c0: np.ndarray, cp: np.ndarray, lm: float,
                l0: float, t: float, p: np.ndarray, res: np.ndarray, jac: np.ndarray,
                jac_t: np.ndarray) -> tuple[float, float]:  # fmt: skip

@@ -234,10 +234,12 @@ def fam_join(family: int, mode: int, s0: float, s1: float, mu0: float, mu1: floa
 @njit(cache=True, inline="always", error_model="numpy")
 def fam_point_residual(family: int, mode: int, sk: float, mu: float, cm, c0, cp, lm, l0, t, p, res, jac,
                        jac_t) -> float:  # fmt: skip
-    """Point rows' residual and scale alone (the merit's need): κ skips its Jacobian."""
+    """Point rows' residual and scale alone (the merit's need): κ and fixed shapes skip the Jacobian."""
     if family == KAPPA:
         return kappa.point_residual(cm, c0, cp, lm, l0, t, p, res)
-    return fam_point(family, mode, sk, mu, cm, c0, cp, lm, l0, t, p, res, jac, jac_t)[1]
+    if family == bases.RATIONAL and mode != rational.FIXED:
+        return rational.point_rows_auto(mode, mu, cm, c0, cp, lm, l0, t, p, res, jac, jac_t)[1]
+    return generic.point_residual(family, sk, cm, c0, cp, lm, l0, t, p, res)
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -70,3 +70,19 @@ def test_series_ends_are_exact(kind):
     s = np.array([np.mean(SHAPE[kind])] * 2)
     got = bases.series_many(KINDS[kind], np.array([0.0, 1.0]), s)[:, :, 0]
     assert got.tolist() == [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+
+
+@pytest.mark.parametrize("kind", [bases.EPSILON, bases.TRIG, bases.RATIONAL])
+def test_point_residual_is_point_rows_residual_and_scale_bit_for_bit(kind):
+    # the merit's residual-only path (session 21) must judge steps exactly as the rows do
+    from solver import generic
+
+    rng = np.random.default_rng(kind)
+    for _ in range(2000):
+        cm, c0, cp, p = (rng.normal(size=2) for _ in range(4))
+        lm, l0, t = rng.uniform(0.01, 0.99, 3)
+        s = rng.uniform(0.3, 3.0) if kind == bases.RATIONAL else rng.uniform(0.55, 0.95)
+        rows, alone = np.empty(3), np.full(3, np.nan)
+        _, scale = generic.point_rows(kind, s, cm, c0, cp, lm, l0, t, p, rows, np.empty((3, 9)), np.empty(3))
+        assert generic.point_residual(kind, s, cm, c0, cp, lm, l0, t, p, alone) == scale
+        assert np.array_equal(alone, rows)
