@@ -238,18 +238,18 @@ def fam_point_residual(family: int, mode: int, sk: float, mu: float, cm, c0, cp,
     if family == KAPPA:
         return kappa.point_residual(cm, c0, cp, lm, l0, t, p, res)
     if family == bases.RATIONAL and mode != rational.FIXED:
-        return rational.point_rows_auto(mode, mu, cm, c0, cp, lm, l0, t, p, res, jac, jac_t)[1]
+        return rational.point_residual_auto(mode, mu, cm, c0, cp, lm, l0, t, p, res)
     return generic.point_residual(family, sk, cm, c0, cp, lm, l0, t, p, res)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def fam_join_residual(family: int, mode: int, s0: float, s1: float, mu0: float, mu1: float, cm, c0, cp, cpp,
                       lm, l0, lp, jac, buf) -> tuple[float, float]:  # fmt: skip
-    """Join row's residual and scale alone: only automatic rational weights need the full row."""
+    """Join row's residual and scale alone (the merit's need)."""
     if family == KAPPA:
         return kappa.join_residual(cm, c0, cp, cpp, lm, l0, lp, 1.0, 1.0)
     if family == bases.RATIONAL and mode != rational.FIXED:
-        return rational.join_row_auto(mode, mu0, mu1, cm, c0, cp, cpp, lm, l0, lp, jac)
+        return rational.join_residual_auto(mode, mu0, mu1, cm, c0, cp, cpp, lm, l0, lp)
     fe = fam_factor(family, s0, True, buf)
     fs = fam_factor(family, s1, False, buf)
     return kappa.join_residual(cm, c0, cp, cpp, lm, l0, lp, fe, fs)

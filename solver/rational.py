@@ -192,6 +192,18 @@ def point_rows_auto(mode: int, mu: float, cm: np.ndarray, c0: np.ndarray, cp: np
 
 
 @njit(cache=True, error_model="numpy")
+def point_residual_auto(mode: int, mu: float, cm: np.ndarray, c0: np.ndarray, cp: np.ndarray, lm: float,
+                        l0: float, t: float, p: np.ndarray, res: np.ndarray) -> float:  # fmt: skip
+    """:func:`point_rows_auto`'s residuals ``res`` and scale alone, bit for bit (the merit's need)."""
+    e0x = (1.0 - lm) * (cm[0] - c0[0])
+    e0y = (1.0 - lm) * (cm[1] - c0[1])
+    e2x = l0 * (cp[0] - c0[0])
+    e2y = l0 * (cp[1] - c0[1])
+    w = weight(mode, mu, e0x, e0y, e2x, e2y)[0]
+    return generic.point_residual(RATIONAL, w, cm, c0, cp, lm, l0, t, p, res)
+
+
+@njit(cache=True, error_model="numpy")
 def join_row_auto(mode: int, mu0: float, mu1: float, cm: np.ndarray, c0: np.ndarray, cp: np.ndarray,
                   cpp: np.ndarray, lm: float, l0: float, lp: float,
                   jac: np.ndarray) -> tuple[float, float]:  # fmt: skip
@@ -214,3 +226,14 @@ def join_row_auto(mode: int, mu0: float, mu1: float, cm: np.ndarray, c0: np.ndar
         jac[j] += dr0 * g0[j]
         jac[3 + j] += dr1 * g1[j]
     return r, scale
+
+
+@njit(cache=True, error_model="numpy")
+def join_residual_auto(mode: int, mu0: float, mu1: float, cm: np.ndarray, c0: np.ndarray, cp: np.ndarray,
+                       cpp: np.ndarray, lm: float, l0: float, lp: float) -> tuple[float, float]:  # fmt: skip
+    """:func:`join_row_auto`'s residual and scale alone, bit for bit (the merit's need)."""
+    w0 = weight(mode, mu0, (1.0 - lm) * (cm[0] - c0[0]), (1.0 - lm) * (cm[1] - c0[1]),
+                l0 * (cp[0] - c0[0]), l0 * (cp[1] - c0[1]))[0]  # fmt: skip
+    w1 = weight(mode, mu1, (1.0 - l0) * (c0[0] - cp[0]), (1.0 - l0) * (c0[1] - cp[1]),
+                lp * (cpp[0] - cp[0]), lp * (cpp[1] - cp[1]))[0]  # fmt: skip
+    return kappa.join_residual(cm, c0, cp, cpp, lm, l0, lp, 1.0 / (w0 * w0), 1.0 / (w1 * w1))

@@ -86,3 +86,22 @@ def test_point_residual_is_point_rows_residual_and_scale_bit_for_bit(kind):
         _, scale = generic.point_rows(kind, s, cm, c0, cp, lm, l0, t, p, rows, np.empty((3, 9)), np.empty(3))
         assert generic.point_residual(kind, s, cm, c0, cp, lm, l0, t, p, alone) == scale
         assert np.array_equal(alone, rows)
+
+
+@pytest.mark.parametrize("rule", ["half-angle", "min-eccentricity", "clamped"])
+def test_automatic_weight_residuals_are_their_rows_bit_for_bit(rule):
+    from solver import rational
+    from solver.fitting import WEIGHT_RULES
+
+    mode = WEIGHT_RULES[rule]
+    rng = np.random.default_rng(len(rule))
+    for _ in range(2000):
+        cm, c0, cp, cpp, p = (rng.normal(size=2) for _ in range(5))
+        lm, l0, lp, t = rng.uniform(0.01, 0.99, 4)
+        mu0, mu1 = rng.uniform(0.5, 2.0, 2)
+        rows, alone = np.empty(3), np.full(3, np.nan)
+        _, scale = rational.point_rows_auto(mode, mu0, cm, c0, cp, lm, l0, t, p, rows, np.empty((3, 9)), np.empty(3))
+        assert rational.point_residual_auto(mode, mu0, cm, c0, cp, lm, l0, t, p, alone) == scale
+        assert np.array_equal(alone, rows)
+        full = rational.join_row_auto(mode, mu0, mu1, cm, c0, cp, cpp, lm, l0, lp, np.empty(12))
+        assert rational.join_residual_auto(mode, mu0, mu1, cm, c0, cp, cpp, lm, l0, lp) == full
