@@ -121,11 +121,12 @@ def local_parameter(kind: int, s: float, q0x: float, q0y: float, px: float, py: 
     return x
 
 
-@njit(cache=True, error_model="numpy")
-def point_residual(kind: int, s: float, cm: np.ndarray, c0: np.ndarray, cp: np.ndarray, lm: float,
-                   l0: float, t: float, p: np.ndarray, res: np.ndarray) -> float:  # fmt: skip
-    """:func:`point_rows`' residuals ``res`` and scale alone, bit for bit (the merit's need)."""
-    b = np.empty((3, 5))
+@njit(cache=True, inline="always", error_model="numpy")
+def _point_terms(
+    kind: int, s: float, cm: np.ndarray, c0: np.ndarray, cp: np.ndarray, lm: float, l0: float, t: float,
+    p: np.ndarray, res: np.ndarray, b: np.ndarray,
+) -> tuple[float, float, float, float, float, float, float, float, float, float, float, float]:  # fmt: skip
+    """Point k's residuals into ``res`` (its series into ``b``); the edges e₀, e₂ and h terms."""
     series(kind, t, s, b)
     q0x = (1.0 - lm) * cm[0] + lm * c0[0]
     q0y = (1.0 - lm) * cm[1] + lm * c0[1]
@@ -137,8 +138,17 @@ def point_residual(kind: int, s: float, cm: np.ndarray, c0: np.ndarray, cp: np.n
     e2y = q2y - c0[1]
     res[0] = c0[0] + b[0, 0] * e0x + b[2, 0] * e2x - p[0]
     res[1] = c0[1] + b[0, 0] * e0y + b[2, 0] * e2y - p[1]
-    r1x, r1y, r2x, r2y, _, _, rho, h = _h_terms(b, e0x, e0y, e2x, e2y)
+    r1x, r1y, r2x, r2y, w0, w1, rho, h = _h_terms(b, e0x, e0y, e2x, e2y)
     res[2] = h
+    return e0x, e0y, e2x, e2y, r1x, r1y, r2x, r2y, w0, w1, rho, h
+
+
+@njit(cache=True, error_model="numpy")
+def point_residual(kind: int, s: float, cm: np.ndarray, c0: np.ndarray, cp: np.ndarray, lm: float,
+                   l0: float, t: float, p: np.ndarray, res: np.ndarray) -> float:  # fmt: skip
+    """:func:`point_rows`' residuals ``res`` and scale alone, bit for bit (the merit's need)."""
+    _, _, _, _, r1x, r1y, r2x, r2y, _, _, rho, _ = _point_terms(kind, s, cm, c0, cp, lm, l0, t, p, res,
+                                                                 np.empty((3, 5)))  # fmt: skip
     rr = r1x * r1x + r1y * r1y
     return math.sqrt(rr) * (math.sqrt(r2x * r2x + r2y * r2y) + abs(rho) * math.sqrt(rr))
 
@@ -155,19 +165,8 @@ def point_rows(kind: int, s: float, cm: np.ndarray, c0: np.ndarray, cp: np.ndarr
     row's scale |r′|·(|r″| + |ρ|·|r′|).
     """
     b = np.empty((3, 5))
-    series(kind, t, s, b)
-    q0x = (1.0 - lm) * cm[0] + lm * c0[0]
-    q0y = (1.0 - lm) * cm[1] + lm * c0[1]
-    q2x = (1.0 - l0) * c0[0] + l0 * cp[0]
-    q2y = (1.0 - l0) * c0[1] + l0 * cp[1]
-    e0x = q0x - c0[0]
-    e0y = q0y - c0[1]
-    e2x = q2x - c0[0]
-    e2y = q2y - c0[1]
-    res[0] = c0[0] + b[0, 0] * e0x + b[2, 0] * e2x - p[0]
-    res[1] = c0[1] + b[0, 0] * e0y + b[2, 0] * e2y - p[1]
-    r1x, r1y, r2x, r2y, w0, w1, rho, h = _h_terms(b, e0x, e0y, e2x, e2y)
-    res[2] = h
+    e0x, e0y, e2x, e2y, r1x, r1y, r2x, r2y, w0, w1, rho, h = _point_terms(kind, s, cm, c0, cp, lm, l0, t, p,
+                                                                           res, b)  # fmt: skip
     r3x = b[0, 3] * e0x + b[2, 3] * e2x
     r3y = b[0, 3] * e0y + b[2, 3] * e2y
     w2 = b[0, 2] * b[2, 3] + b[0, 1] * b[2, 4] - b[2, 2] * b[0, 3] - b[2, 1] * b[0, 4]
