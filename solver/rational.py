@@ -114,6 +114,13 @@ def weight_chain(mode: int, mu: float, cm: np.ndarray, c0: np.ndarray, cp: np.nd
     return w
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def weight_of(mode: int, mu: float, cm: np.ndarray, c0: np.ndarray, cp: np.ndarray, lm: float, l0: float) -> float:
+    """:func:`weight_chain`'s W alone (the same operations, without the gradient)."""
+    return weight(mode, mu, (1.0 - lm) * (cm[0] - c0[0]), (1.0 - lm) * (cm[1] - c0[1]),
+                  l0 * (cp[0] - c0[0]), l0 * (cp[1] - c0[1]))[0]  # fmt: skip
+
+
 @njit(cache=True, error_model="numpy")
 def weight_partials(t: float, w: float, e0x: float, e0y: float, e2x: float, e2y: float,
                     out: np.ndarray) -> None:  # fmt: skip
@@ -195,11 +202,7 @@ def point_rows_auto(mode: int, mu: float, cm: np.ndarray, c0: np.ndarray, cp: np
 def point_residual_auto(mode: int, mu: float, cm: np.ndarray, c0: np.ndarray, cp: np.ndarray, lm: float,
                         l0: float, t: float, p: np.ndarray, res: np.ndarray) -> float:  # fmt: skip
     """:func:`point_rows_auto`'s residuals ``res`` and scale alone, bit for bit (the merit's need)."""
-    e0x = (1.0 - lm) * (cm[0] - c0[0])
-    e0y = (1.0 - lm) * (cm[1] - c0[1])
-    e2x = l0 * (cp[0] - c0[0])
-    e2y = l0 * (cp[1] - c0[1])
-    w = weight(mode, mu, e0x, e0y, e2x, e2y)[0]
+    w = weight_of(mode, mu, cm, c0, cp, lm, l0)
     return generic.point_residual(RATIONAL, w, cm, c0, cp, lm, l0, t, p, res)
 
 
@@ -232,8 +235,6 @@ def join_row_auto(mode: int, mu0: float, mu1: float, cm: np.ndarray, c0: np.ndar
 def join_residual_auto(mode: int, mu0: float, mu1: float, cm: np.ndarray, c0: np.ndarray, cp: np.ndarray,
                        cpp: np.ndarray, lm: float, l0: float, lp: float) -> tuple[float, float]:  # fmt: skip
     """:func:`join_row_auto`'s residual and scale alone, bit for bit (the merit's need)."""
-    w0 = weight(mode, mu0, (1.0 - lm) * (cm[0] - c0[0]), (1.0 - lm) * (cm[1] - c0[1]),
-                l0 * (cp[0] - c0[0]), l0 * (cp[1] - c0[1]))[0]  # fmt: skip
-    w1 = weight(mode, mu1, (1.0 - l0) * (c0[0] - cp[0]), (1.0 - l0) * (c0[1] - cp[1]),
-                lp * (cpp[0] - cp[0]), lp * (cpp[1] - cp[1]))[0]  # fmt: skip
+    w0 = weight_of(mode, mu0, cm, c0, cp, lm, l0)
+    w1 = weight_of(mode, mu1, c0, cp, cpp, l0, lp)
     return kappa.join_residual(cm, c0, cp, cpp, lm, l0, lp, 1.0 / (w0 * w0), 1.0 / (w1 * w1))

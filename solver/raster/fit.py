@@ -102,8 +102,8 @@ NUDGE_FINAL = 2
 #: without its own nudge (which, unbounded, could push a span out and start another round):
 #: the final nudges follow. Session 21, bench/vectorize.py: the same segments on every
 #: sample, mean boundary px sk_horse 0.312 → 0.313, syn_sketch_junctions 0.154 → 0.149,
-#: syn_wobbly_loop 0.238 → 0.240; ~8% less time (horse ~50 → ~46 ms; a text image of 1,173
-#: glyph outlines 3.43 → 3.19 s, 6,841 → 6,819 segments). The other families keep their
+#: syn_wobbly_loop 0.238 → 0.240; 8–11% less time (horse 46.6–48.6 → 41.4–46.0 ms in three
+#: alternated runs; a text image of 1,173 glyph outlines 3.43 → 3.19 s, 6,841 → 6,819 segments). The other families keep their
 #: round's nudge: with capped nudge refits the ``epsilon-trig`` wobbly loop went 50 → 49
 #: segments at a mean 0.250 → 0.286 px without it.
 EARLY_FINAL = True
