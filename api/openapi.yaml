@@ -212,7 +212,9 @@ paths:
             points'' positions are then polished by least squares (each kept within 0.95 x tolerance of
             the trace), and dropping and polishing repeat while the polish frees more points. Up to ~40%
             fewer segments (the reference samples: 0-37%) at a mean distance within 0.28 x tolerance,
-            1-12 times slower (0.02-0.45 s on the reference samples).'
+            1-12 times slower (0.02-0.45 s on the reference samples). Bounded in time: past `KCURVE_SIMPLIFY_BUDGET`
+            seconds into the request (`x-kcurve-limits.simplify_budget_seconds`) no more points are tried;
+            the answer''s `simplify_stopped` then says the rest were returned as fitted.'
           default: false
           title: Simplify
         description: 'After the fit is within tolerance, drop points (least sharp first) while it stays
@@ -220,7 +222,9 @@ paths:
           positions are then polished by least squares (each kept within 0.95 x tolerance of the trace),
           and dropping and polishing repeat while the polish frees more points. Up to ~40% fewer segments
           (the reference samples: 0-37%) at a mean distance within 0.28 x tolerance, 1-12 times slower
-          (0.02-0.45 s on the reference samples).'
+          (0.02-0.45 s on the reference samples). Bounded in time: past `KCURVE_SIMPLIFY_BUDGET` seconds
+          into the request (`x-kcurve-limits.simplify_budget_seconds`) no more points are tried; the answer''s
+          `simplify_stopped` then says the rest were returned as fitted.'
       responses:
         '200':
           description: Successful Response
@@ -1242,6 +1246,11 @@ components:
         trace_samples:
           type: integer
           title: Trace Samples
+        simplify_stopped:
+          type: boolean
+          title: Simplify Stopped
+          description: '`simplify` reached its time budget on this path before it had tried every point.'
+          default: false
         notes:
           items:
             type: string
@@ -1345,6 +1354,13 @@ components:
         segments:
           type: integer
           title: Segments
+        simplify_stopped:
+          type: boolean
+          title: Simplify Stopped
+          description: '`simplify` reached its time budget (`x-kcurve-limits.simplify_budget_seconds`)
+            before it had tried every point: the paths (or pieces) it had not finished keep the points
+            they were fitted with, still within tolerance; their diagnostics say so too.'
+          default: false
         svg:
           type: string
           title: Svg
@@ -1375,6 +1391,7 @@ components:
     max_concurrency: cpu count
     max_queue: 16
     request_timeout_seconds: 20.0
+    simplify_budget_seconds: 10.0
     body_timeout_seconds: 10.0
     max_abs_coordinate: 1000000000000.0
     max_iterations: 20000

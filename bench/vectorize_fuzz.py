@@ -11,6 +11,10 @@ service's worker warm-up (``service.runtime.warm``), as a request does: with onl
 image before them, the first centreline run (image 16 of seed 21, 0.1 s warm) took 19.9 s of
 imports and kernel compiles and was listed as the fourth slowest.
 
+Runs with ``simplify`` have the service's time budget (``--simplify-budget``, by default
+the service's ``KCURVE_SIMPLIFY_BUDGET``, 10 s unless set; 0: none), as a request would; the summary counts the
+runs it stopped.
+
 Run: ``.venv/bin/python bench/vectorize_fuzz.py [--count 700] [--seed 21] [--slow 2.0]``.
 """
 
@@ -20,7 +24,7 @@ import argparse
 import sys
 import time
 import traceback
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import cv2
@@ -30,6 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from service.runtime import warm  # noqa: E402
+from service.settings import Settings  # noqa: E402
 from solver.raster.pipeline import VectorizeOptions, vectorize  # noqa: E402
 
 KINDS = ("blank", "full", "noise", "checker", "lines", "text", "polygons", "circles")
@@ -93,30 +98,36 @@ def main() -> None:
     ap.add_argument("--count", type=int, default=700)
     ap.add_argument("--seed", type=int, default=21)
     ap.add_argument("--slow", type=float, default=2.0, help="seconds: runs over this are listed")
+    ap.add_argument("--simplify-budget", type=float, default=Settings().simplify_budget,
+                    help="seconds: simplify's time budget, as the service's (KCURVE_SIMPLIFY_BUDGET); 0: none")  # fmt: skip
     args = ap.parse_args()
+    budget = args.simplify_budget or None
     rng = np.random.default_rng(args.seed)
     warm()  # what a service worker loads before its first request (modules, kernels, model), untimed
     slow: list[tuple[float, int, str, tuple[int, int], VectorizeOptions]] = []
-    errors = 0
+    errors = stopped = 0
     total = time.perf_counter()
     for k in range(args.count):
         kind, img = image(rng)
-        opts = options(rng)
+        opts = replace(options(rng), simplify_budget=budget)
         t = time.perf_counter()
+        result = None
         try:
-            vectorize(img, opts)
+            result = vectorize(img, opts)
         except ValueError:
             pass  # an answer the service gives as 4xx (the component limit)
         except Exception:  # noqa: BLE001 - every other exception is a finding
             errors += 1
             print(f"[{k}] {kind} {img.shape}: {asdict(opts)}\n{traceback.format_exc()}", flush=True)
         took = time.perf_counter() - t
+        stopped += bool(result and result["simplify_stopped"])
         if took > args.slow:
             slow.append((took, k, kind, img.shape, opts))
         if (k + 1) % 100 == 0:
             print(f"  {k + 1} images, {time.perf_counter() - total:.0f} s", flush=True)
     print(f"{args.count} images (seed {args.seed}) in {time.perf_counter() - total:.1f} s: "
-          f"{errors} exceptions, {len(slow)} runs over {args.slow:g} s")  # fmt: skip
+          f"{errors} exceptions, {len(slow)} runs over {args.slow:g} s, {stopped} simplify runs stopped at "
+          f"the {args.simplify_budget:g} s budget")  # fmt: skip
     for took, k, kind, shape, opts in sorted(slow, key=lambda s: -s[0])[:10]:
         print(f"  {took:6.2f} s  [{k}] {kind} {shape[1]} x {shape[0]}: family {opts.family}, mode {opts.mode}, "
               f"tolerance {opts.tolerance:.3g}, simplify {opts.simplify}, detector {opts.detector}")  # fmt: skip

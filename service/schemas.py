@@ -372,7 +372,9 @@ class VectorizeQuery(BaseModel):
         "points' positions are then polished by least squares (each kept within 0.95 x tolerance of "
         "the trace), and dropping and polishing repeat while the polish frees more points. Up to "
         "~40% fewer segments (the reference samples: 0-37%) at a mean distance within 0.28 x "
-        "tolerance, 1-12 times slower (0.02-0.45 s on the reference samples).",
+        "tolerance, 1-12 times slower (0.02-0.45 s on the reference samples). Bounded in time: past "
+        "`KCURVE_SIMPLIFY_BUDGET` seconds into the request (`x-kcurve-limits.simplify_budget_seconds`) no "
+        "more points are tried; the answer's `simplify_stopped` then says the rest were returned as fitted.",
     )
 
 
@@ -422,6 +424,9 @@ class VectorPathDiagnostics(BaseModel):
     max_g1_angle: float
     max_curvature_mismatch: float
     trace_samples: int
+    simplify_stopped: bool = Field(
+        False, description="`simplify` reached its time budget on this path before it had tried every point."
+    )
     notes: list[str]
 
 
@@ -449,6 +454,12 @@ class VectorizeResponse(BaseModel):
         description="Traces no curve could be fitted to (named, never dropped silently)."
     )
     segments: int
+    simplify_stopped: bool = Field(
+        False,
+        description="`simplify` reached its time budget (`x-kcurve-limits.simplify_budget_seconds`) before "
+        "it had tried every point: the paths (or pieces) it had not finished keep the points they were "
+        "fitted with, still within tolerance; their diagnostics say so too.",
+    )
     svg: str = Field(
         description="SVG document: outlines filled even-odd, centrelines stroked with their width."
     )

@@ -42,6 +42,12 @@ class Settings(BaseSettings):
         10.0, gt=0, description="Seconds a request body may take to arrive before 408."
     )
     request_timeout: float = Field(20.0, gt=0, description="Seconds a solve may take before 504.")
+    simplify_budget: float = Field(
+        10.0, gt=0,
+        description="Seconds into a vectorize request (or batch item) after which `simplify` starts no more "
+        "removals or polishes: the paths not simplified by then are returned as fitted (within tolerance) "
+        "and `simplify_stopped` is true. Keep it below the request timeout.",
+    )  # fmt: skip
     retry_after: int = Field(1, ge=0, description="Retry-After seconds sent with 503.")
     cors_origins: str = Field(
         "", description="Comma-separated origins a browser may call the API from (CORS); empty: none."

@@ -15,6 +15,7 @@ data:
   KCURVE_MAX_IMAGE_PIXELS: "16000000"
   KCURVE_MAX_PATHS: "2000"
   KCURVE_REQUEST_TIMEOUT: "20"
+  KCURVE_SIMPLIFY_BUDGET: "10"   # seconds of a vectorize before `simplify` stops trying points
   KCURVE_RETRY_AFTER: "1"
   KCURVE_CORS_ORIGINS: ""        # comma-separated origins allowed to call the API from a browser
   NUMBA_CACHE_DIR: "/app/.numba-cache"

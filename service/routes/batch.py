@@ -81,8 +81,11 @@ def _run_curves(body: CurveRequest) -> dict[str, Any]:
     return solver.fit(**kwargs).to_json(output)
 
 
-def _run_vectorize(data: bytes, query: VectorizeQuery, max_pixels: int, max_paths: int) -> dict[str, Any]:
-    return vectorize_bytes(data, max_pixels, VectorizeOptions(**query.model_dump(), max_paths=max_paths))
+def _run_vectorize(
+    data: bytes, query: VectorizeQuery, max_pixels: int, max_paths: int, budget: float
+) -> dict[str, Any]:
+    opts = VectorizeOptions(**query.model_dump(), max_paths=max_paths, simplify_budget=budget)
+    return vectorize_bytes(data, max_pixels, opts)
 
 
 @router.post(
@@ -151,7 +154,8 @@ async def batch(request: Request) -> StreamingResponse:
                         "line": index,
                         "problem": _validation_problem(exc, "/vectorize/options"),
                     }
-                job = partial(_run_vectorize, data, query, settings.max_image_pixels, settings.max_paths)
+                job = partial(_run_vectorize, data, query, settings.max_image_pixels, settings.max_paths,
+                              settings.simplify_budget)  # fmt: skip
                 brief = False
             async with gate:
                 while not runtime.slots.try_acquire():  # share the pool fairly with interactive requests

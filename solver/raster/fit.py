@@ -16,11 +16,15 @@ Distances are exact projections onto the segments around each traced sample's sp
 ``simplify`` then drops points (least sharp first) while the curve stays within tolerance and
 its mean distance within ``PRUNE_MEAN`` × tolerance, and (κ family) polishes the points'
 positions by least squares (:func:`_polish`): fewer segments at a similar or lower mean error.
+``simplify_until`` (a :func:`time.perf_counter` instant) bounds it: past it, no further
+removal is tried and no polish started; every removal kept so far held the guarantee, so the
+curve returned is within tolerance either way, and the path's notes say simplify stopped.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -173,6 +177,9 @@ POLISH_XTOL = 1e-3
 #: 5.1 → 3.0 s (961 segments either way; the defaults: 0.7 s, 1,075).
 POLISH_DENSE = 40
 POLISH_LSMR_STEPS = 20
+#: The note of a piece whose ``simplify`` stopped at its time budget (``simplify_until``).
+SIMPLIFY_STOPPED = ("simplify stopped at its time budget: points it had not tried to drop are kept "
+                    "(the curve is within tolerance)")  # fmt: skip
 
 
 @dataclass(slots=True)
@@ -197,6 +204,8 @@ class FittedPath:
     mean_error: float
     within_tolerance: bool
     notes: list[str] = field(default_factory=list)
+    #: ``simplify`` stopped at its time budget in some piece (:data:`SIMPLIFY_STOPPED`)
+    simplify_stopped: bool = False
     #: how close (px) the SVG's cubics stay to segments without an SVG form (SVG_SHARE)
     svg_tolerance: float = SVG_SHARE
 
@@ -1244,8 +1253,9 @@ def _without(state: CurveState | None, k: int, closed: bool) -> CurveState | Non
 def _prune(
     pts: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str, opts: dict[str, Any],
     tolerance: float, sharpness: FloatArray, check: FloatArray, keep: set[int] | None, curve: Fitted,
-    d: FloatArray, state: Any,
-) -> tuple[Fitted, list[int], FloatArray, Any]:  # fmt: skip
+    d: FloatArray, state: Any, until: float = math.inf,
+) -> tuple[Fitted, list[int], FloatArray, Any, bool]:  # fmt: skip
+    """Drop points while the guarantee holds; the last value says whether ``until`` cut it short."""
     fixed = set(keep or ())
     if not closed:
         fixed |= {idx[0], idx[-1]}
@@ -1256,6 +1266,8 @@ def _prune(
         trial = [j for j in idx if j != i]
         if len(trial) < (3 if closed else 2):
             break
+        if time.perf_counter() > until:
+            return curve, idx, d, state, True
         try:
             fitted = _refit(np.array([where[j] for j in trial]), closed, family, trial_opts,
                             _without(curve.state, idx.index(i), closed), fallbacks=False)  # fmt: skip
@@ -1279,14 +1291,14 @@ def _prune(
             # kept: the curve without point i, through the (possibly polished) positions
             where[:] = moved
             idx, curve, d, state = trial, fitted, measured[0], fitted.state
-    return curve, idx, d, state
+    return curve, idx, d, state, False
 
 
 def _refine(
     pts: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str, opts: dict[str, Any],
     tolerance: float, max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int,
     notes: list[str], keep: set[int] | None = None, simplify: bool = False,
-    straight: npt.NDArray[np.bool_] | None = None,
+    straight: npt.NDArray[np.bool_] | None = None, until: float = math.inf,
 ) -> tuple[Curve, list[int], FloatArray, int]:  # fmt: skip
     """Fit one piece (``pts`` its samples, ``idx`` its input samples), inserting until within tolerance.
 
@@ -1295,7 +1307,8 @@ def _refine(
     sharpest sample away from existing points), not onto the line.
 
     With ``simplify``, input points are then dropped (least sharp first, one refit each)
-    while the curve stays within tolerance: fewer segments for the same guarantee.
+    while the curve stays within tolerance: fewer segments for the same guarantee; past the
+    :func:`time.perf_counter` instant ``until`` no removal or polish starts (a note says so).
 
     ``where`` overrides the position of input samples (corner points) and receives the nudged
     positions (:func:`_nudge`); ``check`` is 0 where the tolerance is not checked. Returns the
@@ -1404,11 +1417,15 @@ def _refine(
         last_state = curve.state
     if simplify and float((d * check).max()) <= tolerance:
         polish = family == "kappa" and not opts
+        stopped = False
         for step in range(PRUNE_PASSES if polish else 1):
             before = len(idx)
-            curve, idx, d, last_state = _prune(pts, where, idx, closed, family, opts, tolerance, sharpness,
-                                               check, keep, curve, d, last_state)  # fmt: skip
-            if not polish or (step and len(idx) == before):
+            curve, idx, d, last_state, stopped = _prune(pts, where, idx, closed, family, opts, tolerance,
+                                                        sharpness, check, keep, curve, d, last_state, until)  # fmt: skip
+            if stopped or not polish or (step and len(idx) == before):
+                break
+            if time.perf_counter() > until:  # the polish (and the passes after it) not started
+                stopped = True
                 break
             curve, moved, measured = _polish(pts, normals, where, idx, closed, curve, tolerance, check,
                                              nearest(curve, pts, normals, idx), POLISH_FINAL_EVALS,
@@ -1417,6 +1434,8 @@ def _refine(
             d = measured[0]
             if float((d * check).max()) > tolerance:
                 break
+        if stopped and SIMPLIFY_STOPPED not in notes:
+            notes.append(SIMPLIFY_STOPPED)
     return _settle(curve, np.array([where[i] for i in idx]), closed), idx, d, rounds
 
 
@@ -1434,6 +1453,7 @@ def fit_polyline(
     corner_zone: float = 3.0,
     max_corner_shift: float = 2.5,
     simplify: bool = False,
+    simplify_until: float = math.inf,
 ) -> FittedPath:
     """Fit ``pts`` (uniform ``spacing``) through its salient points; see the module docstring.
 
@@ -1477,7 +1497,7 @@ def fit_polyline(
         idx, straight = _straighten(pts, where, idx, spacing)
         curve, idx, dist, rounds = _refine(pts, where, idx, closed, family, opts, tolerance, max_rounds,
                                            sharpness, check, snap, notes, simplify=simplify,
-                                           straight=straight)  # fmt: skip
+                                           straight=straight, until=simplify_until)  # fmt: skip
         if elevate:
             curve = _elevated(curve, dist, notes)
         curves, final = [curve], idx
@@ -1498,7 +1518,7 @@ def fit_polyline(
             local, straight = _straighten(sub_pts, sub_where, sorted(set(local)), spacing)
             curve, loc, d, r = _refine(sub_pts, sub_where, local, False, family, opts, tolerance,
                                        max_rounds, sharpness[span], check[span], snap, notes,
-                                       simplify=simplify, straight=straight)  # fmt: skip
+                                       simplify=simplify, straight=straight, until=simplify_until)  # fmt: skip
             if elevate:
                 curve = _elevated(curve, d, notes)
             where[span[1:-1]] = sub_where[1:-1]  # the nudged positions (the piece's ends stay)
@@ -1528,5 +1548,5 @@ def fit_polyline(
         curves=curves, closed=closed, index=np.asarray(final, np.int64), kind=kinds, score=np.asarray(scores),
         inserted=inserted, peak=peaks, position=where[np.asarray(final, np.int64)], rounds=rounds, max_error=max_err,
         mean_error=float(dist.mean()) if n else 0.0, within_tolerance=checked <= tolerance, notes=notes,
-        svg_tolerance=SVG_SHARE * tolerance,
+        svg_tolerance=SVG_SHARE * tolerance, simplify_stopped=SIMPLIFY_STOPPED in notes,
     )  # fmt: skip

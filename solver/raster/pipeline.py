@@ -8,6 +8,7 @@ stay holes; centrelines stroked with their measured width), ``junctions`` and ``
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -72,6 +73,10 @@ class VectorizeOptions:
     tolerance: float = 1.0  # px: largest distance of the trace from the fitted curve
     simplify: bool = False  # drop points while within tolerance (fewer segments, slower)
     max_paths: int = 2000  # most ink components, and most traced paths (outlines, holes, centrelines)
+    #: seconds from the start of :func:`vectorize` after which ``simplify`` starts no more
+    #: removals or polishes (the rest of the paths are returned as fitted, within tolerance,
+    #: and ``simplify_stopped`` says so); None: no limit
+    simplify_budget: float | None = None
 
 
 class _Clock:
@@ -149,13 +154,15 @@ def _path_json(fp: FittedPath, kind: str, pts: FloatArray, extra: dict[str, Any]
             "trace_samples": len(pts),
             "points_without_peak": flat,
             "svg_error": svg_error,
+            "simplify_stopped": fp.simplify_stopped,
             "notes": notes[:20],
         },
     }
 
 
 def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
-         ends: tuple[str, str] = ("endpoint", "endpoint"), zone: float = 3.0) -> FittedPath | None:  # fmt: skip
+         ends: tuple[str, str] = ("endpoint", "endpoint"), zone: float = 3.0,
+         until: float = math.inf) -> FittedPath | None:  # fmt: skip
     if len(pts) < (4 if closed else 2):
         return None
     sal = detect(pts, closed, width, opts, zone)
@@ -171,7 +178,7 @@ def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
         fp = fit_polyline(pts, closed, sal, spacing=outline.SPACING, family=opts.family,
                           family_options=FAMILY_OPTIONS.get(opts.family),
                           tolerance=opts.tolerance, corner_zone=zone, max_corner_shift=max(2.5, zone),
-                          simplify=opts.simplify)  # fmt: skip
+                          simplify=opts.simplify, simplify_until=until)  # fmt: skip
     except SolverError:
         return None
     if rational:
@@ -313,6 +320,7 @@ def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict
     """Trace, detect and fit every path of ``gray`` (uint8, H × W); see the module docstring."""
     opts = options or VectorizeOptions()
     clock = _Clock()
+    until = math.inf if opts.simplify_budget is None else clock.t + opts.simplify_budget
     h, w = gray.shape
     comps, found = traces(gray, opts, clock)
     paths: list[dict[str, Any]] = []
@@ -322,7 +330,7 @@ def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict
     failed: list[dict[str, Any]] = []
     for tr in found:
         ends = tr.stroke.ends if tr.stroke is not None else ("endpoint", "endpoint")
-        fp = _fit(tr.points, tr.closed, tr.width, opts, ends, zone=tr.reach)
+        fp = _fit(tr.points, tr.closed, tr.width, opts, ends, zone=tr.reach, until=until)
         if fp is None:
             failed.append({"kind": tr.kind, "samples": len(tr.points), "component": tr.component})
             continue
@@ -353,5 +361,6 @@ def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict
         "failed": failed,
         "svg": document,
         "segments": sum(len(p["segments"]) for p in paths),
+        "simplify_stopped": any(p["diagnostics"]["simplify_stopped"] for p in paths),
         "timings": {k: round(v, 3) for k, v in clock.stages.items()},
     }

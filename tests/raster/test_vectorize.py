@@ -324,6 +324,36 @@ def test_simplify_keeps_the_guarantee_with_fewer_segments():
     assert d.max() < 1e-2, d.max()
 
 
+def test_simplify_stops_at_its_time_budget_and_keeps_the_guarantee(monkeypatch):
+    from solver.raster import fit, pipeline
+
+    img = wobbly_shape()
+    plain = vectorize(img, VectorizeOptions(mode="outline", tolerance=0.5))
+    full = vectorize(img, VectorizeOptions(mode="outline", tolerance=0.5, simplify=True, simplify_budget=1e6))
+    assert not full["simplify_stopped"] and not full["paths"][0]["diagnostics"]["simplify_stopped"]
+    # no time at all: the curve as fitted, said so
+    none = vectorize(img, VectorizeOptions(mode="outline", tolerance=0.5, simplify=True, simplify_budget=0.0))
+    assert none["simplify_stopped"] and none["paths"][0]["diagnostics"]["simplify_stopped"]
+    assert fit.SIMPLIFY_STOPPED in none["paths"][0]["diagnostics"]["notes"]
+    assert none["svg"] == plain["svg"]
+
+    class Ticks:  # a clock that advances one second per reading: the budget counts readings
+        now = 0.0
+
+        def perf_counter(self) -> float:
+            self.now += 1.0
+            return self.now
+
+    ticks = Ticks()
+    monkeypatch.setattr(fit, "time", ticks)
+    monkeypatch.setattr(pipeline, "time", ticks)
+    part = vectorize(img, VectorizeOptions(mode="outline", tolerance=0.5, simplify=True, simplify_budget=12.0))
+    (path,) = part["paths"]
+    assert part["simplify_stopped"] and path["diagnostics"]["simplify_stopped"]
+    assert full["segments"] < part["segments"] < plain["segments"], (full["segments"], part["segments"])
+    assert path["diagnostics"]["within_tolerance"] and path["diagnostics"]["max_error"] <= 0.5
+
+
 def test_simplify_passes_again_while_the_polish_frees_more_points(monkeypatch):
     from solver.raster import fit
 
