@@ -69,6 +69,12 @@ VERTEX_SLACK = 1e-3
 #: A straight curve farther than this (relative to the diagonal) from a point says how far:
 #: the points were within ``collinear_tolerance`` of a line but not on it to rounding.
 NEAR_COLLINEAR = 1e-12
+#: A solve that runs out of iterations with point parameters t this close to their segment's
+#: end (0 < min(t, 1 - t) < NEAR_BOUND) is still walking them there: boundary solutions, which
+#: the plain iteration approaches only linearly (densely sampled points: a closed 500-point
+#: sampling of a smooth curve has ~250 such t at 5,000 steps and converges at ~12,000). Its
+#: notes say so, with what to do, instead of a bare ``max-iterations``.
+NEAR_BOUND = 1e-3
 
 #: Iterations a warm-started solve may take before it is abandoned for a cold start.
 WARM_BUDGET = 400
@@ -956,6 +962,19 @@ def _residuals(
     return {"interpolation": interp, "vertex": vertex, "curvature": worst_mismatch}
 
 
+def _approach_note(t: FloatArray, max_iterations: int) -> list[str]:
+    """The note of a solve stopped with parameters still approaching a segment end (NEAR_BOUND)."""
+    gap = np.minimum(t, 1.0 - t)
+    near = int(np.count_nonzero((gap > 0.0) & (gap < NEAR_BOUND)))
+    if not near:
+        return []
+    more = "a higher max_iterations may let it finish; " if max_iterations < 20_000 else ""
+    return [f"stopped at max_iterations ({max_iterations}) with {near} of {len(t)} point parameters within "
+            f"{NEAR_BOUND:g} of their segment's end and still approaching it (boundary solutions, where the curve "
+            "passes the point flattest, which the iteration reaches slowly: typical of densely sampled points); "
+            f"{more}fewer points (about one per bend of the shape) solve at once"]  # fmt: skip
+
+
 def _assemble(
     pts: FloatArray,
     closed: bool,
@@ -1035,6 +1054,8 @@ def _assemble(
                      f"still moved the unknowns by up to {solved.floor_step:.1e} (unit box; the tolerance is "
                      f"{opts.tolerance:g}): rounding limits how exactly the curvature maxima of nearly straight "
                      "segments can be placed")  # fmt: skip
+    if status == "max-iterations" and solved.state is not None:
+        notes.extend(_approach_note(solved.state[2], opts.max_iterations))
     notes.extend(off_point_notes(found))
     ends = {0, len(pts) - 1} if not closed else set()
     flat = [r.index for r in reports if not r.local_max and r.index not in ends and r.merged_into is None]

@@ -107,3 +107,27 @@ def test_peak_refinement_finds_the_maximum_of_curvature_in_each_bracket(family):
         scan = np.abs(ss.curvature(np.full(201, s), np.linspace(a, b, 201)))
         at = abs(float(ss.curvature(np.array([s]), np.array([ts]))[0]))
         assert a <= ts <= b and at >= scan.max() * (1 - 1e-9)
+
+
+def test_a_solve_stopped_while_parameters_approach_their_bounds_says_so() -> None:
+    """500 points of a smooth closed curve: at 5,000 steps ~250 t are still walking to a segment
+    end (boundary solutions); the note counts them on the returned state and says what to do."""
+    from solver.fitting import NEAR_BOUND
+
+    u = np.linspace(0.0, 2.0 * np.pi, 500, endpoint=False)
+    r = 100.0 + 20.0 * np.sin(3.0 * u) + 5.0 * np.sin(7.0 * u)
+    pts = np.column_stack([r * np.cos(u), r * np.sin(u)])
+    stopped = solver.fit(pts, closed=True)
+    assert stopped.diagnostics.status == "max-iterations"
+    (note,) = [n for n in stopped.diagnostics.notes if n.startswith("stopped at max_iterations")]
+    assert stopped.state is not None
+    t = np.asarray(stopped.state.parameters)
+    gap = np.minimum(t, 1.0 - t)
+    near = int(np.count_nonzero((gap > 0.0) & (gap < NEAR_BOUND)))
+    assert near > 100 and f"with {near} of 500 point parameters" in note
+    assert "a higher max_iterations may let it finish" in note
+    # given the steps, they arrive: converged, and no such note
+    done = solver.fit(pts, closed=True, max_iterations=12_000)
+    assert done.diagnostics.status == "converged"
+    assert not any(n.startswith("stopped at max_iterations") for n in done.diagnostics.notes)
+    assert len(done.diagnostics.boundary_points) > 100
