@@ -1388,7 +1388,7 @@ components:
     max_image_pixels: 16000000
     max_paths: 2000
     max_batch_items: 1000
-    max_concurrency: cpu count
+    max_concurrency: cpu count / workers
     max_queue: 16
     request_timeout_seconds: 20.0
     simplify_budget_seconds: 10.0

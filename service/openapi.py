@@ -55,8 +55,8 @@ def build_openapi(app: FastAPI, settings: Settings) -> dict[str, Any]:
         "max_paths": settings.max_paths,
         "max_batch_items": settings.max_batch_items,
         "max_concurrency": settings.max_concurrency
-        if settings.max_concurrency != _default_cpu()
-        else "cpu count",
+        if "max_concurrency" in settings.model_fields_set
+        else "cpu count / workers",
         "max_queue": settings.max_queue,
         "request_timeout_seconds": settings.request_timeout,
         "simplify_budget_seconds": settings.simplify_budget,
@@ -69,8 +69,3 @@ def build_openapi(app: FastAPI, settings: Settings) -> dict[str, Any]:
     app.openapi_schema = doc
     return doc
 
-
-def _default_cpu() -> int:
-    import os
-
-    return max(1, os.cpu_count() or 1)

@@ -217,3 +217,17 @@ def test_workers_load_native_libraries_single_threaded(monkeypatch):
         assert 2 in threads or os.cpu_count() == 1, threads
 
     run(kept)
+
+
+def test_default_concurrency_is_one_solve_per_core_across_server_processes(monkeypatch):
+    """KCURVE_WORKERS server processes share the cores: each gets CPU count / workers solve slots."""
+    from service import settings as st
+
+    monkeypatch.setattr(st.os, "cpu_count", lambda: 8)
+    assert st.Settings().max_concurrency == 8
+    assert st.Settings(workers=2).max_concurrency == 4
+    assert st.Settings(workers=3).max_concurrency == 2
+    assert st.Settings(workers=16).max_concurrency == 1
+    assert st.Settings(workers=2, max_concurrency=8).max_concurrency == 8  # an explicit value stands
+    monkeypatch.setenv("KCURVE_WORKERS", "4")
+    assert st.Settings().max_concurrency == 2
