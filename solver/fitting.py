@@ -69,6 +69,8 @@ VERTEX_SLACK = 1e-3
 #: A straight curve farther than this (relative to the diagonal) from a point says how far:
 #: the points were within ``collinear_tolerance`` of a line but not on it to rounding.
 NEAR_COLLINEAR = 1e-12
+#: The note of a straight curve (two points, or collinear ones).
+LINE_NOTE = "the points are collinear: the curve is straight and has no curvature maxima"
 #: A solve that runs out of iterations with point parameters t this close to their segment's
 #: end (0 < min(t, 1 - t) < NEAR_BOUND) is still walking them there: boundary solutions, which
 #: the plain iteration approaches only linearly (densely sampled points: a closed 500-point
@@ -415,6 +417,39 @@ def _refit_frame(
     if off <= collinear * diag:
         return False, cx, cy, scale
     return True, cx, cy, scale
+
+
+def line_curve(points: FloatArray) -> Curve:
+    """``fit(points, measure=False)`` for two points (an open line), without fit's generic stages.
+
+    The same Curve, number for number (a test compares them): the control points go through
+    the unit box and back as fit's do; on a line through its two points every residual and
+    interpolation error is exactly zero. For callers that fit many corner-to-corner lines
+    (:mod:`solver.raster.fit`; fit's validation, merging and assembly cost ~90 µs per line).
+    Raises :class:`DegenerateCurveError` when the points coincide, as fit does.
+    """
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    frame = Frame.of(pts)
+    m = frame.to_unit(pts)
+    unit_ctrl = np.array([[m[0], 0.5 * (m[0] + m[1]), m[1]]])
+    ctrl = frame.from_unit(unit_ctrl)
+    if not _finite(ctrl):
+        raise NonFiniteResultError("the curve has non-finite control points", field="points")
+    seg, t = np.zeros(2, dtype=np.int64), np.array([0.0, 1.0])
+    # the residual and the errors as fit's assembly measures them (rounding included)
+    on = SegmentSet(unit_ctrl, None, None).evaluate(seg, t)
+    residuals = {"interpolation": float(np.max(np.hypot(*(on - m).T))), "vertex": 0.0, "curvature": 0.0}
+    err = float(np.hypot(*(SegmentSet(ctrl, None, None).evaluate(seg, t) - frame.from_unit(m)).T).max())
+    diag = frame.scale * float(np.hypot(*(m.max(axis=0) - m.min(axis=0))))
+    diagnostics = Diagnostics(
+        converged=True, status="converged", iterations=0, plain_iterations=0, newton_iterations=0,
+        residuals=residuals, max_interpolation_error=err,
+        max_interpolation_error_relative=err / diag if diag > 0 else 0.0, max_g1_angle=0.0,
+        max_curvature_mismatch=0.0, inflections=[], straight_joins=[], boundary_points=[], peaks=[],
+        off_point_peaks=[], joins=[], points=[], merged=[], warm_start="cold", straight=True,
+        notes=["diagnostics not measured (measure=False)", LINE_NOTE],
+    )  # fmt: skip
+    return Curve(ctrl, ("line",), False, "kappa", pts, seg, t, diagnostics, None)
 
 
 def refit_kappa(
@@ -1042,7 +1077,7 @@ def _assemble(
                      "distance of the others, and has no curvature maxima (a κ-curve's cannot be placed in "
                      "float64 arithmetic this close to a line)")  # fmt: skip
     elif solved.straight:
-        notes.append("the points are collinear: the curve is straight and has no curvature maxima")
+        notes.append(LINE_NOTE)
     status = solved.status
     if status == "converged" and residuals["vertex"] > VERTEX_SLACK:
         # the conditions hold but some t_i sits at a minimum of |κ| (possible for weights

@@ -271,8 +271,10 @@ def _refit(
     ``fallbacks`` False is :func:`solver.fit`'s (the fast κ path has none).
     """
     if family == "kappa" and not opts:
-        from solver.fitting import refit_kappa
+        from solver.fitting import line_curve, refit_kappa
 
+        if len(at) == 2 and not closed:  # a corner-to-corner line (fit's closed form, directly)
+            return line_curve(at)
         got = refit_kappa(at, closed, state)
         if got is not None:
             return _Quick(got[0], got[1], closed)

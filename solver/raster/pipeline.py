@@ -19,6 +19,7 @@ import numpy as np
 from solver.diagnostics import measure_joins
 from solver.errors import SolverError
 from solver.export.svg import number
+from solver.fitting import LINE_NOTE
 from solver.points import FloatArray
 from solver.raster import binarize, centerline, outline, salient
 from solver.raster.fit import FittedPath, fit_polyline
@@ -131,7 +132,11 @@ def _path_json(fp: FittedPath, kind: str, pts: FloatArray, extra: dict[str, Any]
     joins = [
         j for c in fp.curves for j in measure_joins(c.segment_set, c.closed, max(float(np.ptp(pts)), 1.0))
     ]
-    notes = [*fp.notes, *(n for d in diags for n in d.notes if not n.startswith("diagnostics not measured"))]
+    # a path of several pieces joins them at corners; its straight pieces (corner to corner)
+    # are lines by construction, and their collinearity note would only repeat that
+    line_note = len(fp.curves) > 1
+    notes = [*fp.notes, *(n for d in diags for n in d.notes
+                          if not n.startswith("diagnostics not measured") and not (line_note and n == LINE_NOTE))]  # fmt: skip
     path, svg_error = fp.path_data()
     return {
         "kind": kind,

@@ -101,6 +101,11 @@ def test_a_filled_star_gives_its_ten_corners_as_corner_points():
     assert d.max() < 2.0, d
     # straight sides between corners: few segments
     assert res["segments"] <= 20
+    # lines from corner to corner, without a collinearity note for each
+    from solver.fitting import LINE_NOTE
+
+    assert any(s["type"] == "line" for s in res["paths"][0]["segments"])
+    assert LINE_NOTE not in res["paths"][0]["diagnostics"]["notes"]
 
 
 def test_the_reference_star_tips_are_all_corner_points(shared_dir):

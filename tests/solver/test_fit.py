@@ -504,3 +504,25 @@ def test_dense_samplings_near_boundary_solutions_converge_after_a_failed_newton_
     # peaks' placement (the curve of the old schedule: 3e-10–7e-8 and 3e-6–1.1e-4; README,
     # Known limitations)
     assert_kappa_properties(curve, pts, vertex_tol=2e-7, g2_tol=1e-4, peak_tol=1e-8)
+
+
+def test_line_curve_is_fit_of_two_points_number_for_number():
+    """The raster loop's corner-to-corner lines skip fit's generic stages; the curve is the same."""
+    from dataclasses import asdict
+
+    from solver.fitting import line_curve
+
+    rng = np.random.default_rng(7)
+    for k in range(500):
+        scale = 10.0 ** rng.uniform(-6, 6)
+        pts = rng.normal(size=(2, 2)) * scale + rng.normal(size=2) * scale * rng.choice([0.0, 1.0, 1e3])
+        if k % 5 == 0:
+            pts[1] = pts[0] + [scale, 0.0]  # axis-aligned
+        a, b = solver.fit(pts, closed=False, measure=False), line_curve(pts)
+        assert a.controls.tobytes() == b.controls.tobytes() and a.kinds == b.kinds == ("line",)
+        assert asdict(a.diagnostics) == asdict(b.diagnostics)
+        assert np.array_equal(a.segment_of_point, b.segment_of_point) and np.array_equal(a.t_of_point, b.t_of_point)
+        assert a.segment_of_point.dtype == b.segment_of_point.dtype
+        assert a.state is None and b.state is None and (a.family, a.closed, a.basis) == (b.family, b.closed, b.basis)
+    with pytest.raises(solver.DegenerateCurveError):
+        line_curve(np.array([[1.0, 2.0], [1.0, 2.0]]))
