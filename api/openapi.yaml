@@ -1206,6 +1206,8 @@ components:
         iterations:
           type: integer
           title: Iterations
+          description: 'Solver steps (plain and Newton) of every fit made for this path: the refinement''s
+            refits and nudges, `simplify`''s trials and polish, and the final fits of its pieces.'
         rounds:
           type: integer
           title: Rounds

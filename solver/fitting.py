@@ -454,15 +454,16 @@ def line_curve(points: FloatArray) -> Curve:
 
 def refit_kappa(
     points: FloatArray, closed: bool, state: CurveState | None
-) -> tuple[FloatArray, CurveState] | None:
-    """Control points (m, 3, 2) of the κ-curve through ``points``, warm-started from ``state``.
+) -> tuple[FloatArray, CurveState, int] | None:
+    """Control points (m, 3, 2), state and solver steps of the κ-curve through ``points``, warm from ``state``.
 
     The fast path for callers that refit point sets in a loop (the raster fit and polish,
     :mod:`solver.raster.fit`): the same normalisation and solve as :func:`fit` with default
     options (the same numbers, bit for bit), without its validation, merging and
     diagnostics; ``state`` is trusted to be one this function or :func:`fit` returned.
     ``state`` None is a cold start; a warm start that does not converge within
-    :data:`WARM_BUDGET` iterations falls back to a cold one, as in :func:`fit`. Returns
+    :data:`WARM_BUDGET` iterations falls back to a cold one, as in :func:`fit`; the steps
+    count both, as fit's ``diagnostics.iterations`` does. Returns
     None, for the caller to use :func:`fit`, when the points are too few or not finite, are
     straight or have coincident neighbours, the state does not match them, or the solve
     does not converge.
@@ -484,14 +485,14 @@ def refit_kappa(
         t0 = np.ascontiguousarray(state.parameters, dtype=np.float64)
     else:
         c0, l0, t0 = _NO_STATE
-    ok, ctrl, c, lam, t = _refit_solve(
+    ok, ctrl, c, lam, t, steps = _refit_solve(
         pts, closed, state is not None, c0, l0, t0, opts.merge_tolerance, opts.collinear_tolerance,
         opts.warmup, opts.switch, opts.newton_attempt, opts.halvings, opts.tolerance,
         opts.residual_tolerance, opts.max_iterations, WARM_BUDGET,
     )  # fmt: skip
     if not ok:
         return None
-    return ctrl, CurveState(closed=closed, controls=c, ratios=lam, parameters=t)
+    return ctrl, CurveState(closed=closed, controls=c, ratios=lam, parameters=t), steps
 
 
 _NO_STATE = (np.zeros((0, 2)), np.zeros(0), np.zeros(0))
@@ -502,17 +503,18 @@ def _refit_solve(
     pts: FloatArray, closed: bool, warm: bool, c_state: FloatArray, l_state: FloatArray, t_state: FloatArray,
     merge: float, collinear: float, warmup: int, switch: float, attempt: int, halvings: int, tol: float,
     res_tol: float, max_iter: int, warm_budget: int,
-) -> tuple[bool, FloatArray, FloatArray, FloatArray, FloatArray]:  # fmt: skip
+) -> tuple[bool, FloatArray, FloatArray, FloatArray, FloatArray, int]:  # fmt: skip
     """:func:`refit_kappa`'s work in one compiled call: frame, warm then cold solve, controls.
 
     The same operations as :func:`fit`'s normalisation and solve, in the same order (the
     same numbers bit for bit); ``warm`` says whether ``c_state``/``l_state``/``t_state``
-    (input coordinates) are a start. Returns (ok, controls, c, λ, t), c in input coordinates.
+    (input coordinates) are a start. Returns (ok, controls, c, λ, t, steps), c in input
+    coordinates, steps the plain and Newton steps of the warm and cold solves together.
     """
     n = pts.shape[0]
     ok, cx, cy, scale = _refit_frame(pts, closed, merge, collinear)
     if not ok:
-        return False, np.zeros((0, 3, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros(0)
+        return False, np.zeros((0, 3, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros(0), 0
     unit = np.empty((n, 2))
     for i in range(n):
         unit[i, 0] = (pts[i, 0] - cx) / scale
@@ -520,6 +522,7 @@ def _refit_solve(
     k = n if closed else n - 2
     ones = np.ones(k)
     status = -1
+    steps = 0
     c = np.empty((k, 2))
     lam = np.empty(k)
     t = np.empty(k)
@@ -539,10 +542,11 @@ def _refit_solve(
                 v = 1e-6
             lam[j] = v
             t[j] = t_state[j]
-        status = local_global.solve(
+        status, spent = local_global.solve(
             local_global.KAPPA, rational.FIXED, ones, ones, unit, closed, c, lam, t, 0, np.inf,
             attempt, halvings, True, tol, res_tol, min(max_iter, warm_budget), 0.0,
-        )[0]  # fmt: skip
+        )[:2]  # fmt: skip
+        steps += spent
     if status != local_global.CONVERGED:
         off = 0 if closed else 1
         for j in range(k):
@@ -552,12 +556,13 @@ def _refit_solve(
             t[j] = 0.5
         if not closed:
             lam[k - 1] = 1.0
-        status = local_global.solve(
+        status, spent = local_global.solve(
             local_global.KAPPA, rational.FIXED, ones, ones, unit, closed, c, lam, t, warmup, switch,
             attempt, halvings, True, tol, res_tol, max_iter, 0.0,
-        )[0]  # fmt: skip
+        )[:2]  # fmt: skip
+        steps += spent
     if status != local_global.CONVERGED or not (_finite(c) and _finite(lam)):
-        return False, np.zeros((0, 3, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros(0)
+        return False, np.zeros((0, 3, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros(0), steps
     ctrl = quadratic_controls(unit, closed, c, lam)
     for s in range(ctrl.shape[0]):
         for q in range(3):
@@ -567,7 +572,7 @@ def _refit_solve(
     for j in range(k):
         out[j, 0] = c[j, 0] * scale + cx
         out[j, 1] = c[j, 1] * scale + cy
-    return True, ctrl, out, lam, t
+    return True, ctrl, out, lam, t, steps
 
 
 def kappa_sensitivity(

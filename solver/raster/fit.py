@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import time
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -206,6 +207,9 @@ class FittedPath:
     notes: list[str] = field(default_factory=list)
     #: ``simplify`` stopped at its time budget in some piece (:data:`SIMPLIFY_STOPPED`)
     simplify_stopped: bool = False
+    #: solver steps (plain and Newton) of every fit made for this path: the refinement's refits
+    #: and nudges, simplify's trials and polish, the settling (and εκ) fits
+    iterations: int = 0
     #: how close (px) the SVG's cubics stay to segments without an SVG form (SVG_SHARE)
     svg_tolerance: float = SVG_SHARE
 
@@ -240,6 +244,17 @@ class FittedPath:
 class _QuickDiagnostics:
     converged: bool = True
     straight: bool = False
+    iterations: int = 0
+
+
+#: The solver steps of the path being fitted (:func:`fit_polyline`): every refit adds its own.
+_STEPS: ContextVar[list[int] | None] = ContextVar("kcurve_fit_steps", default=None)
+
+
+def _count(steps: int) -> None:
+    tally = _STEPS.get()
+    if tally is not None:
+        tally[0] += steps
 
 
 @dataclass(frozen=True)
@@ -277,8 +292,11 @@ def _refit(
             return line_curve(at)
         got = refit_kappa(at, closed, state)
         if got is not None:
-            return _Quick(got[0], got[1], closed)
-    return solver.fit(at, closed=closed, family=family, measure=False, state=state, fallbacks=fallbacks, **opts)
+            _count(got[2])
+            return _Quick(got[0], got[1], closed, diagnostics=_QuickDiagnostics(iterations=got[2]))
+    curve = solver.fit(at, closed=closed, family=family, measure=False, state=state, fallbacks=fallbacks, **opts)
+    _count(curve.diagnostics.iterations)
+    return curve
 
 
 def _settle(curve: Fitted, at: FloatArray, closed: bool) -> Curve:
@@ -288,7 +306,9 @@ def _settle(curve: Fitted, at: FloatArray, closed: bool) -> Curve:
     gives its segments and diagnostics.
     """
     if isinstance(curve, _Quick):
-        return solver.fit(at, closed=closed, measure=False, state=curve.state)
+        settled = solver.fit(at, closed=closed, measure=False, state=curve.state)
+        _count(settled.diagnostics.iterations)
+        return settled
     return curve
 
 
@@ -304,6 +324,7 @@ def _elevated(curve: Curve, dist: FloatArray, notes: list[str]) -> Curve:
     m = len(curve.controls)
     try:
         got = solver.fit(curve.points, closed=curve.closed, family="epsilon", measure=False, state=curve.state)
+        _count(got.diagnostics.iterations)
     except solver.SolverError as exc:
         notes.append(f"the εκ solve through the κ points failed ({exc}); the κ-curve is kept")
         return curve
@@ -1057,7 +1078,8 @@ def _polish(
         seen[0] = None
         got = refit_kappa(positions(x), closed, last[0])
         if got is not None:
-            ctrl, last[0] = got
+            ctrl, last[0], steps = got
+            _count(steps)
         else:
             c = fitted(x, warm=False)  # the warm start has just failed
             if c is None or c.state is None:
@@ -1462,6 +1484,24 @@ def fit_polyline(
     The pieces between corners are open curves fitted (and refined) independently: a
     piece that is within tolerance is not refitted when another one is.
     """
+    tally = [0]
+    token = _STEPS.set(tally)
+    try:
+        fp = _fit_polyline(pts, closed, salient, spacing=spacing, family=family, family_options=family_options,
+                           tolerance=tolerance, max_rounds=max_rounds, sharpness=sharpness, corner_zone=corner_zone,
+                           max_corner_shift=max_corner_shift, simplify=simplify, simplify_until=simplify_until)  # fmt: skip
+    finally:
+        _STEPS.reset(token)
+    fp.iterations = tally[0]
+    return fp
+
+
+def _fit_polyline(
+    pts: FloatArray, closed: bool, salient: Salient, *, spacing: float, family: str,
+    family_options: dict[str, Any] | None, tolerance: float, max_rounds: int, sharpness: FloatArray | None,
+    corner_zone: float, max_corner_shift: float, simplify: bool, simplify_until: float,
+) -> FittedPath:  # fmt: skip
+    """:func:`fit_polyline`'s work (the caller counts the solver steps)."""
     n = len(pts)
     given = {
         int(i): (k, float(s)) for i, k, s in zip(salient.index, salient.kind, salient.score, strict=True)

@@ -148,7 +148,7 @@ def _path_json(fp: FittedPath, kind: str, pts: FloatArray, extra: dict[str, Any]
         "diagnostics": {
             "status": status,
             "converged": all(d.converged for d in diags),
-            "iterations": sum(d.iterations for d in diags),
+            "iterations": fp.iterations,
             "rounds": fp.rounds,
             "max_error": fp.max_error,
             "mean_error": fp.mean_error,

@@ -281,7 +281,7 @@ def test_polish_jacobian_is_the_derivative_of_the_offsets():
             for sign in (1.0, -1.0):
                 p = at.copy()
                 p[k] += sign * h * v
-                ctrl, _ = refit_kappa(p, closed, curve.state)
+                ctrl, _, _ = refit_kappa(p, closed, curve.state)
                 offs.append(fit._project_local(ctrl, closed, lo, hi, pts, normals)[1])
             fd = (offs[0] - offs[1]) / (2 * h)
             assert np.abs(fd - jac[:, j]).max() <= 1e-6 + 1e-5 * np.abs(fd).max(), (closed, j)

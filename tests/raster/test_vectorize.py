@@ -359,6 +359,33 @@ def test_simplify_stops_at_its_time_budget_and_keeps_the_guarantee(monkeypatch):
     assert path["diagnostics"]["within_tolerance"] and path["diagnostics"]["max_error"] <= 0.5
 
 
+@pytest.mark.parametrize("simplify", [False, True])
+def test_a_paths_iterations_are_the_steps_of_every_fit_made_for_it(monkeypatch, simplify):
+    """diagnostics.iterations sums the solver steps of each refit, nudge, trial and settling fit."""
+    import solver
+    from solver import fitting
+
+    seen = [0]
+    fast, full = fitting.refit_kappa, solver.fit
+
+    def counted_refit(*args, **kwargs):
+        got = fast(*args, **kwargs)
+        seen[0] += got[2] if got is not None else 0
+        return got
+
+    def counted_fit(*args, **kwargs):
+        curve = full(*args, **kwargs)
+        seen[0] += curve.diagnostics.iterations
+        return curve
+
+    monkeypatch.setattr(fitting, "refit_kappa", counted_refit)
+    monkeypatch.setattr(solver, "fit", counted_fit)
+    res = vectorize(wobbly_shape(), VectorizeOptions(mode="outline", tolerance=0.5, simplify=simplify))
+    (path,) = res["paths"]
+    assert path["diagnostics"]["iterations"] == seen[0]
+    assert seen[0] > 20 * path["diagnostics"]["rounds"]  # many fits, not just the final one
+
+
 def test_simplify_passes_again_while_the_polish_frees_more_points(monkeypatch):
     from solver.raster import fit
 

@@ -423,11 +423,14 @@ def test_refit_kappa_is_fit_without_diagnostics_and_says_none_where_fit_must_dec
         full = solver.fit(moved, closed=closed, state=base.state)
         got = refit_kappa(moved, closed, base.state)
         assert got is not None and full.diagnostics.warm_start == "used"
-        ctrl, state = got
+        ctrl, state, steps = got
         assert np.array_equal(ctrl, full.controls)  # the same solve, bit for bit
+        assert steps == full.diagnostics.iterations > 0
         assert np.array_equal(state.parameters, full.state.parameters)
         cold = refit_kappa(moved, closed, None)  # no state: fit's cold solve
-        assert cold is not None and np.array_equal(cold[0], solver.fit(moved, closed=closed).controls)
+        fresh = solver.fit(moved, closed=closed)
+        assert cold is not None and np.array_equal(cold[0], fresh.controls)
+        assert cold[2] == fresh.diagnostics.iterations
     # where fit would merge, go straight, or ignore the state, the fast path declines
     bent = np.array([(0.0, 0.0), (1.0, 1.0), (2.0, 0.0), (3.0, 1.0), (4.0, 0.0)])
     five = solver.fit(bent).state
