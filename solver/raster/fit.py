@@ -244,7 +244,6 @@ class FittedPath:
 class _QuickDiagnostics:
     converged: bool = True
     straight: bool = False
-    iterations: int = 0
 
 
 #: The solver steps of the path being fitted (:func:`fit_polyline`): every refit adds its own.
@@ -293,7 +292,7 @@ def _refit(
         got = refit_kappa(at, closed, state)
         if got is not None:
             _count(got[2])
-            return _Quick(got[0], got[1], closed, diagnostics=_QuickDiagnostics(iterations=got[2]))
+            return _Quick(got[0], got[1], closed)
     curve = solver.fit(at, closed=closed, family=family, measure=False, state=state, fallbacks=fallbacks, **opts)
     _count(curve.diagnostics.iterations)
     return curve
