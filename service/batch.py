@@ -7,6 +7,11 @@ a change of options makes new files. Work runs in a local process pool by defaul
 running service with ``--url``. A progress line goes to stderr; failures are listed at the end
 and written to ``OUT/failures.json``.
 
+The local pool (:class:`service.pool.WorkerPool`, warmed up as the service's workers are) gives
+each input at most ``--timeout`` seconds of work, counted from when a worker takes it: past
+that its worker is stopped and replaced, and the input is a failure (504, worth a retry). A
+worker that dies (killed, out of memory) costs only the input it was converting.
+
 Sharding (a Kubernetes Indexed Job, ``deploy/base/batch-job.yaml``): ``--shards N`` splits the
 sorted inputs round-robin and ``--shard I`` (default ``$JOB_COMPLETION_INDEX``) takes share I.
 
@@ -17,19 +22,26 @@ limit, degenerate points; retrying will not help); 1 other failures (worth a ret
 from __future__ import annotations
 
 import argparse
+import asyncio
 import hashlib
 import json
-import multiprocessing
 import os
 import sys
 import time
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".webp", ".bmp", ".tif", ".tiff"}
 EXIT_OK, EXIT_RETRY, EXIT_DETERMINISTIC = 0, 1, 3
+#: Seconds of work one input may take in the local pool (``--timeout``; 0: no limit). The
+#: HTTP mode's requests wait as long; the service's own limit is its KCURVE_REQUEST_TIMEOUT.
+TIMEOUT = 120.0
+#: HTTP mode: how often a 503 or a failed connection is retried, and the longest wait before one (s).
+RETRIES = 4
+RETRY_WAIT = 30.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,6 +62,7 @@ class Outcome:
     ok: bool
     status: int = 200
     detail: str = ""
+    retries: int = 0  # HTTP mode: requests repeated after a 503 or a failed connection
 
 
 def options_of(args: argparse.Namespace) -> dict[str, Any]:
@@ -133,29 +146,108 @@ def run_local(job: Job, options: dict[str, Any]) -> Outcome:
     return Outcome(job, True)
 
 
-def run_remote(job: Job, options: dict[str, Any], url: str) -> Outcome:
-    """Convert one input through a running service's HTTP API."""
+def warm_worker() -> None:
+    """Start a local pool worker as the service's start (kernels, model warmed up).
+
+    An input's timeout then counts its own work, not the first input's compiling.
+    """
+    from service.runtime import warm
+
+    warm()
+
+
+async def convert_local(
+    jobs: list[Job],
+    options: dict[str, Any],
+    workers: int,
+    timeout: float | None,
+    done: Callable[[Outcome], None],
+    work: Callable[[Job, dict[str, Any]], Outcome] = run_local,
+    initializer: Callable[[], None] | None = warm_worker,
+) -> list[Outcome]:
+    """Run ``work(job, options)`` for every job in a pool of ``workers`` processes.
+
+    ``done`` is called with each outcome as it comes (in completion order); the outcomes are
+    returned.
+
+    An input still running after ``timeout`` seconds on its worker (None: no limit) has the
+    worker replaced and is a 504 failure; one whose worker died is a failure with status 0.
+    """
+    from service.pool import WorkerDied, WorkerPool
+
+    pool = WorkerPool(max(1, min(workers, len(jobs))), initializer)
+    await pool.start()
+
+    async def one(job: Job) -> Outcome:
+        try:
+            return await pool.run(work, job, options, timeout=timeout, count_waiting=False)
+        except TimeoutError:
+            return Outcome(
+                job, False, 504, f"took longer than {timeout:g} s (--timeout); its worker was stopped"
+            )
+        except WorkerDied as exc:
+            return Outcome(job, False, 0, f"the worker process died while converting it: {exc}")
+        except Exception as exc:  # noqa: BLE001 - a failure to report, not to hide
+            return Outcome(job, False, 0, f"worker failed: {exc!r}")
+
+    outcomes: list[Outcome] = []
+    try:
+        for next_done in asyncio.as_completed([one(j) for j in jobs]):
+            outcome = await next_done
+            outcomes.append(outcome)
+            done(outcome)
+    finally:
+        await pool.close()
+    return outcomes
+
+
+def _retry_wait(resp: Any, attempt: int) -> float:
+    """Seconds before retry ``attempt`` (0-based): the answer's Retry-After, else 0.5 × 2^attempt; at most RETRY_WAIT."""
+    try:
+        wait = float(resp.headers["retry-after"]) if resp is not None else 0.5 * 2**attempt
+    except (KeyError, ValueError):
+        wait = 0.5 * 2**attempt
+    return min(max(wait, 0.0), RETRY_WAIT)
+
+
+def run_remote(job: Job, options: dict[str, Any], url: str, timeout: float | None = TIMEOUT) -> Outcome:
+    """Convert one input through a running service's HTTP API.
+
+    A 503 (the service at its concurrency limit, or a worker lost) and a failed connection are
+    retried, up to RETRIES times, after the answer's Retry-After (a connection: 0.5, 1, 2… s);
+    a request that timed out is not (it would take as long again).
+    """
     import httpx
 
     data = job.source.read_bytes()
-    try:
-        if job.kind == "vectorize":
-            query = {k: str(v) for k, v in options.items()}
-            resp = httpx.post(f"{url}/v1/vectorize", params=query, content=data,
-                              headers={"content-type": "application/octet-stream"}, timeout=120)  # fmt: skip
-        else:
-            resp = httpx.post(f"{url}/v1/curves", content=data, headers={"content-type": "application/json"},
-                              timeout=120)  # fmt: skip
-    except httpx.HTTPError as exc:
-        return Outcome(job, False, 0, f"request failed: {exc}")
+    if job.kind == "vectorize":
+        target = f"{url}/v1/vectorize"
+        query = {k: str(v) for k, v in options.items()}
+        headers = {"content-type": "application/octet-stream"}
+    else:
+        target, query, headers = f"{url}/v1/curves", {}, {"content-type": "application/json"}
+    for attempt in range(RETRIES + 1):
+        try:
+            resp = httpx.post(target, params=query, content=data, headers=headers, timeout=timeout)
+        except httpx.TimeoutException as exc:
+            return Outcome(job, False, 0, f"request timed out after {timeout} s ({exc!r})", attempt)
+        except httpx.HTTPError as exc:
+            if attempt == RETRIES:
+                return Outcome(job, False, 0, f"request failed: {exc}", attempt)
+            time.sleep(_retry_wait(None, attempt))
+            continue
+        if resp.status_code == 503 and attempt < RETRIES:
+            time.sleep(_retry_wait(resp, attempt))
+            continue
+        break
     if resp.status_code != 200:
         try:
             detail = resp.json().get("detail", resp.text[:200])
         except ValueError:
             detail = resp.text[:200]
-        return Outcome(job, False, resp.status_code, detail)
+        return Outcome(job, False, resp.status_code, detail, attempt)
     _write(job, resp.json())
-    return Outcome(job, True)
+    return Outcome(job, True, retries=attempt)
 
 
 class Progress:
@@ -195,11 +287,20 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="fewest points within tolerance, polished (3-13x slower; see /v1/vectorize)",
     )
+    parser.add_argument(
+        "--timeout", type=float, default=TIMEOUT,
+        help=f"seconds one input may take (default {TIMEOUT:g}; 0: no limit); in the local pool its worker "
+        "is then stopped and the input reported as failed",
+    )  # fmt: skip
     parser.add_argument("--shards", type=int, default=int(os.environ.get("KCURVE_SHARDS", "1")))
     parser.add_argument("--shard", type=int, default=int(os.environ.get("JOB_COMPLETION_INDEX", "0")))
     args = parser.parse_args(argv)
     if not args.input.is_dir():
         parser.error(f"{args.input} is not a folder")
+    if args.jobs < 1:
+        parser.error("--jobs must be at least 1")
+    if args.timeout < 0:
+        parser.error("--timeout must be 0 (no limit) or more")
     if not 0 <= args.shard < args.shards:
         parser.error(f"--shard {args.shard} is not in [0, {args.shards})")
     options = options_of(args)
@@ -208,37 +309,37 @@ def main(argv: list[str] | None = None) -> int:
     progress = Progress(len(todo), len(jobs) - len(todo))
     print(f"{len(jobs)} inputs in shard {args.shard}/{args.shards}: {len(todo)} to convert, "
           f"{len(jobs) - len(todo)} already done", file=sys.stderr)  # fmt: skip
-    outcomes: list[Outcome] = []
+    timeout = args.timeout or None
     if args.url:
-        pool: Executor = ThreadPoolExecutor(args.jobs)
-    else:
-        # spawned, not forked, so that each worker loads its libraries single-threaded
+        outcomes: list[Outcome] = []
+        with ThreadPoolExecutor(args.jobs) as pool:
+            futures: list[Future[Outcome]] = [
+                pool.submit(run_remote, j, options, args.url.rstrip("/"), timeout) for j in todo
+            ]
+            for fut in as_completed(futures):
+                try:
+                    outcome = fut.result()
+                except Exception as exc:  # noqa: BLE001 - e.g. an answer that is not JSON: reported
+                    outcome = Outcome(todo[futures.index(fut)], False, 0, f"failed: {exc!r}")
+                outcomes.append(outcome)
+                progress.step(outcome.ok)
+    elif todo:
+        # spawned workers (service.pool), each loading its libraries single-threaded
         # (service.pool.NATIVE_THREAD_VARS): the pool already puts one job on each core
-        from service.pool import limit_native_threads
-
-        limit_native_threads()
-        pool = ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn"))
-    with pool:
-        futures: list[Future[Outcome]] = [
-            pool.submit(run_remote, j, options, args.url.rstrip("/"))
-            if args.url
-            else pool.submit(run_local, j, options)
-            for j in todo
-        ]
-        for fut in as_completed(futures):
-            try:
-                outcome = fut.result()
-            except Exception as exc:  # noqa: BLE001 - a crashed worker is a failure to report, not to hide
-                outcome = Outcome(todo[futures.index(fut)], False, 0, f"worker failed: {exc!r}")
-            outcomes.append(outcome)
-            progress.step(outcome.ok)
+        outcomes = asyncio.run(
+            convert_local(todo, options, args.jobs, timeout, lambda o: progress.step(o.ok))
+        )
+    else:
+        outcomes = []
     if todo:
         sys.stderr.write("\n")
     failed = [o for o in outcomes if not o.ok]
     args.output.mkdir(parents=True, exist_ok=True)
     (args.output / "failures.json").write_text(json.dumps(
         [{"input": str(o.job.source), "status": o.status, "detail": o.detail} for o in failed], indent=2))  # fmt: skip
-    print(f"converted {len(outcomes) - len(failed)}, skipped {len(jobs) - len(todo)}, failed {len(failed)}",
+    retries = sum(o.retries for o in outcomes)
+    print(f"converted {len(outcomes) - len(failed)}, skipped {len(jobs) - len(todo)}, failed {len(failed)}"
+          + (f" (requests retried after a 503 or a failed connection: {retries})" if retries else ""),
           file=sys.stderr)  # fmt: skip
     for o in failed:
         print(f"  {o.job.source}: {o.status or 'error'} {o.detail}", file=sys.stderr)

@@ -97,7 +97,10 @@ def _serve(conn: Connection, initializer: Callable[[], None] | None) -> None:
     # keep the collector's full passes from walking it after every few hundred requests
     gc.collect()
     gc.freeze()
-    conn.send_bytes(READY)
+    try:
+        conn.send_bytes(READY)
+    except OSError:  # the pool closed while this worker warmed up
+        return
     while True:
         try:
             data = conn.recv_bytes()
@@ -138,6 +141,8 @@ class _Call:
     future: asyncio.Future[tuple[bool, Any]]
     brief: bool = False
     worker: _Worker | None = None
+    #: Set once the call is written to a worker (``run(..., count_waiting=False)`` only).
+    started: asyncio.Future[None] | None = None
 
 
 @dataclass(eq=False)
@@ -170,6 +175,11 @@ class WorkerPool:
     _queue: deque[_Call] = field(default_factory=deque)
     _workers: set[_Worker] = field(default_factory=set)
     _tasks: set[asyncio.Task[Any]] = field(default_factory=set)
+    #: Workers spawned and warming up (not yet ready), and the tasks starting them: closing
+    #: kills the first and waits for the second (a cancelled start could leak its socket).
+    _starting: set[_Worker] = field(default_factory=set)
+    _adding: set[asyncio.Task[Any]] = field(default_factory=set)
+    _closed: asyncio.Event = field(default_factory=asyncio.Event)
     _closing: bool = False
 
     def __post_init__(self) -> None:
@@ -211,21 +221,42 @@ class WorkerPool:
 
     async def _add(self) -> bool:
         """Start one worker and, once it has warmed up, make it available. True on success."""
+        task = asyncio.current_task()
+        if task is not None:
+            self._adding.add(task)
+        try:
+            return await self._start_one()
+        finally:
+            if task is not None:
+                self._adding.discard(task)
+
+    async def _start_one(self) -> bool:
         failures = 0
         while not self._closing:
             proc, sock = await asyncio.to_thread(self._spawn)
+            if self._closing:
+                sock.close()
+                proc.kill()
+                await asyncio.to_thread(proc.join, EXIT_GRACE)
+                return False
             reader, writer = await asyncio.open_unix_connection(sock=sock, limit=STREAM_LIMIT)
             worker = _Worker(proc, reader, writer)
+            self._starting.add(worker)
             try:
                 hello = await asyncio.wait_for(_read_frame(reader), START_TIMEOUT)
                 if hello != READY:
                     raise WorkerDied(f"unexpected first frame {hello[:20]!r}")
             except (OSError, EOFError, TimeoutError, WorkerDied) as exc:
+                self._kill(worker)
+                if self._closing:  # close() killed it while it warmed up
+                    return False
                 failures += 1
                 log.error("solve worker failed to start", extra={"error": repr(exc), "failures": failures})
-                self._kill(worker)
-                await asyncio.sleep(min(2.0**failures, 30.0))
+                with contextlib.suppress(TimeoutError):
+                    await asyncio.wait_for(self._closed.wait(), min(2.0**failures, 30.0))
                 continue
+            finally:
+                self._starting.discard(worker)
             if self._closing:
                 self._kill(worker)
                 return False
@@ -298,26 +329,39 @@ class WorkerPool:
                 return
             worker = min(live, key=lambda w: len(w.line))
             call = self._queue.popleft()
-            if call.future.done():  # timed out or cancelled while it waited
-                continue
+            if call.future.done() or (call.started is not None and call.started.cancelled()):
+                continue  # timed out or cancelled while it waited
+            if call.started is not None and not call.started.done():
+                call.started.set_result(None)
             call.worker = worker
             worker.line.append(call)
             worker.writer.write(call.payload)
 
     async def run(
-        self, fn: Callable[..., T], *args: Any, timeout: float | None = None, brief: bool = False
+        self,
+        fn: Callable[..., T],
+        *args: Any,
+        timeout: float | None = None,
+        brief: bool = False,
+        count_waiting: bool = True,
     ) -> T:
         """``fn(*args)`` in a worker; its exception is raised here.
 
         ``brief``: the call takes milliseconds, so another may be written behind it.
         Raises :class:`WorkerDied` if the worker's process ends during the call and
-        ``TimeoutError`` after ``timeout`` seconds (counted from the call, waiting included;
-        a worker still running the call then is killed and replaced).
+        ``TimeoutError`` after ``timeout`` seconds (counted from the call, waiting included,
+        or with ``count_waiting=False`` from when a worker takes it: a batch of many calls
+        queued at once; a worker still running the call then is killed and replaced).
         """
         payload = _frame(pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL))
-        call = _Call(payload, asyncio.get_running_loop().create_future(), brief)
+        loop = asyncio.get_running_loop()
+        call = _Call(
+            payload, loop.create_future(), brief, started=None if count_waiting else loop.create_future()
+        )
         self._queue.append(call)
         self._assign()
+        if call.started is not None:
+            await call.started  # a cancelled wait cancels it, and _assign drops the call
         try:
             async with asyncio.timeout(timeout):  # on expiry the future is cancelled, as wait_for did
                 ok, value = await call.future
@@ -334,15 +378,22 @@ class WorkerPool:
     async def close(self) -> None:
         """Close every worker's pipe (it exits), wait for them, kill the stragglers."""
         self._closing = True
+        self._closed.set()
+        for worker in list(self._starting):  # their start then ends at once, cleaning up
+            self._kill(worker)
         for task in list(self._tasks):
-            task.cancel()
+            if task not in self._adding:
+                task.cancel()
+        await asyncio.gather(*list(self._adding), return_exceptions=True)
         workers = list(self._workers)
         self._workers.clear()
         waiting = [*self._queue, *(c for w in workers for c in w.line)]
         self._queue.clear()
         for call in waiting:  # none once the server has drained its requests
-            if not call.future.done():
-                call.future.set_exception(WorkerDied("the pool is shutting down"))
+            # its caller awaits the start if it has not started, else the answer
+            fut = call.started if call.started is not None and not call.started.done() else call.future
+            if not fut.done():
+                fut.set_exception(WorkerDied("the pool is shutting down"))
         for w in workers:
             w.dead = True
             with contextlib.suppress(Exception):

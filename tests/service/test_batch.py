@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import asyncio
 import base64
 import json
+import time
 from pathlib import Path
 
 import httpx
@@ -11,6 +13,7 @@ import pytest
 
 from service import batch as cli
 from tests.raster import images
+from tests.service.batch_work import crash_or_hang
 from tests.service.live import start_server, stop_server
 from tests.service.test_curves import assert_problem
 
@@ -128,3 +131,68 @@ def test_an_image_beyond_the_path_limit_fails_as_the_api_answers_it(tmp_path):
     outcome = cli.run_local(job, {"mode": "outline", "speckle": 0})
     assert not outcome.ok and outcome.status == 413 and "the limit is 2000" in outcome.detail
     assert not job.svg.exists()
+
+
+def test_the_local_pool_loses_only_the_input_whose_worker_died_or_ran_past_its_timeout(tmp_path):
+    """A worker killed mid-input (here it exits) and an input past ``timeout`` cost only
+    themselves: the other inputs convert, the outcomes say what happened, at once."""
+    src = tmp_path / "in"
+    make_inputs(src)
+    (src / "broken.png").unlink()
+    for name in ("crash", "hang"):
+        (src / f"{name}.png").write_bytes(STAR)
+    jobs = cli.plan(src, tmp_path / "out", {"mode": "outline"}, 0, 1)
+    seen: list[cli.Outcome] = []
+    started = time.monotonic()
+    outcomes = asyncio.run(
+        cli.convert_local(jobs, {"mode": "outline"}, 2, 5.0, seen.append, work=crash_or_hang)
+    )
+    assert time.monotonic() - started < 90  # the hanging input runs for 120 s
+    assert seen == outcomes and len(outcomes) == 4
+    by_name = {o.job.source.stem: o for o in outcomes}
+    assert by_name["star"].ok and by_name["curve"].ok
+    assert by_name["star"].job.svg.read_text().startswith("<svg") and by_name["curve"].job.json.exists()
+    crash, hang = by_name["crash"], by_name["hang"]
+    assert not crash.ok and crash.status == 0 and "died" in crash.detail
+    assert not hang.ok and hang.status == 504 and "took longer than 5 s" in hang.detail
+    assert not crash.job.svg.exists() and not hang.job.svg.exists()
+
+
+def test_cli_timeout_fails_a_slow_input_worth_a_retry_and_converts_the_rest(tmp_path, capsys):
+    """A 400 × 400 blob field with ``--simplify`` takes seconds; at ``--timeout 1`` it is
+    stopped and reported (504: exit status 1, retry), the star converts."""
+    import cv2
+    import numpy as np
+
+    src, out = tmp_path / "in", tmp_path / "out"
+    src.mkdir()
+    field = cv2.GaussianBlur(np.random.default_rng(3).random((400, 400)), (0, 0), 2.0)
+    (src / "blobs.png").write_bytes(images.png(np.where(field < np.median(field), 0, 255).astype(np.uint8)))
+    (src / "star.png").write_bytes(STAR)
+    argv = [str(src), str(out), "--jobs", "2", "--mode", "outline", "--simplify", "--timeout", "1"]
+    assert cli.main(argv) == cli.EXIT_RETRY
+    (failure,) = json.loads((out / "failures.json").read_text())
+    assert Path(failure["input"]).name == "blobs.png" and failure["status"] == 504
+    assert "converted 1, skipped 0, failed 1" in capsys.readouterr().err
+    assert len(list(out.glob("star.*.svg"))) == 1 and not list(out.glob("blobs.*"))
+
+
+def test_cli_url_mode_retries_503_answers_after_retry_after(tmp_path, capsys):
+    """A service that admits one vectorize at a time, with no queue, answers the others 503
+    with Retry-After; the tool waits and retries (up to RETRIES times): every input converts."""
+    src, out = tmp_path / "in", tmp_path / "out"
+    src.mkdir()
+    for i in range(4):
+        (src / f"star{i}.png").write_bytes(STAR)
+    proc, url = start_server(
+        {"KCURVE_MAX_CONCURRENCY": "1", "KCURVE_MAX_QUEUE": "0", "KCURVE_RETRY_AFTER": "1"}
+    )
+    try:
+        assert cli.main([str(src), str(out), "--url", url, "--jobs", "4", "--mode", "outline"]) == cli.EXIT_OK
+        rejected = httpx.get(url + "/metrics").text
+    finally:
+        stop_server(proc)
+    assert len(list(out.glob("star*.svg"))) == 4
+    err = capsys.readouterr().err
+    assert "converted 4, skipped 0, failed 0 (requests retried after a 503" in err
+    assert 'status="503"' in rejected
