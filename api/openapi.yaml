@@ -115,9 +115,30 @@ paths:
             maximum: 255
             minimum: 1
           - type: 'null'
-          description: 'Ink is gray < threshold (8-bit); omitted: Otsu''s threshold.'
+          description: 'Ink is gray < threshold (8-bit; with `ink: light`, gray >= threshold); omitted:
+            Otsu''s threshold.'
           title: Threshold
-        description: 'Ink is gray < threshold (8-bit); omitted: Otsu''s threshold.'
+        description: 'Ink is gray < threshold (8-bit; with `ink: light`, gray >= threshold); omitted:
+          Otsu''s threshold.'
+      - name: ink
+        in: query
+        required: false
+        schema:
+          enum:
+          - dark
+          - light
+          - auto
+          type: string
+          description: '`dark`: ink darker than the ground (sketches, scans); `light`: lighter (chalk,
+            negatives, dark-mode screenshots), traced as the inverted image, and the SVG draws it white
+            on a black ground; `auto`: light when more than half of the image''s border pixels would be
+            dark ink (the border shows the ground). The answer''s `image.ink` says which was used.'
+          default: dark
+          title: Ink
+        description: '`dark`: ink darker than the ground (sketches, scans); `light`: lighter (chalk, negatives,
+          dark-mode screenshots), traced as the inverted image, and the SVG draws it white on a black
+          ground; `auto`: light when more than half of the image''s border pixels would be dark ink (the
+          border shows the ground). The answer''s `image.ink` says which was used.'
       - name: speckle
         in: query
         required: false
@@ -300,6 +321,9 @@ paths:
                 threshold:
                   type: string
                   description: Same as the `threshold` query parameter.
+                ink:
+                  type: string
+                  description: Same as the `ink` query parameter.
                 speckle:
                   type: string
                   description: Same as the `speckle` query parameter.
@@ -1333,7 +1357,8 @@ components:
           additionalProperties: true
           type: object
           title: Image
-          description: width, height, format, mode, threshold, binary.
+          description: 'width, height, format, mode, ink (`dark` or `light`: as used), threshold (as used:
+            ink is gray < threshold, or >= for light ink), binary.'
         paths:
           items:
             $ref: '#/components/schemas/VectorPath'

@@ -71,6 +71,8 @@ def options_of(args: argparse.Namespace) -> dict[str, Any]:
                                "family": args.family}  # fmt: skip
     if args.simplify:  # only when asked: the keys of outputs made without it stay as they were
         options["simplify"] = True
+    if args.ink != "dark":  # likewise
+        options["ink"] = args.ink
     return options
 
 
@@ -280,6 +282,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel conversions")
     parser.add_argument("--mode", default="auto", choices=["auto", "outline", "centerline"])
     parser.add_argument("--detector", default="classical", choices=["classical", "learned"])
+    parser.add_argument("--ink", default="dark", choices=["dark", "light", "auto"],
+                        help="dark ink on a light ground (default), light on dark, or auto (from the border)")  # fmt: skip
     parser.add_argument("--tolerance", type=float, default=1.0)
     parser.add_argument("--family", default="kappa", choices=["kappa", "epsilon", "epsilon-trig", "rational"])
     parser.add_argument(

@@ -334,7 +334,15 @@ class VectorizeQuery(BaseModel):
         "`auto`: per connected component, centreline if its width is even and at most 8% of its size.",
     )
     threshold: int | None = Field(
-        None, ge=1, le=255, description="Ink is gray < threshold (8-bit); omitted: Otsu's threshold."
+        None, ge=1, le=255,
+        description="Ink is gray < threshold (8-bit; with `ink: light`, gray >= threshold); omitted: Otsu's threshold.",
+    )  # fmt: skip
+    ink: Literal["dark", "light", "auto"] = Field(
+        "dark",
+        description="`dark`: ink darker than the ground (sketches, scans); `light`: lighter (chalk, negatives, "
+        "dark-mode screenshots), traced as the inverted image, and the SVG draws it white on a black "
+        "ground; `auto`: light when more than half of the image's border pixels would be dark ink (the "
+        "border shows the ground). The answer's `image.ink` says which was used.",
     )
     speckle: int = Field(
         4, ge=0, le=100_000, description="Ink specks and holes smaller than this (px²) are removed."
@@ -450,7 +458,10 @@ class VectorPath(BaseModel):
 class VectorizeResponse(BaseModel):
     """Paths, an SVG document in image coordinates, and per-stage timings (ms)."""
 
-    image: dict[str, Any] = Field(description="width, height, format, mode, threshold, binary.")
+    image: dict[str, Any] = Field(
+        description="width, height, format, mode, ink (`dark` or `light`: as used), threshold (as used: ink "
+        "is gray < threshold, or >= for light ink), binary."
+    )
     paths: list[VectorPath]
     junctions: list[dict[str, Any]] = Field(description="Junction points centrelines pass through.")
     failed: list[dict[str, Any]] = Field(

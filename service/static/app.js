@@ -309,13 +309,18 @@ $("opt-corner").addEventListener("change", () => {
 });
 
 // ---------------------------------------------------------------- sketches
+function sketchQuery() {
+  return new URLSearchParams({
+    mode: $("v-mode").value, ink: $("v-ink").value, detector: $("v-detector").value,
+    tolerance: $("v-tolerance").value,
+  });
+}
+
 async function vectorize(file) {
   model.sketchFile = file;
   const form = new FormData();
   form.append("image", file, file.name || "sketch.png");
-  const query = new URLSearchParams({
-    mode: $("v-mode").value, detector: $("v-detector").value, tolerance: $("v-tolerance").value,
-  });
+  const query = sketchQuery();
   $("vdiag").textContent = "vectorizing…";
   try {
     const resp = await fetch("/v1/vectorize?" + query, { method: "POST", body: form });
@@ -360,7 +365,7 @@ function showSketch(file, data) {
   }
   const t = Object.entries(data.timings).map(([k, v]) => `${k} ${v.toFixed(1)}`).join(", ");
   $("vdiag").textContent = [
-    `${data.paths.length} paths, ${data.segments} segments`,
+    `${data.paths.length} paths, ${data.segments} segments (${data.image.ink} ink, threshold ${data.image.threshold})`,
     `points: ${Object.entries(kinds).map(([k, v]) => `${k} ${v}`).join(", ")}`,
     `within tolerance: ${data.paths.filter((p) => p.diagnostics.within_tolerance).length} of ${data.paths.length}`,
     `failed traces: ${data.failed.length}`,
@@ -378,6 +383,10 @@ stage.addEventListener("drop", (evt) => {
   const file = evt.dataTransfer.files[0];
   if (file) vectorize(file);
 });
+// a changed option vectorizes the sketch again
+for (const id of ["v-mode", "v-ink", "v-detector", "v-tolerance"]) {
+  $(id).addEventListener("change", () => { if (model.sketch && model.sketchFile) vectorize(model.sketchFile); });
+}
 $("v-clear").addEventListener("click", () => {
   model.sketch = null;
   $("sketch-paths").replaceChildren();
@@ -432,9 +441,7 @@ function updateCurl() {
   const base = window.location.origin;
   let cmd = "";
   if (model.lastExport === "sketch" && model.sketch && model.sketchFile) {
-    const query = new URLSearchParams({
-      mode: $("v-mode").value, detector: $("v-detector").value, tolerance: $("v-tolerance").value,
-    });
+    const query = sketchQuery();
     cmd = `curl -s ${shellQuote(base + "/v1/vectorize?" + query)} -F image=@${shellQuote(model.sketchFile.name || "sketch.png")}`;
   } else if (model.request) {
     const body = { ...model.request };

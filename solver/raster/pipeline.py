@@ -8,6 +8,7 @@ stay holes; centrelines stroked with their measured width), ``junctions`` and ``
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -26,6 +27,11 @@ from solver.raster.fit import FittedPath, fit_polyline
 
 MODES = ("outline", "centerline", "auto")
 DETECTORS = ("classical", "learned")
+INKS = ("dark", "light", "auto")
+#: ``ink: auto`` takes the ink to be light when more than this share of the image's border
+#: pixels would be ink if it were dark: the border shows the ground (a drawing that runs off
+#: every edge of its image is the exception, and is what ``ink: dark`` / ``light`` are for).
+BORDER_INK = 0.5
 #: ``family: rational`` fits the traced pieces with the clamped weight rule at this tension μ
 #: (eq. 6.8), not at the rule's own μ = 1. At μ = 1 a traced outline puts most segments next
 #: to their circle weight, where |κ| is nearly constant along the segment and the vertex
@@ -65,7 +71,10 @@ class VectorizeOptions:
     """Options of :func:`vectorize` (the HTTP API documents each in ``api/openapi.yaml``)."""
 
     mode: str = "auto"
-    threshold: int | None = None  # ink = gray < threshold; None: Otsu
+    threshold: int | None = None  # ink = gray < threshold (light ink: gray >= threshold); None: Otsu
+    #: "dark" ink on a light ground, "light" ink on a dark one (the image is inverted first), or
+    #: "auto": light when most of the border would be dark ink (BORDER_INK)
+    ink: str = "dark"
     speckle: int = 4  # px²: ink specks and holes smaller than this are removed
     smoothing: float = 0.33  # detection scale, × the stroke width (kept within 1.5–4 px)
     corner_sensitivity: float = 0.5  # 0: only turns over 100° are corners; 1: over 10° (0.5: 55°)
@@ -321,13 +330,30 @@ def traces(
     return comps, out
 
 
+def ink_of(gray: np.ndarray, ink: str, threshold: int | None) -> str:
+    """``"dark"`` or ``"light"``: ``ink`` itself, or for ``"auto"`` what the image's border says."""
+    if ink != "auto":
+        return ink
+    border = np.concatenate([gray[0], gray[-1], gray[1:-1, 0], gray[1:-1, -1]])
+    return "light" if float(np.mean(border < binarize.ink_threshold(gray, threshold))) > BORDER_INK else "dark"
+
+
 def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict[str, Any]:
-    """Trace, detect and fit every path of ``gray`` (uint8, H × W); see the module docstring."""
+    """Trace, detect and fit every path of ``gray`` (uint8, H × W); see the module docstring.
+
+    Light ink (``ink``) is traced as dark ink of the inverted image (255 − gray), with the
+    threshold T (light ink: gray ≥ T) as 256 − T there; the SVG then draws it white on black.
+    """
     opts = options or VectorizeOptions()
     clock = _Clock()
     until = math.inf if opts.simplify_budget is None else clock.t + opts.simplify_budget
     h, w = gray.shape
+    ink = ink_of(gray, opts.ink, opts.threshold)
+    if ink == "light":
+        gray = 255 - gray
+        opts = dataclasses.replace(opts, threshold=None if opts.threshold is None else 256 - opts.threshold)
     comps, found = traces(gray, opts, clock)
+    colour = "#fff" if ink == "light" else "#000"
     paths: list[dict[str, Any]] = []
     svg_fill: list[str] = []
     svg_strokes: list[str] = []
@@ -347,20 +373,22 @@ def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict
         paths.append(
             _path_json(fp, "centerline", tr.points, {"width": tr.stroke.width, "component": tr.component})
         )
-        svg_strokes.append(f'<path d="{paths[-1]["path"]}" fill="none" stroke="#000" '
+        svg_strokes.append(f'<path d="{paths[-1]["path"]}" fill="none" stroke="{colour}" '
                            f'stroke-width="{number(tr.stroke.width)}" stroke-linecap="round" '
                            'stroke-linejoin="round"/>')  # fmt: skip
         junctions.extend({"position": [q[0], q[1]], "component": tr.component} for q in tr.stroke.junctions)
     clock.lap("fit")
-    body = []
+    # as the image shows it: light ink is drawn white on a black ground
+    body = [f'<rect width="{w}" height="{h}" fill="#000"/>'] if ink == "light" else []
     if svg_fill:
-        body.append(f'<path d="{" ".join(svg_fill)}" fill="#000" fill-rule="evenodd"/>')
+        body.append(f'<path d="{" ".join(svg_fill)}" fill="{colour}" fill-rule="evenodd"/>')
     body.extend(svg_strokes)
     document = (f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}">'
                 + "".join(body) + "</svg>")  # fmt: skip
     clock.lap("export")
     return {
-        "image": {"width": w, "height": h, "threshold": comps.level, "binary": comps.binary},
+        "image": {"width": w, "height": h, "ink": ink, "threshold": comps.level if ink == "dark" else 256 - comps.level,
+                  "binary": comps.binary},  # fmt: skip
         "paths": paths,
         "junctions": junctions,
         "failed": failed,

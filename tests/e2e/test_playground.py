@@ -86,6 +86,13 @@ def test_add_points_drag_and_vectorize_a_sketch(page, shared_dir):
     assert page.locator("#sketch-points .corner").count() > 0
     assert "paths" in page.text_content("#vdiag")
     assert "/v1/vectorize" in page.input_value("#curl")
+    assert "(dark ink" in page.text_content("#vdiag")
+    # a changed option vectorizes it again: read as light ink, the white ground is the shape
+    page.select_option("#v-ink", "light")
+    page.wait_for_function("document.getElementById('vdiag').textContent.includes('(light ink')", timeout=60_000)
+    assert "ink=light" in page.input_value("#curl")
+    page.select_option("#v-ink", "dark")
+    page.wait_for_function("document.getElementById('vdiag').textContent.includes('(dark ink')", timeout=60_000)
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     shot = ARTIFACTS / "playground.png"
     page.screenshot(path=str(shot), full_page=True)

@@ -131,6 +131,32 @@ def test_the_reference_star_tips_are_all_corner_points(shared_dir):
     )  # the raster is ~0.5 px fat: tips lie ~2 px out
 
 
+def test_light_ink_on_a_dark_ground_is_traced_as_the_same_shapes():
+    """A white star on black, with ``ink: light`` (or ``auto``, from the black border), gives
+    the paths the black star on white gives, number for number, not a frame with a star hole;
+    a threshold T of light ink (ink: gray >= T) is the dark ink's 256 - T."""
+    img, _ = images.filled_star(300)
+    neg = 255 - img
+    dark = vectorize(img, VectorizeOptions(mode="outline"))
+    assert dark["image"]["ink"] == "dark" and 'fill="#000"' in dark["svg"] and "<rect" not in dark["svg"]
+    for ink in ("light", "auto"):
+        light = vectorize(neg, VectorizeOptions(mode="outline", ink=ink))
+        assert light["image"]["ink"] == "light"
+        assert light["paths"] == dark["paths"] and [p["hole"] for p in light["paths"]] == [False]
+        assert light["image"]["threshold"] == 256 - dark["image"]["threshold"]
+        # drawn as the image shows it: white ink on a black ground
+        assert light["svg"].split(">")[1].startswith('<rect width="300" height="300" fill="#000"/')
+        assert 'fill="#fff" fill-rule="evenodd"' in light["svg"]
+    # read as dark ink, the black ground is the shape and the star a hole in it
+    assert sorted(p["hole"] for p in vectorize(neg, VectorizeOptions(mode="outline"))["paths"]) == [False, True]
+    given = vectorize(neg, VectorizeOptions(mode="outline", ink="light", threshold=100))
+    assert given["image"]["threshold"] == 100
+    assert given["paths"] == vectorize(img, VectorizeOptions(mode="outline", threshold=156))["paths"]
+    # a light ring in auto mode is a light stroke
+    ring = vectorize(255 - images.ring(200, (100.0, 100.0), 60.0, 8.0), VectorizeOptions(ink="auto"))
+    assert [p["kind"] for p in ring["paths"]] == ["centerline"] and 'stroke="#fff"' in ring["svg"]
+
+
 def test_a_ring_is_an_outline_with_a_hole_and_a_closed_centreline():
     img = images.ring(200, (100.0, 100.0), 60.0, 8.0)
     outl = vectorize(img, VectorizeOptions(mode="outline"))

@@ -196,3 +196,20 @@ def test_cli_url_mode_retries_503_answers_after_retry_after(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "converted 4, skipped 0, failed 0 (requests retried after a 503" in err
     assert 'status="503"' in rejected
+
+
+def test_light_ink_is_an_option_of_the_outputs_key_only_when_asked(tmp_path):
+    import argparse
+
+    args = argparse.Namespace(mode="outline", detector="classical", tolerance=1.0, family="kappa", simplify=False)
+    assert "ink" not in cli.options_of(argparse.Namespace(**vars(args), ink="dark"))
+    options = cli.options_of(argparse.Namespace(**vars(args), ink="light"))
+    assert options["ink"] == "light"
+    src = tmp_path / "negative.png"
+    star, _ = images.filled_star(200, centre=(100.0, 100.0), outer=80.0, inner=35.0)
+    src.write_bytes(images.png(255 - star))
+    job = cli.Job(src, tmp_path / "n.svg", tmp_path / "n.json", "vectorize")
+    assert cli.run_local(job, options).ok
+    result = json.loads(job.json.read_text())
+    assert result["image"]["ink"] == "light" and [p["hole"] for p in result["paths"]] == [False]
+    assert sum(p["kind"] == "corner" for p in result["paths"][0]["points"]) == 10

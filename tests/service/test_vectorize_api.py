@@ -60,6 +60,16 @@ def test_raw_png_body_returns_paths_svg_and_timings(client):
     assert body["image"]["format"] == "PNG" and body["segments"] == len(body["paths"][0]["segments"])
 
 
+def test_light_ink_is_traced_as_the_shapes_it_draws(client):
+    negative = images.png(255 - STAR)
+    for query in ("?ink=light", "?ink=auto"):
+        resp = client.post("/v1/vectorize" + query, content=negative, headers={"content-type": "image/png"})
+        assert resp.status_code == 200, resp.text
+        body = resp.json()
+        assert body["image"]["ink"] == "light" and [p["hole"] for p in body["paths"]] == [False]
+        assert sum(p["kind"] == "corner" for p in body["paths"][0]["points"]) == 10
+
+
 def test_multipart_upload_with_option_fields(client):
     ring = images.ring(200, (100, 100), 60, 8)
     files = {"image": ("ring.png", images.png(ring), "image/png")}
@@ -149,6 +159,7 @@ def test_options_are_validated_and_unknown_ones_rejected(client):
     assert_problem(post("?mode=sideways"), 422, "validation-error", "/query/mode")
     assert_problem(post("?tolerance=nan"), 422, "validation-error", "/query/tolerance")
     assert_problem(post("?threshold=0"), 422, "validation-error", "/query/threshold")
+    assert_problem(post("?ink=grey"), 422, "validation-error", "/query/ink")
     files = {"image": ("a.png", png, "image/png")}
     assert_problem(
         client.post("/v1/vectorize", files=files, data={"colour": "red"}), 422, "validation-error", "/colour"
