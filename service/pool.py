@@ -379,12 +379,14 @@ class WorkerPool:
         """Close every worker's pipe (it exits), wait for them, kill the stragglers."""
         self._closing = True
         self._closed.set()
-        for worker in list(self._starting):  # their start then ends at once, cleaning up
+        starting = list(self._starting)
+        for worker in starting:  # their start then ends at once, cleaning up
             self._kill(worker)
         for task in list(self._tasks):
             if task not in self._adding:
                 task.cancel()
         await asyncio.gather(*list(self._adding), return_exceptions=True)
+        await asyncio.gather(*(asyncio.to_thread(w.proc.join, EXIT_GRACE) for w in starting))
         workers = list(self._workers)
         self._workers.clear()
         waiting = [*self._queue, *(c for w in workers for c in w.line)]

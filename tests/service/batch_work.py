@@ -1,4 +1,4 @@
-"""A work function for the batch tool's local pool tests (importable in its spawned workers)."""
+"""Functions the pool and batch tool tests run in spawned worker processes (importable there)."""
 
 from __future__ import annotations
 
@@ -16,3 +16,8 @@ def crash_or_hang(job: cli.Job, options: dict[str, Any]) -> cli.Outcome:
     if job.source.stem == "hang":
         time.sleep(120)
     return cli.run_local(job, options)
+
+
+def slow_start() -> None:
+    """An initializer that warms up for a minute."""
+    time.sleep(60)

@@ -231,3 +231,37 @@ def test_default_concurrency_is_one_solve_per_core_across_server_processes(monke
     assert st.Settings(workers=2, max_concurrency=8).max_concurrency == 8  # an explicit value stands
     monkeypatch.setenv("KCURVE_WORKERS", "4")
     assert st.Settings().max_concurrency == 2
+
+
+def test_a_timeout_that_does_not_count_waiting_starts_when_a_worker_takes_the_call():
+    async def body(pool: WorkerPool) -> None:
+        busy = asyncio.ensure_future(pool.run(time.sleep, 1.0))
+        await asyncio.sleep(0.05)
+        # waits ~1 s for the only worker, then runs 0.1 s of its 0.5
+        await pool.run(time.sleep, 0.1, timeout=0.5, count_waiting=False)
+        await busy
+        busy = asyncio.ensure_future(pool.run(time.sleep, 1.0))
+        await asyncio.sleep(0.05)
+        with pytest.raises(TimeoutError):  # counted from the call: the wait alone exceeds it
+            await pool.run(time.sleep, 0.1, timeout=0.5)
+        await busy
+
+    run(body)
+
+
+def test_closing_while_workers_warm_up_stops_them_at_once():
+    """close() during a (here minute-long) warm-up kills the starting workers and returns,
+    leaving no process, socket or task behind (unclosed ones would fail the test as warnings)."""
+    from tests.service.batch_work import slow_start
+
+    async def main() -> None:
+        pool = WorkerPool(2, slow_start)
+        await pool.start()
+        await until(lambda: len(pool._starting) == 2)
+        procs = [w.proc for w in pool._starting]
+        started = time.monotonic()
+        await pool.close()
+        assert time.monotonic() - started < 10
+        assert not pool.ready.is_set() and not any(p.is_alive() for p in procs)
+
+    asyncio.run(main())
