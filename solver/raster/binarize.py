@@ -49,22 +49,57 @@ def remove_speckles(mask: Mask, min_area: int) -> Mask:
     Ink is 8-connected and background 4-connected (the pair that makes outlines and holes
     of a binary image consistent, as ``cv2.findContours`` sees them).
     """
+    return ink_components(mask, min_area)[0]
+
+
+def ink_components(
+    mask: Mask, min_area: int
+) -> tuple[Mask, int, npt.NDArray[np.int32], npt.NDArray[np.int32]]:
+    """Run :func:`remove_speckles` and label the cleaned mask's 8-connected components.
+
+    Returns the mask, and count, labels and stats as ``cv2.connectedComponentsWithStats``
+    gives them for it.
+
+    The labelling that found the specks serves for the result unless a hole was filled (a
+    removed speck's label goes, the others close up in the same order, as a new labelling
+    numbers them); only then is the cleaned mask labelled again.
+    """
+    n, labels, stats = _label(mask)
     if min_area <= 1:
-        return mask
+        return mask, n, labels, stats
     out = mask.copy()
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(out.astype(np.uint8), connectivity=8)
     small = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] < min_area)
     small = small[small != 0]
     if len(small):
         out[_members(n, small)[labels]] = False
-    n, labels, stats, _ = cv2.connectedComponentsWithStats((~out).astype(np.uint8), connectivity=4)
+    bg_n, bg_labels, bg_stats, _ = cv2.connectedComponentsWithStats((~out).astype(np.uint8), connectivity=4)
     # a background component touching the border is the ground, never a hole
-    touching = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
-    holes = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] < min_area)
+    touching = np.unique(np.concatenate([bg_labels[0], bg_labels[-1], bg_labels[:, 0], bg_labels[:, -1]]))
+    holes = np.flatnonzero(bg_stats[:, cv2.CC_STAT_AREA] < min_area)
     holes = np.setdiff1d(holes[holes != 0], touching)
-    if len(holes):
-        out[_members(n, holes)[labels]] = True
-    return out
+    ground = ~out
+    if len(holes) or not ground.any():
+        if len(holes):
+            out[_members(bg_n, holes)[bg_labels]] = True
+        return (out, *_label(out))
+    if len(small):
+        keep = np.ones(n, dtype=bool)
+        keep[small] = False
+        lut = (np.cumsum(keep) - 1).astype(np.int32)
+        lut[small] = 0
+        labels = lut[labels]
+        stats = stats[keep]
+        n = int(keep.sum())
+        # the ground's row: its box and area with the specks gone
+        rows, cols = np.flatnonzero(ground.any(axis=1)), np.flatnonzero(ground.any(axis=0))
+        stats[0] = (cols[0], rows[0], cols[-1] - cols[0] + 1, rows[-1] - rows[0] + 1, np.count_nonzero(ground))
+    return out, n, labels, stats
+
+
+def _label(mask: Mask) -> tuple[int, npt.NDArray[np.int32], npt.NDArray[np.int32]]:
+    """8-connected components of ``mask``: count, labels and stats, as cv2 gives them."""
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    return int(n), np.asarray(labels, dtype=np.int32), np.asarray(stats, dtype=np.int32)
 
 
 def _members(count: int, labels: npt.NDArray[np.intp]) -> npt.NDArray[np.bool_]:

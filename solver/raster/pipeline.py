@@ -14,7 +14,6 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-import cv2
 import numpy as np
 
 from solver.diagnostics import measure_joins
@@ -227,10 +226,9 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
     the skeleton is skipped: 2 × the largest distance (capped at 10 px by the detectors anyway).
     """
     level = binarize.ink_threshold(gray, opts.threshold)
-    mask = binarize.remove_speckles(binarize.binarize(gray, level), opts.speckle)
+    mask, n_comp, labels, stats = binarize.ink_components(binarize.binarize(gray, level), opts.speckle)
     edge = binarize.edge_level(gray, level)
     binary = _distinct_values(gray) <= 2
-    n_comp, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
     if n_comp - 1 > opts.max_paths:
         raise ValueError(f"the image has {n_comp - 1} ink components; the limit is {opts.max_paths}")
     dist = binarize.distance_map(mask)

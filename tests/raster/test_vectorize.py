@@ -223,6 +223,24 @@ def test_speckles_are_removed_and_holes_smaller_than_speckle_filled():
     assert len(vectorize(img, VectorizeOptions(mode="outline", speckle=5))["paths"]) == 1
 
 
+@pytest.mark.parametrize("seed", range(12))
+def test_ink_components_are_the_labelling_of_the_cleaned_mask(seed):
+    """``ink_components`` reuses the speck search's labelling: it must be exactly what cv2
+    gives for the cleaned mask (labels, count, stats, the ground's row included), whether
+    specks went, holes were filled, both or neither."""
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    size = int(rng.integers(20, 90))
+    field = cv2.GaussianBlur(rng.random((size, size)), (0, 0), float(rng.uniform(0.6, 2.5)))
+    mask = field < np.quantile(field, rng.uniform(0.2, 0.8))
+    for min_area in (0, 1, 4, 12):
+        out, n, labels, stats = binarize.ink_components(mask, min_area)
+        assert np.array_equal(out, binarize.remove_speckles(mask, min_area))
+        n2, labels2, stats2, _ = cv2.connectedComponentsWithStats(out.astype(np.uint8), connectivity=8)
+        assert n == n2 and np.array_equal(labels, labels2) and np.array_equal(stats, stats2)
+
+
 def wobbly_shape() -> np.ndarray:
     """A filled wavy loop (anti-aliased), 200 x 200."""
     import cv2
