@@ -193,12 +193,24 @@ async def convert_local(
             return Outcome(job, False, 0, f"worker failed: {exc!r}")
 
     outcomes: list[Outcome] = []
+    pending = iter(jobs)
+    running: set[asyncio.Task[Outcome]] = set()
     try:
-        for next_done in asyncio.as_completed([one(j) for j in jobs]):
-            outcome = await next_done
-            outcomes.append(outcome)
-            done(outcome)
+        while True:
+            # a few calls ahead of the workers, not one task per input (folders of 100,000)
+            for job in pending:
+                running.add(asyncio.ensure_future(one(job)))
+                if len(running) >= 2 * pool.size:
+                    break
+            if not running:
+                break
+            finished, running = await asyncio.wait(running, return_when=asyncio.FIRST_COMPLETED)
+            for task in finished:
+                outcomes.append(task.result())
+                done(outcomes[-1])
     finally:
+        for task in running:
+            task.cancel()
         await pool.close()
     return outcomes
 

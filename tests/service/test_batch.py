@@ -201,7 +201,9 @@ def test_cli_url_mode_retries_503_answers_after_retry_after(tmp_path, capsys):
 def test_light_ink_is_an_option_of_the_outputs_key_only_when_asked(tmp_path):
     import argparse
 
-    args = argparse.Namespace(mode="outline", detector="classical", tolerance=1.0, family="kappa", simplify=False)
+    args = argparse.Namespace(
+        mode="outline", detector="classical", tolerance=1.0, family="kappa", simplify=False
+    )
     assert "ink" not in cli.options_of(argparse.Namespace(**vars(args), ink="dark"))
     options = cli.options_of(argparse.Namespace(**vars(args), ink="light"))
     assert options["ink"] == "light"
@@ -213,3 +215,17 @@ def test_light_ink_is_an_option_of_the_outputs_key_only_when_asked(tmp_path):
     result = json.loads(job.json.read_text())
     assert result["image"]["ink"] == "light" and [p["hole"] for p in result["paths"]] == [False]
     assert sum(p["kind"] == "corner" for p in result["paths"][0]["points"]) == 10
+
+
+def test_the_local_pool_feeds_many_inputs_a_few_at_a_time(tmp_path):
+    """More inputs than calls kept in flight (2 per worker): each is converted once."""
+    src = tmp_path / "in"
+    src.mkdir()
+    for i in range(7):
+        (src / f"c{i}.json").write_text(json.dumps({"points": [[0, 0], [1, 1 + i], [2, 0], [3, 1]]}))
+    jobs = cli.plan(src, tmp_path / "out", {}, 0, 1)
+    seen: list[str] = []
+    outcomes = asyncio.run(cli.convert_local(jobs, {}, 1, 60.0, lambda o: seen.append(o.job.source.name),
+                                             work=crash_or_hang, initializer=None))  # fmt: skip
+    assert sorted(seen) == [f"c{i}.json" for i in range(7)] and all(o.ok for o in outcomes)
+    assert len(list((tmp_path / "out").glob("c*.json"))) == 7
