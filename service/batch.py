@@ -244,7 +244,12 @@ def run_remote(job: Job, options: dict[str, Any], url: str, timeout: float | Non
         try:
             resp = httpx.post(target, params=query, content=data, headers=headers, timeout=timeout)
         except httpx.TimeoutException as exc:
-            return Outcome(job, False, 0, f"request timed out after {timeout} s ({exc!r})", attempt)
+            if not isinstance(exc, httpx.ConnectTimeout):  # the request itself ran out of time
+                return Outcome(job, False, 0, f"request timed out after {timeout} s ({exc!r})", attempt)
+            if attempt == RETRIES:
+                return Outcome(job, False, 0, f"could not connect: {exc!r}", attempt)
+            time.sleep(_retry_wait(None, attempt))
+            continue
         except httpx.HTTPError as exc:
             if attempt == RETRIES:
                 return Outcome(job, False, 0, f"request failed: {exc}", attempt)

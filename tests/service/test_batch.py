@@ -229,3 +229,16 @@ def test_the_local_pool_feeds_many_inputs_a_few_at_a_time(tmp_path):
                                              work=crash_or_hang, initializer=None))  # fmt: skip
     assert sorted(seen) == [f"c{i}.json" for i in range(7)] and all(o.ok for o in outcomes)
     assert len(list((tmp_path / "out").glob("c*.json"))) == 7
+
+
+def test_url_mode_retries_a_failed_connection_with_growing_waits(tmp_path, monkeypatch):
+    from tests.service.live import free_port
+
+    waits: list[float] = []
+    monkeypatch.setattr(cli.time, "sleep", waits.append)
+    src = tmp_path / "curve.json"
+    src.write_text(json.dumps({"points": [[0, 0], [1, 1], [2, 0]]}))
+    job = cli.Job(src, tmp_path / "c.svg", tmp_path / "c.json", "curves")
+    outcome = cli.run_remote(job, {}, f"http://127.0.0.1:{free_port()}", timeout=5)  # nothing listens
+    assert not outcome.ok and outcome.status == 0 and outcome.retries == cli.RETRIES
+    assert waits == [0.5, 1.0, 2.0, 4.0] and not job.svg.exists()
