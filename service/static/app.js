@@ -316,15 +316,19 @@ function sketchQuery() {
   });
 }
 
+let sketchRequests = 0; // only the latest request's answer is shown (options change quickly)
+
 async function vectorize(file) {
   model.sketchFile = file;
   const form = new FormData();
   form.append("image", file, file.name || "sketch.png");
   const query = sketchQuery();
+  const mine = ++sketchRequests;
   $("vdiag").textContent = "vectorizing…";
   try {
     const resp = await fetch("/v1/vectorize?" + query, { method: "POST", body: form });
     const data = await resp.json();
+    if (mine !== sketchRequests) return; // a later request is under way
     if (!resp.ok) {
       $("vdiag").textContent = `${data.status} ${data.title}: ${data.detail}`;
       $("vdiag").classList.add("error");
@@ -336,7 +340,7 @@ async function vectorize(file) {
     showSketch(file, data);
     updateCurl();
   } catch (err) {
-    $("vdiag").textContent = `request failed: ${err}`;
+    if (mine === sketchRequests) $("vdiag").textContent = `request failed: ${err}`;
   }
 }
 

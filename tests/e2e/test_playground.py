@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import time
 from pathlib import Path
 
 import pytest
@@ -91,8 +92,21 @@ def test_add_points_drag_and_vectorize_a_sketch(page, shared_dir):
     page.select_option("#v-ink", "light")
     page.wait_for_function("document.getElementById('vdiag').textContent.includes('(light ink')", timeout=60_000)
     assert "ink=light" in page.input_value("#curl")
-    page.select_option("#v-ink", "dark")
+    # options changed in quick succession: the last one's answer is what shows even when an
+    # earlier one's arrives after it (here the light request is held back 1.5 s)
+    def late(route):  # type: ignore[no-untyped-def]
+        time.sleep(1.5)
+        route.continue_()
+
+    page.route("**/v1/vectorize?*ink=light*", late)
+    with page.expect_response(lambda r: "ink=light" in r.url, timeout=60_000), \
+            page.expect_response(lambda r: "ink=dark" in r.url, timeout=60_000):  # fmt: skip
+        page.select_option("#v-ink", "light")
+        page.select_option("#v-ink", "dark")
+    page.unroute("**/v1/vectorize?*ink=light*")
     page.wait_for_function("document.getElementById('vdiag').textContent.includes('(dark ink')", timeout=60_000)
+    page.wait_for_timeout(1000)  # the light answer, arrived last, has been read and dropped
+    assert "(dark ink" in page.text_content("#vdiag")
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     shot = ARTIFACTS / "playground.png"
     page.screenshot(path=str(shot), full_page=True)
