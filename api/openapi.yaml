@@ -132,13 +132,17 @@ paths:
           description: '`dark`: ink darker than the ground (sketches, scans); `light`: lighter (chalk,
             negatives, dark-mode screenshots), traced as the inverted image, and the SVG draws it white
             on a black ground; `auto`: light when more than half of the image''s border pixels would be
-            dark ink (the border shows the ground). The answer''s `image.ink` says which was used.'
+            dark ink (the border shows the ground). Transparent pixels are ground: white for dark ink,
+            black for light (a white logo on transparency), and with `auto` the opposite of the opaque
+            pixels'' mean gray. The answer''s `image.ink` says which was used.'
           default: dark
           title: Ink
         description: '`dark`: ink darker than the ground (sketches, scans); `light`: lighter (chalk, negatives,
           dark-mode screenshots), traced as the inverted image, and the SVG draws it white on a black
           ground; `auto`: light when more than half of the image''s border pixels would be dark ink (the
-          border shows the ground). The answer''s `image.ink` says which was used.'
+          border shows the ground). Transparent pixels are ground: white for dark ink, black for light
+          (a white logo on transparency), and with `auto` the opposite of the opaque pixels'' mean gray.
+          The answer''s `image.ink` says which was used.'
       - name: speckle
         in: query
         required: false

@@ -125,7 +125,8 @@ def run_local(job: Job, options: dict[str, Any]) -> Outcome:
         if job.kind == "vectorize":
             from solver.raster.pipeline import VectorizeOptions, vectorize
 
-            gray, _ = imaging.decode(job.source.read_bytes(), settings.max_image_pixels)
+            ground = imaging.ground_for(options.get("ink", "dark"))
+            gray, _ = imaging.decode(job.source.read_bytes(), settings.max_image_pixels, ground)
             try:
                 result = vectorize(gray, VectorizeOptions(**options, max_paths=settings.max_paths))
             except ValueError as exc:  # more ink components or traced paths than KCURVE_MAX_PATHS

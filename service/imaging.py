@@ -6,7 +6,9 @@
 2. ``cv2.imdecode`` decodes (``IMREAD_UNCHANGED``: depth and alpha kept); no image back
    means truncated or corrupt data (422).
 3. To gray: 16-bit scaled to 8-bit, colour (BGR, and CMYK, which OpenCV hands back as BGR
-   or BGRA) to luma, alpha composited over white (transparent is ground, not ink).
+   or BGRA) to luma, alpha composited over the ground (transparent is ground, not ink): white
+   for dark ink, black for light ink (a white logo on a transparent ground), and for ``auto``
+   the opposite of what the opaque pixels are on average (:func:`ground_for`).
    Floating-point samples are refused (415): their range is not defined.
 """
 
@@ -76,8 +78,17 @@ def read_header(data: bytes, max_pixels: int) -> Header:
     return Header(fmt, w, h, mode)
 
 
-def to_gray(img: npt.NDArray[np.generic]) -> npt.NDArray[np.uint8]:
-    """8-bit gray from what ``cv2.imdecode`` returned (see the module docstring)."""
+def ground_for(ink: str) -> int | None:
+    """The gray level a transparent pixel gets for ``ink`` (``dark``, ``light``; None: ``auto``)."""
+    return {"dark": 255, "light": 0}.get(ink)
+
+
+def to_gray(img: npt.NDArray[np.generic], ground: int | None = 255) -> npt.NDArray[np.uint8]:
+    """8-bit gray from what ``cv2.imdecode`` returned (see the module docstring).
+
+    ``ground``: the gray of transparent pixels; None: black if the opaque ones (alpha ≥ 50%)
+    are light on average (luma ≥ 128), else white.
+    """
     if img.dtype == np.uint16:
         img = (img.astype(np.uint32) * 255 + 32767) // 65535
         img = img.astype(np.uint8)
@@ -95,13 +106,19 @@ def to_gray(img: npt.NDArray[np.generic]) -> npt.NDArray[np.uint8]:
     if channels == 4:
         gray = cv2.cvtColor(a[:, :, :3], cv2.COLOR_BGR2GRAY).astype(np.float64)
         alpha = a[:, :, 3].astype(np.float64) / 255.0
-        out = alpha * gray + (1.0 - alpha) * 255.0
+        if ground is None:
+            opaque = alpha >= 0.5
+            ground = 0 if opaque.any() and float(gray[opaque].mean()) >= 128.0 else 255
+        out = alpha * gray + (1.0 - alpha) * float(ground)
         return np.asarray(np.clip(np.round(out), 0, 255), dtype=np.uint8)
     raise UnsupportedMediaType(f"images with {channels} channels are not taken", field="image")
 
 
-def decode(data: bytes, max_pixels: int) -> tuple[npt.NDArray[np.uint8], Header]:
-    """Check the header, decode, convert to gray; every failure is a problem naming ``image``."""
+def decode(data: bytes, max_pixels: int, ground: int | None = 255) -> tuple[npt.NDArray[np.uint8], Header]:
+    """Check the header, decode, convert to gray; every failure is a problem naming ``image``.
+
+    ``ground``: the gray of transparent pixels (:func:`to_gray`).
+    """
     header = read_header(data, max_pixels)
     buf = np.frombuffer(data, dtype=np.uint8)
     img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED | cv2.IMREAD_ANYDEPTH)
@@ -111,4 +128,4 @@ def decode(data: bytes, max_pixels: int) -> tuple[npt.NDArray[np.uint8], Header]
         )
     if img.shape[0] != header.height or img.shape[1] != header.width:
         raise BadImage("the decoded size does not match the header", field="image")
-    return to_gray(img), header
+    return to_gray(img, ground), header

@@ -131,7 +131,7 @@ def _run(data: bytes, max_pixels: int, opts: VectorizeOptions) -> tuple[bytes, d
 def vectorize_bytes(data: bytes, max_pixels: int, opts: VectorizeOptions) -> dict[str, Any]:
     """Decode ``data`` (limits checked on its header) and vectorize it; timings include decoding."""
     t0 = time.perf_counter()
-    gray, header = imaging.decode(data, max_pixels)
+    gray, header = imaging.decode(data, max_pixels, imaging.ground_for(opts.ink))
     decode_ms = (time.perf_counter() - t0) * 1e3
     try:
         result = vectorize(gray, opts)

@@ -111,6 +111,27 @@ def test_alpha_is_composited_over_white(client):
     assert len(resp.json()["paths"]) == 1
 
 
+def test_a_light_shape_on_a_transparent_ground_is_traced_with_light_or_auto_ink(client):
+    # a white star drawn only through alpha (a logo on transparency): over white it vanishes
+    rgba = np.full((300, 300, 4), 255, np.uint8)
+    rgba[:, :, 3] = 255 - STAR
+    png = encode(rgba, "PNG")
+    for ink in ("light", "auto"):
+        resp = client.post(f"/v1/vectorize?ink={ink}", content=png, headers={"content-type": "image/png"})
+        assert resp.status_code == 200, resp.text
+        body = resp.json()
+        assert body["image"]["ink"] == "light" and [p["hole"] for p in body["paths"]] == [False]
+        assert sum(p["kind"] == "corner" for p in body["paths"][0]["points"]) == 10
+    resp = client.post("/v1/vectorize?ink=dark", content=png, headers={"content-type": "image/png"})
+    assert resp.json()["paths"] == []  # dark ink: transparent is white, and so is the star
+    # a dark star on transparency reads as dark ink with auto too
+    rgba[:, :, :3] = 0
+    resp = client.post(
+        "/v1/vectorize?ink=auto", content=encode(rgba, "PNG"), headers={"content-type": "image/png"}
+    )
+    assert resp.json()["image"]["ink"] == "dark" and len(resp.json()["paths"]) == 1
+
+
 def test_image_bomb_header_is_refused_before_decoding(client):
     resp = client.post(
         "/v1/vectorize", content=png_header_only(50_000, 50_000), headers={"content-type": "image/png"}
