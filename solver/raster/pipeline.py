@@ -26,7 +26,6 @@ from solver.raster.fit import FittedPath, fit_polyline
 
 MODES = ("outline", "centerline", "auto")
 DETECTORS = ("classical", "learned")
-INKS = ("dark", "light", "auto")
 #: ``ink: auto`` takes the ink to be light when more than this share of the image's border
 #: pixels would be ink if it were dark: the border shows the ground (a drawing that runs off
 #: every edge of its image is the exception, and is what ``ink: dark`` / ``light`` are for).
