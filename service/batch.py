@@ -244,15 +244,10 @@ def run_remote(job: Job, options: dict[str, Any], url: str, timeout: float | Non
     for attempt in range(RETRIES + 1):
         try:
             resp = httpx.post(target, params=query, content=data, headers=headers, timeout=timeout)
-        except httpx.TimeoutException as exc:
-            if not isinstance(exc, httpx.ConnectTimeout):  # the request itself ran out of time
-                return Outcome(job, False, 0, f"request timed out after {timeout} s ({exc!r})", attempt)
-            if attempt == RETRIES:
-                return Outcome(job, False, 0, f"could not connect: {exc!r}", attempt)
-            time.sleep(_retry_wait(None, attempt))
-            continue
         except httpx.HTTPError as exc:
-            if attempt == RETRIES:
+            if isinstance(exc, httpx.TimeoutException) and not isinstance(exc, httpx.ConnectTimeout):
+                return Outcome(job, False, 0, f"request timed out after {timeout} s ({exc!r})", attempt)
+            if attempt == RETRIES:  # a connection that failed, or timed out, every time
                 return Outcome(job, False, 0, f"request failed: {exc}", attempt)
             time.sleep(_retry_wait(None, attempt))
             continue
