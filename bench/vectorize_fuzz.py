@@ -11,6 +11,11 @@ service's worker warm-up (``service.runtime.warm``), as a request does: with onl
 image before them, the first centreline run (image 16 of seed 21, 0.1 s warm) took 19.9 s of
 imports and kernel compiles and was listed as the fourth slowest.
 
+Each run's ``ink`` (``dark``, ``light`` or ``auto``) comes from a second generator of the
+same seed, so that the images and the other options are those of the seed before ``ink``
+was drawn: a ``light`` run traces the inverted image (light ink on a dark ground), an
+``auto`` run the image or its inverse at even odds.
+
 Runs with ``simplify`` have the service's time budget (``--simplify-budget``, by default
 the service's ``KCURVE_SIMPLIFY_BUDGET``, 10 s unless set; 0: none), as a request would; the summary counts the
 runs it stopped.
@@ -39,6 +44,7 @@ from solver.raster.pipeline import VectorizeOptions, vectorize  # noqa: E402
 
 KINDS = ("blank", "full", "noise", "checker", "lines", "text", "polygons", "circles")
 FAMILIES = ("kappa", "epsilon", "epsilon-trig", "rational")
+INKS = ("dark", "light", "auto")
 
 
 def image(rng: np.random.Generator) -> tuple[str, np.ndarray]:
@@ -103,13 +109,17 @@ def main() -> None:
     args = ap.parse_args()
     budget = args.simplify_budget or None
     rng = np.random.default_rng(args.seed)
+    ink_rng = np.random.default_rng([args.seed, 1])
     warm()  # what a service worker loads before its first request (modules, kernels, model), untimed
     slow: list[tuple[float, int, str, tuple[int, int], VectorizeOptions]] = []
     errors = stopped = 0
     total = time.perf_counter()
     for k in range(args.count):
         kind, img = image(rng)
-        opts = replace(options(rng), simplify_budget=budget)
+        ink = str(ink_rng.choice(INKS))
+        if ink == "light" or (ink == "auto" and ink_rng.random() < 0.5):
+            img = 255 - img
+        opts = replace(options(rng), simplify_budget=budget, ink=ink)
         t = time.perf_counter()
         result = None
         try:
@@ -130,7 +140,8 @@ def main() -> None:
           f"the {args.simplify_budget:g} s budget")  # fmt: skip
     for took, k, kind, shape, opts in sorted(slow, key=lambda s: -s[0])[:10]:
         print(f"  {took:6.2f} s  [{k}] {kind} {shape[1]} x {shape[0]}: family {opts.family}, mode {opts.mode}, "
-              f"tolerance {opts.tolerance:.3g}, simplify {opts.simplify}, detector {opts.detector}")  # fmt: skip
+              f"tolerance {opts.tolerance:.3g}, simplify {opts.simplify}, detector {opts.detector}, "
+              f"ink {opts.ink}")  # fmt: skip
 
 
 if __name__ == "__main__":

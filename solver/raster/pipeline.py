@@ -24,8 +24,6 @@ from solver.points import FloatArray
 from solver.raster import binarize, centerline, outline, salient
 from solver.raster.fit import FittedPath, fit_polyline
 
-MODES = ("outline", "centerline", "auto")
-DETECTORS = ("classical", "learned")
 #: ``ink: auto`` takes the ink to be light when more than this share of the image's border
 #: pixels would be ink if it were dark: the border shows the ground (a drawing that runs off
 #: every edge of its image is the exception, and is what ``ink: dark`` / ``light`` are for).
@@ -327,12 +325,17 @@ def traces(
     return comps, out
 
 
-def ink_of(gray: np.ndarray, ink: str, threshold: int | None) -> str:
-    """``"dark"`` or ``"light"``: ``ink`` itself, or for ``"auto"`` what the image's border says."""
+def ink_of(gray: np.ndarray, ink: str, threshold: int | None) -> tuple[str, int | None]:
+    """``"dark"`` or ``"light"``: ``ink`` itself, or for ``"auto"`` what the image's border says.
+
+    With it the threshold for dark ink as given, or (``auto`` taking dark ink) the level its
+    border test computed, which the tracing then reuses instead of computing Otsu's again.
+    """
     if ink != "auto":
-        return ink
+        return ink, threshold
     border = np.concatenate([gray[0], gray[-1], gray[1:-1, 0], gray[1:-1, -1]])
-    return "light" if float(np.mean(border < binarize.ink_threshold(gray, threshold))) > BORDER_INK else "dark"
+    level = binarize.ink_threshold(gray, threshold)
+    return ("light", threshold) if float(np.mean(border < level)) > BORDER_INK else ("dark", level)
 
 
 def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict[str, Any]:
@@ -345,8 +348,10 @@ def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict
     clock = _Clock()
     until = math.inf if opts.simplify_budget is None else clock.t + opts.simplify_budget
     h, w = gray.shape
-    ink = ink_of(gray, opts.ink, opts.threshold)
-    if ink == "light":
+    ink, level = ink_of(gray, opts.ink, opts.threshold)
+    if ink == "dark" and level != opts.threshold:  # auto's Otsu level, not computed again
+        opts = dataclasses.replace(opts, threshold=level)
+    elif ink == "light":
         gray = 255 - gray
         opts = dataclasses.replace(opts, threshold=None if opts.threshold is None else 256 - opts.threshold)
     comps, found = traces(gray, opts, clock)
