@@ -498,6 +498,46 @@ def refit_kappa(
 _NO_STATE = (np.zeros((0, 2)), np.zeros(0), np.zeros(0))
 
 
+def settle_kappa(points: FloatArray, closed: bool, state: CurveState) -> Curve:
+    """The :class:`Curve` (``measure=False``) of a κ-curve :func:`refit_kappa` solved through ``points``.
+
+    ``state`` is the state refit_kappa returned for these points: converged, so the curve is
+    assembled from it as it stands (fit's assembly: residuals, joins, interpolation errors),
+    without fit's validation and without its warm solve, which from a converged state only
+    repeats the solve's last evaluation (and may move the unknowns by rounding: the curve
+    returned is then exactly the one the caller measured). The diagnostics count no
+    iterations (the caller counted refit_kappa's) and say the start was warm.
+    For callers that keep many refitted pieces (:mod:`solver.raster.fit`: a page of glyphs
+    settles thousands). Points refit_kappa would not solve (too few, straight, coincident
+    neighbours) go through :func:`fit`.
+    """
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    opts = _REFIT_OPTIONS
+    plain, cx, cy, scale = (
+        _refit_frame(pts, closed, opts.merge_tolerance, opts.collinear_tolerance) if len(pts) >= 3 else (False, 0, 0, 0)
+    )  # fmt: skip
+    k = len(pts) if closed else len(pts) - 2
+    if not plain or state.closed != closed or len(state.controls) != k:
+        return fit(pts, closed=closed, measure=False, state=state)
+    frame = Frame(center=np.array([cx, cy]), scale=scale)
+    every = np.arange(len(pts), dtype=np.int64)
+    unit = frame.to_unit(pts)
+    merged = Merged(points=unit, source=every, dropped=[])
+    c = frame.to_unit(np.asarray(state.controls, dtype=np.float64))
+    lam = np.asarray(state.ratios, dtype=np.float64).copy()
+    t = np.asarray(state.parameters, dtype=np.float64).copy()
+    ctrl = quadratic_controls(unit, closed, c, lam)
+    if closed:
+        seg, tt = np.arange(k), t.copy()
+    else:
+        seg, tt = np.concatenate([[0], np.arange(k), [k - 1]]), np.concatenate([[0.0], t, [1.0]])
+    off = 0 if closed else 1
+    boundary = {int(j + off) for j in np.flatnonzero((t <= 0.0) | (t >= 1.0))}
+    solved = _Solved(ctrl, ("quadratic",) * k, seg, tt, boundary, "converged", state=(c, lam, t),
+                     code=local_global.KAPPA, shapes=np.ones(k))  # fmt: skip
+    return _assemble(pts, closed, "kappa", frame, merged, every, solved, opts, "used", measure=False)
+
+
 @njit(cache=True, error_model="numpy")
 def _refit_solve(
     pts: FloatArray, closed: bool, warm: bool, c_state: FloatArray, l_state: FloatArray, t_state: FloatArray,

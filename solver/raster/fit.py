@@ -301,11 +301,13 @@ def _refit(
 def _settle(curve: Fitted, at: FloatArray, closed: bool) -> Curve:
     """A :class:`Curve` for ``curve`` through ``at``.
 
-    A fast-path curve is refitted warm from its own converged state (no iterations), which
-    gives its segments and diagnostics.
+    A fast-path curve is assembled from its own converged state
+    (:func:`solver.fitting.settle_kappa`), which gives its segments and diagnostics.
     """
     if isinstance(curve, _Quick):
-        settled = solver.fit(at, closed=closed, measure=False, state=curve.state)
+        from solver.fitting import settle_kappa
+
+        settled = settle_kappa(at, closed, curve.state)
         _count(settled.diagnostics.iterations)
         return settled
     return curve

@@ -445,6 +445,38 @@ def test_refit_kappa_is_fit_without_diagnostics_and_says_none_where_fit_must_dec
     assert refit_kappa(bad, False, base.state) is None
 
 
+def test_settle_kappa_assembles_the_refitted_curve_itself():
+    """The Curve of a refit_kappa solution: its controls, fit's diagnostics, no re-solve."""
+    from solver.fitting import refit_kappa, settle_kappa
+
+    rng = np.random.default_rng(8)
+    for closed, n in ((True, 12), (False, 9), (True, 40)):
+        t = np.linspace(0, 2 * np.pi if closed else 2.5, n, endpoint=not closed)
+        pts = np.column_stack([60 * np.cos(t), 40 * np.sin(2 * t)]) + rng.normal(0, 1.0, (n, 2))
+        got = refit_kappa(pts, closed, None)
+        assert got is not None
+        ctrl, state, _ = got
+        curve = settle_kappa(pts, closed, state)
+        ref = solver.fit(pts, closed=closed, measure=False, state=state)  # fit's warm re-solve
+        size = float(np.ptp(pts))
+        # the measured curve itself (to the unit box's rounding), and fit's to its tolerance
+        assert np.abs(curve.controls - ctrl).max() <= 1e-13 * size
+        assert np.abs(curve.controls - ref.controls).max() <= 1e-8 * size
+        d, r = curve.diagnostics, ref.diagnostics
+        assert d.converged and d.status == r.status == "converged" and d.iterations == 0
+        assert d.warm_start == "used" and d.straight is r.straight is False
+        assert d.max_interpolation_error <= 1e-12 * size
+        assert d.residuals["vertex"] <= 1e-7 and d.residuals["curvature"] <= 1e-7
+        assert abs(d.max_g1_angle - r.max_g1_angle) <= 1e-9
+        assert d.boundary_points == r.boundary_points and d.notes == r.notes
+        assert np.array_equal(curve.segment_of_point, ref.segment_of_point)
+        assert np.abs(curve.t_of_point - ref.t_of_point).max() <= 1e-8
+        assert np.array_equal(curve.state.parameters, state.parameters)
+    # what refit_kappa does not solve goes through fit: a state for other points is ignored
+    other = settle_kappa(pts[:-1], True, state)
+    assert other.diagnostics.converged and len(other.controls) == len(pts) - 1
+
+
 @pytest.mark.parametrize("closed", [True, False])
 def test_kappa_sensitivity_is_the_derivative_of_the_solution_by_the_points(closed):
     """One factorisation at the solution gives what central differences of two refits give."""
