@@ -46,7 +46,8 @@ def warm() -> None:
     from solver.raster import fit as raster_fit
     from solver.raster.pipeline import VectorizeOptions, vectorize
 
-    solver.fit([(-1, 0), (0, 1), (1, 0), (2, 1)])
+    first = solver.fit([(-1, 0), (0, 1), (1, 0), (2, 1)])
+    solver.fit([(-1, 0), (0, 1.1), (1, 0), (2, 1)], state=first.state)  # a warm start (a drag)
     solver.fit([(0, 0), (1, 0), (1, 1), (0, 1)], closed=True)
     # every family and its export, so that no first request compiles (a trig curve's SVG
     # alone took ~6 s of compiling on its first call)

@@ -313,24 +313,7 @@ def fit(
         solved = _closed_form(merged.points, closed, opts, diag)
     if solved is None:
         init, warm_note = _initial_guess(merged.points, closed, frame, state)
-        if init is not None:
-            # a warm start gets a bounded budget: from a state whose active set no longer fits
-            # the moved points it can cycle where a cold start converges, so it falls back
-            # and no fallbacks: a warm start that has not converged in its budget is followed by a
-            # cold solve, which has them (the dense least-squares fallback from the warm iterate
-            # took 1.5 s for a 40-point rational piece of a vectorize whose cold solve takes 20 ms)
-            budget = min(opts.max_iterations, WARM_BUDGET)
-            solved = _solve_family(merged.points, closed, replace(opts, max_iterations=budget), init, spec,
-                                   kept_input, fallbacks=False)  # fmt: skip
-            if solved.status != "converged":
-                spent = solved.iterations
-                solved = _solve_family(
-                    merged.points, closed, opts, None, spec, kept_input, fallbacks=retries
-                )
-                solved.iterations += spent
-                warm_note = f"tried, then cold: the warm start had not converged after {spent} iterations"
-        else:
-            solved = _solve_family(merged.points, closed, opts, init, spec, kept_input, fallbacks=retries)
+        solved, warm_note = _warm_then_cold(merged.points, closed, opts, init, spec, kept_input, retries, warm_note)
     elif state is not None:
         warm_note = "ignored: this input has a closed-form solution"
     if spec.mode == rational.FIXED or solved.straight:
@@ -346,6 +329,31 @@ def fit(
         curve = retry(curve, pts, closed, family, frame, merged, kept_input, opts, spec, solved.iterations)
     _raise_non_finite(curve.diagnostics.status, spec.name)
     return curve
+
+
+def _warm_then_cold(
+    m: FloatArray, closed: bool, opts: Options, init: tuple[FloatArray, FloatArray, FloatArray] | None,
+    spec: FamilySpec, kept_input: IntArray, retries: bool, warm_note: str,
+) -> tuple[_Solved, str]:  # fmt: skip
+    """Stage 4 from ``init`` (a warm start, or None): the solve and the warm start's note.
+
+    A warm start gets a bounded budget: from a state whose active set no longer fits the
+    moved points it can cycle where a cold start converges, so it falls back, and no
+    fallbacks: a warm start that has not converged in its budget is followed by a cold
+    solve, which has them (``retries``; the dense least-squares fallback from the warm
+    iterate took 1.5 s for a 40-point rational piece of a vectorize whose cold solve takes
+    20 ms).
+    """
+    if init is None:
+        return _solve_family(m, closed, opts, None, spec, kept_input, fallbacks=retries), warm_note
+    budget = min(opts.max_iterations, WARM_BUDGET)
+    solved = _solve_family(m, closed, replace(opts, max_iterations=budget), init, spec, kept_input, fallbacks=False)
+    if solved.status == "converged":
+        return solved, warm_note
+    spent = solved.iterations
+    solved = _solve_family(m, closed, opts, None, spec, kept_input, fallbacks=retries)
+    solved.iterations += spent
+    return solved, f"tried, then cold: the warm start had not converged after {spent} iterations"
 
 
 _REFIT_OPTIONS = Options()
@@ -498,18 +506,83 @@ def refit_kappa(
 _NO_STATE = (np.zeros((0, 2)), np.zeros(0), np.zeros(0))
 
 
-def settle_kappa(points: FloatArray, closed: bool, state: CurveState) -> Curve:
-    """The :class:`Curve` (``measure=False``) of a κ-curve :func:`refit_kappa` solved through ``points``.
+@dataclass(frozen=True, slots=True)
+class Refit:
+    """A curve from :func:`refit_family`: fit's segments (input coordinates), state and steps."""
 
-    ``state`` is the state refit_kappa returned for these points: converged, so the curve is
-    assembled from it as it stands (fit's assembly: residuals, joins, interpolation errors),
-    without fit's validation and without its warm solve, which from a converged state only
-    repeats the solve's last evaluation (and may move the unknowns by rounding: the curve
-    returned is then exactly the one the caller measured). The diagnostics count no
-    iterations (the caller counted refit_kappa's) and say the start was warm.
-    For callers that keep many refitted pieces (:mod:`solver.raster.fit`: a page of glyphs
-    settles thousands). Points refit_kappa would not solve (too few, straight, coincident
-    neighbours) go through :func:`fit`.
+    controls: FloatArray
+    basis: int | None
+    shapes: FloatArray | None
+    state: CurveState
+    steps: int
+
+
+#: :func:`refit_family`'s options per ``max_iterations`` (frozen, validated once each).
+_SHAPED_OPTIONS: dict[int, Options] = {}
+
+
+def refit_family(
+    points: FloatArray, closed: bool, family: str, params: dict[str, Any], state: CurveState | None,
+    max_iterations: int | None = None, fallbacks: bool = True,
+) -> Refit | None:  # fmt: skip
+    """:func:`refit_kappa` for the εκ families (``epsilon``, ``epsilon-trig``: a shape ``a`` per point).
+
+    ``fit(points, closed, family, state=state, measure=False, fallbacks=fallbacks,
+    max_iterations=max_iterations, **params)``'s segments, number for number, without its
+    validation of the points and its diagnostics (a test compares them). Returns None, for
+    the caller to use :func:`fit`, where fit would do more than a warm-then-cold Newton solve
+    or return anything but a converged curve: another family, too few or not plain points
+    (as refit_kappa), a solve that did not converge, or a point at a minimum of |κ| (fit's
+    ``curvature-minimum``). ``params`` are checked as fit checks them.
+    """
+    if family not in A_RANGE:
+        return None
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    n = len(pts)
+    if pts.ndim != 2 or n < 3 or pts.shape[1] != 2:
+        return None
+    spec = family_spec(family, n, params)
+    key = int(max_iterations) if max_iterations is not None else _REFIT_OPTIONS.max_iterations
+    opts = _SHAPED_OPTIONS.get(key)
+    if opts is None:
+        opts = _SHAPED_OPTIONS.setdefault(key, Options.from_kwargs(max_iterations=key))
+    plain, cx, cy, scale = _refit_frame(pts, closed, opts.merge_tolerance, opts.collinear_tolerance)
+    if not plain:
+        return None
+    frame = Frame(center=np.array([cx, cy]), scale=scale)
+    every = np.arange(n, dtype=np.int64)
+    unit = frame.to_unit(pts)
+    init, note = _initial_guess(unit, closed, frame, state)
+    solved, _ = _warm_then_cold(unit, closed, opts, init, spec, every, fallbacks, note)
+    if solved.status != "converged" or solved.state is None:
+        return None
+    unit_ctrl, _, basis, shapes = _output_segments(solved, solved.controls)
+    ss_unit = SegmentSet(unit_ctrl, basis, shapes if basis is not None else None)
+    if _vertex_residual(solved, ss_unit, unit, closed) > VERTEX_SLACK:
+        return None
+    ctrl = frame.from_unit(unit_ctrl)
+    if not _finite(ctrl):
+        return None
+    c, lam, t = solved.state
+    return Refit(ctrl, basis, shapes,
+                 CurveState(closed=closed, controls=frame.from_unit(c), ratios=lam.copy(), parameters=t.copy()),
+                 solved.iterations)  # fmt: skip
+
+
+def settle_refit(
+    points: FloatArray, closed: bool, state: CurveState, family: str = "kappa", params: dict[str, Any] | None = None
+) -> Curve:  # fmt: skip
+    """The :class:`Curve` (``measure=False``) of a curve :func:`refit_kappa` or :func:`refit_family` solved.
+
+    ``state`` is the state the refit returned for these points (with ``family`` and
+    ``params`` as given to it): converged, so the curve is assembled from it as it stands
+    (fit's assembly: residuals, joins, interpolation errors), without fit's validation and
+    without its warm solve, which from a converged state only repeats the solve's last
+    evaluation (and may move the unknowns by rounding: the curve returned is then exactly
+    the one the caller measured). The diagnostics count no iterations (the caller counted
+    the refit's) and say the start was warm. For callers that keep many refitted pieces
+    (:mod:`solver.raster.fit`: a page of glyphs settles thousands). Points the refits would
+    not solve (too few, straight, coincident neighbours) go through :func:`fit`.
     """
     pts = np.ascontiguousarray(points, dtype=np.float64)
     opts = _REFIT_OPTIONS
@@ -517,8 +590,9 @@ def settle_kappa(points: FloatArray, closed: bool, state: CurveState) -> Curve:
         _refit_frame(pts, closed, opts.merge_tolerance, opts.collinear_tolerance) if len(pts) >= 3 else (False, 0, 0, 0)
     )  # fmt: skip
     k = len(pts) if closed else len(pts) - 2
-    if not plain or state.closed != closed or len(state.controls) != k:
-        return fit(pts, closed=closed, measure=False, state=state)
+    if not plain or state.closed != closed or len(state.controls) != k or (family != "kappa" and family not in A_RANGE):
+        return fit(pts, closed=closed, family=family, measure=False, state=state, **(params or {}))
+    spec = family_spec(family, len(pts), params or {})
     frame = Frame(center=np.array([cx, cy]), scale=scale)
     every = np.arange(len(pts), dtype=np.int64)
     unit = frame.to_unit(pts)
@@ -527,15 +601,15 @@ def settle_kappa(points: FloatArray, closed: bool, state: CurveState) -> Curve:
     lam = np.asarray(state.ratios, dtype=np.float64).copy()
     t = np.asarray(state.parameters, dtype=np.float64).copy()
     ctrl = quadratic_controls(unit, closed, c, lam)
+    off = 0 if closed else 1
     if closed:
         seg, tt = np.arange(k), t.copy()
     else:
         seg, tt = np.concatenate([[0], np.arange(k), [k - 1]]), np.concatenate([[0.0], t, [1.0]])
-    off = 0 if closed else 1
     boundary = {int(j + off) for j in np.flatnonzero((t <= 0.0) | (t >= 1.0))}
     solved = _Solved(ctrl, ("quadratic",) * k, seg, tt, boundary, "converged", state=(c, lam, t),
-                     code=local_global.KAPPA, shapes=np.ones(k))  # fmt: skip
-    return _assemble(pts, closed, "kappa", frame, merged, every, solved, opts, "used", measure=False)
+                     code=spec.code, shapes=spec.shape[off : off + k].copy())  # fmt: skip
+    return _assemble(pts, closed, family, frame, merged, every, solved, opts, "used", measure=False)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1023,9 +1097,15 @@ def _residuals(
     maximum of segment i from the family's own vertex condition (eq. 4.5 for κ, the
     h-function of :mod:`solver.generic` otherwise).
     """
-    seg, t = solved.seg_of_point, solved.t_of_point
-    on = ss.evaluate(seg, t)
+    on = ss.evaluate(solved.seg_of_point, solved.t_of_point)
     interp = float(np.max(np.hypot(*(on - pts).T)))
+    return {"interpolation": interp, "vertex": _vertex_residual(solved, ss, pts, closed),
+            "curvature": worst_mismatch}  # fmt: skip
+
+
+def _vertex_residual(solved: _Solved, ss: SegmentSet, pts: FloatArray, closed: bool) -> float:
+    """:func:`_residuals`' ``vertex``: max |t_i − clip(t̃_i, 0, 1)| (unit box)."""
+    t = solved.t_of_point
     off = 0 if closed else 1
     m = len(solved.controls)
     shapes = solved.shapes if solved.shapes is not None else np.ones(m)
@@ -1038,8 +1118,7 @@ def _residuals(
         k = np.abs(ss.curvature(np.repeat(suspect, 9), np.tile(grid, len(suspect)))).reshape(-1, 9)
         flat = np.ptp(k, axis=1) <= CONSTANT_CURVATURE * np.max(k, axis=1)
         miss[suspect[flat]] = 0.0
-    vertex = float(np.max(miss)) if m else 0.0
-    return {"interpolation": interp, "vertex": vertex, "curvature": worst_mismatch}
+    return float(np.max(miss)) if m else 0.0
 
 
 def _approach_note(t: FloatArray, max_iterations: int) -> list[str]:

@@ -39,6 +39,7 @@ from solver.curve import Curve, CurveState
 from solver.points import FloatArray, IntArray
 from solver.raster import polyline
 from solver.raster.salient import CORNER, CURVATURE_MAX, ENDPOINT, Salient
+from solver.segments import SegmentSet
 
 #: An inserted point moves to the sharpest trace sample (|κ| at Gaussian scale SHARP_SIGMA px)
 #: within SNAP px of where the curve strays most.
@@ -258,18 +259,34 @@ def _count(steps: int) -> None:
 
 @dataclass(frozen=True)
 class _Quick:
-    """A κ-curve from :func:`solver.fitting.refit_kappa`, without a Curve's diagnostics.
+    """A curve from :func:`solver.fitting.refit_kappa` or ``refit_family``, without a Curve's diagnostics.
 
-    What the refinement loop reads of a :class:`Curve` (its controls and state); the
+    What the refinement loop reads of a :class:`Curve` (its controls, basis and state); the
     diagnostics cost as much as the solve on the loop's small pieces. :func:`_settle` makes
-    the kept one a :class:`Curve`.
+    the kept one a :class:`Curve`. ``family`` and ``params`` are the refit's (for the settle).
     """
 
     controls: FloatArray
     state: CurveState
     closed: bool
-    basis: None = None
+    basis: int | None = None
+    shapes: FloatArray | None = None
+    family: str = "kappa"
+    params: dict[str, Any] | None = None
     diagnostics: _QuickDiagnostics = _QuickDiagnostics()
+
+    def evaluate(self, u: FloatArray) -> FloatArray:
+        """Points at global parameters ``u`` ∈ [0, m] (as :meth:`Curve.evaluate`)."""
+        m = len(self.controls)
+        seg = np.minimum(np.floor(u).astype(np.int64), m - 1)
+        ss = SegmentSet(self.controls, self.basis, self.shapes if self.basis is not None else None)
+        return ss.evaluate(seg, u - seg)
+
+
+#: Families whose loop refits take :func:`solver.fitting.refit_family` (a shape per point),
+#: and the options it takes of them.
+_SHAPED = frozenset({"epsilon", "epsilon-trig"})
+_SHAPED_KEYS = frozenset({"a", "max_iterations"})
 
 
 #: A curve of the refinement loop: a full fit, or a fast-path one.
@@ -293,6 +310,14 @@ def _refit(
         if got is not None:
             _count(got[2])
             return _Quick(got[0], got[1], closed)
+    elif family in _SHAPED and opts.keys() <= _SHAPED_KEYS:
+        from solver.fitting import refit_family
+
+        params = {k: v for k, v in opts.items() if k != "max_iterations"}
+        shaped = refit_family(at, closed, family, params, state, opts.get("max_iterations"), fallbacks)
+        if shaped is not None:
+            _count(shaped.steps)
+            return _Quick(shaped.controls, shaped.state, closed, shaped.basis, shaped.shapes, family, params)
     curve = solver.fit(at, closed=closed, family=family, measure=False, state=state, fallbacks=fallbacks, **opts)
     _count(curve.diagnostics.iterations)
     return curve
@@ -302,12 +327,12 @@ def _settle(curve: Fitted, at: FloatArray, closed: bool) -> Curve:
     """A :class:`Curve` for ``curve`` through ``at``.
 
     A fast-path curve is assembled from its own converged state
-    (:func:`solver.fitting.settle_kappa`), which gives its segments and diagnostics.
+    (:func:`solver.fitting.settle_refit`), which gives its segments and diagnostics.
     """
     if isinstance(curve, _Quick):
-        from solver.fitting import settle_kappa
+        from solver.fitting import settle_refit
 
-        settled = settle_kappa(at, closed, curve.state)
+        settled = settle_refit(at, closed, curve.state, curve.family, curve.params)
         _count(settled.diagnostics.iterations)
         return settled
     return curve
@@ -370,7 +395,6 @@ def sample_curve(curve: Fitted) -> FloatArray:
         q0, c, q2 = ctrl[:, None, 0], ctrl[:, None, 1], ctrl[:, None, 2]
         pts = (1 - t) ** 2 * q0 + 2 * t * (1 - t) * c + t**2 * q2
         return np.asarray(pts.reshape(-1, 2), dtype=np.float64)
-    assert isinstance(curve, Curve)  # a fast-path curve is polynomial
     u = np.linspace(0.0, m, per * m + 1)
     return curve.evaluate(u)
 

@@ -622,17 +622,24 @@ def test_trigonometric_refits_run_within_their_step_budget(monkeypatch):
     """``epsilon-trig`` solves of the fidelity loop get TRIG_MAX_ITERATIONS steps, not the
     solver's 5,000 (traced pieces that converge take at most ~300; the others had spent
     ~2 s each on the 5,000)."""
+    from solver import fitting
     from solver.raster import fit, pipeline
 
     budgets: list[int] = []
-    real = fit.solver.fit
+    fast: list[int] = []  # the loop's fast path (fitting.refit_family)
+    real, real_fast = fit.solver.fit, fitting.refit_family
 
     def recorded(*args, **kwargs):
         budgets.append(kwargs.get("max_iterations", 5000))
         return real(*args, **kwargs)
 
+    def recorded_fast(points, closed, family, params, state, max_iterations=None, fallbacks=True):
+        fast.append(5000 if max_iterations is None else max_iterations)
+        return real_fast(points, closed, family, params, state, max_iterations, fallbacks)
+
     monkeypatch.setattr(fit.solver, "fit", recorded)
+    monkeypatch.setattr(fitting, "refit_family", recorded_fast)
     img = images.filled_circle(120, (60.0, 60.0), 40.0)
     res = vectorize(img, VectorizeOptions(mode="outline", family="epsilon-trig", tolerance=0.5))
-    assert res["paths"] and budgets
-    assert max(budgets) <= pipeline.TRIG_MAX_ITERATIONS
+    assert res["paths"] and fast
+    assert max(budgets + fast) <= pipeline.TRIG_MAX_ITERATIONS

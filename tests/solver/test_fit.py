@@ -445,9 +445,41 @@ def test_refit_kappa_is_fit_without_diagnostics_and_says_none_where_fit_must_dec
     assert refit_kappa(bad, False, base.state) is None
 
 
-def test_settle_kappa_assembles_the_refitted_curve_itself():
+@pytest.mark.parametrize("family, a", [("epsilon-trig", 0.75), ("epsilon", 0.8)])
+def test_refit_family_is_fit_without_diagnostics(family, a):
+    """Warm and cold, the εκ fast path gives fit's segments and state bit for bit; None where fit decides."""
+    from solver.fitting import refit_family
+
+    rng = np.random.default_rng(6)
+    for closed, n in ((True, 12), (False, 9)):
+        t = np.linspace(0, 2 * np.pi if closed else 2.5, n, endpoint=not closed)
+        pts = np.column_stack([60 * np.cos(t), 40 * np.sin(t)]) + rng.normal(0, 1.0, (n, 2))
+        base = solver.fit(pts, closed=closed, family=family, a=a)
+        moved = pts + rng.normal(0, 0.2, pts.shape)
+        for state in (base.state, None):
+            full = solver.fit(moved, closed=closed, family=family, a=a, state=state, measure=False, max_iterations=900)
+            got = refit_family(moved, closed, family, {"a": a}, state, 900)
+            assert got is not None and full.diagnostics.converged
+            assert np.array_equal(got.controls, full.controls)
+            assert got.basis == full.basis and np.array_equal(got.shapes, full.shapes)
+            assert np.array_equal(got.state.parameters, full.state.parameters)
+            assert np.array_equal(got.state.controls, full.state.controls)
+            assert got.steps == full.diagnostics.iterations > 0
+    bent = np.array([(0.0, 0.0), (1.0, 1.0), (2.0, 0.0), (3.0, 1.0), (4.0, 0.0)])
+    line = np.column_stack([np.arange(5.0), np.zeros(5)])
+    assert refit_family(bent, False, family, {"a": a}, None) is not None
+    assert refit_family(line, False, family, {"a": a}, None) is None  # straight: fit's closed form
+    assert refit_family(bent, False, "rational", {}, None) is None  # automatic weights: fit's retries
+    assert refit_family(bent[:2], False, family, {"a": a}, None) is None
+    with pytest.raises(solver.InvalidOptionError):
+        refit_family(bent, False, family, {"a": 1.5}, None)  # checked as fit checks it
+    # one step allowed: not converged, fit (with its fallbacks) decides
+    assert refit_family(pts, False, family, {"a": a}, None, max_iterations=1) is None
+
+
+def test_settle_refit_assembles_the_refitted_curve_itself():
     """The Curve of a refit_kappa solution: its controls, fit's diagnostics, no re-solve."""
-    from solver.fitting import refit_kappa, settle_kappa
+    from solver.fitting import refit_kappa, settle_refit
 
     rng = np.random.default_rng(8)
     for closed, n in ((True, 12), (False, 9), (True, 40)):
@@ -456,7 +488,7 @@ def test_settle_kappa_assembles_the_refitted_curve_itself():
         got = refit_kappa(pts, closed, None)
         assert got is not None
         ctrl, state, _ = got
-        curve = settle_kappa(pts, closed, state)
+        curve = settle_refit(pts, closed, state)
         ref = solver.fit(pts, closed=closed, measure=False, state=state)  # fit's warm re-solve
         size = float(np.ptp(pts))
         # the measured curve itself (to the unit box's rounding), and fit's to its tolerance
@@ -473,8 +505,21 @@ def test_settle_kappa_assembles_the_refitted_curve_itself():
         assert np.abs(curve.t_of_point - ref.t_of_point).max() <= 1e-8
         assert np.array_equal(curve.state.parameters, state.parameters)
     # what refit_kappa does not solve goes through fit: a state for other points is ignored
-    other = settle_kappa(pts[:-1], True, state)
+    other = settle_refit(pts[:-1], True, state)
     assert other.diagnostics.converged and len(other.controls) == len(pts) - 1
+    # an εκ refit (trigonometric basis): its own segments, basis and shapes
+    from solver.fitting import refit_family
+
+    shaped = refit_family(pts, True, "epsilon-trig", {"a": 0.8}, None)
+    assert shaped is not None
+    curve = settle_refit(pts, True, shaped.state, "epsilon-trig", {"a": 0.8})
+    ref = solver.fit(pts, closed=True, family="epsilon-trig", a=0.8, measure=False, state=shaped.state)
+    size = float(np.ptp(pts))
+    assert curve.family == "epsilon-trig" and curve.basis == shaped.basis == ref.basis
+    assert np.abs(curve.controls - shaped.controls).max() <= 1e-13 * size
+    assert np.abs(curve.controls - ref.controls).max() <= 1e-8 * size
+    assert np.array_equal(curve.shapes, ref.shapes) and np.allclose(curve.shapes, 0.8)
+    assert curve.diagnostics.converged and curve.diagnostics.residuals["vertex"] <= 1e-7
 
 
 @pytest.mark.parametrize("closed", [True, False])
