@@ -524,16 +524,17 @@ _SHAPED_OPTIONS: dict[int, Options] = {}
 def refit_family(
     points: FloatArray, closed: bool, family: str, params: dict[str, Any], state: CurveState | None,
     max_iterations: int | None = None, fallbacks: bool = True,
-) -> Refit | None:  # fmt: skip
+) -> Refit | Curve | None:  # fmt: skip
     """:func:`refit_kappa` for the εκ families (``epsilon``, ``epsilon-trig``: a shape ``a`` per point).
 
     ``fit(points, closed, family, state=state, measure=False, fallbacks=fallbacks,
-    max_iterations=max_iterations, **params)``'s segments, number for number, without its
-    validation of the points and its diagnostics (a test compares them). Returns None, for
-    the caller to use :func:`fit`, where fit would do more than a warm-then-cold Newton solve
-    or return anything but a converged curve: another family, too few or not plain points
-    (as refit_kappa), a solve that did not converge, or a point at a minimum of |κ| (fit's
-    ``curvature-minimum``). ``params`` are checked as fit checks them.
+    max_iterations=max_iterations, **params)``, number for number, without its validation of
+    the points (a test compares them): a converged curve as a :class:`Refit` (its segments,
+    state and steps, without fit's diagnostics); any other outcome of the solve (not
+    converged after the fallbacks asked for, a point at a minimum of |κ|) as fit's own
+    :class:`Curve`, assembled as fit assembles it. Returns None, for the caller to use
+    :func:`fit`, before any solve where fit would do more: another family, too few or not
+    plain points (as refit_kappa). ``params`` are checked as fit checks them.
     """
     if family not in A_RANGE:
         return None
@@ -553,16 +554,18 @@ def refit_family(
     every = np.arange(n, dtype=np.int64)
     unit = frame.to_unit(pts)
     init, note = _initial_guess(unit, closed, frame, state)
-    solved, _ = _warm_then_cold(unit, closed, opts, init, spec, every, fallbacks, note)
-    if solved.status != "converged" or solved.state is None:
-        return None
+    solved, note = _warm_then_cold(unit, closed, opts, init, spec, every, fallbacks, note)
     unit_ctrl, _, basis, shapes = _output_segments(solved, solved.controls)
-    ss_unit = SegmentSet(unit_ctrl, basis, shapes if basis is not None else None)
-    if _vertex_residual(solved, ss_unit, unit, closed) > VERTEX_SLACK:
-        return None
     ctrl = frame.from_unit(unit_ctrl)
-    if not _finite(ctrl):
-        return None
+    if (
+        solved.status != "converged" or solved.state is None or not _finite(ctrl)
+        or _vertex_residual(solved, SegmentSet(unit_ctrl, basis, shapes if basis is not None else None), unit,
+                            closed) > VERTEX_SLACK
+    ):  # fmt: skip
+        # what fit does after its solve (a fixed-shape family): the curve with its status
+        _raise_non_finite(solved.status, spec.name)
+        merged = Merged(points=unit, source=every, dropped=[])
+        return _assemble(pts, closed, family, frame, merged, every, solved, opts, note, measure=False)
     c, lam, t = solved.state
     return Refit(ctrl, basis, shapes,
                  CurveState(closed=closed, controls=frame.from_unit(c), ratios=lam.copy(), parameters=t.copy()),

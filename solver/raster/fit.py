@@ -315,6 +315,9 @@ def _refit(
 
         params = {k: v for k, v in opts.items() if k != "max_iterations"}
         shaped = refit_family(at, closed, family, params, state, opts.get("max_iterations"), fallbacks)
+        if isinstance(shaped, Curve):  # not converged, or a |κ| minimum: fit's own curve
+            _count(shaped.diagnostics.iterations)
+            return shaped
         if shaped is not None:
             _count(shaped.steps)
             return _Quick(shaped.controls, shaped.state, closed, shaped.basis, shaped.shapes, family, params)

@@ -362,7 +362,20 @@ def test_nudges_of_other_families_give_up_within_their_budget(monkeypatch):
             warm.append((curve.diagnostics.converged, curve.diagnostics.iterations))
         return curve
 
+    from solver import fitting
+
+    real_fast = fitting.refit_family
+
+    def recorded_fast(points, closed, family, params, state, max_iterations=None, fallbacks=True):
+        got = real_fast(points, closed, family, params, state, max_iterations, fallbacks)
+        if state is not None and isinstance(got, solver.Curve):  # the fast path's unconverged ones
+            warm.append((got.diagnostics.converged, got.diagnostics.iterations))
+        elif state is not None and got is not None:
+            warm.append((True, got.steps))
+        return got
+
     monkeypatch.setattr(fit.solver, "fit", recorded)
+    monkeypatch.setattr(fitting, "refit_family", recorded_fast)  # the loop's fast path
     # nudges as far as before NUDGE_REACH (session 17), which keeps this ring's points close
     # enough to their samples that no nudge is hopeless any more
     monkeypatch.setattr(fit, "NUDGE_REACH", 100.0)
@@ -495,7 +508,20 @@ def test_prune_trials_of_other_families_give_up_within_the_nudge_budget(monkeypa
             trials.append((curve.diagnostics.converged, curve.diagnostics.iterations, kwargs))
         return curve
 
+    from solver import fitting
+
+    real_fast = fitting.refit_family
+
+    def recorded_fast(points, closed, family, params, state, max_iterations=None, fallbacks=True):
+        got = real_fast(points, closed, family, params, state, max_iterations, fallbacks)
+        if sys._getframe(2).f_code.co_name == "_prune" and got is not None:
+            done = (got.diagnostics.converged, got.diagnostics.iterations) if isinstance(got, solver.Curve) else (
+                True, got.steps)
+            trials.append((*done, {"fallbacks": fallbacks, "max_iterations": max_iterations}))
+        return got
+
     monkeypatch.setattr(fit.solver, "fit", recorded)
+    monkeypatch.setattr(fitting, "refit_family", recorded_fast)  # the loop's fast path
     res = vectorize(gray, VectorizeOptions(mode="outline", family="epsilon-trig", tolerance=0.15, simplify=True))
     assert all(kw["fallbacks"] is False and kw["max_iterations"] <= fit.NUDGE_MAX_ITERATIONS for _, _, kw in trials)
     failed = [it for ok, it, _ in trials if not ok]

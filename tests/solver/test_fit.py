@@ -447,7 +447,7 @@ def test_refit_kappa_is_fit_without_diagnostics_and_says_none_where_fit_must_dec
 
 @pytest.mark.parametrize("family, a", [("epsilon-trig", 0.75), ("epsilon", 0.8)])
 def test_refit_family_is_fit_without_diagnostics(family, a):
-    """Warm and cold, the εκ fast path gives fit's segments and state bit for bit; None where fit decides."""
+    """Warm and cold, the εκ fast path gives fit's segments and state bit for bit; None where fit decides first."""
     from solver.fitting import refit_family
 
     rng = np.random.default_rng(6)
@@ -473,8 +473,14 @@ def test_refit_family_is_fit_without_diagnostics(family, a):
     assert refit_family(bent[:2], False, family, {"a": a}, None) is None
     with pytest.raises(solver.InvalidOptionError):
         refit_family(bent, False, family, {"a": 1.5}, None)  # checked as fit checks it
-    # one step allowed: not converged, fit (with its fallbacks) decides
-    assert refit_family(pts, False, family, {"a": a}, None, max_iterations=1) is None
+    # one step allowed: not converged after the fallbacks; fit's own curve, number for number
+    for fallbacks in (True, False):
+        slow = refit_family(pts, False, family, {"a": a}, None, max_iterations=1, fallbacks=fallbacks)
+        ref = solver.fit(pts, family=family, a=a, measure=False, max_iterations=1, fallbacks=fallbacks)
+        assert isinstance(slow, solver.Curve) and not slow.diagnostics.converged
+        assert slow.diagnostics.status == ref.diagnostics.status
+        assert slow.diagnostics.iterations == ref.diagnostics.iterations
+        assert np.array_equal(slow.controls, ref.controls) and slow.diagnostics.notes == ref.diagnostics.notes
 
 
 def test_settle_refit_assembles_the_refitted_curve_itself():
