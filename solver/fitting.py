@@ -290,16 +290,12 @@ def fit(
     # automatic weights: Newton alone first, the fallbacks after (STAGED_FALLBACKS)
     staged = STAGED_FALLBACKS and spec.mode != rational.FIXED and opts.method == "newton"
     retries = fallbacks and not staged  # the fallback solves right after a failed Newton solve
-    plain, cx, cy, scale = (
-        _refit_frame(pts, closed, opts.merge_tolerance, opts.collinear_tolerance) if len(pts) >= 3 else (False, 0, 0, 0)
-    )  # fmt: skip
-    if plain:
+    usual = _plain(pts, closed, opts)
+    if usual is not None:
         # the usual input, judged in one compiled pass: no coincident neighbours to merge and
         # not straight, so neither merge_duplicates nor _closed_form has anything to do
-        frame = Frame(center=np.array([cx, cy]), scale=scale)
-        every = np.arange(len(pts), dtype=np.int64)
-        merged = Merged(points=frame.to_unit(pts), source=every, dropped=[])
-        kept_input = every.copy()
+        frame, merged = usual
+        kept_input = merged.source.copy()
         solved = None
     else:
         frame = Frame.of(pts)
@@ -354,6 +350,17 @@ def _warm_then_cold(
     solved = _solve_family(m, closed, opts, None, spec, kept_input, fallbacks=retries)
     solved.iterations += spent
     return solved, f"tried, then cold: the warm start had not converged after {spent} iterations"
+
+
+def _plain(pts: FloatArray, closed: bool, opts: Options) -> tuple[Frame, Merged] | None:
+    """The unit-box frame and points of the usual input, or None (see :func:`_refit_frame`)."""
+    if len(pts) < 3:
+        return None
+    plain, cx, cy, scale = _refit_frame(pts, closed, opts.merge_tolerance, opts.collinear_tolerance)
+    if not plain:
+        return None
+    frame = Frame(center=np.array([cx, cy]), scale=scale)
+    return frame, Merged(points=frame.to_unit(pts), source=np.arange(len(pts), dtype=np.int64), dropped=[])
 
 
 _REFIT_OPTIONS = Options()
@@ -547,12 +554,11 @@ def refit_family(
     opts = _SHAPED_OPTIONS.get(key)
     if opts is None:
         opts = _SHAPED_OPTIONS.setdefault(key, Options.from_kwargs(max_iterations=key))
-    plain, cx, cy, scale = _refit_frame(pts, closed, opts.merge_tolerance, opts.collinear_tolerance)
-    if not plain:
+    usual = _plain(pts, closed, opts)
+    if usual is None:
         return None
-    frame = Frame(center=np.array([cx, cy]), scale=scale)
-    every = np.arange(n, dtype=np.int64)
-    unit = frame.to_unit(pts)
+    frame, merged = usual
+    unit, every = merged.points, merged.source
     init, note = _initial_guess(unit, closed, frame, state)
     solved, note = _warm_then_cold(unit, closed, opts, init, spec, every, fallbacks, note)
     unit_ctrl, _, basis, shapes = _output_segments(solved, solved.controls)
@@ -564,7 +570,6 @@ def refit_family(
     ):  # fmt: skip
         # what fit does after its solve (a fixed-shape family): the curve with its status
         _raise_non_finite(solved.status, spec.name)
-        merged = Merged(points=unit, source=every, dropped=[])
         return _assemble(pts, closed, family, frame, merged, every, solved, opts, note, measure=False)
     c, lam, t = solved.state
     return Refit(ctrl, basis, shapes,
@@ -589,17 +594,13 @@ def settle_refit(
     """
     pts = np.ascontiguousarray(points, dtype=np.float64)
     opts = _REFIT_OPTIONS
-    plain, cx, cy, scale = (
-        _refit_frame(pts, closed, opts.merge_tolerance, opts.collinear_tolerance) if len(pts) >= 3 else (False, 0, 0, 0)
-    )  # fmt: skip
+    usual = _plain(pts, closed, opts)
     k = len(pts) if closed else len(pts) - 2
-    if not plain or state.closed != closed or len(state.controls) != k or (family != "kappa" and family not in A_RANGE):
+    if usual is None or state.closed != closed or len(state.controls) != k or (family != "kappa" and family not in A_RANGE):
         return fit(pts, closed=closed, family=family, measure=False, state=state, **(params or {}))
     spec = family_spec(family, len(pts), params or {})
-    frame = Frame(center=np.array([cx, cy]), scale=scale)
-    every = np.arange(len(pts), dtype=np.int64)
-    unit = frame.to_unit(pts)
-    merged = Merged(points=unit, source=every, dropped=[])
+    frame, merged = usual
+    unit, every = merged.points, merged.source
     c = frame.to_unit(np.asarray(state.controls, dtype=np.float64))
     lam = np.asarray(state.ratios, dtype=np.float64).copy()
     t = np.asarray(state.parameters, dtype=np.float64).copy()
