@@ -109,9 +109,12 @@ def peaks(values: FloatArray, closed: bool, distance: int, height: float, rel_pr
         return np.zeros(0, np.int64)
     pad = min(n, 3 * distance + 2) if closed else 0
     ext = np.concatenate([values[n - pad :], values, values[:pad]]) if closed else values
-    found, props = find_peaks(ext, height=height, distance=max(1, distance), prominence=0.0)
-    keep = props["prominences"] >= rel_prominence * props["peak_heights"]
-    found = found[keep] - pad
+    # prominences only when they are asked for (each is a walk along the signal)
+    found, props = find_peaks(ext, height=height, distance=max(1, distance),
+                              prominence=0.0 if rel_prominence > 0.0 else None)  # fmt: skip
+    if rel_prominence > 0.0:
+        found = found[props["prominences"] >= rel_prominence * props["peak_heights"]]
+    found = found - pad
     found = found[(found >= 0) & (found < n)]
     return np.unique(found).astype(np.int64)
 
