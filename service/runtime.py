@@ -68,6 +68,8 @@ def warm() -> None:
     # the sparse polish's normal equations (pieces of more than POLISH_DENSE / 2 points, which
     # this image has not) directly
     vectorize(img, VectorizeOptions(mode="outline", simplify=True))
+    # the other families' loop: their fast refits and windowed distances
+    vectorize(img, VectorizeOptions(mode="outline", family="epsilon-trig"))
     raster_fit._normal_equations(np.zeros(1, np.int64), np.zeros(1, np.int64), np.ones(1), np.ones(1), 1)
     from solver.raster import learned
 

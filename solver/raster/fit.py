@@ -407,20 +407,23 @@ def nearest(
 ) -> tuple[FloatArray, FloatArray]:
     """Per traced sample: distance to the curve, and the offset along its normal.
 
-    With the input indices ``idx`` of a κ-curve (polynomial quadratics, one per point), each
-    sample is projected exactly onto the few segments around the points it lies between
-    (:func:`_project_local`): fast, and a sample is never matched to another part of the curve
-    that happens to pass near (the far side of a thin stroke). Otherwise the nearest of dense
-    curve samples anywhere.
+    With the input indices ``idx`` of a curve with one segment per point, each sample is
+    measured against the few segments around the points it lies between: a κ-curve's
+    (polynomial quadratics) by exact projection (:func:`_project_local`), the other families'
+    against their dense samples (:func:`_nearest_sampled`): fast, and a sample is never
+    matched to another part of the curve that happens to pass near (the far side of a thin
+    stroke). Otherwise the nearest of dense curve samples anywhere.
     """
     ctrl = curve.controls
     m = len(ctrl)
-    if idx is not None and curve.basis is None and ctrl.shape[1] == 3 and len(idx) >= 2:
-        expected = len(idx) if curve.closed else max(len(idx) - 2, 1)  # two points: one line
-        if m == expected:
-            lo, hi = _windows(idx, len(pts), curve.closed)
+    if idx is not None and len(idx) >= 2 and m == (len(idx) if curve.closed else max(len(idx) - 2, 1)):
+        # one segment per point (two points: one line): each sample's window of segments
+        lo, hi = _windows(idx, len(pts), curve.closed)
+        if curve.basis is None and ctrl.shape[1] == 3:
             dist, off, _, _ = _project_local(ctrl, curve.closed, lo, hi, pts, normals)
             return dist, off
+        samples = sample_curve(curve)
+        return _nearest_sampled(samples, (len(samples) - 1) // m, m, curve.closed, lo, hi, pts, normals)
     samples = sample_curve(curve)
     d, j = cKDTree(samples).query(pts)
     off = np.sum((pts - samples[j]) * normals, axis=1)
@@ -546,6 +549,55 @@ def _nudged(
         trial[i, 0] = anchor[i, 0] + shrink * x
         trial[i, 1] = anchor[i, 1] + shrink * y
     return trial
+
+
+@njit(cache=True, error_model="numpy")
+def _nearest_sampled(
+    samples: FloatArray, per: int, m: int, closed: bool, lo: IntArray, hi: IntArray, pts: FloatArray,
+    normals: FloatArray,
+) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """Per traced sample: distance and normal offset to the nearest sample of segments ``lo[j]..hi[j]``.
+
+    Cyclic if closed; segment s's samples are ``s·per … (s+1)·per``. The window's middle
+    segment is scanned first; a segment whose samples' box lies farther than the nearest so
+    far is skipped (the same answer as scanning every one).
+    """
+    n = pts.shape[0]
+    box = np.empty((m, 4))
+    for s in range(m):
+        box[s, 0] = box[s, 2] = samples[s * per, 0]
+        box[s, 1] = box[s, 3] = samples[s * per, 1]
+        for q in range(s * per, (s + 1) * per + 1):
+            box[s, 0] = min(box[s, 0], samples[q, 0])
+            box[s, 1] = min(box[s, 1], samples[q, 1])
+            box[s, 2] = max(box[s, 2], samples[q, 0])
+            box[s, 3] = max(box[s, 3], samples[q, 1])
+    dist = np.empty(n)
+    off = np.empty(n)
+    for j in range(n):
+        px, py = pts[j, 0], pts[j, 1]
+        best = math.inf
+        bx = by = 0.0
+        mid = (lo[j] + hi[j]) // 2
+        for r in range(hi[j] - lo[j] + 2):
+            s0 = mid if r == 0 else lo[j] + r - 1
+            if r > 0 and s0 == mid:
+                continue
+            s = s0 % m if closed else s0
+            if s < 0 or s >= m:
+                continue
+            gx = max(0.0, box[s, 0] - px, px - box[s, 2])
+            gy = max(0.0, box[s, 1] - py, py - box[s, 3])
+            if gx * gx + gy * gy > best:
+                continue
+            for q in range(s * per, (s + 1) * per + 1):
+                dx, dy = samples[q, 0] - px, samples[q, 1] - py
+                dd = dx * dx + dy * dy
+                if dd < best:
+                    best, bx, by = dd, samples[q, 0], samples[q, 1]
+        dist[j] = math.sqrt(best)
+        off[j] = (px - bx) * normals[j, 0] + (py - by) * normals[j, 1]
+    return dist, off
 
 
 @njit(cache=True, error_model="numpy")

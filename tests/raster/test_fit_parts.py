@@ -528,3 +528,29 @@ def test_prune_trials_of_other_families_give_up_within_the_nudge_budget(monkeypa
     assert failed, "the input no longer exercises a failing prune trial"
     assert max(failed) <= 2 * fit.NUDGE_MAX_ITERATIONS
     assert res["paths"] and not res["failed"]
+
+
+def test_windowed_distances_of_other_families_are_the_nearest_of_each_samples_own_segments():
+    """A trigonometric curve's distances (one segment per point): per traced sample, the nearest of
+    the dense curve samples on the segments around its span (``_windows``), as a plain scan of
+    them finds it (the segment boxes only skip work)."""
+    t = np.linspace(0.0, 2.0 * np.pi, 9, endpoint=False)
+    at = np.column_stack([40.0 * np.cos(t), 12.0 * np.sin(t)])
+    curve = solver.fit(at, closed=True, family="epsilon-trig", a=0.8)
+    s = np.linspace(0.0, 2.0 * np.pi, 600, endpoint=False)
+    rng = np.random.default_rng(3)
+    pts = np.column_stack([40.6 * np.cos(s), 12.4 * np.sin(s)]) + rng.normal(0.0, 0.2, (600, 2))
+    normals = fit.trace_normals(pts, True)
+    idx = sorted(int(np.argmin(np.hypot(*(pts - p).T))) for p in at)
+    dist, off = fit.nearest(curve, pts, normals, idx)
+    samples = fit.sample_curve(curve)
+    m = len(curve.controls)
+    per = (len(samples) - 1) // m
+    lo, hi = fit._windows(idx, len(pts), True)
+    for j in range(len(pts)):
+        own = np.vstack([samples[(q % m) * per : (q % m + 1) * per + 1] for q in range(lo[j], hi[j] + 1)])
+        gap = np.hypot(*(own - pts[j]).T)
+        k = int(np.argmin(gap))
+        assert abs(dist[j] - gap[k]) <= 1e-12
+        assert abs(off[j] - float(np.dot(pts[j] - own[k], normals[j]))) <= 1e-12
+    assert 0.1 < float(np.abs(off).mean()) < 1.0  # the trace lies ~0.5 px outside the curve
