@@ -222,11 +222,17 @@ paths:
           maximum: 50.0
           minimum: 0.1
           description: 'Largest distance (px) of the traced boundary from the fitted curve: where it strays
-            further, a point is inserted and the path refitted (corner zones excepted).'
+            further, a point is inserted and the path refitted (corner zones excepted). Bounded in time:
+            past `KCURVE_FIT_BUDGET` seconds into the request (`x-kcurve-limits.fit_budget_seconds`) no
+            more points are inserted; the answer''s `fit_stopped` then says so, and each path''s `within_tolerance`
+            whether it holds.'
           default: 1.0
           title: Tolerance
         description: 'Largest distance (px) of the traced boundary from the fitted curve: where it strays
-          further, a point is inserted and the path refitted (corner zones excepted).'
+          further, a point is inserted and the path refitted (corner zones excepted). Bounded in time:
+          past `KCURVE_FIT_BUDGET` seconds into the request (`x-kcurve-limits.fit_budget_seconds`) no
+          more points are inserted; the answer''s `fit_stopped` then says so, and each path''s `within_tolerance`
+          whether it holds.'
       - name: simplify
         in: query
         required: false
@@ -1281,6 +1287,12 @@ components:
           title: Simplify Stopped
           description: '`simplify` reached its time budget on this path before it had tried every point.'
           default: false
+        fit_stopped:
+          type: boolean
+          title: Fit Stopped
+          description: 'The fit reached its time budget on this path before every span was within tolerance:
+            no more points were inserted (`within_tolerance` and `max_error` say how close it is).'
+          default: false
         notes:
           items:
             type: string
@@ -1392,6 +1404,14 @@ components:
             before it had tried every point: the paths (or pieces) it had not finished keep the points
             they were fitted with, still within tolerance; their diagnostics say so too.'
           default: false
+        fit_stopped:
+          type: boolean
+          title: Fit Stopped
+          description: 'The fit reached its time budget (`x-kcurve-limits.fit_budget_seconds`) before
+            every path was within tolerance: the paths it had not finished are returned fitted through
+            the points they had (some may stray beyond the tolerance: see each path''s `within_tolerance`);
+            their diagnostics say so too.'
+          default: false
         svg:
           type: string
           title: Svg
@@ -1423,6 +1443,7 @@ components:
     max_queue: 16
     request_timeout_seconds: 20.0
     simplify_budget_seconds: 10.0
+    fit_budget_seconds: 15.0
     body_timeout_seconds: 10.0
     max_abs_coordinate: 1000000000000.0
     max_iterations: 20000

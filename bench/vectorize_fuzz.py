@@ -18,7 +18,8 @@ was drawn: a ``light`` run traces the inverted image (light ink on a dark ground
 
 Runs with ``simplify`` have the service's time budget (``--simplify-budget``, by default
 the service's ``KCURVE_SIMPLIFY_BUDGET``, 10 s unless set; 0: none), as a request would; the summary counts the
-runs it stopped.
+runs it stopped. Every run has the fit's budget too (``--fit-budget``, the service's
+``KCURVE_FIT_BUDGET``, 15 s unless set; 0: none), and the summary counts the runs it stopped.
 
 Run: ``.venv/bin/python bench/vectorize_fuzz.py [--count 700] [--seed 21] [--slow 2.0]``.
 """
@@ -106,20 +107,23 @@ def main() -> None:
     ap.add_argument("--slow", type=float, default=2.0, help="seconds: runs over this are listed")
     ap.add_argument("--simplify-budget", type=float, default=Settings().simplify_budget,
                     help="seconds: simplify's time budget, as the service's (KCURVE_SIMPLIFY_BUDGET); 0: none")  # fmt: skip
+    ap.add_argument("--fit-budget", type=float, default=Settings().fit_budget,
+                    help="seconds: the fit's time budget, as the service's (KCURVE_FIT_BUDGET); 0: none")  # fmt: skip
     args = ap.parse_args()
     budget = args.simplify_budget or None
+    fit_budget = args.fit_budget or None
     rng = np.random.default_rng(args.seed)
     ink_rng = np.random.default_rng([args.seed, 1])
     warm()  # what a service worker loads before its first request (modules, kernels, model), untimed
     slow: list[tuple[float, int, str, tuple[int, int], VectorizeOptions]] = []
-    errors = stopped = 0
+    errors = stopped = fit_stopped = 0
     total = time.perf_counter()
     for k in range(args.count):
         kind, img = image(rng)
         ink = str(ink_rng.choice(INKS))
         if ink == "light" or (ink == "auto" and ink_rng.random() < 0.5):
             img = 255 - img
-        opts = replace(options(rng), simplify_budget=budget, ink=ink)
+        opts = replace(options(rng), simplify_budget=budget, fit_budget=fit_budget, ink=ink)
         t = time.perf_counter()
         result = None
         try:
@@ -131,13 +135,14 @@ def main() -> None:
             print(f"[{k}] {kind} {img.shape}: {asdict(opts)}\n{traceback.format_exc()}", flush=True)
         took = time.perf_counter() - t
         stopped += bool(result and result["simplify_stopped"])
+        fit_stopped += bool(result and result["fit_stopped"])
         if took > args.slow:
             slow.append((took, k, kind, img.shape, opts))
         if (k + 1) % 100 == 0:
             print(f"  {k + 1} images, {time.perf_counter() - total:.0f} s", flush=True)
     print(f"{args.count} images (seed {args.seed}) in {time.perf_counter() - total:.1f} s: "
           f"{errors} exceptions, {len(slow)} runs over {args.slow:g} s, {stopped} simplify runs stopped at "
-          f"the {args.simplify_budget:g} s budget")  # fmt: skip
+          f"the {args.simplify_budget:g} s budget, {fit_stopped} fits stopped at the {args.fit_budget:g} s budget")  # fmt: skip
     for took, k, kind, shape, opts in sorted(slow, key=lambda s: -s[0])[:10]:
         print(f"  {took:6.2f} s  [{k}] {kind} {shape[1]} x {shape[0]}: family {opts.family}, mode {opts.mode}, "
               f"tolerance {opts.tolerance:.3g}, simplify {opts.simplify}, detector {opts.detector}, "

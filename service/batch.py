@@ -9,7 +9,9 @@ and written to ``OUT/failures.json``.
 
 The local pool (:class:`service.pool.WorkerPool`, warmed up as the service's workers are) gives
 each input at most ``--timeout`` seconds of work, counted from when a worker takes it: past
-that its worker is stopped and replaced, and the input is a failure (504, worth a retry). A
+that its worker is stopped and replaced, and the input is a failure (504, worth a retry);
+before that, a vectorize's ``simplify`` stops at half of it and its fit at three quarters
+(``SIMPLIFY_SHARE``, ``FIT_SHARE``), so a slow input is written, flagged, rather than lost. A
 worker that dies (killed, out of memory) costs only the input it was converting.
 
 Sharding (a Kubernetes Indexed Job, ``deploy/base/batch-job.yaml``): ``--shards N`` splits the
@@ -30,7 +32,8 @@ import sys
 import time
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +42,12 @@ EXIT_OK, EXIT_RETRY, EXIT_DETERMINISTIC = 0, 1, 3
 #: Seconds of work one input may take in the local pool (``--timeout``; 0: no limit). The
 #: HTTP mode's requests wait as long; the service's own limit is its KCURVE_REQUEST_TIMEOUT.
 TIMEOUT = 120.0
+#: The local pool's time budgets of a vectorize, as shares of ``--timeout`` (the service's
+#: KCURVE_SIMPLIFY_BUDGET and KCURVE_FIT_BUDGET for a request): past them ``simplify`` tries
+#: no more points and the fit inserts no more, so an input near the limit is written, its
+#: JSON saying ``simplify_stopped`` / ``fit_stopped``, instead of failing at the timeout.
+SIMPLIFY_SHARE = 0.5
+FIT_SHARE = 0.75
 #: HTTP mode: how often a 503 or a failed connection is retried, and the longest wait before one (s).
 RETRIES = 4
 RETRY_WAIT = 30.0
@@ -113,8 +122,12 @@ def _write(job: Job, result: dict[str, Any]) -> None:
         tmp.replace(path)  # whole files only: an interrupted run leaves no half output
 
 
-def run_local(job: Job, options: dict[str, Any]) -> Outcome:
-    """Convert one input in this process (the pool's worker function)."""
+def run_local(job: Job, options: dict[str, Any], budget: float | None = None) -> Outcome:
+    """Convert one input in this process (the pool's worker function).
+
+    ``budget``: the seconds the input may take (``--timeout``; None: no limit), of which a
+    vectorize gives ``simplify`` SIMPLIFY_SHARE and the fit FIT_SHARE.
+    """
     from service import imaging
     from service.problems import ServiceError
     from service.settings import get_settings
@@ -128,7 +141,10 @@ def run_local(job: Job, options: dict[str, Any]) -> Outcome:
             ground = imaging.ground_for(options.get("ink", "dark"))
             gray, _ = imaging.decode(job.source.read_bytes(), settings.max_image_pixels, ground)
             try:
-                result = vectorize(gray, VectorizeOptions(**options, max_paths=settings.max_paths))
+                opts = VectorizeOptions(**options, max_paths=settings.max_paths)
+                if budget is not None:
+                    opts = replace(opts, simplify_budget=SIMPLIFY_SHARE * budget, fit_budget=FIT_SHARE * budget)
+                result = vectorize(gray, opts)
             except ValueError as exc:  # more ink components or traced paths than KCURVE_MAX_PATHS
                 return Outcome(job, False, 413, str(exc))
         else:
@@ -344,7 +360,8 @@ def main(argv: list[str] | None = None) -> int:
         # spawned workers (service.pool), each loading its libraries single-threaded
         # (service.pool.NATIVE_THREAD_VARS): the pool already puts one job on each core
         outcomes = asyncio.run(
-            convert_local(todo, options, args.jobs, timeout, lambda o: progress.step(o.ok))
+            convert_local(todo, options, args.jobs, timeout, lambda o: progress.step(o.ok),
+                          work=partial(run_local, budget=timeout))
         )
     else:
         outcomes = []

@@ -373,7 +373,10 @@ class VectorizeQuery(BaseModel):
     tolerance: float = Field(
         1.0, ge=0.1, le=50.0, allow_inf_nan=False,
         description="Largest distance (px) of the traced boundary from the fitted curve: where it strays "
-        "further, a point is inserted and the path refitted (corner zones excepted).",
+        "further, a point is inserted and the path refitted (corner zones excepted). Bounded in time: past "
+        "`KCURVE_FIT_BUDGET` seconds into the request (`x-kcurve-limits.fit_budget_seconds`) no more "
+        "points are inserted; the answer's `fit_stopped` then says so, and each path's `within_tolerance` "
+        "whether it holds.",
     )  # fmt: skip
     simplify: bool = Field(
         False,
@@ -440,6 +443,11 @@ class VectorPathDiagnostics(BaseModel):
     simplify_stopped: bool = Field(
         False, description="`simplify` reached its time budget on this path before it had tried every point."
     )
+    fit_stopped: bool = Field(
+        False,
+        description="The fit reached its time budget on this path before every span was within tolerance: "
+        "no more points were inserted (`within_tolerance` and `max_error` say how close it is).",
+    )
     notes: list[str]
 
 
@@ -475,6 +483,13 @@ class VectorizeResponse(BaseModel):
         description="`simplify` reached its time budget (`x-kcurve-limits.simplify_budget_seconds`) before "
         "it had tried every point: the paths (or pieces) it had not finished keep the points they were "
         "fitted with, still within tolerance; their diagnostics say so too.",
+    )
+    fit_stopped: bool = Field(
+        False,
+        description="The fit reached its time budget (`x-kcurve-limits.fit_budget_seconds`) before every "
+        "path was within tolerance: the paths it had not finished are returned fitted through the points "
+        "they had (some may stray beyond the tolerance: see each path's `within_tolerance`); their "
+        "diagnostics say so too.",
     )
     svg: str = Field(
         description="SVG document: outlines filled even-odd, centrelines stroked with their width."

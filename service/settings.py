@@ -49,6 +49,13 @@ class Settings(BaseSettings):
         "removals or polishes: the paths not simplified by then are returned as fitted (within tolerance) "
         "and `simplify_stopped` is true. Keep it below the request timeout.",
     )  # fmt: skip
+    fit_budget: float = Field(
+        15.0, gt=0,
+        description="Seconds into a vectorize request (or batch item) after which the fit inserts no more "
+        "points: the paths not refined by then are returned fitted through the points they have (their "
+        "`within_tolerance` says whether the tolerance holds) and `fit_stopped` is true, instead of the "
+        "request running into its timeout. Keep it below the request timeout.",
+    )  # fmt: skip
     retry_after: int = Field(1, ge=0, description="Retry-After seconds sent with 503.")
     cors_origins: str = Field(
         "", description="Comma-separated origins a browser may call the API from (CORS); empty: none."

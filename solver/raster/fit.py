@@ -19,6 +19,13 @@ positions by least squares (:func:`_polish`): fewer segments at a similar or low
 ``simplify_until`` (a :func:`time.perf_counter` instant) bounds it: past it, no further
 removal is tried and no polish started; every removal kept so far held the guarantee, so the
 curve returned is within tolerance either way, and the path's notes say simplify stopped.
+
+``fit_until`` (an instant too) bounds the refinement itself: past it, a piece inserts no
+more points and nudges no more; it is returned as fitted through the points it has, its
+measured distances and ``within_tolerance`` say whether the tolerance holds, and its notes
+say the fit stopped (:data:`FIT_STOPPED`). A piece reached after that instant is fitted
+once, through its salient points. For inputs whose refinement would outlast a request
+(noise at a tolerance of 0.1 px with the slower families: several seconds here).
 """
 
 from __future__ import annotations
@@ -182,6 +189,9 @@ POLISH_LSMR_STEPS = 20
 #: The note of a piece whose ``simplify`` stopped at its time budget (``simplify_until``).
 SIMPLIFY_STOPPED = ("simplify stopped at its time budget: points it had not tried to drop are kept "
                     "(the curve is within tolerance)")  # fmt: skip
+#: The note of a piece whose refinement stopped at its time budget (``fit_until``).
+FIT_STOPPED = ("the fit stopped at its time budget: no more points were inserted, so the curve may "
+               "stray beyond the tolerance (see within_tolerance and max_error)")  # fmt: skip
 
 
 @dataclass(slots=True)
@@ -208,6 +218,8 @@ class FittedPath:
     notes: list[str] = field(default_factory=list)
     #: ``simplify`` stopped at its time budget in some piece (:data:`SIMPLIFY_STOPPED`)
     simplify_stopped: bool = False
+    #: the refinement stopped at its time budget in some piece (:data:`FIT_STOPPED`)
+    fit_stopped: bool = False
     #: solver steps (plain and Newton) of every fit made for this path: the refinement's refits
     #: and nudges, simplify's trials and polish, the settling (and εκ) fits
     iterations: int = 0
@@ -1402,7 +1414,7 @@ def _refine(
     pts: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str, opts: dict[str, Any],
     tolerance: float, max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int,
     notes: list[str], keep: set[int] | None = None, simplify: bool = False,
-    straight: npt.NDArray[np.bool_] | None = None, until: float = math.inf,
+    straight: npt.NDArray[np.bool_] | None = None, until: float = math.inf, fit_until: float = math.inf,
 ) -> tuple[Curve, list[int], FloatArray, int]:  # fmt: skip
     """Fit one piece (``pts`` its samples, ``idx`` its input samples), inserting until within tolerance.
 
@@ -1413,12 +1425,15 @@ def _refine(
     With ``simplify``, input points are then dropped (least sharp first, one refit each)
     while the curve stays within tolerance: fewer segments for the same guarantee; past the
     :func:`time.perf_counter` instant ``until`` no removal or polish starts (a note says so).
+    Past ``fit_until`` no point is inserted and no nudge made (a note says so: the curve
+    may then stray beyond the tolerance).
 
     ``where`` overrides the position of input samples (corner points) and receives the nudged
     positions (:func:`_nudge`); ``check`` is 0 where the tolerance is not checked. Returns the
     curve, the final indices, distances, rounds.
     """
     n = len(pts)
+    until = min(until, fit_until)  # no simplify past the fit's own budget either
     curve: Fitted | None = None
     d = np.zeros(n)
     normals = trace_normals(pts, closed)
@@ -1444,12 +1459,18 @@ def _refine(
         curve = fitted
         last_state = fitted.state
         measured = nearest(curve, pts, normals, idx)
+        past = time.perf_counter() > fit_until
+        if past and float((measured[0] * check).max()) > tolerance:
+            d = measured[0]  # no insertion past the budget: this fit is the piece's
+            if FIT_STOPPED not in notes:
+                notes.append(FIT_STOPPED)
+            break
         if quick and float((measured[0] * check).max()) <= tolerance:
             # within tolerance as fitted: no insertion; the final nudges (bounded by the
             # tolerance) follow instead of this round's (see EARLY_FINAL)
             d = measured[0]
             break
-        if float((measured[0] * check).max()) <= NUDGE_START * tolerance:
+        if not past and float((measured[0] * check).max()) <= NUDGE_START * tolerance:
             curve, moved, measured = _nudge(pts, normals, where, idx, closed, family, opts, curve, 1, np.inf,
                                             check, measured, NUDGE_REACH * tolerance)  # fmt: skip
             where[:] = moved
@@ -1512,7 +1533,7 @@ def _refine(
             notes.append(f"the last refit failed ({exc}); the previous fit is kept")
             idx = previous
     assert curve is not None
-    if float((d * check).max()) <= tolerance:
+    if float((d * check).max()) <= tolerance and time.perf_counter() <= fit_until:
         curve, moved, measured = _nudge(pts, normals, where, idx, closed, family, opts, curve, NUDGE_FINAL,
                                         tolerance, check, nearest(curve, pts, normals, idx),
                                         NUDGE_REACH * tolerance)  # fmt: skip
@@ -1558,6 +1579,7 @@ def fit_polyline(
     max_corner_shift: float = 2.5,
     simplify: bool = False,
     simplify_until: float = math.inf,
+    fit_until: float = math.inf,
 ) -> FittedPath:
     """Fit ``pts`` (uniform ``spacing``) through its salient points; see the module docstring.
 
@@ -1569,7 +1591,8 @@ def fit_polyline(
     try:
         fp = _fit_polyline(pts, closed, salient, spacing=spacing, family=family, family_options=family_options,
                            tolerance=tolerance, max_rounds=max_rounds, sharpness=sharpness, corner_zone=corner_zone,
-                           max_corner_shift=max_corner_shift, simplify=simplify, simplify_until=simplify_until)  # fmt: skip
+                           max_corner_shift=max_corner_shift, simplify=simplify, simplify_until=simplify_until,
+                           fit_until=fit_until)  # fmt: skip
     finally:
         _STEPS.reset(token)
     fp.iterations = tally[0]
@@ -1579,7 +1602,7 @@ def fit_polyline(
 def _fit_polyline(
     pts: FloatArray, closed: bool, salient: Salient, *, spacing: float, family: str,
     family_options: dict[str, Any] | None, tolerance: float, max_rounds: int, sharpness: FloatArray | None,
-    corner_zone: float, max_corner_shift: float, simplify: bool, simplify_until: float,
+    corner_zone: float, max_corner_shift: float, simplify: bool, simplify_until: float, fit_until: float,
 ) -> FittedPath:  # fmt: skip
     """:func:`fit_polyline`'s work (the caller counts the solver steps)."""
     n = len(pts)
@@ -1619,7 +1642,7 @@ def _fit_polyline(
         idx, straight = _straighten(pts, where, idx, spacing)
         curve, idx, dist, rounds = _refine(pts, where, idx, closed, family, opts, tolerance, max_rounds,
                                            sharpness, check, snap, notes, simplify=simplify,
-                                           straight=straight, until=simplify_until)  # fmt: skip
+                                           straight=straight, until=simplify_until, fit_until=fit_until)  # fmt: skip
         if elevate:
             curve = _elevated(curve, dist, notes)
         curves, final = [curve], idx
@@ -1640,7 +1663,8 @@ def _fit_polyline(
             local, straight = _straighten(sub_pts, sub_where, sorted(set(local)), spacing)
             curve, loc, d, r = _refine(sub_pts, sub_where, local, False, family, opts, tolerance,
                                        max_rounds, sharpness[span], check[span], snap, notes,
-                                       simplify=simplify, straight=straight, until=simplify_until)  # fmt: skip
+                                       simplify=simplify, straight=straight, until=simplify_until,
+                                       fit_until=fit_until)  # fmt: skip
             if elevate:
                 curve = _elevated(curve, d, notes)
             where[span[1:-1]] = sub_where[1:-1]  # the nudged positions (the piece's ends stay)
@@ -1671,4 +1695,5 @@ def _fit_polyline(
         inserted=inserted, peak=peaks, position=where[np.asarray(final, np.int64)], rounds=rounds, max_error=max_err,
         mean_error=float(dist.mean()) if n else 0.0, within_tolerance=checked <= tolerance, notes=notes,
         svg_tolerance=SVG_SHARE * tolerance, simplify_stopped=SIMPLIFY_STOPPED in notes,
+        fit_stopped=FIT_STOPPED in notes,
     )  # fmt: skip

@@ -83,6 +83,10 @@ class VectorizeOptions:
     #: removals or polishes (the rest of the paths are returned as fitted, within tolerance,
     #: and ``simplify_stopped`` says so); None: no limit
     simplify_budget: float | None = None
+    #: seconds from the start of :func:`vectorize` after which the fit inserts no more points
+    #: (each path not refined by then is returned as fitted, ``within_tolerance`` saying
+    #: whether the tolerance holds, and ``fit_stopped`` says so); None: no limit
+    fit_budget: float | None = None
 
 
 class _Clock:
@@ -165,6 +169,7 @@ def _path_json(fp: FittedPath, kind: str, pts: FloatArray, extra: dict[str, Any]
             "points_without_peak": flat,
             "svg_error": svg_error,
             "simplify_stopped": fp.simplify_stopped,
+            "fit_stopped": fp.fit_stopped,
             "notes": notes[:20],
         },
     }
@@ -172,7 +177,7 @@ def _path_json(fp: FittedPath, kind: str, pts: FloatArray, extra: dict[str, Any]
 
 def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
          ends: tuple[str, str] = ("endpoint", "endpoint"), zone: float = 3.0,
-         until: float = math.inf) -> FittedPath | None:  # fmt: skip
+         until: float = math.inf, fit_until: float = math.inf) -> FittedPath | None:  # fmt: skip
     if len(pts) < (4 if closed else 2):
         return None
     sal = detect(pts, closed, width, opts, zone)
@@ -188,7 +193,7 @@ def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
         fp = fit_polyline(pts, closed, sal, spacing=outline.SPACING, family=opts.family,
                           family_options=FAMILY_OPTIONS.get(opts.family),
                           tolerance=opts.tolerance, corner_zone=zone, max_corner_shift=max(2.5, zone),
-                          simplify=opts.simplify, simplify_until=until)  # fmt: skip
+                          simplify=opts.simplify, simplify_until=until, fit_until=fit_until)  # fmt: skip
     except SolverError:
         return None
     if rational:
@@ -347,6 +352,7 @@ def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict
     opts = options or VectorizeOptions()
     clock = _Clock()
     until = math.inf if opts.simplify_budget is None else clock.t + opts.simplify_budget
+    fit_until = math.inf if opts.fit_budget is None else clock.t + opts.fit_budget
     h, w = gray.shape
     ink, level = ink_of(gray, opts.ink, opts.threshold)
     if ink == "dark" and level != opts.threshold:  # auto's Otsu level, not computed again
@@ -363,7 +369,7 @@ def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict
     failed: list[dict[str, Any]] = []
     for tr in found:
         ends = tr.stroke.ends if tr.stroke is not None else ("endpoint", "endpoint")
-        fp = _fit(tr.points, tr.closed, tr.width, opts, ends, zone=tr.reach, until=until)
+        fp = _fit(tr.points, tr.closed, tr.width, opts, ends, zone=tr.reach, until=until, fit_until=fit_until)
         if fp is None:
             failed.append({"kind": tr.kind, "samples": len(tr.points), "component": tr.component})
             continue
@@ -397,5 +403,6 @@ def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict
         "svg": document,
         "segments": sum(len(p["segments"]) for p in paths),
         "simplify_stopped": any(p["diagnostics"]["simplify_stopped"] for p in paths),
+        "fit_stopped": any(p["diagnostics"]["fit_stopped"] for p in paths),
         "timings": {k: round(v, 3) for k, v in clock.stages.items()},
     }

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 
@@ -401,6 +402,49 @@ def test_simplify_stops_at_its_time_budget_and_keeps_the_guarantee(monkeypatch):
     assert part["simplify_stopped"] and path["diagnostics"]["simplify_stopped"]
     assert full["segments"] < part["segments"] < plain["segments"], (full["segments"], part["segments"])
     assert path["diagnostics"]["within_tolerance"] and path["diagnostics"]["max_error"] <= 0.5
+
+
+def test_the_fit_stops_at_its_time_budget_and_says_whether_the_tolerance_holds(monkeypatch):
+    """Past ``fit_budget`` no point is inserted: the answer is the fit through the points it had,
+    flagged, its measured errors honest (here beyond the tolerance, and said so)."""
+    from solver.raster import fit, pipeline
+
+    img = wobbly_shape()
+    opts = VectorizeOptions(mode="outline", tolerance=0.3)
+    plain = vectorize(img, opts)
+    (done,) = plain["paths"]
+    assert done["diagnostics"]["within_tolerance"] and done["diagnostics"]["rounds"] > 2
+    assert not plain["fit_stopped"] and not done["diagnostics"]["fit_stopped"]
+    # a budget that is not reached changes nothing
+    assert vectorize(img, dataclasses.replace(opts, fit_budget=1e6))["svg"] == plain["svg"]
+    # no time at all: one fit through the detector's points, no insertion, no nudge
+    none = vectorize(img, dataclasses.replace(opts, fit_budget=0.0))
+    (path,) = none["paths"]
+    diag = path["diagnostics"]
+    assert none["fit_stopped"] and diag["fit_stopped"] and fit.FIT_STOPPED in diag["notes"]
+    assert diag["rounds"] == 1 and not any(p["inserted"] for p in path["points"])
+    assert not diag["within_tolerance"] and diag["max_error"] > 0.3
+    assert none["segments"] < plain["segments"]
+    # the reported error is the returned curve's: measured again here on its segments
+    on = sample_segments(path["segments"], per=400)
+    trace = pipeline.traces(img, opts)[1][0].points
+    d, _ = cKDTree(on).query(trace)
+    assert abs(d.max() - diag["max_error"]) < 0.02, (d.max(), diag["max_error"])
+
+    class Ticks:  # a clock that advances one second per reading: the budget counts readings
+        now = 0.0
+
+        def perf_counter(self) -> float:
+            self.now += 1.0
+            return self.now
+
+    ticks = Ticks()
+    monkeypatch.setattr(fit, "time", ticks)
+    monkeypatch.setattr(pipeline, "time", ticks)
+    part = vectorize(img, dataclasses.replace(opts, fit_budget=5.0))
+    assert part["fit_stopped"] and part["paths"][0]["diagnostics"]["fit_stopped"]
+    assert 1 < part["paths"][0]["diagnostics"]["rounds"] < done["diagnostics"]["rounds"]
+    assert none["segments"] < part["segments"] < plain["segments"]
 
 
 @pytest.mark.parametrize("simplify", [False, True])

@@ -133,6 +133,23 @@ def test_an_image_beyond_the_path_limit_fails_as_the_api_answers_it(tmp_path):
     assert not job.svg.exists()
 
 
+def test_a_local_input_gets_time_budgets_from_the_timeout_and_its_json_says_where_they_stopped(tmp_path):
+    """With ``--timeout`` the local pool's vectorize stops its fit at FIT_SHARE of it and
+    writes the result, flagged, instead of running into the timeout; without it, no budget."""
+    src = tmp_path / "ring.png"
+    src.write_bytes(images.png(images.ring(200, (100, 100), 60, 8)))
+    options = {"mode": "outline", "tolerance": 0.1}
+    outs = {}
+    for name, budget in (("free", None), ("tight", 1e-9)):
+        job = cli.Job(src, tmp_path / f"{name}.svg", tmp_path / f"{name}.json", "vectorize")
+        assert cli.run_local(job, options, budget=budget).ok
+        outs[name] = json.loads(job.json.read_text())
+    assert outs["tight"]["fit_stopped"] and not outs["free"]["fit_stopped"]
+    assert all(p["diagnostics"]["within_tolerance"] for p in outs["free"]["paths"])
+    assert outs["tight"]["segments"] < outs["free"]["segments"]
+    assert cli.FIT_SHARE < 1.0 and cli.SIMPLIFY_SHARE <= cli.FIT_SHARE
+
+
 def test_the_local_pool_loses_only_the_input_whose_worker_died_or_ran_past_its_timeout(tmp_path):
     """A worker killed mid-input (here it exits) and an input past ``timeout`` cost only
     themselves: the other inputs convert, the outcomes say what happened, at once."""

@@ -226,3 +226,39 @@ def test_simplify_budget_setting_reaches_the_fit_and_the_answer_says_it_stopped(
     assert not finished["simplify_stopped"]
     assert not any(p["diagnostics"]["simplify_stopped"] for p in finished["paths"])
     assert finished["segments"] <= stopped["segments"]
+
+
+def test_fit_budget_setting_reaches_the_fit_and_the_answer_says_it_stopped():
+    """In process (threads, ASGI): KCURVE_FIT_BUDGET bounds the refinement; the answer flags it
+    and each path says whether its tolerance holds."""
+    import asyncio
+
+    import httpx
+
+    from service.app import create_app
+    from service.settings import Settings
+
+    body = images.png(images.ring(200, (100, 100), 60, 8))
+
+    async def ask(budget: float) -> tuple[dict, dict]:
+        app = create_app(Settings(warmup=False, executor="thread", fit_budget=budget))
+        async with app.router.lifespan_context(app):
+            transport = httpx.ASGITransport(app=app)
+            async with httpx.AsyncClient(transport=transport, base_url="http://kcurve") as c:
+                resp = await c.post("/v1/vectorize?mode=outline&tolerance=0.1", content=body,
+                                    headers={"content-type": "image/png"})  # fmt: skip
+                assert resp.status_code == 200, resp.text
+                limits = (await c.get("/openapi.json")).json()["components"]["x-kcurve-limits"]
+                return resp.json(), limits
+
+    stopped, limits = asyncio.run(ask(1e-9))
+    assert limits["fit_budget_seconds"] == 1e-9
+    finished, limits = asyncio.run(ask(60.0))
+    assert limits["fit_budget_seconds"] == 60.0
+    assert stopped["fit_stopped"] and any(p["diagnostics"]["fit_stopped"] for p in stopped["paths"])
+    for p in stopped["paths"]:
+        d = p["diagnostics"]
+        assert d["within_tolerance"] == (d["max_error"] <= 0.1) or not d["fit_stopped"]
+        assert d["fit_stopped"] == (not d["within_tolerance"])  # only paths beyond tolerance stop
+    assert not finished["fit_stopped"] and all(p["diagnostics"]["within_tolerance"] for p in finished["paths"])
+    assert finished["segments"] > stopped["segments"]
