@@ -3,7 +3,8 @@
 Compiled kernels are cached on disk by numba, which checks only the timestamp of the file
 that defines a function, not of the modules whose functions it inlines; so, unless
 ``NUMBA_CACHE_DIR`` is set (the container sets it for its baked cache), the cache lives in a
-directory named by a hash of every solver source, and editing any of them starts afresh.
+directory named by a hash of every solver source (subpackages included), and editing any of
+them starts afresh.
 
 numba refuses to decorate a cached function at all when its cache directory is not writable
 (a read-only root filesystem): a cache directory that exists but is read-only is then copied
@@ -20,8 +21,8 @@ from pathlib import Path
 def _cache_dir() -> str:
     here = Path(__file__).resolve().parent
     digest = hashlib.sha1()
-    for src in sorted(here.glob("*.py")):
-        digest.update(src.name.encode())
+    for src in sorted(here.rglob("*.py")):  # subpackages too: raster's kernels inline each other's
+        digest.update(src.relative_to(here).as_posix().encode())
         digest.update(src.read_bytes())
     return str(here.parent / ".numba-cache" / digest.hexdigest()[:16])
 

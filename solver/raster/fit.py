@@ -11,7 +11,10 @@ normal to cancel the bulge between them (:func:`_nudge`), and the final curve ge
 rounds: the reported point positions are where the curve passes, within a pixel of the trace.
 Straight stretches of the trace get a point inset from each end and none inside
 (:func:`_straighten`); where such a stretch strays, the bends next to it get the point.
-Distances are exact projections onto the segments around each traced sample's span.
+Distances are exact projections onto the segments around each traced sample's span. For
+the κ family with its defaults (the vectorize defaults) the rounds and nudges of a piece run
+as one compiled call (:mod:`solver.raster.kappa_loop`, the same numbers as the Python loop,
+which the other families and the cases it hands back take).
 
 ``simplify`` then drops points (least sharp first) while the curve stays within tolerance and
 its mean distance within ``PRUNE_MEAN`` × tolerance, and (κ family) polishes the points'
@@ -24,7 +27,8 @@ curve returned is within tolerance either way, and the path's notes say simplify
 more points and nudges no more; it is returned as fitted through the points it has, its
 measured distances and ``within_tolerance`` say whether the tolerance holds, and its notes
 say the fit stopped (:data:`FIT_STOPPED`). A piece reached after that instant is fitted
-once, through its salient points. For inputs whose refinement would outlast a request
+once, through its salient points. The compiled κ loop checks the instant as each piece
+starts (a piece's rounds take milliseconds there); the Python loop every round. For inputs whose refinement would outlast a request
 (noise at a tolerance of 0.1 px with the slower families: several seconds here).
 """
 
@@ -1410,6 +1414,53 @@ def _prune(
     return curve, idx, d, state, False
 
 
+#: Whether κ pieces (the defaults) refine in the compiled loop (:mod:`solver.raster.kappa_loop`);
+#: False runs the Python loop, which gives the same numbers (a test compares them).
+COMPILED_KAPPA = True
+_KAPPA_CFG: FloatArray | None = None
+
+
+def _refine_compiled(
+    pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, tolerance: float,
+    max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int, straight: npt.NDArray[np.bool_] | None,
+    run: IntArray,
+) -> tuple[Fitted, list[int], FloatArray, int] | None:  # fmt: skip
+    """:func:`_refine`'s rounds and final nudges for κ in one compiled call, or None (the Python loop's turn).
+
+    None when :data:`COMPILED_KAPPA` is off or the compiled loop met a refit that the Python
+    loop would hand to :func:`solver.fit` (see :mod:`solver.raster.kappa_loop`); ``where``
+    is then untouched. Otherwise ``where`` holds the nudged positions and the curve (as the
+    Python loop's: a fast-path curve, or an open pair's line), the indices, distances and
+    rounds come back.
+    """
+    global _KAPPA_CFG
+    if not COMPILED_KAPPA:
+        return None
+    from solver.raster import kappa_loop
+
+    if _KAPPA_CFG is None:
+        _KAPPA_CFG = kappa_loop.config()
+    flags = straight if straight is not None else np.zeros(len(pts), dtype=np.bool_)
+    outcome, idx_a, where_a, d, ctrl, c, lam, t, rounds, steps = kappa_loop.refine(
+        pts, normals, where, np.asarray(idx, dtype=np.int64), closed, tolerance, max_rounds, sharpness, check,
+        snap, flags, run, EARLY_FINAL, NUDGE_START, NUDGE_FINAL, NUDGE_REACH * tolerance, NUDGE_GAIN, NUDGE_STEP,
+        BEND_PROGRESS, _KAPPA_CFG,
+    )  # fmt: skip
+    if outcome != kappa_loop.DONE:
+        return None
+    where[:] = where_a
+    _count(int(steps))
+    final = [int(i) for i in idx_a]
+    curve: Fitted
+    if len(final) == 2 and not closed:
+        from solver.fitting import line_curve
+
+        curve = line_curve(where[final])
+    else:
+        curve = _Quick(ctrl, CurveState(closed=closed, controls=c, ratios=lam, parameters=t), closed)
+    return curve, final, d, int(rounds)
+
+
 def _refine(
     pts: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str, opts: dict[str, Any],
     tolerance: float, max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int,
@@ -1446,100 +1497,108 @@ def _refine(
         run = np.cumsum(np.diff(straight.astype(np.int64), prepend=0) > 0, dtype=np.int64) * straight
     bent: dict[int, float] = {}  # stretch → its stray when bend points last went in for it
     quick = EARLY_FINAL and family == "kappa" and not opts
-    for rounds in range(1, max_rounds + 1):
-        at = np.array([where[i] for i in idx])
-        try:
-            fitted = _refit(at, closed, family, opts, None)
-        except solver.SolverError as exc:
-            if curve is None:
-                raise
-            notes.append(f"refit {rounds} failed ({exc}); the previous fit is kept")
-            idx = previous
-            break
-        curve = fitted
-        last_state = fitted.state
-        measured = nearest(curve, pts, normals, idx)
-        past = time.perf_counter() > fit_until
-        if past and float((measured[0] * check).max()) > tolerance:
-            d = measured[0]  # no insertion past the budget: this fit is the piece's
-            if FIT_STOPPED not in notes:
-                notes.append(FIT_STOPPED)
-            break
-        if quick and float((measured[0] * check).max()) <= tolerance:
-            # within tolerance as fitted: no insertion; the final nudges (bounded by the
-            # tolerance) follow instead of this round's (see EARLY_FINAL)
-            d = measured[0]
-            break
-        if not past and float((measured[0] * check).max()) <= NUDGE_START * tolerance:
-            curve, moved, measured = _nudge(pts, normals, where, idx, closed, family, opts, curve, 1, np.inf,
-                                            check, measured, NUDGE_REACH * tolerance)  # fmt: skip
-            where[:] = moved
-        d = measured[0]
-        d_check = d * check
-        ring = [*idx, idx[0] + n] if closed else idx
-        spans = [np.arange(a + 1, b) % n for a, b in zip(ring[:-1], ring[1:], strict=True)]
-        added: list[int] = []
-        bend: dict[int, int] = {}  # span → the stretch whose stray it is to take
-        stray: dict[int, tuple[float, int]] = {}  # stretch → its worst checked distance, sample
-        for k, span in enumerate(spans):
-            if len(span) < 1:
-                continue
-            worst = int(np.argmax(d_check[span]))
-            if d_check[span[worst]] <= tolerance:
-                continue
-            if straight is not None and run[span[worst]]:
-                r = int(run[span[worst]])
-                if d_check[span[worst]] > stray.get(r, (0.0, 0))[0]:
-                    stray[r] = (float(d_check[span[worst]]), int(span[worst]))
-                if (~straight[span]).any():
-                    bend[k] = r
-                else:
-                    near = [(k - 1) % len(spans), (k + 1) % len(spans)] if closed else [k - 1, k + 1]
-                    bend.update(dict.fromkeys(near, r))
-                continue
-            lo, hi = max(0, worst - snap), min(len(span), worst + snap + 1)
-            added.append(int(span[lo + int(np.argmax(sharpness[span[lo:hi]]))]))
-        # a stretch whose stray grew after the last bend points (BEND_PROGRESS) gets its point
-        # on the line, at its worst sample, instead of more bend points
-        stalled = {r for r, (v, _) in stray.items() if v > BEND_PROGRESS * bent.get(r, np.inf)}
-        added.extend(stray[r][1] for r in stalled)
-        bent = {r: v for r, (v, _) in stray.items() if r not in stalled}
-        for k in sorted(bend):
-            if not 0 <= k < len(spans) or straight is None or bend[k] in stalled:
-                continue
-            span = spans[k]
-            margin = 4 * snap  # away from the points at the span's ends
-            span = span[margin : len(span) - margin]
-            span = span[~straight[span]]
-            if len(span):
-                added.append(int(span[int(np.argmax(sharpness[span]))]))
-        if not added and float(d_check.max()) > tolerance:
-            # no bend to add to: the worst sample gets its point after all (on the line)
-            worst = int(np.argmax(d_check))
-            if worst not in idx:
-                added.append(worst)
-        if not added:
-            break
-        previous = idx
-        idx = sorted({*idx, *added})
-    else:
-        # the rounds ran out with points just inserted: fit them and measure that curve (the
-        # distances and the curve returned are then the same curve's, and the closest one)
-        try:
-            curve = _refit(np.array([where[i] for i in idx]), closed, family, opts, None)
-            last_state = curve.state
-            d = nearest(curve, pts, normals, idx)[0]
-        except solver.SolverError as exc:
-            notes.append(f"the last refit failed ({exc}); the previous fit is kept")
-            idx = previous
-    assert curve is not None
-    if float((d * check).max()) <= tolerance and time.perf_counter() <= fit_until:
-        curve, moved, measured = _nudge(pts, normals, where, idx, closed, family, opts, curve, NUDGE_FINAL,
-                                        tolerance, check, nearest(curve, pts, normals, idx),
-                                        NUDGE_REACH * tolerance)  # fmt: skip
-        where[:] = moved
-        d = measured[0]
+    compiled = None
+    if quick and time.perf_counter() <= fit_until:
+        compiled = _refine_compiled(pts, normals, where, idx, closed, tolerance, max_rounds, sharpness, check, snap,
+                                    straight, run)  # fmt: skip
+    if compiled is not None:
+        curve, idx, d, rounds = compiled
         last_state = curve.state
+    else:
+        for rounds in range(1, max_rounds + 1):
+            at = np.array([where[i] for i in idx])
+            try:
+                fitted = _refit(at, closed, family, opts, None)
+            except solver.SolverError as exc:
+                if curve is None:
+                    raise
+                notes.append(f"refit {rounds} failed ({exc}); the previous fit is kept")
+                idx = previous
+                break
+            curve = fitted
+            last_state = fitted.state
+            measured = nearest(curve, pts, normals, idx)
+            past = time.perf_counter() > fit_until
+            if past and float((measured[0] * check).max()) > tolerance:
+                d = measured[0]  # no insertion past the budget: this fit is the piece's
+                if FIT_STOPPED not in notes:
+                    notes.append(FIT_STOPPED)
+                break
+            if quick and float((measured[0] * check).max()) <= tolerance:
+                # within tolerance as fitted: no insertion; the final nudges (bounded by the
+                # tolerance) follow instead of this round's (see EARLY_FINAL)
+                d = measured[0]
+                break
+            if not past and float((measured[0] * check).max()) <= NUDGE_START * tolerance:
+                curve, moved, measured = _nudge(pts, normals, where, idx, closed, family, opts, curve, 1, np.inf,
+                                                check, measured, NUDGE_REACH * tolerance)  # fmt: skip
+                where[:] = moved
+            d = measured[0]
+            d_check = d * check
+            ring = [*idx, idx[0] + n] if closed else idx
+            spans = [np.arange(a + 1, b) % n for a, b in zip(ring[:-1], ring[1:], strict=True)]
+            added: list[int] = []
+            bend: dict[int, int] = {}  # span → the stretch whose stray it is to take
+            stray: dict[int, tuple[float, int]] = {}  # stretch → its worst checked distance, sample
+            for k, span in enumerate(spans):
+                if len(span) < 1:
+                    continue
+                worst = int(np.argmax(d_check[span]))
+                if d_check[span[worst]] <= tolerance:
+                    continue
+                if straight is not None and run[span[worst]]:
+                    r = int(run[span[worst]])
+                    if d_check[span[worst]] > stray.get(r, (0.0, 0))[0]:
+                        stray[r] = (float(d_check[span[worst]]), int(span[worst]))
+                    if (~straight[span]).any():
+                        bend[k] = r
+                    else:
+                        near = [(k - 1) % len(spans), (k + 1) % len(spans)] if closed else [k - 1, k + 1]
+                        bend.update(dict.fromkeys(near, r))
+                    continue
+                lo, hi = max(0, worst - snap), min(len(span), worst + snap + 1)
+                added.append(int(span[lo + int(np.argmax(sharpness[span[lo:hi]]))]))
+            # a stretch whose stray grew after the last bend points (BEND_PROGRESS) gets its point
+            # on the line, at its worst sample, instead of more bend points
+            stalled = {r for r, (v, _) in stray.items() if v > BEND_PROGRESS * bent.get(r, np.inf)}
+            added.extend(stray[r][1] for r in stalled)
+            bent = {r: v for r, (v, _) in stray.items() if r not in stalled}
+            for k in sorted(bend):
+                if not 0 <= k < len(spans) or straight is None or bend[k] in stalled:
+                    continue
+                span = spans[k]
+                margin = 4 * snap  # away from the points at the span's ends
+                span = span[margin : len(span) - margin]
+                span = span[~straight[span]]
+                if len(span):
+                    added.append(int(span[int(np.argmax(sharpness[span]))]))
+            if not added and float(d_check.max()) > tolerance:
+                # no bend to add to: the worst sample gets its point after all (on the line)
+                worst = int(np.argmax(d_check))
+                if worst not in idx:
+                    added.append(worst)
+            if not added:
+                break
+            previous = idx
+            idx = sorted({*idx, *added})
+        else:
+            # the rounds ran out with points just inserted: fit them and measure that curve (the
+            # distances and the curve returned are then the same curve's, and the closest one)
+            try:
+                curve = _refit(np.array([where[i] for i in idx]), closed, family, opts, None)
+                last_state = curve.state
+                d = nearest(curve, pts, normals, idx)[0]
+            except solver.SolverError as exc:
+                notes.append(f"the last refit failed ({exc}); the previous fit is kept")
+                idx = previous
+        assert curve is not None
+        if float((d * check).max()) <= tolerance and time.perf_counter() <= fit_until:
+            curve, moved, measured = _nudge(pts, normals, where, idx, closed, family, opts, curve, NUDGE_FINAL,
+                                            tolerance, check, nearest(curve, pts, normals, idx),
+                                            NUDGE_REACH * tolerance)  # fmt: skip
+            where[:] = moved
+            d = measured[0]
+            last_state = curve.state
     if simplify and float((d * check).max()) <= tolerance:
         polish = family == "kappa" and not opts
         stopped = False

@@ -426,8 +426,13 @@ def test_rounds_that_run_out_report_the_curve_they_return():
 
 
 def test_a_kappa_piece_within_tolerance_at_its_first_fit_goes_straight_to_the_final_nudges(monkeypatch):
-    """EARLY_FINAL: no round nudge (unbounded, it could push a span out) once the curve fits."""
+    """EARLY_FINAL: no round nudge (unbounded, it could push a span out) once the curve fits.
+
+    The Python loop's nudges are recorded (the compiled loop, which gives the same curve as
+    checked at the end, makes them inside one compiled call)."""
     from solver.raster.salient import CURVATURE_MAX, Salient
+
+    monkeypatch.setattr(fit, "COMPILED_KAPPA", False)
 
     n = 400
     t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
@@ -449,6 +454,15 @@ def test_a_kappa_piece_within_tolerance_at_its_first_fit_goes_straight_to_the_fi
     monkeypatch.setattr(fit, "EARLY_FINAL", False)
     fit.fit_polyline(pts, True, sal, spacing=spacing, tolerance=1.0)
     assert calls == [1, fit.NUDGE_FINAL]  # the round's nudge, then the final ones
+    for early in (True, False):
+        monkeypatch.setattr(fit, "EARLY_FINAL", early)
+        monkeypatch.setattr(fit, "COMPILED_KAPPA", False)
+        python = fit.fit_polyline(pts, True, sal, spacing=spacing, tolerance=1.0)
+        monkeypatch.setattr(fit, "COMPILED_KAPPA", True)
+        compiled = fit.fit_polyline(pts, True, sal, spacing=spacing, tolerance=1.0)
+        assert python.position.tolist() == compiled.position.tolist()
+        assert python.curves[0].controls.tolist() == compiled.curves[0].controls.tolist()
+        assert (python.rounds, python.iterations) == (compiled.rounds, compiled.iterations)
 
 
 def test_cached_gaussian_kernels_filter_as_scipy_does_bit_for_bit():
@@ -554,3 +568,104 @@ def test_windowed_distances_of_other_families_are_the_nearest_of_each_samples_ow
         assert abs(dist[j] - gap[k]) <= 1e-12
         assert abs(off[j] - float(np.dot(pts[j] - own[k], normals[j]))) <= 1e-12
     assert 0.1 < float(np.abs(off).mean()) < 1.0  # the trace lies ~0.5 px outside the curve
+
+
+def _vectorize_both(monkeypatch, gray, opts):
+    """The vectorize with the Python refinement loop and with the compiled one, and the
+    compiled loop's outcomes (DONE / BAILED) in the second."""
+    from solver.raster import kappa_loop
+    from solver.raster.pipeline import vectorize
+
+    outcomes: list[int] = []
+    refine = kappa_loop.refine
+
+    def counted(*args):
+        got = refine(*args)
+        outcomes.append(int(got[0]))
+        return got
+
+    monkeypatch.setattr(kappa_loop, "refine", counted)
+    monkeypatch.setattr(fit, "COMPILED_KAPPA", False)
+    python = vectorize(gray, opts)
+    assert outcomes == []
+    monkeypatch.setattr(fit, "COMPILED_KAPPA", True)
+    compiled = vectorize(gray, opts)
+    return python, compiled, outcomes
+
+
+def _same_answers(a, b):
+    assert a["svg"] == b["svg"]
+    assert len(a["paths"]) == len(b["paths"])
+    for p, q in zip(a["paths"], b["paths"], strict=True):
+        assert p["points"] == q["points"]
+        assert p["segments"] == q["segments"]
+        assert p["diagnostics"] == q["diagnostics"]  # iterations, rounds, errors, notes: every number
+
+
+@pytest.mark.parametrize("name", ["sk_horse", "syn_sketch_junctions", "syn_wobbly_loop", "syn_circles",
+                                  "syn_star_filled"])  # fmt: skip
+@pytest.mark.parametrize("mode", ["outline", "centerline"])
+def test_the_compiled_kappa_loop_gives_the_python_loops_answer_bit_for_bit(monkeypatch, shared_dir, name, mode):
+    """The κ rounds and nudges in one compiled call (``kappa_loop.refine``) against the Python
+    loop they replace: the same points, segments, SVG and diagnostics, number for number, at
+    the default tolerance and a tighter one, with and without ``simplify`` (which continues
+    from the loop's curve); and the compiled loop did the work (it did not hand it back)."""
+    import cv2
+
+    from solver.raster import kappa_loop
+    from solver.raster.pipeline import VectorizeOptions
+
+    gray = cv2.imread(str(shared_dir / "raster-samples" / f"{name}.png"), cv2.IMREAD_GRAYSCALE)
+    for tolerance, simplify in ((1.0, False), (0.4, False), (1.0, True)):
+        python, compiled, outcomes = _vectorize_both(
+            monkeypatch, gray, VectorizeOptions(mode=mode, tolerance=tolerance, simplify=simplify)
+        )
+        _same_answers(python, compiled)
+        assert outcomes and outcomes.count(kappa_loop.DONE) == len(outcomes), outcomes
+
+
+def test_the_compiled_kappa_loop_on_synthetic_sketches_and_where_it_hands_back(monkeypatch):
+    """Unseen synthetic sketches (filled and stroked, outline and auto): the compiled loop's
+    answers are the Python loop's. A piece whose points lie on a line has a refit the fast
+    path leaves to ``solver.fit`` (its closed form): the compiled loop hands it back, and
+    the answer is still the Python loop's."""
+    import sys
+    from pathlib import Path
+
+    from solver.raster import kappa_loop
+    from solver.raster.pipeline import VectorizeOptions
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts"))
+    import synthetic
+
+    done = 0
+    for seed in (500_003, 500_011, 500_042, 500_077):
+        sketch = synthetic.make(seed)
+        for mode in ("outline", "auto"):
+            python, compiled, outcomes = _vectorize_both(monkeypatch, sketch.image, VectorizeOptions(mode=mode))
+            _same_answers(python, compiled)
+            done += outcomes.count(kappa_loop.DONE)
+    assert done > 0
+    # a straight piece: three collinear points, the trace along their line
+    pts = np.column_stack([np.arange(0.0, 60.0, 0.5), np.zeros(120)])
+    pts[:, 1] += 0.3 * np.sin(pts[:, 0] / 3.0)  # within tolerance of the line, but not on it
+    outcomes = []
+    refine = kappa_loop.refine
+
+    def counted(*args):
+        got = refine(*args)
+        outcomes.append(int(got[0]))
+        return got
+
+    monkeypatch.setattr(kappa_loop, "refine", counted)
+    answers = []
+    for compiled_loop in (False, True):
+        monkeypatch.setattr(fit, "COMPILED_KAPPA", compiled_loop)
+        where = pts.copy()
+        where[[0, 60, 119], 1] = 0.0  # the input points on the x axis: a straight refit
+        sharp = np.abs(polyline.curvature(pts, False, 2.0))
+        curve, idx, d, rounds = fit._refine(pts, where, [0, 60, 119], False, "kappa", {}, 1.0, 12, sharp,
+                                            np.ones(len(pts)), 2, [])  # fmt: skip
+        answers.append((curve.controls.tolist(), idx, d.tolist(), rounds, where.tolist()))
+    assert outcomes == [kappa_loop.BAILED]
+    assert answers[0] == answers[1]

@@ -441,6 +441,12 @@ def test_the_fit_stops_at_its_time_budget_and_says_whether_the_tolerance_holds(m
     ticks = Ticks()
     monkeypatch.setattr(fit, "time", ticks)
     monkeypatch.setattr(pipeline, "time", ticks)
+    # the compiled κ loop checks the budget as a piece starts (its rounds take milliseconds):
+    # this path's one piece starts within it and is refined to the end
+    whole = vectorize(img, dataclasses.replace(opts, fit_budget=5.0))
+    assert not whole["fit_stopped"] and whole["svg"] == plain["svg"]
+    # the Python loop (the other families) checks it every round
+    monkeypatch.setattr(fit, "COMPILED_KAPPA", False)
     part = vectorize(img, dataclasses.replace(opts, fit_budget=5.0))
     assert part["fit_stopped"] and part["paths"][0]["diagnostics"]["fit_stopped"]
     assert 1 < part["paths"][0]["diagnostics"]["rounds"] < done["diagnostics"]["rounds"]
@@ -449,9 +455,17 @@ def test_the_fit_stops_at_its_time_budget_and_says_whether_the_tolerance_holds(m
 
 @pytest.mark.parametrize("simplify", [False, True])
 def test_a_paths_iterations_are_the_steps_of_every_fit_made_for_it(monkeypatch, simplify):
-    """diagnostics.iterations sums the solver steps of each refit, nudge, trial and settling fit."""
+    """diagnostics.iterations sums the solver steps of each refit, nudge, trial and settling fit.
+
+    Counted on the Python loop's calls; the compiled κ loop (which makes its refits inside one
+    compiled call) reports the same total."""
     import solver
     from solver import fitting
+    from solver.raster import fit
+
+    opts = VectorizeOptions(mode="outline", tolerance=0.5, simplify=simplify)
+    compiled = vectorize(wobbly_shape(), opts)["paths"][0]["diagnostics"]["iterations"]
+    monkeypatch.setattr(fit, "COMPILED_KAPPA", False)
 
     seen = [0]
     fast, full = fitting.refit_kappa, solver.fit
@@ -468,9 +482,9 @@ def test_a_paths_iterations_are_the_steps_of_every_fit_made_for_it(monkeypatch, 
 
     monkeypatch.setattr(fitting, "refit_kappa", counted_refit)
     monkeypatch.setattr(solver, "fit", counted_fit)
-    res = vectorize(wobbly_shape(), VectorizeOptions(mode="outline", tolerance=0.5, simplify=simplify))
+    res = vectorize(wobbly_shape(), opts)
     (path,) = res["paths"]
-    assert path["diagnostics"]["iterations"] == seen[0]
+    assert path["diagnostics"]["iterations"] == seen[0] == compiled
     assert seen[0] > 20 * path["diagnostics"]["rounds"]  # many fits, not just the final one
 
 
