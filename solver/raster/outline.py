@@ -10,11 +10,13 @@ spacing and smoothed at a small Gaussian scale that removes the staircase of bin
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 import numpy.typing as npt
+from numba import njit
 
 from solver.points import FloatArray
 from solver.raster import polyline
@@ -74,19 +76,77 @@ def subpixel(chain: FloatArray, grayf: npt.NDArray[np.float32], level: float, cl
     norm = np.hypot(d1[:, 0], d1[:, 1])[:, None]
     normal = np.column_stack([-d1[:, 1], d1[:, 0]]) / np.maximum(norm, 1e-12)
     steps = np.linspace(-SEARCH, SEARCH, int(round(2 * SEARCH / 0.1)) + 1)
-    probe = chain[:, None, :] + steps[None, :, None] * normal[:, None, :]
-    v = gray_at(grayf, probe) - level
-    sign = np.signbit(v)
-    change = sign[:, 1:] != sign[:, :-1]
-    mid = 0.5 * (steps[1:] + steps[:-1])
-    dist = np.where(change, np.abs(mid)[None, :], np.inf)
-    k = np.argmin(dist, axis=1)
-    ok = np.isfinite(dist[np.arange(len(chain)), k])
-    v0 = v[np.arange(len(chain)), k]
-    v1 = v[np.arange(len(chain)), k + 1]
-    frac = np.where(ok, v0 / np.where(v0 != v1, v0 - v1, 1.0), 0.0)
-    s = np.where(ok, steps[k] + frac * (steps[1] - steps[0]), 0.0)
-    return np.asarray(chain + s[:, None] * normal, dtype=np.float64)
+    mx, my = _probe_maps(chain, normal, steps, REMAP_COLS)
+    vals = cv2.remap(grayf, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    return _to_crossings(chain, normal, vals, level, steps, 0.5 * (steps[1:] + steps[:-1]))
+
+
+#: Row length of the coordinate maps handed to ``cv2.remap`` (its maps are 2-D images).
+REMAP_COLS = 1024
+
+
+@njit(cache=True, error_model="numpy")
+def _probe_maps(chain: FloatArray, normal: FloatArray, steps: FloatArray, cols: int) -> tuple[np.ndarray, np.ndarray]:
+    """``cv2.remap``'s maps of the probes ``chain[j] + steps[i] · normal[j]``, as :func:`gray_at` lays them out.
+
+    Probe (j, i) is entry j · len(steps) + i of the flattened maps (rows of ``cols``, the
+    tail zero), in float32 and shifted by half a pixel (pixel centres at half-integers), from
+    the same float64 probes numpy's broadcast made: without the (points × probes × 2)
+    temporaries, whose inner loop ran two values at a time (1.2 ms for the horse's outline).
+    """
+    n, count = chain.shape[0], steps.shape[0]
+    total = n * count
+    rows = -(-total // cols)
+    mx = np.zeros((rows, cols), dtype=np.float32)
+    my = np.zeros((rows, cols), dtype=np.float32)
+    half = np.float32(0.5)
+    for j in range(n):
+        for i in range(count):
+            q = j * count + i
+            x = chain[j, 0] + steps[i] * normal[j, 0]
+            y = chain[j, 1] + steps[i] * normal[j, 1]
+            mx[q // cols, q % cols] = np.float32(x) - half
+            my[q // cols, q % cols] = np.float32(y) - half
+    return mx, my
+
+
+@njit(cache=True, error_model="numpy")
+def _to_crossings(
+    chain: FloatArray, normal: FloatArray, vals: np.ndarray, level: float, steps: FloatArray, mid: FloatArray
+) -> FloatArray:  # fmt: skip
+    """Each chain point moved along its normal to the sign change of gray − ``level`` nearest it.
+
+    ``vals`` are the remapped gray values of the probes (:func:`_probe_maps`' layout); between
+    probes the crossing is interpolated linearly. A point without a sign change stays. Row by
+    row what numpy's masks did over the whole (points × probes) array (the same operations on
+    the same numbers; of two equally near changes the first, on the negative side, as
+    ``argmin`` took it), without its temporaries.
+    """
+    n, count = chain.shape[0], steps.shape[0]
+    cols = vals.shape[1]
+    out = np.empty((n, 2))
+    pitch = steps[1] - steps[0]
+    v = np.empty(count)
+    for j in range(n):
+        for i in range(count):
+            q = j * count + i
+            v[i] = np.float64(vals[q // cols, q % cols]) - level
+        k = 0
+        best = np.inf
+        for i in range(count - 1):
+            # np.signbit: the sign bit (-0.0 counts as negative)
+            if (math.copysign(1.0, v[i]) < 0.0) != (math.copysign(1.0, v[i + 1]) < 0.0):
+                a = abs(mid[i])
+                if a < best:
+                    best, k = a, i
+        s = 0.0
+        if np.isfinite(best):
+            v0, v1 = v[k], v[k + 1]
+            frac = v0 / (v0 - v1 if v0 != v1 else 1.0)
+            s = steps[k] + frac * pitch
+        out[j, 0] = chain[j, 0] + s * normal[j, 0]
+        out[j, 1] = chain[j, 1] + s * normal[j, 1]
+    return out
 
 
 def trace(

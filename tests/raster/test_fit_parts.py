@@ -669,3 +669,57 @@ def test_the_compiled_kappa_loop_on_synthetic_sketches_and_where_it_hands_back(m
         answers.append((curve.controls.tolist(), idx, d.tolist(), rounds, where.tolist()))
     assert outcomes == [kappa_loop.BAILED]
     assert answers[0] == answers[1]
+
+
+def _subpixel_reference(chain, grayf, level):
+    """The sub-pixel search as numpy masks over the whole (points × probes) array (its form
+    until session 25), for :func:`outline.subpixel`'s compiled rows to be held to."""
+    from solver.raster import outline
+
+    d1 = polyline.first_derivative(chain, True, 2.0)
+    norm = np.hypot(d1[:, 0], d1[:, 1])[:, None]
+    normal = np.column_stack([-d1[:, 1], d1[:, 0]]) / np.maximum(norm, 1e-12)
+    steps = np.linspace(-outline.SEARCH, outline.SEARCH, int(round(2 * outline.SEARCH / 0.1)) + 1)
+    probe = chain[:, None, :] + steps[None, :, None] * normal[:, None, :]
+    v = outline.gray_at(grayf, probe) - level
+    sign = np.signbit(v)
+    change = sign[:, 1:] != sign[:, :-1]
+    mid = 0.5 * (steps[1:] + steps[:-1])
+    dist = np.where(change, np.abs(mid)[None, :], np.inf)
+    k = np.argmin(dist, axis=1)
+    ok = np.isfinite(dist[np.arange(len(chain)), k])
+    v0 = v[np.arange(len(chain)), k]
+    v1 = v[np.arange(len(chain)), k + 1]
+    frac = np.where(ok, v0 / np.where(v0 != v1, v0 - v1, 1.0), 0.0)
+    s = np.where(ok, steps[k] + frac * (steps[1] - steps[0]), 0.0)
+    return chain + s[:, None] * normal
+
+
+def test_the_subpixel_boundary_is_the_numpy_searchs_bit_for_bit(shared_dir):
+    """Every contour of the samples and of random (blurred) noise at three thresholds: the
+    compiled probe maps and crossing search give the numpy search's points exactly, and a
+    point with no crossing within reach stays where it was."""
+    import cv2
+
+    from solver.raster import outline
+
+    rng = np.random.default_rng(5)
+    images = [cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) for p in sorted((shared_dir / "raster-samples").glob("*.png"))]
+    for k in range(12):
+        img = rng.integers(0, 256, (30 + k, 45)).astype(np.uint8)
+        images.append(cv2.GaussianBlur(img, (0, 0), 1.5) if k % 2 else img)
+    chains = 0
+    for gray in images:
+        grayf = gray.astype(np.float32)
+        for level in (127.5, 90.0, 200.0):
+            for chain in outline.find(gray < level)[0]:
+                if len(chain) < 3:
+                    continue
+                assert np.array_equal(outline.subpixel(chain, grayf, level, True),
+                                      _subpixel_reference(chain, grayf, level))  # fmt: skip
+                chains += 1
+    assert chains > 500
+    # a flat image has no crossing: the chain stays
+    square = np.array([[5.5, 5.5], [6.5, 5.5], [6.5, 6.5], [5.5, 6.5]])
+    flat = np.full((12, 12), 50.0, np.float32)
+    assert np.array_equal(outline.subpixel(square, flat, 127.5, True), square)
