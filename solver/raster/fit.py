@@ -1712,10 +1712,13 @@ def _fit_polyline(
         bounds = [(cuts[k], cuts[k + 1]) for k in range(len(cuts) - 1)]
         if closed:
             bounds.append((cuts[-1], cuts[0] + n))
+        # the salient samples other than corners, which become a piece's inner points
+        inner = np.zeros(n, dtype=bool)
+        inner[list(given)] = True
+        inner[corner_idx] = False
         for a, b in bounds:
             span = np.arange(a, b + 1) % n if closed else np.arange(a, b + 1)
-            local = [0, *[j - a for j in range(a + 1, b) if (j % n) in given and (j % n) not in corner_idx],
-                     b - a]  # fmt: skip
+            local = [0, *(np.flatnonzero(inner[span[1:-1]]) + 1).tolist(), b - a]
             if a % n == b % n and len(local) < 4:
                 local += [(b - a) // 3, 2 * (b - a) // 3]  # one corner on a loop: ends coincide
             sub_pts, sub_where = pts[span], where[span]
