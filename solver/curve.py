@@ -194,9 +194,9 @@ class Curve:
         Rational segments add ``weight``; trigonometric ones and εκ cubics add ``a``.
         """
         out = []
-        for i, (kind, ctrl) in enumerate(zip(self.kinds, self.controls, strict=True)):
-            pts = ctrl[[0, -1]] if kind == "line" else ctrl
-            seg: dict[str, Any] = {"type": kind, "points": pts.tolist()}
+        rows = self.controls.tolist()  # one conversion, not one per segment (~4 µs each)
+        for i, (kind, pts) in enumerate(zip(self.kinds, rows, strict=True)):
+            seg: dict[str, Any] = {"type": kind, "points": [pts[0], pts[-1]] if kind == "line" else pts}
             if self.shapes is not None and kind in ("rational", "trig", "cubic"):
                 seg["weight" if kind == "rational" else "a"] = float(self.shapes[i])
             out.append(seg)
