@@ -1288,18 +1288,42 @@ def corner_position(
     Each side is the least-squares line through samples ``near``..``far`` away from ``i``;
     if they are nearly parallel or meet far from the trace, the traced sample is kept.
     """
+    return np.asarray(corner_positions(pts, [i], closed, near, far, max_shift)[0], dtype=np.float64)
+
+
+def corner_positions(
+    pts: FloatArray, corners: list[int], closed: bool, near: int, far: int, max_shift: float
+) -> FloatArray:
+    """:func:`corner_position` of each of ``corners``, (k, 2): the sides' lines fitted in one batch per side length.
+
+    The same numbers as one :func:`polyline.meet` per corner (:func:`polyline.fit_lines`).
+    """
     n = len(pts)
-    sides = []
-    for sign in (-1, 1):
-        j = i + sign * np.arange(near, far + 1)
-        j = j % n if closed else j[(j >= 0) & (j < n)]
-        if len(j) < 3:
-            return np.asarray(pts[i], dtype=np.float64)
-        sides.append(pts[j])
-    hit = polyline.meet(sides[0], sides[1], 10.0)
-    if hit is None or np.hypot(*(hit - pts[i])) > max_shift:
-        return np.asarray(pts[i], dtype=np.float64)
-    return hit
+    out = np.array([pts[i] for i in corners], dtype=np.float64).reshape(-1, 2)
+    sides: dict[int, list[tuple[int, int, IntArray]]] = {}  # side length → (corner, side, sample indices)
+    for q, i in enumerate(corners):
+        found = []
+        for sign in (-1, 1):
+            j = i + sign * np.arange(near, far + 1)
+            j = j % n if closed else j[(j >= 0) & (j < n)]
+            if len(j) < 3:
+                break
+            found.append(j)
+        else:
+            for side, j in enumerate(found):
+                sides.setdefault(len(j), []).append((q, side, j))
+    lines: dict[tuple[int, int], tuple[FloatArray, FloatArray]] = {}
+    for group in sides.values():
+        centres, directions = polyline.fit_lines(np.stack([pts[j] for _, _, j in group]))
+        for (q, side, _), c, d in zip(group, centres, directions, strict=True):
+            lines[q, side] = (c, d)
+    for q, i in enumerate(corners):
+        if (q, 0) not in lines:
+            continue
+        hit = polyline.crossing(*lines[q, 0], *lines[q, 1], 10.0)
+        if hit is not None and not np.hypot(*(hit - pts[i])) > max_shift:
+            out[q] = hit
+    return out
 
 
 def _initial(n: int, closed: bool, salient: Salient, spacing: float, max_gap_px: float) -> list[int]:
@@ -1686,8 +1710,9 @@ def _fit_polyline(
         corner_idx = [i for i in corner_idx if 0 < i < n - 1]
     where = pts.copy()
     check = np.ones(n)
+    if corner_idx:
+        where[corner_idx] = corner_positions(pts, corner_idx, closed, zone, 3 * zone, max_corner_shift)
     for i in corner_idx:
-        where[i] = corner_position(pts, i, closed, zone, 3 * zone, max_corner_shift)
         j = i + np.arange(-zone, zone + 1)
         check[(j % n) if closed else j[(j >= 0) & (j < n)]] = 0.0
     notes: list[str] = []

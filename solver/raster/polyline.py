@@ -146,15 +146,32 @@ def fit_line(pts: FloatArray) -> tuple[FloatArray, FloatArray]:
     return np.asarray(centre, dtype=np.float64), np.asarray(vt[0], dtype=np.float64)
 
 
-def meet(a: FloatArray, b: FloatArray, min_angle_deg: float) -> FloatArray | None:
-    """Where the least-squares lines through ``a`` and ``b`` cross (None if nearly parallel)."""
-    (p0, d0), (p1, d1) = fit_line(a), fit_line(b)
+def fit_lines(stack: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """:func:`fit_line` of each of k point sets of one size, (k, m, 2), in one call: centroids, directions.
+
+    The same numbers as k calls (numpy's mean over the stack's axis 1 and LAPACK's SVD of
+    each matrix of the stack are those of each matrix alone; a test compares them), without
+    ~25 µs of numpy's per-call overhead each.
+    """
+    centre = stack.mean(axis=1)
+    _, _, vt = np.linalg.svd(stack - centre[:, None, :], full_matrices=False)
+    return np.asarray(centre, dtype=np.float64), np.asarray(vt[:, 0], dtype=np.float64)
+
+
+def crossing(p0: FloatArray, d0: FloatArray, p1: FloatArray, d1: FloatArray, min_angle_deg: float) -> FloatArray | None:
+    """Where the lines p0 + s·d0 and p1 + u·d1 (unit directions) cross; None if nearly parallel."""
     det = d0[0] * (-d1[1]) - d0[1] * (-d1[0])
     if abs(det) < np.sin(np.radians(min_angle_deg)):
         return None
     rhs = p1 - p0
     s = (rhs[0] * (-d1[1]) - rhs[1] * (-d1[0])) / det
     return np.asarray(p0 + s * d0, dtype=np.float64)
+
+
+def meet(a: FloatArray, b: FloatArray, min_angle_deg: float) -> FloatArray | None:
+    """Where the least-squares lines through ``a`` and ``b`` cross (None if nearly parallel)."""
+    (p0, d0), (p1, d1) = fit_line(a), fit_line(b)
+    return crossing(p0, d0, p1, d1, min_angle_deg)
 
 
 def straight_runs(

@@ -723,3 +723,39 @@ def test_the_subpixel_boundary_is_the_numpy_searchs_bit_for_bit(shared_dir):
     square = np.array([[5.5, 5.5], [6.5, 5.5], [6.5, 6.5], [5.5, 6.5]])
     flat = np.full((12, 12), 50.0, np.float32)
     assert np.array_equal(outline.subpixel(square, flat, 127.5, True), square)
+
+
+def test_batched_side_lines_and_corners_are_the_per_corner_ones_bit_for_bit():
+    """polyline.fit_lines over a stack is fit_line of each member, and fit.corner_positions is
+    one polyline.meet per corner (the form until session 25), on random noisy polygons,
+    open and closed, with corners near an open trace's ends (short sides: kept in place)."""
+    rng = np.random.default_rng(11)
+    for _ in range(40):
+        stack = rng.normal(size=(int(rng.integers(1, 12)), int(rng.integers(3, 30)), 2)) * 40 + rng.uniform(-300, 300)
+        centres, directions = polyline.fit_lines(stack)
+        for k in range(len(stack)):
+            c, d = polyline.fit_line(stack[k])
+            assert np.array_equal(c, centres[k]) and np.array_equal(d, directions[k])
+    for trial in range(30):
+        closed = bool(trial % 2)
+        corners_xy = rng.uniform(0, 200, (int(rng.integers(3, 7)), 2))
+        ring = np.vstack([corners_xy, corners_xy[:1]]) if closed else corners_xy
+        pts = polyline.resample(ring, False, 0.5) + rng.normal(scale=0.2, size=(1, 2))
+        pts = pts + rng.normal(scale=0.15, size=pts.shape)
+        n = len(pts)
+        corners = sorted({int(i) for i in rng.integers(0, n, 6)})
+        near, far, shift = 2, 6, 2.5
+        batched = fit.corner_positions(pts, corners, closed, near, far, shift)
+        for q, i in enumerate(corners):
+            sides = []
+            for sign in (-1, 1):
+                j = i + sign * np.arange(near, far + 1)
+                j = j % n if closed else j[(j >= 0) & (j < n)]
+                sides.append(pts[j] if len(j) >= 3 else None)
+            want = pts[i]
+            if sides[0] is not None and sides[1] is not None:
+                hit = polyline.meet(sides[0], sides[1], 10.0)
+                if hit is not None and np.hypot(*(hit - pts[i])) <= shift:
+                    want = hit
+            assert np.array_equal(batched[q], want), (trial, i)
+            assert np.array_equal(fit.corner_position(pts, i, closed, near, far, shift), want)
