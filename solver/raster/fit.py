@@ -842,10 +842,36 @@ def _offset_jacobian(
 
 def trace_normals(pts: FloatArray, closed: bool) -> FloatArray:
     """Unit normals of a trace (left of its direction), from its smoothed tangent."""
-    d1 = polyline.first_derivative(pts, closed, 2.0)
+    return _unit_normals(polyline.first_derivative(pts, closed, 2.0))
+
+
+def _unit_normals(d1: FloatArray) -> FloatArray:
     normals = np.column_stack([-d1[:, 1], d1[:, 0]])
     normals /= np.maximum(np.hypot(normals[:, 0], normals[:, 1]), 1e-12)[:, None]
     return normals
+
+
+def open_trace_normals(pieces: list[FloatArray]) -> list[FloatArray]:
+    """:func:`trace_normals` of each open piece, filtered in one call.
+
+    Each piece goes into one array between copies of its end samples as wide as the filter
+    (what the filter's ``nearest`` mode reads beyond an end), so every output sees the same
+    inputs in the same order as the piece filtered alone: the same numbers (a test compares
+    them), without a filter call's overhead per piece (~40 µs; the horse has 25 pieces).
+    """
+    if not pieces:
+        return []
+    sigma = 2.0  # trace_normals' scale, as first_derivative clamps it
+    pad = int(4.0 * sigma + 0.5)  # the kernel's radius (polyline._kernel)
+    parts, starts = [], []
+    at = 0
+    for p in pieces:
+        parts.extend([np.repeat(p[:1], pad, axis=0), p, np.repeat(p[-1:], pad, axis=0)])
+        starts.append(at + pad)
+        at += len(p) + 2 * pad
+    d1 = polyline.first_derivative(np.vstack(parts), False, sigma)
+    normals = _unit_normals(d1)
+    return [normals[s : s + len(p)] for s, p in zip(starts, pieces, strict=True)]
 
 
 def _trial_options(family: str, opts: dict[str, Any]) -> dict[str, Any]:
@@ -1490,6 +1516,7 @@ def _refine(
     tolerance: float, max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int,
     notes: list[str], keep: set[int] | None = None, simplify: bool = False,
     straight: npt.NDArray[np.bool_] | None = None, until: float = math.inf, fit_until: float = math.inf,
+    normals: FloatArray | None = None,
 ) -> tuple[Curve, list[int], FloatArray, int]:  # fmt: skip
     """Fit one piece (``pts`` its samples, ``idx`` its input samples), inserting until within tolerance.
 
@@ -1511,7 +1538,8 @@ def _refine(
     until = min(until, fit_until)  # no simplify past the fit's own budget either
     curve: Fitted | None = None
     d = np.zeros(n)
-    normals = trace_normals(pts, closed)
+    if normals is None:
+        normals = trace_normals(pts, closed)
     previous = idx
     rounds = 0
     last_state = None
@@ -1741,8 +1769,9 @@ def _fit_polyline(
         inner = np.zeros(n, dtype=bool)
         inner[list(given)] = True
         inner[corner_idx] = False
-        for a, b in bounds:
-            span = np.arange(a, b + 1) % n if closed else np.arange(a, b + 1)
+        spans = [np.arange(a, b + 1) % n if closed else np.arange(a, b + 1) for a, b in bounds]
+        piece_normals = open_trace_normals([pts[span] for span in spans])
+        for (a, b), span, piece_n in zip(bounds, spans, piece_normals, strict=True):
             local = [0, *(np.flatnonzero(inner[span[1:-1]]) + 1).tolist(), b - a]
             if a % n == b % n and len(local) < 4:
                 local += [(b - a) // 3, 2 * (b - a) // 3]  # one corner on a loop: ends coincide
@@ -1751,7 +1780,7 @@ def _fit_polyline(
             curve, loc, d, r = _refine(sub_pts, sub_where, local, False, family, opts, tolerance,
                                        max_rounds, sharpness[span], check[span], snap, notes,
                                        simplify=simplify, straight=straight, until=simplify_until,
-                                       fit_until=fit_until)  # fmt: skip
+                                       fit_until=fit_until, normals=piece_n)  # fmt: skip
             if elevate:
                 curve = _elevated(curve, d, notes)
             where[span[1:-1]] = sub_where[1:-1]  # the nudged positions (the piece's ends stay)

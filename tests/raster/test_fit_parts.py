@@ -759,3 +759,14 @@ def test_batched_side_lines_and_corners_are_the_per_corner_ones_bit_for_bit():
                     want = hit
             assert np.array_equal(batched[q], want), (trial, i)
             assert np.array_equal(fit.corner_position(pts, i, closed, near, far, shift), want)
+
+
+def test_pieces_normals_filtered_together_are_each_pieces_own_bit_for_bit():
+    """fit.open_trace_normals (one filter call for a path's pieces) against trace_normals of
+    each piece alone, pieces of 1 to 400 samples (shorter than the filter included)."""
+    rng = np.random.default_rng(2)
+    pieces = [np.cumsum(rng.normal(size=(int(m), 2)), axis=0) * 3 for m in (1, 2, 5, 8, 9, 17, 40, 400)]
+    pieces += [np.cumsum(rng.normal(size=(int(rng.integers(1, 60)), 2)), axis=0) for _ in range(20)]
+    for got, p in zip(fit.open_trace_normals(pieces), pieces, strict=True):
+        assert np.array_equal(got, fit.trace_normals(p, False))
+    assert fit.open_trace_normals([]) == []
