@@ -135,13 +135,35 @@ def _nudge(
         if not ok:
             return False, pos, ctrl, c, lam, t, d, off, steps
         steps += spent
-        lo_w, hi_w = _spans(idx, n, closed)
-        d_t, off_t, _, _ = _project_local(ctrl_t, closed, lo_w, hi_w, pts, normals)
+        d_t, off_t = _measure(ctrl_t, closed, idx, pts, normals)
         mean_t = _abs_mean(off_t)
         if mean_t >= best or _checked_max(d_t, check) > tolerance:
             break
         best, pos, ctrl, c, lam, t, d, off = mean_t, trial, ctrl_t, c_t, l_t, t_t, d_t, off_t
     return True, pos, ctrl, c, lam, t, d, off, steps
+
+
+@njit(cache=True, error_model="numpy")
+def _measure(
+    ctrl: FloatArray, closed: bool, idx: IntArray, pts: FloatArray, normals: FloatArray
+) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """``fit.nearest`` of a curve with one segment per input sample ``idx``: distances, offsets."""
+    lo_w, hi_w = _spans(idx, pts.shape[0], closed)
+    dist, off, _, _ = _project_local(ctrl, closed, lo_w, hi_w, pts, normals)
+    return dist, off
+
+
+@njit(cache=True, error_model="numpy")
+def _cold_fit(
+    where: FloatArray, idx: IntArray, closed: bool, pts: FloatArray, normals: FloatArray, cfg: FloatArray
+) -> tuple[bool, FloatArray, FloatArray, FloatArray, FloatArray, int, FloatArray, FloatArray]:  # fmt: skip
+    """A round's cold refit through ``where[idx]`` and its measurement (ok False: hand back)."""
+    none2, none1 = np.zeros((0, 2)), np.zeros(0)
+    ok, ctrl, c, lam, t, spent = _solve(_gather(where, idx), closed, False, none2, none1, none1, cfg)
+    if not ok:
+        return False, ctrl, c, lam, t, spent, none1, none1
+    dist, off = _measure(ctrl, closed, idx, pts, normals)
+    return True, ctrl, c, lam, t, spent, dist, off
 
 
 @njit(cache=True, error_model="numpy")
@@ -184,12 +206,10 @@ def refine(
     ran_out = True
     for r_ in range(1, max_rounds + 1):
         rounds = r_
-        ok, ctrl, c, lam, t, spent = _solve(_gather(where, idx), closed, False, c, lam, t, cfg)
+        ok, ctrl, c, lam, t, spent, dm, off = _cold_fit(where, idx, closed, pts, normals, cfg)
         if not ok:
             return BAILED, empty, where, d, ctrl, c, lam, t, rounds, steps
         steps += spent
-        lo_w, hi_w = _spans(idx, n, closed)
-        dm, off, _, _ = _project_local(ctrl, closed, lo_w, hi_w, pts, normals)
         worst_all = _checked_max(dm, check)
         if quick and worst_all <= tolerance:
             d = dm
@@ -299,15 +319,12 @@ def refine(
         idx = np.flatnonzero(added).astype(np.int64)
     if ran_out:
         # the rounds ran out with points just inserted: fit them and measure that curve
-        ok, ctrl, c, lam, t, spent = _solve(_gather(where, idx), closed, False, c, lam, t, cfg)
+        ok, ctrl, c, lam, t, spent, d, _ = _cold_fit(where, idx, closed, pts, normals, cfg)
         if not ok:
             return BAILED, empty, where, d, ctrl, c, lam, t, rounds, steps
         steps += spent
-        lo_w, hi_w = _spans(idx, n, closed)
-        d, _, _, _ = _project_local(ctrl, closed, lo_w, hi_w, pts, normals)
     if _checked_max(d, check) <= tolerance:
-        lo_w, hi_w = _spans(idx, n, closed)
-        dm, off, _, _ = _project_local(ctrl, closed, lo_w, hi_w, pts, normals)
+        dm, off = _measure(ctrl, closed, idx, pts, normals)
         ok, where, ctrl, c, lam, t, d, off, spent = _nudge(
             pts, normals, where, idx, closed, ctrl, c, lam, t, nudge_final, tolerance, check, dm, off, reach,
             gain, most, cfg,

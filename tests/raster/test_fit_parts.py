@@ -570,11 +570,9 @@ def test_windowed_distances_of_other_families_are_the_nearest_of_each_samples_ow
     assert 0.1 < float(np.abs(off).mean()) < 1.0  # the trace lies ~0.5 px outside the curve
 
 
-def _vectorize_both(monkeypatch, gray, opts):
-    """The vectorize with the Python refinement loop and with the compiled one, and the
-    compiled loop's outcomes (DONE / BAILED) in the second."""
+def _count_outcomes(monkeypatch) -> list[int]:
+    """The outcomes (DONE / BAILED) of every compiled κ loop call from here on, as they come."""
     from solver.raster import kappa_loop
-    from solver.raster.pipeline import vectorize
 
     outcomes: list[int] = []
     refine = kappa_loop.refine
@@ -585,6 +583,15 @@ def _vectorize_both(monkeypatch, gray, opts):
         return got
 
     monkeypatch.setattr(kappa_loop, "refine", counted)
+    return outcomes
+
+
+def _vectorize_both(monkeypatch, gray, opts):
+    """The vectorize with the Python refinement loop and with the compiled one, and the
+    compiled loop's outcomes (DONE / BAILED) in the second."""
+    from solver.raster.pipeline import vectorize
+
+    outcomes = _count_outcomes(monkeypatch)
     monkeypatch.setattr(fit, "COMPILED_KAPPA", False)
     python = vectorize(gray, opts)
     assert outcomes == []
@@ -649,15 +656,7 @@ def test_the_compiled_kappa_loop_on_synthetic_sketches_and_where_it_hands_back(m
     # a straight piece: three collinear points, the trace along their line
     pts = np.column_stack([np.arange(0.0, 60.0, 0.5), np.zeros(120)])
     pts[:, 1] += 0.3 * np.sin(pts[:, 0] / 3.0)  # within tolerance of the line, but not on it
-    outcomes = []
-    refine = kappa_loop.refine
-
-    def counted(*args):
-        got = refine(*args)
-        outcomes.append(int(got[0]))
-        return got
-
-    monkeypatch.setattr(kappa_loop, "refine", counted)
+    outcomes = _count_outcomes(monkeypatch)
     answers = []
     for compiled_loop in (False, True):
         monkeypatch.setattr(fit, "COMPILED_KAPPA", compiled_loop)

@@ -374,6 +374,16 @@ def test_simplify_keeps_the_guarantee_with_fewer_segments():
     assert d.max() < 1e-2, d.max()
 
 
+class Ticks:
+    """A clock that advances one second per reading: a time budget then counts readings."""
+
+    now = 0.0
+
+    def perf_counter(self) -> float:
+        self.now += 1.0
+        return self.now
+
+
 def test_simplify_stops_at_its_time_budget_and_keeps_the_guarantee(monkeypatch):
     from solver.raster import fit, pipeline
 
@@ -386,13 +396,6 @@ def test_simplify_stops_at_its_time_budget_and_keeps_the_guarantee(monkeypatch):
     assert none["simplify_stopped"] and none["paths"][0]["diagnostics"]["simplify_stopped"]
     assert fit.SIMPLIFY_STOPPED in none["paths"][0]["diagnostics"]["notes"]
     assert none["svg"] == plain["svg"]
-
-    class Ticks:  # a clock that advances one second per reading: the budget counts readings
-        now = 0.0
-
-        def perf_counter(self) -> float:
-            self.now += 1.0
-            return self.now
 
     ticks = Ticks()
     monkeypatch.setattr(fit, "time", ticks)
@@ -430,13 +433,6 @@ def test_the_fit_stops_at_its_time_budget_and_says_whether_the_tolerance_holds(m
     trace = pipeline.traces(img, opts)[1][0].points
     d, _ = cKDTree(on).query(trace)
     assert abs(d.max() - diag["max_error"]) < 0.02, (d.max(), diag["max_error"])
-
-    class Ticks:  # a clock that advances one second per reading: the budget counts readings
-        now = 0.0
-
-        def perf_counter(self) -> float:
-            self.now += 1.0
-            return self.now
 
     ticks = Ticks()
     monkeypatch.setattr(fit, "time", ticks)

@@ -195,8 +195,9 @@ def test_learned_detector_finds_the_star_corners(client):
     assert sum(p["kind"] == "corner" for p in resp.json()["paths"][0]["points"]) == 10
 
 
-def test_simplify_budget_setting_reaches_the_fit_and_the_answer_says_it_stopped():
-    """In process (threads, ASGI): KCURVE_SIMPLIFY_BUDGET bounds `simplify`, and the answer flags it."""
+def _vectorize_in_process(query: str, **settings: float) -> tuple[dict, dict]:
+    """POST a ring to /v1/vectorize?``query`` of an app with ``settings`` (threads, ASGI):
+    the answer and the served x-kcurve-limits."""
     import asyncio
 
     import httpx
@@ -206,20 +207,25 @@ def test_simplify_budget_setting_reaches_the_fit_and_the_answer_says_it_stopped(
 
     body = images.png(images.ring(200, (100, 100), 60, 8))
 
-    async def ask(budget: float) -> tuple[dict, dict]:
-        app = create_app(Settings(warmup=False, executor="thread", simplify_budget=budget))
+    async def ask() -> tuple[dict, dict]:
+        app = create_app(Settings(warmup=False, executor="thread", **settings))
         async with app.router.lifespan_context(app):
             transport = httpx.ASGITransport(app=app)
             async with httpx.AsyncClient(transport=transport, base_url="http://kcurve") as c:
-                resp = await c.post("/v1/vectorize?mode=outline&simplify=true&tolerance=0.5", content=body,
-                                    headers={"content-type": "image/png"})  # fmt: skip
+                resp = await c.post(f"/v1/vectorize?{query}", content=body, headers={"content-type": "image/png"})
                 assert resp.status_code == 200, resp.text
                 limits = (await c.get("/openapi.json")).json()["components"]["x-kcurve-limits"]
                 return resp.json(), limits
 
-    stopped, limits = asyncio.run(ask(1e-9))
+    return asyncio.run(ask())
+
+
+def test_simplify_budget_setting_reaches_the_fit_and_the_answer_says_it_stopped():
+    """In process (threads, ASGI): KCURVE_SIMPLIFY_BUDGET bounds `simplify`, and the answer flags it."""
+    query = "mode=outline&simplify=true&tolerance=0.5"
+    stopped, limits = _vectorize_in_process(query, simplify_budget=1e-9)
     assert limits["simplify_budget_seconds"] == 1e-9
-    finished, limits = asyncio.run(ask(60.0))
+    finished, limits = _vectorize_in_process(query, simplify_budget=60.0)
     assert limits["simplify_budget_seconds"] == 60.0
     assert stopped["simplify_stopped"] and all(p["diagnostics"]["simplify_stopped"] for p in stopped["paths"])
     assert all(p["diagnostics"]["within_tolerance"] for p in stopped["paths"])
@@ -231,29 +237,10 @@ def test_simplify_budget_setting_reaches_the_fit_and_the_answer_says_it_stopped(
 def test_fit_budget_setting_reaches_the_fit_and_the_answer_says_it_stopped():
     """In process (threads, ASGI): KCURVE_FIT_BUDGET bounds the refinement; the answer flags it
     and each path says whether its tolerance holds."""
-    import asyncio
-
-    import httpx
-
-    from service.app import create_app
-    from service.settings import Settings
-
-    body = images.png(images.ring(200, (100, 100), 60, 8))
-
-    async def ask(budget: float) -> tuple[dict, dict]:
-        app = create_app(Settings(warmup=False, executor="thread", fit_budget=budget))
-        async with app.router.lifespan_context(app):
-            transport = httpx.ASGITransport(app=app)
-            async with httpx.AsyncClient(transport=transport, base_url="http://kcurve") as c:
-                resp = await c.post("/v1/vectorize?mode=outline&tolerance=0.1", content=body,
-                                    headers={"content-type": "image/png"})  # fmt: skip
-                assert resp.status_code == 200, resp.text
-                limits = (await c.get("/openapi.json")).json()["components"]["x-kcurve-limits"]
-                return resp.json(), limits
-
-    stopped, limits = asyncio.run(ask(1e-9))
+    query = "mode=outline&tolerance=0.1"
+    stopped, limits = _vectorize_in_process(query, fit_budget=1e-9)
     assert limits["fit_budget_seconds"] == 1e-9
-    finished, limits = asyncio.run(ask(60.0))
+    finished, limits = _vectorize_in_process(query, fit_budget=60.0)
     assert limits["fit_budget_seconds"] == 60.0
     assert stopped["fit_stopped"] and any(p["diagnostics"]["fit_stopped"] for p in stopped["paths"])
     for p in stopped["paths"]:
