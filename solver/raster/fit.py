@@ -28,8 +28,9 @@ more points and nudges no more; it is returned as fitted through the points it h
 measured distances and ``within_tolerance`` say whether the tolerance holds, and its notes
 say the fit stopped (:data:`FIT_STOPPED`). A piece reached after that instant is fitted
 once, through its salient points. The compiled κ loop checks the instant as each piece
-starts (a piece's rounds take milliseconds there); the Python loop every round. For inputs whose refinement would outlast a request
-(noise at a tolerance of 0.1 px with the slower families: several seconds here).
+starts (a piece's rounds take milliseconds there); the Python loop every round. For inputs
+whose refinement would outlast a request (noise at a tolerance of 0.1 px with the slower
+families: several seconds here).
 """
 
 from __future__ import annotations
