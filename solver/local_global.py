@@ -127,6 +127,24 @@ EARLY_RELEASE = 1e-9
 #: weights gained 2.3% (15 inputs faster by 7,809 steps, 129 slower by 941), not pursued.
 RETRY_BELOW = 1e-1
 RETRIES = 1
+#: κ: a failed attempt whose best iterate reached a merit below KEEP_BELOW and below the
+#: merit of the iterate it started from (every t free) hands that best iterate to the plain
+#: steps before the next attempt, instead of the iterate it started from; not one below the
+#: residual tolerance, which is a solution under an active set the attempt then rejected (a
+#: point at a minimum of |κ|): plain steps from there stood still at it, and the solve ended
+#: unconverged (three refits of syn_sketch_junctions' outline at 0.4 px and with simplify;
+#: now 57, 301 and 50 steps, as 57, 301 and 39 without a kept iterate). Traced outlines'
+#: pieces (their points at curvature maxima of a noisy trace, several at a bound of t) made
+#: three attempts fail in a row, each undone, so that the fourth started after 59 plain steps
+#: (3 + 8 + 16 + 32) and converged in a few Newton steps from there. Session 26, cold and warm
+#: refits of the samples' vectorizes (282: sk_horse, junctions, wobbly loop, outline and
+#: centreline) and 250 cold design curves, random points and reference shapes: 28,099 → 18,825
+#: steps, the largest 2,102 → 704, none unconverged either way (72 solves took fewer steps,
+#: 34 more; the solutions agree to 4e-11 of the points' units); 600 refits of fuzz sketches
+#: 2,735 → 2,769 (5 differ). Variants (without the residual floor): the best kept below 1.0
+#: alone 19,564 steps; below 3.0 alone, one solve did not converge. The other families undo
+#: as before (not measured there).
+KEEP_BELOW = 1.5
 #: Flat vertex rows (automatic rational weights and the other non-κ families): where
 #: |h′| and |h| are both below FLAT × the row's scale, |κ| is all but constant along the
 #: segment (automatic weights drive segments towards circular arcs, at which h ≡ 0), so the
@@ -996,6 +1014,8 @@ def solve(
         l_save[:] = lam
         t_save[:] = t
         active[:] = 0
+        # where this attempt starts, as the plain iteration left it (KEEP_BELOW)
+        f_save = merit(family, mode, shape, mu, points, closed, c, lam, t, active) if family == KAPPA else -np.inf
         zone = ZONES[attempt % len(ZONES)]
         # the merit below which this attempt's first steps are taken whole (RELAXED_STEPS)
         relax = RELAX_BELOW if warmup > 0 or attempt == 0 else RELAX_WARM_BELOW
@@ -1052,9 +1072,15 @@ def solve(
                 break
         if done:
             return CONVERGED, steps, plain, newton_steps, change, f
-        c[:] = c_save
-        lam[:] = l_save
-        t[:] = t_save
+        if res_tol <= best < KEEP_BELOW and best < f_save:
+            # the plain steps go on from the attempt's best iterate (KEEP_BELOW)
+            c[:] = c_best
+            lam[:] = l_best
+            t[:] = t_best
+        else:
+            c[:] = c_save
+            lam[:] = l_save
+            t[:] = t_save
         attempt += 1
         budget = max(2 * budget, 8)
     f = merit(family, mode, shape, mu, points, closed, c, lam, t, active)
