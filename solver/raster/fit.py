@@ -36,7 +36,9 @@ families: several seconds here).
 from __future__ import annotations
 
 import math
+import os
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from contextvars import ContextVar
 from dataclasses import dataclass, field
 from typing import Any
@@ -1469,12 +1471,59 @@ def _prune(
 #: False runs the Python loop, which gives the same numbers (a test compares them).
 COMPILED_KAPPA = True
 _KAPPA_CFG: FloatArray | None = None
+#: Threads that run the compiled κ loop of a path's pieces (between its corners) at once
+#: (``KCURVE_FIT_THREADS``, at most the CPU count; 1: one piece after the other). The loop
+#: releases the GIL and each piece's work is its own, so the outputs are the same bit for bit
+#: either way (a test compares them); what follows (settling, diagnostics) stays in order.
+FIT_THREADS = max(1, min(int(os.environ.get("KCURVE_FIT_THREADS", "2")), os.cpu_count() or 1))
+_THREADS: ThreadPoolExecutor | None = None
+
+
+def _kappa_args(
+    pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, tolerance: float,
+    max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int, straight: npt.NDArray[np.bool_] | None,
+) -> tuple[Any, ...]:  # fmt: skip
+    """The arguments of :func:`solver.raster.kappa_loop.refine` for one piece (see :func:`_refine`)."""
+    global _KAPPA_CFG
+    from solver.raster import kappa_loop
+
+    if _KAPPA_CFG is None:
+        _KAPPA_CFG = kappa_loop.config()
+    flags = straight if straight is not None else np.zeros(len(pts), dtype=np.bool_)
+    return (pts, normals, where, np.asarray(idx, dtype=np.int64), closed, tolerance, max_rounds, sharpness, check,
+            snap, flags, _stretches(straight, len(pts)), EARLY_FINAL, NUDGE_START, NUDGE_FINAL,
+            NUDGE_REACH * tolerance, NUDGE_GAIN, NUDGE_STEP, BEND_PROGRESS, _KAPPA_CFG)  # fmt: skip
+
+
+def _stretches(straight: npt.NDArray[np.bool_] | None, n: int) -> IntArray:
+    """The straight stretches numbered 1, 2, … along the samples (0: not in one)."""
+    run: IntArray = np.zeros(n, dtype=np.int64)
+    if straight is not None and straight.any():
+        run = np.cumsum(np.diff(straight.astype(np.int64), prepend=0) > 0, dtype=np.int64) * straight
+    return run
+
+
+def _refine_ahead(jobs: list[tuple[Any, ...] | None]) -> list[Future[tuple[Any, ...]] | None]:
+    """:func:`solver.raster.kappa_loop.refine` of each job (None: none), started on FIT_THREADS threads.
+
+    The longest pieces start first; the caller takes each piece's result when it comes to
+    that piece (settling the ones before it meanwhile).
+    """
+    global _THREADS
+    from solver.raster import kappa_loop
+
+    if _THREADS is None:
+        _THREADS = ThreadPoolExecutor(FIT_THREADS, thread_name_prefix="kcurve-fit")
+    out: list[Future[tuple[Any, ...]] | None] = [None] * len(jobs)
+    for k in sorted((k for k, job in enumerate(jobs) if job is not None), key=lambda k: -len(jobs[k][0])):  # type: ignore[index]
+        out[k] = _THREADS.submit(kappa_loop.refine, *jobs[k])  # type: ignore[misc]
+    return out
 
 
 def _refine_compiled(
     pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, tolerance: float,
     max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int, straight: npt.NDArray[np.bool_] | None,
-    run: IntArray,
+    ahead: tuple[Any, ...] | None = None,
 ) -> tuple[Fitted, list[int], FloatArray, int] | None:  # fmt: skip
     """:func:`_refine`'s rounds and final nudges for κ in one compiled call, or None (the Python loop's turn).
 
@@ -1482,21 +1531,17 @@ def _refine_compiled(
     loop would hand to :func:`solver.fit` (see :mod:`solver.raster.kappa_loop`); ``where``
     is then untouched. Otherwise ``where`` holds the nudged positions and the curve (as the
     Python loop's: a fast-path curve, or an open pair's line), the indices, distances and
-    rounds come back.
+    rounds come back. ``ahead``: the compiled loop's outcome for these arguments, already
+    computed (:func:`_refine_ahead`).
     """
-    global _KAPPA_CFG
     if not COMPILED_KAPPA:
         return None
     from solver.raster import kappa_loop
 
-    if _KAPPA_CFG is None:
-        _KAPPA_CFG = kappa_loop.config()
-    flags = straight if straight is not None else np.zeros(len(pts), dtype=np.bool_)
-    outcome, idx_a, where_a, d, ctrl, c, lam, t, rounds, steps = kappa_loop.refine(
-        pts, normals, where, np.asarray(idx, dtype=np.int64), closed, tolerance, max_rounds, sharpness, check,
-        snap, flags, run, EARLY_FINAL, NUDGE_START, NUDGE_FINAL, NUDGE_REACH * tolerance, NUDGE_GAIN, NUDGE_STEP,
-        BEND_PROGRESS, _KAPPA_CFG,
-    )  # fmt: skip
+    if ahead is None:
+        ahead = kappa_loop.refine(*_kappa_args(pts, normals, where, idx, closed, tolerance, max_rounds, sharpness,
+                                               check, snap, straight))  # fmt: skip
+    outcome, idx_a, where_a, d, ctrl, c, lam, t, rounds, steps = ahead
     if outcome != kappa_loop.DONE:
         return None
     where[:] = where_a
@@ -1517,7 +1562,7 @@ def _refine(
     tolerance: float, max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int,
     notes: list[str], keep: set[int] | None = None, simplify: bool = False,
     straight: npt.NDArray[np.bool_] | None = None, until: float = math.inf, fit_until: float = math.inf,
-    normals: FloatArray | None = None,
+    normals: FloatArray | None = None, ahead: tuple[Any, ...] | None = None,
 ) -> tuple[Curve, list[int], FloatArray, int]:  # fmt: skip
     """Fit one piece (``pts`` its samples, ``idx`` its input samples), inserting until within tolerance.
 
@@ -1529,7 +1574,8 @@ def _refine(
     while the curve stays within tolerance: fewer segments for the same guarantee; past the
     :func:`time.perf_counter` instant ``until`` no removal or polish starts (a note says so).
     Past ``fit_until`` no point is inserted and no nudge made (a note says so: the curve
-    may then stray beyond the tolerance).
+    may then stray beyond the tolerance). ``ahead``: the compiled κ loop's outcome for this
+    piece, computed beforehand (:func:`_refine_ahead`; it then stands for the budget check).
 
     ``where`` overrides the position of input samples (corner points) and receives the nudged
     positions (:func:`_nudge`); ``check`` is 0 where the tolerance is not checked. Returns the
@@ -1544,16 +1590,13 @@ def _refine(
     previous = idx
     rounds = 0
     last_state = None
-    # the straight stretches, numbered 1, 2, … (0: not in one)
-    run: IntArray = np.zeros(n, dtype=np.int64)
-    if straight is not None and straight.any():
-        run = np.cumsum(np.diff(straight.astype(np.int64), prepend=0) > 0, dtype=np.int64) * straight
+    run = _stretches(straight, n)  # the straight stretches, numbered 1, 2, … (0: not in one)
     bent: dict[int, float] = {}  # stretch → its stray when bend points last went in for it
     quick = EARLY_FINAL and family == "kappa" and not opts
     compiled = None
-    if quick and time.perf_counter() <= fit_until:
+    if quick and (ahead is not None or time.perf_counter() <= fit_until):
         compiled = _refine_compiled(pts, normals, where, idx, closed, tolerance, max_rounds, sharpness, check, snap,
-                                    straight, run)  # fmt: skip
+                                    straight, ahead)  # fmt: skip
     if compiled is not None:
         curve, idx, d, rounds = compiled
         last_state = curve.state
@@ -1772,16 +1815,30 @@ def _fit_polyline(
         inner[corner_idx] = False
         spans = [np.arange(a, b + 1) % n if closed else np.arange(a, b + 1) for a, b in bounds]
         piece_normals = open_trace_normals([pts[span] for span in spans])
-        for (a, b), span, piece_n in zip(bounds, spans, piece_normals, strict=True):
+        pieces = []
+        for (a, b), span in zip(bounds, spans, strict=True):
             local = [0, *(np.flatnonzero(inner[span[1:-1]]) + 1).tolist(), b - a]
             if a % n == b % n and len(local) < 4:
                 local += [(b - a) // 3, 2 * (b - a) // 3]  # one corner on a loop: ends coincide
             sub_pts, sub_where = pts[span], where[span]
             local, straight = _straighten(sub_pts, sub_where, sorted(set(local)), spacing)
+            pieces.append((sub_pts, sub_where, local, straight, sharpness[span], check[span]))
+        # the compiled κ loop of every piece at once (FIT_THREADS); the fit's budget is checked
+        # as they start, all together here (one after the other, _refine checks it for each)
+        ahead: list[Future[tuple[Any, ...]] | None] = [None] * len(pieces)
+        if FIT_THREADS > 1 and len(pieces) > 1 and COMPILED_KAPPA and EARLY_FINAL and family == "kappa" and not opts:
+            ahead = _refine_ahead([
+                _kappa_args(p, piece_n, w, loc, False, tolerance, max_rounds, sh, ch, snap, st)
+                if time.perf_counter() <= fit_until else None
+                for (p, w, loc, st, sh, ch), piece_n in zip(pieces, piece_normals, strict=True)
+            ])  # fmt: skip
+        for span, piece_n, piece, done in zip(spans, piece_normals, pieces, ahead, strict=True):
+            sub_pts, sub_where, local, straight, sub_sharp, sub_check = piece
             curve, loc, d, r = _refine(sub_pts, sub_where, local, False, family, opts, tolerance,
-                                       max_rounds, sharpness[span], check[span], snap, notes,
+                                       max_rounds, sub_sharp, sub_check, snap, notes,
                                        simplify=simplify, straight=straight, until=simplify_until,
-                                       fit_until=fit_until, normals=piece_n)  # fmt: skip
+                                       fit_until=fit_until, normals=piece_n,
+                                       ahead=done.result() if done is not None else None)  # fmt: skip
             if elevate:
                 curve = _elevated(curve, d, notes)
             where[span[1:-1]] = sub_where[1:-1]  # the nudged positions (the piece's ends stay)

@@ -177,7 +177,7 @@ def _argmax(a: FloatArray, idx: IntArray, lo: int, hi: int) -> int:
     return best - lo
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def refine(
     pts: FloatArray, normals: FloatArray, where: FloatArray, idx0: IntArray, closed: bool, tolerance: float,
     max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int, straight: np.ndarray, run: IntArray,
@@ -186,6 +186,7 @@ def refine(
 ) -> tuple[int, IntArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, int, int]:  # fmt: skip
     """The rounds and final nudges of ``fit._refine`` for κ; see the module docstring.
 
+    It releases the GIL (``solver.raster.fit`` runs a path's pieces on threads).
     ``where`` is not changed: the positions come back. Returns (outcome, indices, positions,
     distances, controls, c, λ, t, rounds, steps); outcome BAILED: the caller runs the Python
     loop instead (nothing returned is meaningful then).

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pytest
 
@@ -668,6 +670,39 @@ def test_the_compiled_kappa_loop_on_synthetic_sketches_and_where_it_hands_back(m
         answers.append((curve.controls.tolist(), idx, d.tolist(), rounds, where.tolist()))
     assert outcomes == [kappa_loop.BAILED]
     assert answers[0] == answers[1]
+
+
+@pytest.mark.parametrize("name", ["sk_horse", "syn_sketch_junctions", "syn_star_filled"])
+def test_a_paths_pieces_refined_on_threads_give_the_answer_of_one_after_the_other(monkeypatch, shared_dir, name):
+    """FIT_THREADS: the compiled κ loops of a path's pieces (between its corners) run at once on
+    threads, and the answer is the one of the pieces refined one after the other, number for
+    number; the threads did run pieces (the images have paths with corners)."""
+    import cv2
+
+    from solver.raster import kappa_loop
+    from solver.raster.pipeline import VectorizeOptions, vectorize
+
+    gray = cv2.imread(str(shared_dir / "raster-samples" / f"{name}.png"), cv2.IMREAD_GRAYSCALE)
+    threads: set[str] = set()
+    pooled = False
+    refine = kappa_loop.refine
+
+    def seen(*args):
+        threads.add(threading.current_thread().name)
+        return refine(*args)
+
+    monkeypatch.setattr(kappa_loop, "refine", seen)
+    for opts in (VectorizeOptions(mode="outline"), VectorizeOptions(mode="outline", tolerance=0.4),
+                 VectorizeOptions(mode="centerline")):  # fmt: skip
+        threads.clear()
+        monkeypatch.setattr(fit, "FIT_THREADS", 1)
+        alone = vectorize(gray, opts)
+        assert threads == {threading.current_thread().name}
+        monkeypatch.setattr(fit, "FIT_THREADS", 2)
+        together = vectorize(gray, opts)
+        _same_answers(alone, together)
+        pooled = pooled or any(t.startswith("kcurve-fit") for t in threads)
+    assert pooled
 
 
 def _subpixel_reference(chain, grayf, level):
