@@ -1590,7 +1590,6 @@ def _refine(
     previous = idx
     rounds = 0
     last_state = None
-    run = _stretches(straight, n)  # the straight stretches, numbered 1, 2, … (0: not in one)
     bent: dict[int, float] = {}  # stretch → its stray when bend points last went in for it
     quick = EARLY_FINAL and family == "kappa" and not opts
     compiled = None
@@ -1601,6 +1600,7 @@ def _refine(
         curve, idx, d, rounds = compiled
         last_state = curve.state
     else:
+        run = _stretches(straight, n)  # the straight stretches, numbered 1, 2, … (0: not in one)
         for rounds in range(1, max_rounds + 1):
             at = np.array([where[i] for i in idx])
             try:
