@@ -9,7 +9,9 @@ Every tool's SVG is measured by the same code in the same run, on every image of
   the image's sub-pixel iso-contour at gray 127.5 (skimage.measure.find_contours), the mean
   of the two directed means, and the Hausdorff distance;
 - ms: potrace as a whole process (as a user runs it), VTracer and kcurve in process; the
-  least of ``REPEATS`` (5) runs after a warm one.
+  least of ``REPEATS`` (5) runs after a warm one. Below the table, sk_horse with the
+  defaults again, its pieces refined on one thread and on ``KCURVE_FIT_THREADS`` (default 2)
+  in alternated runs (least of 20 each).
 
 ``kcurve`` runs with the defaults (tolerance 1 px); ``kcurve-s`` adds ``simplify``;
 ``kcurve-t`` fits the εκ-curves of the trigonometric basis (``family: epsilon-trig``, a =
@@ -279,6 +281,35 @@ def _outline_table() -> None:
             print(f"target (segments <= potrace, mean <= potrace + 0.05 px), {name}: {verdict}")
     if horse_ms is not None:
         print(f"target (sk_horse within 25 ms, defaults): {horse_ms:.0f} ms, {'met' if horse_ms <= 25 else 'missed'}")
+        horse_threads()
+
+
+def horse_threads(runs: int = 20) -> None:
+    """sk_horse with the defaults, its pieces on one thread and on KCURVE_FIT_THREADS, alternated.
+
+    This machine's speed drifts by tens of percent within minutes; alternating the two and
+    taking the least of each is the fair comparison (and the least is what the code costs).
+    """
+    from solver.raster import fit
+
+    gray = cv2.imread(str(SAMPLES / "sk_horse.png"), cv2.IMREAD_GRAYSCALE)
+    opts = VectorizeOptions(mode="outline")
+    configured = fit.FIT_THREADS
+    best = {1: np.inf, configured: np.inf}
+    svg = {}
+    try:
+        for _ in range(runs):
+            for threads in best:
+                fit.FIT_THREADS = threads
+                t = time.perf_counter()
+                svg[threads] = vectorize(gray, opts)["svg"]
+                best[threads] = min(best[threads], (time.perf_counter() - t) * 1e3)
+    finally:
+        fit.FIT_THREADS = configured
+    same = "the same SVG" if len(set(svg.values())) == 1 else "DIFFERENT SVGs"
+    print(f"sk_horse defaults, least of {runs} alternated runs: pieces on 1 thread {best[1]:.1f} ms, "
+          f"on {configured} (KCURVE_FIT_THREADS) {best[configured]:.1f} ms ({same}); "
+          f"target 25 ms: {'met' if best[configured] <= 25 else 'missed'}")
 
 
 def main() -> None:

@@ -116,13 +116,19 @@ def turning(pts: FloatArray, closed: bool, inner: int, outer: int | None = None)
     if outer is None:
         outer = 2 * inner
     n = len(pts)
-    idx = np.arange(n)
-    if closed:
+    if closed and outer > n:
+        idx = np.arange(n)
         a0, a1 = pts[(idx - outer) % n], pts[(idx - inner) % n]
         b0, b1 = pts[(idx + inner) % n], pts[(idx + outer) % n]
     else:
-        a0, a1 = pts[np.maximum(idx - outer, 0)], pts[np.maximum(idx - inner, 0)]
-        b0, b1 = pts[np.minimum(idx + inner, n - 1)], pts[np.minimum(idx + outer, n - 1)]
+        # the samples ``outer`` either side padded on (wrapped, or the end repeated: an open
+        # window clipped at the ends), so that each window end is a slice, not a gather
+        if closed:
+            ext = np.concatenate([pts[n - outer :], pts, pts[:outer]])
+        else:
+            ext = np.concatenate([np.repeat(pts[:1], outer, axis=0), pts, np.repeat(pts[-1:], outer, axis=0)])
+        a0, a1 = ext[:n], ext[outer - inner : outer - inner + n]
+        b0, b1 = ext[outer + inner : outer + inner + n], ext[2 * outer : 2 * outer + n]
     a = a1 - a0
     b = b1 - b0
     cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]

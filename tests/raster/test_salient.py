@@ -70,3 +70,37 @@ def test_a_detection_sits_in_the_middle_of_its_score_plateau():
     ring = np.roll(score, -12)  # the plateau wraps around the end of a closed trace
     assert learned.centre(ring, 1, True, 9, 0.7) == 2
     assert learned.centre(score[13:], 0, False, 9, 0.7) == 2  # an open trace's end clips it
+
+
+def test_the_turn_across_each_sample_is_the_gathered_windows_turn_bit_for_bit():
+    """``polyline.turning`` takes its window ends as slices of a padded copy (session 26); its
+    values are the ones of the index gathers it replaced (wrapped for closed traces, clipped at
+    the ends for open ones), number for number: the detectors' corners and the learned model's
+    features depend on them."""
+    from solver.raster import polyline
+
+    def gathered(pts, closed, inner, outer):
+        n = len(pts)
+        idx = np.arange(n)
+        if closed:
+            a0, a1 = pts[(idx - outer) % n], pts[(idx - inner) % n]
+            b0, b1 = pts[(idx + inner) % n], pts[(idx + outer) % n]
+        else:
+            a0, a1 = pts[np.maximum(idx - outer, 0)], pts[np.maximum(idx - inner, 0)]
+            b0, b1 = pts[np.minimum(idx + inner, n - 1)], pts[np.minimum(idx + outer, n - 1)]
+        a, b = a1 - a0, b1 - b0
+        out = np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], (a * b).sum(axis=1))
+        if not closed:
+            out[(np.hypot(a[:, 0], a[:, 1]) == 0) | (np.hypot(b[:, 0], b[:, 1]) == 0)] = 0.0
+        return out
+
+    rng = np.random.default_rng(26)
+    for n in (3, 7, 40, 500):
+        pts = np.cumsum(rng.normal(size=(n, 2)), axis=0)
+        for closed in (True, False):
+            for inner, outer in ((0, 1), (1, 2), (3, 6), (5, 7), (n // 2, n), (n, n + 3), (2, 3 * n)):
+                got = polyline.turning(pts, closed, inner, outer)
+                want = gathered(pts, closed, inner, outer)
+                assert np.array_equal(got, want), (n, closed, inner, outer)
+    # the detectors' use: a sample trace at their window sizes
+    assert np.abs(polyline.turning(pts, True, 6, 12)).max() > 0.1
