@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Generator
 from concurrent.futures import Future, ThreadPoolExecutor
 from contextvars import ContextVar
 from dataclasses import dataclass, field
@@ -1741,25 +1742,85 @@ def fit_polyline(
     The pieces between corners are open curves fitted (and refined) independently: a
     piece that is within tolerance is not refitted when another one is.
     """
-    tally = [0]
-    token = _STEPS.set(tally)
-    try:
-        fp = _fit_polyline(pts, closed, salient, spacing=spacing, family=family, family_options=family_options,
-                           tolerance=tolerance, max_rounds=max_rounds, sharpness=sharpness, corner_zone=corner_zone,
-                           max_corner_shift=max_corner_shift, simplify=simplify, simplify_until=simplify_until,
-                           fit_until=fit_until)  # fmt: skip
-    finally:
-        _STEPS.reset(token)
-    fp.iterations = tally[0]
-    return fp
+    return start_polyline(pts, closed, salient, spacing=spacing, family=family, family_options=family_options,
+                          tolerance=tolerance, max_rounds=max_rounds, sharpness=sharpness, corner_zone=corner_zone,
+                          max_corner_shift=max_corner_shift, simplify=simplify, simplify_until=simplify_until,
+                          fit_until=fit_until).finish()  # fmt: skip
+
+
+class StartedFit:
+    """A :func:`fit_polyline` whose pieces' compiled loops are running (:func:`start_polyline`)."""
+
+    def __init__(self, steps: Generator[None, None, FittedPath]) -> None:
+        self._steps = steps
+        self._tally = [0]
+        self._run()
+
+    def _run(self) -> FittedPath | None:
+        """The fit's next stretch of work, its solver steps counted for this path."""
+        token = _STEPS.set(self._tally)
+        try:
+            next(self._steps)
+        except StopIteration as done:
+            fp: FittedPath = done.value
+            fp.iterations = self._tally[0]
+            return fp
+        finally:
+            _STEPS.reset(token)
+        return None
+
+    def finish(self) -> FittedPath:
+        """The fitted path (its pieces' loops waited for, then settled in order)."""
+        fp = self._run()
+        assert fp is not None, "a fit yields once, after starting its pieces"
+        return fp
+
+
+def start_polyline(
+    pts: FloatArray,
+    closed: bool,
+    salient: Salient,
+    *,
+    spacing: float,
+    family: str = "kappa",
+    family_options: dict[str, Any] | None = None,
+    tolerance: float = 0.5,
+    max_rounds: int = 12,
+    sharpness: FloatArray | None = None,
+    corner_zone: float = 3.0,
+    max_corner_shift: float = 2.5,
+    simplify: bool = False,
+    simplify_until: float = math.inf,
+    fit_until: float = math.inf,
+) -> StartedFit:
+    """:func:`fit_polyline` up to where its pieces' compiled κ loops run on the fit's threads.
+
+    :meth:`StartedFit.finish` does the rest. Meanwhile the caller may start the next path,
+    so that its preparation (in Python, holding the GIL) overlaps this one's loops (compiled,
+    without it): :func:`solver.raster.pipeline.vectorize` does. With FIT_THREADS 1 nothing
+    runs in between; the answer is the same either way.
+    """
+    return StartedFit(_fit_polyline(pts, closed, salient, spacing=spacing, family=family,
+                                    family_options=family_options, tolerance=tolerance, max_rounds=max_rounds,
+                                    sharpness=sharpness, corner_zone=corner_zone, max_corner_shift=max_corner_shift,
+                                    simplify=simplify, simplify_until=simplify_until, fit_until=fit_until))  # fmt: skip
+
+
+def _threaded(family: str, opts: dict[str, Any]) -> bool:
+    """Whether a path's pieces go to the fit's threads (:func:`_refine_ahead`): κ with its defaults."""
+    return FIT_THREADS > 1 and COMPILED_KAPPA and EARLY_FINAL and family == "kappa" and not opts
 
 
 def _fit_polyline(
     pts: FloatArray, closed: bool, salient: Salient, *, spacing: float, family: str,
     family_options: dict[str, Any] | None, tolerance: float, max_rounds: int, sharpness: FloatArray | None,
     corner_zone: float, max_corner_shift: float, simplify: bool, simplify_until: float, fit_until: float,
-) -> FittedPath:  # fmt: skip
-    """:func:`fit_polyline`'s work (the caller counts the solver steps)."""
+) -> Generator[None, None, FittedPath]:  # fmt: skip
+    """:func:`fit_polyline`'s work (the caller counts the solver steps), in two stretches.
+
+    It yields once, when its pieces' compiled loops are started (:func:`_refine_ahead`, if
+    they go to the threads), and returns the fitted path when resumed.
+    """
     n = len(pts)
     given = {
         int(i): (k, float(s)) for i, k, s in zip(salient.index, salient.kind, salient.score, strict=True)
@@ -1796,9 +1857,19 @@ def _fit_polyline(
     if not corner_idx:
         idx = _initial(n, closed, salient, spacing, max_gap_px=max(perim / 4.0, 8.0) if closed else np.inf)
         idx, straight = _straighten(pts, where, idx, spacing)
+        normals = trace_normals(pts, closed)
+        started = (
+            _refine_ahead([_kappa_args(pts, normals, where, idx, closed, tolerance, max_rounds, sharpness, check,
+                                       snap, straight)])[0]  # fmt: skip
+            if _threaded(family, opts) and time.perf_counter() <= fit_until
+            else None
+        )
+        yield
         curve, idx, dist, rounds = _refine(pts, where, idx, closed, family, opts, tolerance, max_rounds,
                                            sharpness, check, snap, notes, simplify=simplify,
-                                           straight=straight, until=simplify_until, fit_until=fit_until)  # fmt: skip
+                                           straight=straight, until=simplify_until, fit_until=fit_until,
+                                           normals=normals,
+                                           ahead=started.result() if started is not None else None)  # fmt: skip
         if elevate:
             curve = _elevated(curve, dist, notes)
         curves, final = [curve], idx
@@ -1826,12 +1897,13 @@ def _fit_polyline(
         # the compiled κ loop of every piece at once (FIT_THREADS); the fit's budget is checked
         # as they start, all together here (one after the other, _refine checks it for each)
         ahead: list[Future[tuple[Any, ...]] | None] = [None] * len(pieces)
-        if FIT_THREADS > 1 and len(pieces) > 1 and COMPILED_KAPPA and EARLY_FINAL and family == "kappa" and not opts:
+        if _threaded(family, opts):
             ahead = _refine_ahead([
                 _kappa_args(p, piece_n, w, loc, False, tolerance, max_rounds, sh, ch, snap, st)
                 if time.perf_counter() <= fit_until else None
                 for (p, w, loc, st, sh, ch), piece_n in zip(pieces, piece_normals, strict=True)
             ])  # fmt: skip
+        yield
         for span, piece_n, piece, done in zip(spans, piece_normals, pieces, ahead, strict=True):
             sub_pts, sub_where, local, straight, sub_sharp, sub_check = piece
             curve, loc, d, r = _refine(sub_pts, sub_where, local, False, family, opts, tolerance,

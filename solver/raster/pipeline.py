@@ -21,8 +21,8 @@ from solver.errors import SolverError
 from solver.export.svg import number
 from solver.fitting import LINE_NOTE
 from solver.points import FloatArray
-from solver.raster import binarize, centerline, outline, salient
-from solver.raster.fit import FittedPath, fit_polyline
+from solver.raster import binarize, centerline, fit, outline, salient
+from solver.raster.fit import FittedPath, StartedFit, start_polyline
 
 #: ``ink: auto`` takes the ink to be light when more than this share of the image's border
 #: pixels would be ink if it were dark: the border shows the ground (a drawing that runs off
@@ -178,6 +178,14 @@ def _path_json(fp: FittedPath, kind: str, pts: FloatArray, extra: dict[str, Any]
 def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
          ends: tuple[str, str] = ("endpoint", "endpoint"), zone: float = 3.0,
          until: float = math.inf, fit_until: float = math.inf) -> FittedPath | None:  # fmt: skip
+    """One trace's salient points and fitted path (None: too short, or its fit failed)."""
+    return _finish(_start(pts, closed, width, opts, ends, zone, until, fit_until), opts)
+
+
+def _start(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
+           ends: tuple[str, str] = ("endpoint", "endpoint"), zone: float = 3.0,
+           until: float = math.inf, fit_until: float = math.inf) -> StartedFit | None:  # fmt: skip
+    """:func:`_fit` up to where the path's compiled loops run (``fit.start_polyline``)."""
     if len(pts) < (4 if closed else 2):
         return None
     sal = detect(pts, closed, width, opts, zone)
@@ -188,15 +196,24 @@ def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
         kinds = [ends[0], *[k for k, m in zip(sal.kind, keep, strict=True) if m], ends[1]]
         score = np.concatenate([[1.0], sal.score[keep], [1.0]])
         sal = salient.Salient(index=idx.astype(np.int64), kind=kinds, score=score)
-    rational = opts.family == "rational"
     try:
-        fp = fit_polyline(pts, closed, sal, spacing=outline.SPACING, family=opts.family,
-                          family_options=FAMILY_OPTIONS.get(opts.family),
-                          tolerance=opts.tolerance, corner_zone=zone, max_corner_shift=max(2.5, zone),
-                          simplify=opts.simplify, simplify_until=until, fit_until=fit_until)  # fmt: skip
+        return start_polyline(pts, closed, sal, spacing=outline.SPACING, family=opts.family,
+                              family_options=FAMILY_OPTIONS.get(opts.family),
+                              tolerance=opts.tolerance, corner_zone=zone, max_corner_shift=max(2.5, zone),
+                              simplify=opts.simplify, simplify_until=until, fit_until=fit_until)  # fmt: skip
     except SolverError:
         return None
-    if rational:
+
+
+def _finish(started: StartedFit | None, opts: VectorizeOptions) -> FittedPath | None:
+    """The rest of :func:`_fit`: the fitted path of a started fit (None: none, or it failed)."""
+    if started is None:
+        return None
+    try:
+        fp = started.finish()
+    except SolverError:
+        return None
+    if opts.family == "rational":
         fp.notes.insert(0, f"rational weights: the clamped rule at tension {RATIONAL_TENSION:g} (the vectorize "
                            "default: at the rule's own tension 1 traced outlines solve slowly)")  # fmt: skip
     return fp
@@ -367,9 +384,18 @@ def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict
     svg_strokes: list[str] = []
     junctions: list[dict[str, Any]] = []
     failed: list[dict[str, Any]] = []
-    for tr in found:
-        ends = tr.stroke.ends if tr.stroke is not None else ("endpoint", "endpoint")
-        fp = _fit(tr.points, tr.closed, tr.width, opts, ends, zone=tr.reach, until=until, fit_until=fit_until)
+    # each path is started (detection, pieces, their compiled loops set going on the fit's
+    # threads) before the one before it is finished, so that its preparation overlaps them
+    ahead = 1 if fit.FIT_THREADS > 1 else 0
+    started: list[StartedFit | None] = []
+    for k, tr in enumerate(found):
+        while len(started) <= min(k + ahead, len(found) - 1):
+            nxt = found[len(started)]
+            ends = nxt.stroke.ends if nxt.stroke is not None else ("endpoint", "endpoint")
+            started.append(_start(nxt.points, nxt.closed, nxt.width, opts, ends, zone=nxt.reach, until=until,
+                                  fit_until=fit_until))  # fmt: skip
+        fp = _finish(started[k], opts)
+        started[k] = None
         if fp is None:
             failed.append({"kind": tr.kind, "samples": len(tr.points), "component": tr.component})
             continue

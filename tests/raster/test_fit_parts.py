@@ -672,11 +672,13 @@ def test_the_compiled_kappa_loop_on_synthetic_sketches_and_where_it_hands_back(m
     assert answers[0] == answers[1]
 
 
-@pytest.mark.parametrize("name", ["sk_horse", "syn_sketch_junctions", "syn_star_filled"])
+@pytest.mark.parametrize("name", ["sk_horse", "syn_sketch_junctions", "syn_star_filled", "syn_circles",
+                                  "syn_wobbly_loop"])  # fmt: skip
 def test_a_paths_pieces_refined_on_threads_give_the_answer_of_one_after_the_other(monkeypatch, shared_dir, name):
     """FIT_THREADS: the compiled κ loops of a path's pieces (between its corners) run at once on
-    threads, and the answer is the one of the pieces refined one after the other, number for
-    number; the threads did run pieces (the images have paths with corners)."""
+    threads, the next path started while the last one settles, and the answer is the one of
+    the pieces and paths fitted one after the other, number for number; the threads did run
+    loops (every image has several pieces or several paths)."""
     import cv2
 
     from solver.raster import kappa_loop
