@@ -1480,6 +1480,15 @@ FIT_THREADS = max(1, min(int(os.environ.get("KCURVE_FIT_THREADS", "2")), os.cpu_
 _THREADS: ThreadPoolExecutor | None = None
 
 
+def _forget_threads() -> None:
+    """In a forked child: the parent's pool threads do not exist there; a new pool starts on use."""
+    global _THREADS
+    _THREADS = None
+
+
+os.register_at_fork(after_in_child=_forget_threads)
+
+
 def _kappa_args(
     pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, tolerance: float,
     max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int, straight: npt.NDArray[np.bool_] | None,
@@ -1720,32 +1729,14 @@ def _refine(
     return _settle(curve, np.array([where[i] for i in idx]), closed), idx, d, rounds
 
 
-def fit_polyline(
-    pts: FloatArray,
-    closed: bool,
-    salient: Salient,
-    *,
-    spacing: float,
-    family: str = "kappa",
-    family_options: dict[str, Any] | None = None,
-    tolerance: float = 0.5,
-    max_rounds: int = 12,
-    sharpness: FloatArray | None = None,
-    corner_zone: float = 3.0,
-    max_corner_shift: float = 2.5,
-    simplify: bool = False,
-    simplify_until: float = math.inf,
-    fit_until: float = math.inf,
-) -> FittedPath:
+def fit_polyline(pts: FloatArray, closed: bool, salient: Salient, **options: Any) -> FittedPath:
     """Fit ``pts`` (uniform ``spacing``) through its salient points; see the module docstring.
 
     The pieces between corners are open curves fitted (and refined) independently: a
-    piece that is within tolerance is not refitted when another one is.
+    piece that is within tolerance is not refitted when another one is. ``options``: the
+    keywords of :func:`start_polyline` (``spacing`` required).
     """
-    return start_polyline(pts, closed, salient, spacing=spacing, family=family, family_options=family_options,
-                          tolerance=tolerance, max_rounds=max_rounds, sharpness=sharpness, corner_zone=corner_zone,
-                          max_corner_shift=max_corner_shift, simplify=simplify, simplify_until=simplify_until,
-                          fit_until=fit_until).finish()  # fmt: skip
+    return start_polyline(pts, closed, salient, **options).finish()
 
 
 class StartedFit:

@@ -806,3 +806,27 @@ def test_pieces_normals_filtered_together_are_each_pieces_own_bit_for_bit():
     for got, p in zip(fit.open_trace_normals(pieces), pieces, strict=True):
         assert np.array_equal(got, fit.trace_normals(p, False))
     assert fit.open_trace_normals([]) == []
+
+
+def test_a_forked_child_starts_its_own_fit_threads(shared_dir):
+    """The fit's thread pool of a process that forks is not the child's (its threads stayed in
+    the parent): a child's vectorize starts a pool of its own and finishes, with the parent's
+    answer."""
+    import multiprocessing
+
+    import cv2
+
+    from solver.raster.pipeline import VectorizeOptions, vectorize
+
+    gray = cv2.imread(str(shared_dir / "raster-samples" / "syn_star_filled.png"), cv2.IMREAD_GRAYSCALE)
+    opts = VectorizeOptions(mode="outline")
+    old = fit.FIT_THREADS
+    fit.FIT_THREADS = 2
+    try:
+        svg = vectorize(gray, opts)["svg"]
+        assert fit._THREADS is not None  # the parent's pool exists before the fork
+        with multiprocessing.get_context("fork").Pool(1) as pool:
+            child = pool.apply_async(vectorize, (gray, opts)).get(timeout=120)
+    finally:
+        fit.FIT_THREADS = old
+    assert child["svg"] == svg
