@@ -11,7 +11,8 @@ Every tool's SVG is measured by the same code in the same run, on every image of
 - ms: potrace as a whole process (as a user runs it), VTracer and kcurve in process; the
   least of ``REPEATS`` (5) runs after a warm one. Below the table, sk_horse with the
   defaults again, its pieces refined on one thread and on ``KCURVE_FIT_THREADS`` (default 2)
-  in alternated runs (least of 20 each).
+  in alternated runs (least of 20 each), and with every API default (``mode`` auto, which
+  thins each component to classify it) against outline mode (least of 10 each).
 
 ``kcurve`` runs with the defaults (tolerance 1 px); ``kcurve-s`` adds ``simplify``;
 ``kcurve-t`` fits the εκ-curves of the trigonometric basis (``family: epsilon-trig``, a =
@@ -280,8 +281,10 @@ def _outline_table() -> None:
             verdict = "met on every image" if not missed else f"missed on {', '.join(missed)}"
             print(f"target (segments <= potrace, mean <= potrace + 0.05 px), {name}: {verdict}")
     if horse_ms is not None:
-        print(f"target (sk_horse within 25 ms, defaults): {horse_ms:.0f} ms, {'met' if horse_ms <= 25 else 'missed'}")
+        print(f"target (sk_horse within 25 ms, defaults in outline mode): {horse_ms:.0f} ms, "
+              f"{'met' if horse_ms <= 25 else 'missed'}")
         horse_threads()
+        horse_auto()
 
 
 def horse_threads(runs: int = 20) -> None:
@@ -310,6 +313,30 @@ def horse_threads(runs: int = 20) -> None:
     print(f"sk_horse defaults, least of {runs} alternated runs: pieces on 1 thread {best[1]:.1f} ms, "
           f"on {configured} (KCURVE_FIT_THREADS) {best[configured]:.1f} ms ({same}); "
           f"target 25 ms: {'met' if best[configured] <= 25 else 'missed'}")
+
+
+def horse_auto(runs: int = 10) -> None:
+    """sk_horse with every API default (``mode`` auto), next to outline mode, alternated.
+
+    ``auto`` decides per component from its skeleton's width statistics; for a filled shape
+    that skeleton (scikit-image's thinning, one pass per pixel of its half-width) is what
+    auto costs more than outline, printed as the ``classify`` stage.
+    """
+    gray = cv2.imread(str(SAMPLES / "sk_horse.png"), cv2.IMREAD_GRAYSCALE)
+    best: dict[str, tuple[float, float]] = {"outline": (np.inf, 0.0), "auto": (np.inf, 0.0)}
+    svg = {}
+    for _ in range(runs):
+        for mode in best:
+            t = time.perf_counter()
+            out = vectorize(gray, VectorizeOptions(mode=mode))
+            ms = (time.perf_counter() - t) * 1e3
+            svg[mode] = out["svg"]
+            if ms < best[mode][0]:
+                best[mode] = (ms, float(out["timings"].get("classify", 0.0)))
+    same = "the same SVG" if len(set(svg.values())) == 1 else "DIFFERENT SVGs"
+    print(f"sk_horse with every API default (mode auto), least of {runs} alternated runs: {best['auto'][0]:.1f} ms "
+          f"(classify {best['auto'][1]:.1f} ms), outline mode {best['outline'][0]:.1f} ms ({same}); "
+          f"target 25 ms with auto: {'met' if best['auto'][0] <= 25 else 'missed'}")
 
 
 def main() -> None:
