@@ -220,13 +220,19 @@ def _vectorize_in_process(query: str, **settings: float) -> tuple[dict, dict]:
     return asyncio.run(ask())
 
 
+def _budget_runs(query: str, setting: str) -> tuple[dict, dict]:
+    """The answers with the budget ``setting`` all but zero and with a minute; each run's limits say which."""
+    answers = []
+    for seconds in (1e-9, 60.0):
+        answer, limits = _vectorize_in_process(query, **{setting: seconds})
+        assert limits[f"{setting}_seconds"] == seconds
+        answers.append(answer)
+    return answers[0], answers[1]
+
+
 def test_simplify_budget_setting_reaches_the_fit_and_the_answer_says_it_stopped():
     """In process (threads, ASGI): KCURVE_SIMPLIFY_BUDGET bounds `simplify`, and the answer flags it."""
-    query = "mode=outline&simplify=true&tolerance=0.5"
-    stopped, limits = _vectorize_in_process(query, simplify_budget=1e-9)
-    assert limits["simplify_budget_seconds"] == 1e-9
-    finished, limits = _vectorize_in_process(query, simplify_budget=60.0)
-    assert limits["simplify_budget_seconds"] == 60.0
+    stopped, finished = _budget_runs("mode=outline&simplify=true&tolerance=0.5", "simplify_budget")
     assert stopped["simplify_stopped"] and all(p["diagnostics"]["simplify_stopped"] for p in stopped["paths"])
     assert all(p["diagnostics"]["within_tolerance"] for p in stopped["paths"])
     assert not finished["simplify_stopped"]
@@ -237,11 +243,7 @@ def test_simplify_budget_setting_reaches_the_fit_and_the_answer_says_it_stopped(
 def test_fit_budget_setting_reaches_the_fit_and_the_answer_says_it_stopped():
     """In process (threads, ASGI): KCURVE_FIT_BUDGET bounds the refinement; the answer flags it
     and each path says whether its tolerance holds."""
-    query = "mode=outline&tolerance=0.1"
-    stopped, limits = _vectorize_in_process(query, fit_budget=1e-9)
-    assert limits["fit_budget_seconds"] == 1e-9
-    finished, limits = _vectorize_in_process(query, fit_budget=60.0)
-    assert limits["fit_budget_seconds"] == 60.0
+    stopped, finished = _budget_runs("mode=outline&tolerance=0.1", "fit_budget")
     assert stopped["fit_stopped"] and any(p["diagnostics"]["fit_stopped"] for p in stopped["paths"])
     for p in stopped["paths"]:
         d = p["diagnostics"]
