@@ -14,6 +14,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+import cv2
 import numpy as np
 
 from solver.diagnostics import measure_joins
@@ -56,6 +57,28 @@ RATIONAL_OPTIONS = {"tension": RATIONAL_TENSION, "max_iterations": RATIONAL_MAX_
 #: 1 and 0.5 px are the same to the SVG's last digit; a fuzzed checkerboard's centrelines at
 #: 0.29 px: 40,379 → 11,984 steps, 25 → 11.5 s.
 TRIG_MAX_ITERATIONS = 1000
+#: An outline's trace takes its component's width capped at this (px): beyond it the
+#: detection scale no longer depends on the width.
+OUTLINE_WIDTH_CAP = 10.0
+#: ``auto`` classifies a component by its skeleton (:func:`is_stroke`); scikit-image's
+#: thinning takes one pass over the component's box per pixel of its half-width, so a thick
+#: filled shape costs the most (a 1312 × 1600 upscaled horse: 1.3 s of a 1.8 s vectorize, its
+#: outline mode 0.6 s). A component whose largest inscribed radius is at least 2 ×
+#: COARSE_RADIUS px is first classified on a copy reduced by f = ⌊radius / COARSE_RADIUS⌋
+#: (its skeleton's distances × f): where that copy's statistics fail the stroke test by
+#: COARSE_MARGIN (width above 1.25 × 8% of the size, or p90 above 1.25 × 2.5 × the median),
+#: its median width is resolved by COARSE_MIN_WIDTH reduced pixels and is at least
+#: COARSE_MARGIN × OUTLINE_WIDTH_CAP (so the trace's width is the cap either way), it is an
+#: outline without the full skeleton. Anything closer to the rule's thresholds gets the full
+#: skeleton as before. Measured (session 27) on the samples and 200 synthetic sketches (seeds
+#: 500–699), each at 1×, 2×, 3× and 4×: 840 components, 452 decided on the reduced copy, every
+#: one as the full skeleton decides it (another 440, seeds 300–399: 228, also with a margin of
+#: 1.1); the reduced copies took 0.8 s in all, the full skeletons 34.3 s. syn_star_filled: 15 →
+#: 1.4 ms, 4× upscaled 782 → 6.5 ms. The horse stays on the full skeleton (its p90 is 1.19 × the
+#: evenness bound, within the margin), its reduced copy 1.3 ms more than the skeleton's 10.3.
+COARSE_RADIUS = 12.0
+COARSE_MARGIN = 1.25
+COARSE_MIN_WIDTH = 8.0
 FAMILY_OPTIONS: dict[str, dict[str, Any]] = {
     "rational": RATIONAL_OPTIONS,
     "epsilon-trig": {"max_iterations": TRIG_MAX_ITERATIONS},
@@ -108,10 +131,34 @@ def component_width(dist: np.ndarray, skel: np.ndarray) -> tuple[float, float]:
     return float(2.0 * np.median(vals) - 0.5), float(2.0 * np.percentile(vals, 90) - 0.5)
 
 
-def is_stroke(width: float, p90: float, box: tuple[int, int]) -> bool:
-    """``auto`` mode's rule: thin (≤ 8% of the box diagonal) and of even width (p90 ≤ 2.5 × median)."""
+def is_stroke(width: float, p90: float, box: tuple[int, int], margin: float = 1.0) -> bool:
+    """``auto`` mode's rule: thin (≤ 8% of the box diagonal) and of even width (p90 ≤ 2.5 × median).
+
+    ``margin`` widens both bounds by that factor (:data:`COARSE_MARGIN`).
+    """
     diag = float(np.hypot(*box))
-    return width <= 0.08 * diag and p90 <= 2.5 * max(width, 1.0)
+    return width <= margin * 0.08 * diag and p90 <= margin * 2.5 * max(width, 1.0)
+
+
+def coarse_outline_width(sub: np.ndarray, dist: np.ndarray, box: tuple[int, int]) -> float | None:
+    """The width of a component that a reduced copy shows to be an outline (see COARSE_RADIUS), or None.
+
+    ``sub`` is the component's mask in its box, ``dist`` the distance map there. None: too
+    thin to reduce, or the copy does not decide it; the full skeleton is then needed.
+    """
+    f = int(float(dist[sub].max()) // COARSE_RADIUS)
+    if f < 2:
+        return None
+    h, w = sub.shape
+    small = cv2.resize(sub.astype(np.uint8) * 255, (max(1, w // f), max(1, h // f)), interpolation=cv2.INTER_AREA)
+    reduced = small >= 128
+    vals = binarize.distance_map(reduced)[binarize.skeleton(reduced)]
+    if len(vals) == 0:
+        return None
+    width, p90 = (2.0 * f * float(v) - 0.5 for v in (np.median(vals), np.percentile(vals, 90)))
+    if width < COARSE_MIN_WIDTH * f or width < COARSE_MARGIN * OUTLINE_WIDTH_CAP:
+        return None
+    return None if is_stroke(width, p90, box, COARSE_MARGIN) else width
 
 
 def detect(
@@ -242,7 +289,9 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
 
     The width is 2 × the median distance to the ground along the component's skeleton
     (``auto``, ``centerline``); in ``outline`` mode, where it only sets the detection scale,
-    the skeleton is skipped: 2 × the largest distance (capped at 10 px by the detectors anyway).
+    the skeleton is skipped: 2 × the largest distance (capped at OUTLINE_WIDTH_CAP px by the
+    trace anyway). ``auto`` classifies a thick component on a reduced copy first
+    (:func:`coarse_outline_width`), and thins it in full only where that copy does not decide.
     """
     level = binarize.ink_threshold(gray, opts.threshold)
     mask, n_comp, labels, stats = binarize.ink_components(binarize.binarize(gray, level), opts.speckle)
@@ -261,6 +310,11 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
         sub = labels[y0 : y0 + bh, x0 : x0 + bw] == c
         if opts.mode == "outline":
             width[c] = max(2.0 * float(dist[y0 : y0 + bh, x0 : x0 + bw][sub].max()) - 0.5, 1.0)
+            mode[c] = "outline"
+            continue
+        coarse = coarse_outline_width(sub, dist[y0 : y0 + bh, x0 : x0 + bw], (bw, bh)) if opts.mode == "auto" else None
+        if coarse is not None:
+            width[c] = coarse
             mode[c] = "outline"
             continue
         skel = binarize.skeleton(sub)
@@ -318,7 +372,7 @@ def traces(
         contours = outline.trace(out_mask, gray, comps.edge, 1.5 if comps.binary else 0.8, limit=opts.max_paths)
         for ci, cont in enumerate(contours):
             comp = _component_at(comps.labels, cont.points[0]) or ci
-            out.append(Trace(cont.points, True, "outline", min(comps.width.get(comp, 10.0), 10.0), 3.0, comp,
+            out.append(Trace(cont.points, True, "outline", min(comps.width.get(comp, OUTLINE_WIDTH_CAP), OUTLINE_WIDTH_CAP), 3.0, comp,
                              hole=cont.hole))  # fmt: skip
     for c, m in comps.mode.items():
         if m != "centerline":

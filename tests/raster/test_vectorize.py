@@ -175,6 +175,60 @@ def test_a_ring_is_an_outline_with_a_hole_and_a_closed_centreline():
     assert vectorize(img)["paths"][0]["kind"] == "centerline"
 
 
+def _classified(img: np.ndarray) -> list[tuple[float | None, bool, float]]:
+    """Per ink component: the reduced copy's outline width (None: undecided), and the full
+    skeleton's verdict (stroke?) and median width."""
+    from solver.raster import pipeline
+
+    mask, n, labels, stats = binarize.ink_components(binarize.binarize(img, binarize.ink_threshold(img, None)), 4)
+    dist = binarize.distance_map(mask)
+    out = []
+    for c in range(1, n):
+        x0, y0, bw, bh = (int(v) for v in stats[c, :4])
+        sub = labels[y0 : y0 + bh, x0 : x0 + bw] == c
+        d = dist[y0 : y0 + bh, x0 : x0 + bw]
+        w, p90 = pipeline.component_width(d, binarize.skeleton(sub))
+        out.append((pipeline.coarse_outline_width(sub, d, (bw, bh)), pipeline.is_stroke(w, p90, (bw, bh)), w))
+    return out
+
+
+def test_auto_classifies_thick_components_on_a_reduced_copy_as_the_full_skeleton_does():
+    """A thick filled shape is decided on a reduced copy (no full thinning), as its full
+    skeleton decides it; a thick but even stroke near the rule's bound is left to the full
+    skeleton; and the answer is the outline mode's."""
+    import cv2
+
+    from solver.raster.pipeline import OUTLINE_WIDTH_CAP
+
+    disc = images.filled_circle(400, (200.0, 200.0), 150.0)
+    star, _ = images.filled_star(600, centre=(300.0, 300.0), outer=280.0, inner=140.0)
+    ring = images.ring(1000, (500.0, 500.0), 440.0, 96.0)  # 96 px wide; 8% of its box's diagonal: 110 px
+    decided = []
+    for img in (disc, star, ring):
+        (coarse, full_stroke, full_width), = _classified(img)
+        if coarse is not None:
+            assert not full_stroke and full_width >= OUTLINE_WIDTH_CAP
+        decided.append(coarse is not None)
+    assert decided == [True, True, False]
+    assert _classified(ring)[0][1]  # the full skeleton: a stroke
+    # sketches of the held-out generator, enlarged: whatever the copy decides, the skeleton does too
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts"))
+    import synthetic
+
+    agree = 0
+    for seed in range(900_000, 900_006):
+        big = cv2.resize(synthetic.make(seed).image, None, fx=3, fy=3, interpolation=cv2.INTER_CUBIC)
+        for coarse, full_stroke, full_width in _classified(big):
+            if coarse is not None:
+                assert not full_stroke and full_width >= OUTLINE_WIDTH_CAP
+                agree += 1
+    assert agree >= 1
+    assert vectorize(disc)["svg"] == vectorize(disc, VectorizeOptions(mode="outline"))["svg"]
+
+
 def test_an_x_crossing_is_two_straight_strokes_and_a_t_keeps_its_bar():
     x_img = images.polyline_stroke(200, [(20, 20), (180, 180)], 6) & images.polyline_stroke(
         200, [(180, 20), (20, 180)], 6
