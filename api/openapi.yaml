@@ -101,11 +101,15 @@ paths:
           - auto
           type: string
           description: '`outline`: fill boundaries (holes kept); `centerline`: stroke centrelines; `auto`:
-            per connected component, centreline if its width is even and at most 8% of its size.'
+            per connected component, centreline if its width is even and at most 8% of its size (measured
+            on its skeleton; a thick component first on a reduced copy; where its full skeleton would
+            take seconds and the copy finds an outline, the copy decides, and its paths'' notes say so).'
           default: auto
           title: Mode
         description: '`outline`: fill boundaries (holes kept); `centerline`: stroke centrelines; `auto`:
-          per connected component, centreline if its width is even and at most 8% of its size.'
+          per connected component, centreline if its width is even and at most 8% of its size (measured
+          on its skeleton; a thick component first on a reduced copy; where its full skeleton would take
+          seconds and the copy finds an outline, the copy decides, and its paths'' notes say so).'
       - name: threshold
         in: query
         required: false

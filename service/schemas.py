@@ -331,7 +331,9 @@ class VectorizeQuery(BaseModel):
     mode: VectorizeMode = Field(
         "auto",
         description="`outline`: fill boundaries (holes kept); `centerline`: stroke centrelines; "
-        "`auto`: per connected component, centreline if its width is even and at most 8% of its size.",
+        "`auto`: per connected component, centreline if its width is even and at most 8% of its size "
+        "(measured on its skeleton; a thick component first on a reduced copy; where its full skeleton would "
+        "take seconds and the copy finds an outline, the copy decides, and its paths' notes say so).",
     )
     threshold: int | None = Field(
         None, ge=1, le=255,

@@ -67,7 +67,8 @@ OUTLINE_WIDTH_CAP = 10.0
 #: COARSE_RADIUS px is first classified on a copy reduced by f = ⌊radius / COARSE_RADIUS⌋
 #: (its skeleton's distances × f): where that copy's statistics fail the stroke test by
 #: COARSE_MARGIN (width above 1.25 × 8% of the size, or p90 above 1.25 × 2.5 × the median),
-#: its median width is resolved by COARSE_MIN_WIDTH reduced pixels and is at least
+#: its median width is resolved by COARSE_MIN_WIDTH reduced pixels (if not, once more at a
+#: reduction that resolves it with 25% to spare, where that is still 2 or more) and is at least
 #: COARSE_MARGIN × OUTLINE_WIDTH_CAP (so the trace's width is the cap either way), it is an
 #: outline without the full skeleton. Anything closer to the rule's thresholds gets the full
 #: skeleton as before. Measured (session 27) on the samples and 200 synthetic sketches (seeds
@@ -75,10 +76,28 @@ OUTLINE_WIDTH_CAP = 10.0
 #: one as the full skeleton decides it (another 440, seeds 300–399: 228, also with a margin of
 #: 1.1); the reduced copies took 0.8 s in all, the full skeletons 34.3 s. syn_star_filled: 15 →
 #: 1.4 ms, 4× upscaled 782 → 6.5 ms. The horse stays on the full skeleton (its p90 is 1.19 × the
-#: evenness bound, within the margin), its reduced copy 1.3 ms more than the skeleton's 10.3.
+#: evenness bound, within the margin), its reduced copies 1.3 ms more than the skeleton's 10.3.
 COARSE_RADIUS = 12.0
 COARSE_MARGIN = 1.25
 COARSE_MIN_WIDTH = 8.0
+#: … and where the copy leaves it within the margin but the full skeleton would cost more than
+#: CLASSIFY_PIXEL_PASSES (the component's largest inscribed radius × its box's pixels: the
+#: thinning's passes × their size, ~2.2–2.5 ns each here, so ~3–4 s), the copy decides by the
+#: rule itself (no margin; its median width resolved by BUDGET_MIN_WIDTH reduced pixels: the
+#: copies' p90 of the horse shrinks towards the median as they coarsen, 1.19 × the bound in full,
+#: 1.11–1.13 at 10–15 reduced pixels, 1.00–1.05 at 8) when it finds an outline, and the
+#: component's paths say so in a note
+#: (:data:`COARSE_NOTE`): a 10× upscaled horse (13 MP, within the 16 MP image limit) spent 15 s
+#: in its skeleton, the request timeout's 20 s with the fit; its copy says outline as its skeleton
+#: does. A copy that finds a stroke still gets the full skeleton, which its centreline trace needs.
+#: Without the margin, on 440 components (seeds 300–399 at 1×–4×) the copies decided 201, each as
+#: the full skeleton does.
+CLASSIFY_PIXEL_PASSES = 1.5e9
+THINNING_PASS_SECONDS = 2.5e-9
+BUDGET_MIN_WIDTH = 16.0
+COARSE_NOTE = ("auto mode classified this component as an outline on a reduced copy: its width statistics "
+               "are within 25% of the stroke rule's bounds, where its full skeleton decides, and that skeleton "
+               "would have taken ~{seconds:.0f} s; mode=outline or mode=centerline decides it for certain")  # fmt: skip
 FAMILY_OPTIONS: dict[str, dict[str, Any]] = {
     "rational": RATIONAL_OPTIONS,
     "epsilon-trig": {"max_iterations": TRIG_MAX_ITERATIONS},
@@ -140,15 +159,36 @@ def is_stroke(width: float, p90: float, box: tuple[int, int], margin: float = 1.
     return width <= margin * 0.08 * diag and p90 <= margin * 2.5 * max(width, 1.0)
 
 
-def coarse_outline_width(sub: np.ndarray, dist: np.ndarray, box: tuple[int, int]) -> float | None:
+def coarse_outline_width(
+    sub: np.ndarray, radius: float, box: tuple[int, int], margin: float = COARSE_MARGIN,
+    resolve: float = COARSE_MIN_WIDTH,
+) -> float | None:  # fmt: skip
     """The width of a component that a reduced copy shows to be an outline (see COARSE_RADIUS), or None.
 
-    ``sub`` is the component's mask in its box, ``dist`` the distance map there. None: too
-    thin to reduce, or the copy does not decide it; the full skeleton is then needed.
+    ``sub`` is the component's mask in its box, ``radius`` its largest distance to the ground
+    (its inscribed radius), ``margin`` by which the copy's statistics must fail the stroke
+    rule (1: the rule itself), ``resolve`` the reduced pixels its median width must span.
+    None: too thin to reduce, or the copy does not decide it; the full skeleton is then needed.
     """
-    f = int(float(dist[sub].max()) // COARSE_RADIUS)
+    f = int(radius // COARSE_RADIUS)
     if f < 2:
         return None
+    stats = _reduced_widths(sub, f)
+    if stats is not None and stats[0] < resolve * f:
+        # the median width not resolved: once more at a reduction that resolves it (with room:
+        # the finer copy's median comes out a little narrower)
+        f = min(f - 1, int(stats[0] // (COARSE_MARGIN * resolve)))
+        stats = _reduced_widths(sub, f) if f >= 2 else None
+    if stats is None:
+        return None
+    width, p90 = stats
+    if width < resolve * f or width < COARSE_MARGIN * OUTLINE_WIDTH_CAP:
+        return None
+    return None if is_stroke(width, p90, box, margin) else width
+
+
+def _reduced_widths(sub: np.ndarray, f: int) -> tuple[float, float] | None:
+    """:func:`component_width` of ``sub`` reduced by ``f`` (in full-size pixels), or None: no skeleton."""
     h, w = sub.shape
     small = cv2.resize(sub.astype(np.uint8) * 255, (max(1, w // f), max(1, h // f)), interpolation=cv2.INTER_AREA)
     reduced = small >= 128
@@ -156,9 +196,7 @@ def coarse_outline_width(sub: np.ndarray, dist: np.ndarray, box: tuple[int, int]
     if len(vals) == 0:
         return None
     width, p90 = (2.0 * f * float(v) - 0.5 for v in (np.median(vals), np.percentile(vals, 90)))
-    if width < COARSE_MIN_WIDTH * f or width < COARSE_MARGIN * OUTLINE_WIDTH_CAP:
-        return None
-    return None if is_stroke(width, p90, box, COARSE_MARGIN) else width
+    return width, p90
 
 
 def detect(
@@ -282,6 +320,9 @@ class Components:
     #: a centreline: the trace reuses them instead of thinning the component again. Pixel
     #: lists, not masks: an image of many nested rings would hold a box-sized mask per ring.
     skeleton: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    #: Components ``auto`` classified on a reduced copy without its margin (CLASSIFY_PIXEL_PASSES):
+    #: the note their paths carry.
+    notes: dict[int, str] = field(default_factory=dict)
 
 
 def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = None) -> Components:
@@ -305,6 +346,7 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
     mode: dict[int, str] = {}
     width: dict[int, float] = {}
     skeletons: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    notes: dict[int, str] = {}
     for c in range(1, n_comp):
         x0, y0, bw, bh = (int(v) for v in stats[c, :4])
         sub = labels[y0 : y0 + bh, x0 : x0 + bw] == c
@@ -312,7 +354,15 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
             width[c] = max(2.0 * float(dist[y0 : y0 + bh, x0 : x0 + bw][sub].max()) - 0.5, 1.0)
             mode[c] = "outline"
             continue
-        coarse = coarse_outline_width(sub, dist[y0 : y0 + bh, x0 : x0 + bw], (bw, bh)) if opts.mode == "auto" else None
+        coarse = None
+        if opts.mode == "auto":
+            radius = float(dist[y0 : y0 + bh, x0 : x0 + bw][sub].max())
+            coarse = coarse_outline_width(sub, radius, (bw, bh))
+            passes = radius * bw * bh
+            if coarse is None and passes > CLASSIFY_PIXEL_PASSES:
+                coarse = coarse_outline_width(sub, radius, (bw, bh), margin=1.0, resolve=BUDGET_MIN_WIDTH)
+                if coarse is not None:
+                    notes[c] = COARSE_NOTE.format(seconds=passes * THINNING_PASS_SECONDS)
         if coarse is not None:
             width[c] = coarse
             mode[c] = "outline"
@@ -329,7 +379,7 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
             skeletons[c] = (rows, cols)
     if clock:
         clock.lap("classify")
-    return Components(level, edge, binary, mask, labels, stats, mode, width, skeletons)
+    return Components(level, edge, binary, mask, labels, stats, mode, width, skeletons, notes)
 
 
 def _distinct_values(gray: np.ndarray) -> int:
@@ -454,6 +504,8 @@ def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict
             failed.append({"kind": tr.kind, "samples": len(tr.points), "component": tr.component})
             continue
         if tr.kind == "outline":
+            if tr.component in comps.notes:
+                fp.notes.insert(0, comps.notes[tr.component])
             paths.append(_path_json(fp, "outline", tr.points, {"hole": tr.hole, "component": tr.component}))
             svg_fill.append(paths[-1]["path"])
             continue

@@ -188,7 +188,8 @@ def _classified(img: np.ndarray) -> list[tuple[float | None, bool, float]]:
         sub = labels[y0 : y0 + bh, x0 : x0 + bw] == c
         d = dist[y0 : y0 + bh, x0 : x0 + bw]
         w, p90 = pipeline.component_width(d, binarize.skeleton(sub))
-        out.append((pipeline.coarse_outline_width(sub, d, (bw, bh)), pipeline.is_stroke(w, p90, (bw, bh)), w))
+        radius = float(d[sub].max())
+        out.append((pipeline.coarse_outline_width(sub, radius, (bw, bh)), pipeline.is_stroke(w, p90, (bw, bh)), w))
     return out
 
 
@@ -227,6 +228,26 @@ def test_auto_classifies_thick_components_on_a_reduced_copy_as_the_full_skeleton
                 agree += 1
     assert agree >= 1
     assert vectorize(disc)["svg"] == vectorize(disc, VectorizeOptions(mode="outline"))["svg"]
+
+
+def test_auto_decides_by_the_reduced_copy_alone_past_the_thinning_budget_and_says_so(shared_dir, monkeypatch):
+    """Where the full skeleton would cost more than CLASSIFY_PIXEL_PASSES, a component the
+    reduced copy leaves within the margin is classified by the copy itself, and its paths say
+    so; within the budget it is thinned in full, without the note."""
+    import cv2
+
+    from solver.raster import pipeline
+
+    horse = cv2.imread(str(shared_dir / "raster-samples" / "sk_horse.png"), cv2.IMREAD_GRAYSCALE)
+    horse = cv2.resize(horse, None, fx=2, fy=2, interpolation=cv2.INTER_CUBIC)  # its width resolved at 3x less
+    within = vectorize(horse)  # the horse: within the margin, thinned in full (~40 million passes)
+    assert not any("reduced" in n for p in within["paths"] for n in p["diagnostics"]["notes"])
+    monkeypatch.setattr(pipeline, "CLASSIFY_PIXEL_PASSES", 1.0)
+    past = vectorize(horse)
+    assert {p["kind"] for p in past["paths"]} == {"outline"}
+    assert all(p["diagnostics"]["notes"][0].startswith("auto mode classified this component as an outline on a "
+                                                        "reduced copy") for p in past["paths"])  # fmt: skip
+    assert past["svg"] == within["svg"] == vectorize(horse, VectorizeOptions(mode="outline"))["svg"]
 
 
 def test_an_x_crossing_is_two_straight_strokes_and_a_t_keeps_its_bar():
