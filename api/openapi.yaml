@@ -1448,6 +1448,7 @@ components:
     request_timeout_seconds: 20.0
     simplify_budget_seconds: 10.0
     fit_budget_seconds: 15.0
+    thinning_budget_pixel_passes: 1500000000.0
     body_timeout_seconds: 10.0
     max_abs_coordinate: 1000000000000.0
     max_iterations: 20000

@@ -61,6 +61,7 @@ def build_openapi(app: FastAPI, settings: Settings) -> dict[str, Any]:
         "request_timeout_seconds": settings.request_timeout,
         "simplify_budget_seconds": settings.simplify_budget,
         "fit_budget_seconds": settings.fit_budget,
+        "thinning_budget_pixel_passes": settings.thinning_budget,
         "body_timeout_seconds": settings.body_timeout,
         "max_abs_coordinate": 1e12,
         "max_iterations": 20_000,

@@ -56,6 +56,12 @@ class Settings(BaseSettings):
         "`within_tolerance` says whether the tolerance holds) and `fit_stopped` is true, instead of the "
         "request running into its timeout. Keep it below the request timeout.",
     )  # fmt: skip
+    thinning_budget: float = Field(
+        1.5e9, gt=0,
+        description="`mode=auto`: pixel passes (a component's inscribed radius × its bounding box's pixels, "
+        "~2.5 ns each here) past which a component that a reduced copy classifies as an outline, within 25% "
+        "of the stroke rule's bounds, is not thinned in full to decide it; its paths' notes say so.",
+    )  # fmt: skip
     retry_after: int = Field(1, ge=0, description="Retry-After seconds sent with 503.")
     cors_origins: str = Field(
         "", description="Comma-separated origins a browser may call the API from (CORS); empty: none."

@@ -20,6 +20,7 @@ data:
   KCURVE_REQUEST_TIMEOUT: "20"
   KCURVE_SIMPLIFY_BUDGET: "10"   # seconds of a vectorize before `simplify` stops trying points
   KCURVE_FIT_BUDGET: "15"        # seconds of a vectorize before the fit inserts no more points
+  KCURVE_THINNING_BUDGET: "1.5e9"  # pixel passes past which auto's reduced copy decides an outline
   KCURVE_FIT_THREADS: "2"        # threads fitting a path's pieces at once, per solve worker; at most the CPU limit
   KCURVE_RETRY_AFTER: "1"
   KCURVE_CORS_ORIGINS: ""        # comma-separated origins allowed to call the API from a browser

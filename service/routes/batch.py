@@ -82,9 +82,11 @@ def _run_curves(body: CurveRequest) -> dict[str, Any]:
 
 
 def _run_vectorize(
-    data: bytes, query: VectorizeQuery, max_pixels: int, max_paths: int, budget: float, fit_budget: float
-) -> dict[str, Any]:
-    opts = VectorizeOptions(**query.model_dump(), max_paths=max_paths, simplify_budget=budget, fit_budget=fit_budget)
+    data: bytes, query: VectorizeQuery, max_pixels: int, max_paths: int, budget: float, fit_budget: float,
+    thinning_budget: float,
+) -> dict[str, Any]:  # fmt: skip
+    opts = VectorizeOptions(**query.model_dump(), max_paths=max_paths, simplify_budget=budget, fit_budget=fit_budget,
+                            thinning_budget=thinning_budget)  # fmt: skip
     return vectorize_bytes(data, max_pixels, opts)
 
 
@@ -155,7 +157,7 @@ async def batch(request: Request) -> StreamingResponse:
                         "problem": _validation_problem(exc, "/vectorize/options"),
                     }
                 job = partial(_run_vectorize, data, query, settings.max_image_pixels, settings.max_paths,
-                              settings.simplify_budget, settings.fit_budget)  # fmt: skip
+                              settings.simplify_budget, settings.fit_budget, settings.thinning_budget)  # fmt: skip
                 brief = False
             async with gate:
                 while not runtime.slots.try_acquire():  # share the pool fairly with interactive requests

@@ -111,7 +111,7 @@ async def vectorize_image(request: Request, query: Annotated[VectorizeQuery, Que
         REJECTED.inc()
         raise Saturated("every solve slot is busy; retry shortly", retry_after=settings.retry_after)
     opts = VectorizeOptions(**query.model_dump(), max_paths=settings.max_paths, simplify_budget=settings.simplify_budget,
-                            fit_budget=settings.fit_budget)  # fmt: skip
+                            fit_budget=settings.fit_budget, thinning_budget=settings.thinning_budget)  # fmt: skip
     try:
         encoded, timings = await runtime.run(
             _run, data, settings.max_image_pixels, opts, timeout=settings.request_timeout

@@ -81,7 +81,8 @@ COARSE_RADIUS = 12.0
 COARSE_MARGIN = 1.25
 COARSE_MIN_WIDTH = 8.0
 #: … and where the copy leaves it within the margin but the full skeleton would cost more than
-#: CLASSIFY_PIXEL_PASSES (the component's largest inscribed radius × its box's pixels: the
+#: CLASSIFY_PIXEL_PASSES (``VectorizeOptions.thinning_budget``, the service's
+#: ``KCURVE_THINNING_BUDGET``; the component's largest inscribed radius × its box's pixels: the
 #: thinning's passes × their size, ~2.2–2.5 ns each here, so ~3–4 s), the copy decides by the
 #: rule itself (no margin; its median width resolved by BUDGET_MIN_WIDTH reduced pixels: the
 #: copies' p90 of the horse shrinks towards the median as they coarsen, 1.19 × the bound in full,
@@ -129,6 +130,9 @@ class VectorizeOptions:
     #: (each path not refined by then is returned as fitted, ``within_tolerance`` saying
     #: whether the tolerance holds, and ``fit_stopped`` says so); None: no limit
     fit_budget: float | None = None
+    #: pixel passes (a component's inscribed radius × its box's pixels) past which ``auto`` lets a
+    #: reduced copy that finds an outline decide for the full skeleton (CLASSIFY_PIXEL_PASSES)
+    thinning_budget: float = CLASSIFY_PIXEL_PASSES
 
 
 class _Clock:
@@ -359,7 +363,7 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
             radius = float(dist[y0 : y0 + bh, x0 : x0 + bw][sub].max())
             coarse = coarse_outline_width(sub, radius, (bw, bh))
             passes = radius * bw * bh
-            if coarse is None and passes > CLASSIFY_PIXEL_PASSES:
+            if coarse is None and passes > opts.thinning_budget:
                 coarse = coarse_outline_width(sub, radius, (bw, bh), margin=1.0, resolve=BUDGET_MIN_WIDTH)
                 if coarse is not None:
                     notes[c] = COARSE_NOTE.format(seconds=passes * THINNING_PASS_SECONDS)

@@ -230,20 +230,17 @@ def test_auto_classifies_thick_components_on_a_reduced_copy_as_the_full_skeleton
     assert vectorize(disc)["svg"] == vectorize(disc, VectorizeOptions(mode="outline"))["svg"]
 
 
-def test_auto_decides_by_the_reduced_copy_alone_past_the_thinning_budget_and_says_so(shared_dir, monkeypatch):
-    """Where the full skeleton would cost more than CLASSIFY_PIXEL_PASSES, a component the
+def test_auto_decides_by_the_reduced_copy_alone_past_the_thinning_budget_and_says_so(shared_dir):
+    """Where the full skeleton would cost more than the thinning budget, a component the
     reduced copy leaves within the margin is classified by the copy itself, and its paths say
     so; within the budget it is thinned in full, without the note."""
     import cv2
-
-    from solver.raster import pipeline
 
     horse = cv2.imread(str(shared_dir / "raster-samples" / "sk_horse.png"), cv2.IMREAD_GRAYSCALE)
     horse = cv2.resize(horse, None, fx=2, fy=2, interpolation=cv2.INTER_CUBIC)  # its width resolved at 3x less
     within = vectorize(horse)  # the horse: within the margin, thinned in full (~40 million passes)
     assert not any("reduced" in n for p in within["paths"] for n in p["diagnostics"]["notes"])
-    monkeypatch.setattr(pipeline, "CLASSIFY_PIXEL_PASSES", 1.0)
-    past = vectorize(horse)
+    past = vectorize(horse, VectorizeOptions(thinning_budget=1.0))
     assert {p["kind"] for p in past["paths"]} == {"outline"}
     assert all(p["diagnostics"]["notes"][0].startswith("auto mode classified this component as an outline on a "
                                                         "reduced copy") for p in past["paths"])  # fmt: skip

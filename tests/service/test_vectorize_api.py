@@ -195,9 +195,9 @@ def test_learned_detector_finds_the_star_corners(client):
     assert sum(p["kind"] == "corner" for p in resp.json()["paths"][0]["points"]) == 10
 
 
-def _vectorize_in_process(query: str, **settings: float) -> tuple[dict, dict]:
-    """POST a ring to /v1/vectorize?``query`` of an app with ``settings`` (threads, ASGI):
-    the answer and the served x-kcurve-limits."""
+def _vectorize_in_process(query: str, body: bytes | None = None, **settings: float) -> tuple[dict, dict]:
+    """POST a ring (or ``body``, a PNG) to /v1/vectorize?``query`` of an app with ``settings``
+    (threads, ASGI): the answer and the served x-kcurve-limits."""
     import asyncio
 
     import httpx
@@ -205,7 +205,7 @@ def _vectorize_in_process(query: str, **settings: float) -> tuple[dict, dict]:
     from service.app import create_app
     from service.settings import Settings
 
-    body = images.png(images.ring(200, (100, 100), 60, 8))
+    body = body if body is not None else images.png(images.ring(200, (100, 100), 60, 8))
 
     async def ask() -> tuple[dict, dict]:
         app = create_app(Settings(warmup=False, executor="thread", **settings))
@@ -238,6 +238,21 @@ def test_simplify_budget_setting_reaches_the_fit_and_the_answer_says_it_stopped(
     assert not finished["simplify_stopped"]
     assert not any(p["diagnostics"]["simplify_stopped"] for p in finished["paths"])
     assert finished["segments"] <= stopped["segments"]
+
+
+def test_thinning_budget_setting_reaches_auto_and_the_paths_say_it(shared_dir):
+    """In process (threads, ASGI): KCURVE_THINNING_BUDGET is served in x-kcurve-limits, and below
+    the cost of a thick component's full skeleton its reduced copy decides, as each path says."""
+    import cv2
+
+    horse = cv2.imread(str(shared_dir / "raster-samples" / "sk_horse.png"), cv2.IMREAD_GRAYSCALE)
+    body = images.png(cv2.resize(horse, None, fx=2, fy=2, interpolation=cv2.INTER_CUBIC))
+    past, limits = _vectorize_in_process("mode=auto", body, thinning_budget=1.0)
+    assert limits["thinning_budget_pixel_passes"] == 1.0
+    assert all("reduced copy" in p["diagnostics"]["notes"][0] for p in past["paths"])
+    within, limits = _vectorize_in_process("mode=auto", body)
+    assert limits["thinning_budget_pixel_passes"] == 1.5e9
+    assert not any("reduced copy" in n for p in within["paths"] for n in p["diagnostics"]["notes"])
 
 
 def test_fit_budget_setting_reaches_the_fit_and_the_answer_says_it_stopped():
