@@ -141,7 +141,8 @@ def run_local(job: Job, options: dict[str, Any], budget: float | None = None) ->
             ground = imaging.ground_for(options.get("ink", "dark"))
             gray, _ = imaging.decode(job.source.read_bytes(), settings.max_image_pixels, ground)
             try:
-                opts = VectorizeOptions(**options, max_paths=settings.max_paths)
+                opts = VectorizeOptions(**options, max_paths=settings.max_paths,
+                                        thinning_budget=settings.thinning_budget)  # fmt: skip
                 if budget is not None:
                     opts = replace(opts, simplify_budget=SIMPLIFY_SHARE * budget, fit_budget=FIT_SHARE * budget)
                 result = vectorize(gray, opts)
