@@ -71,6 +71,11 @@ def warm() -> None:
     # the other families' loop: their fast refits and windowed distances
     vectorize(img, VectorizeOptions(mode="outline", family="epsilon-trig"))
     raster_fit._normal_equations(np.zeros(1, np.int64), np.zeros(1, np.int64), np.ones(1), np.ones(1), 1)
+    # the Python polish's compiled steps, which only a polish the compiled one hands back reaches
+    raster_fit._lm_step(np.eye(2), np.ones(2), np.zeros(2), -np.ones(2), np.ones(2), 1.0, 0.0)
+    raster_fit._dot(np.ones(2), np.ones(2))
+    raster_fit._matvec(np.eye(2), np.ones(2))
+    raster_fit._trace_gaps(np.zeros((4, 2)), np.zeros((1, 2)), np.zeros(1, np.int64), True)
     from solver.raster import learned
 
     if learned.available():

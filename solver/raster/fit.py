@@ -1062,6 +1062,67 @@ def _tr_step(a: FloatArray, g: FloatArray, radius: float, mu: float) -> tuple[Fl
     return step, mu
 
 
+@njit(cache=True, error_model="numpy")
+def _dot(a: FloatArray, b: FloatArray) -> float:
+    """The dot product of ``a`` and ``b`` summed in order: the polish's one dot product, the same in Python and compiled code."""
+    v = 0.0
+    for i in range(a.shape[0]):
+        v += a[i] * b[i]
+    return v
+
+
+@njit(cache=True, error_model="numpy")
+def _matvec(a: FloatArray, b: FloatArray) -> FloatArray:
+    """The product ``a @ b``, each row summed in order (see :func:`_dot`)."""
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        v = 0.0
+        for j in range(a.shape[1]):
+            v += a[i, j] * b[j]
+        out[i] = v
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _lm_step(
+    a: FloatArray, g: FloatArray, x: FloatArray, near_lower: FloatArray, near_upper: FloatArray, radius: float,
+    mu: float,
+) -> tuple[FloatArray, float, bool]:  # fmt: skip
+    """One step of :func:`_box_lm` at ``x`` (JᵀJ ``a``, Jᵀr ``g``): the step, its μ, and whether to stop.
+
+    Stop: a zero (or non-finite) Jacobian, nothing to go on. Variables held at the box by
+    the gradient stay there; the step (:func:`_tr_step`) is over the others.
+    """
+    q = g.shape[0]
+    step = np.zeros(q)
+    top = 0.0
+    for i in range(q):
+        v = a[i, i]
+        if v > top or np.isnan(v):
+            top = v
+    if not np.isfinite(top) or top <= 0.0:
+        return step, mu, True
+    for i in range(q):
+        if not np.isfinite(g[i]):
+            return step, mu, True
+    free = np.empty(q, dtype=np.bool_)
+    nfree = 0
+    for i in range(q):
+        free[i] = not ((x[i] >= near_upper[i] and g[i] < 0.0) or (x[i] <= near_lower[i] and g[i] > 0.0))
+        nfree += free[i]
+    if nfree == q:
+        step, mu = _tr_step(a, g, radius, mu)
+    elif nfree:
+        at = np.flatnonzero(free)
+        sub = np.empty((nfree, nfree))
+        for i in range(nfree):
+            for j in range(nfree):
+                sub[i, j] = a[at[i], at[j]]
+        part, mu = _tr_step(sub, g[at], radius, mu)
+        step[at] = part
+    return step, mu, False
+
+
 def _box_lm(
     fun: Any, normal: Any, q: int, bound: float | tuple[FloatArray, FloatArray], max_nfev: int, xtol: float,
     ftol: float,
@@ -1089,31 +1150,24 @@ def _box_lm(
     near_lower = lower + 1e-9 * np.abs(lower)
     x = np.zeros(q)
     r = fun(x)
-    cost = float(r @ r)
+    cost = _dot(r, r)
     nfev = 1
     a, g = normal(x, r)
     radius = 1.0
     mu = 0.0
     while nfev < max_nfev:
-        top = float(np.diagonal(a).max(initial=0.0))
-        if not np.isfinite(top) or top <= 0.0 or not np.isfinite(g).all():
+        step, mu, stop = _lm_step(a, g, x, near_lower, near_upper, radius, mu)
+        if stop:
             break  # a zero Jacobian: nothing to go on
-        # variables held at the box by the gradient stay there; the step is over the others
-        free = ~(((x >= near_upper) & (g < 0.0)) | ((x <= near_lower) & (g > 0.0)))
-        step = np.zeros(q)
-        if free.all():
-            step, mu = _tr_step(a, g, radius, mu)
-        elif free.any():
-            step[free], mu = _tr_step(np.ascontiguousarray(a[np.ix_(free, free)]), g[free], radius, mu)
-        trial = np.clip(x + step, lower, upper)
+        trial = np.minimum(np.maximum(x + step, lower), upper)
         s = trial - x
-        size = float(np.linalg.norm(s))
-        if size <= xtol * (xtol + float(np.linalg.norm(x))):
+        size = math.sqrt(_dot(s, s))
+        if size <= xtol * (xtol + math.sqrt(_dot(x, x))):
             break
         r_t = fun(trial)
         nfev += 1
-        cost_t = float(r_t @ r_t)
-        predicted = -(2.0 * float(g @ s) + float(s @ (a @ s)))
+        cost_t = _dot(r_t, r_t)
+        predicted = -(2.0 * _dot(g, s) + _dot(s, _matvec(a, s)))
         rho = (cost - cost_t) / predicted if predicted > 0.0 else 0.0
         if rho < 0.25:
             radius = 0.25 * size
@@ -1157,6 +1211,10 @@ def _polish(
     squared offsets and keeps the checked maximum within ``tolerance``. Same arguments and
     returns as :func:`_nudge`.
     """
+    if COMPILED_KAPPA and jacobian == "implicit" and method == "lm":
+        got = _polish_compiled(pts, normals, where, idx, closed, curve, tolerance, check, measured, evals, reach)
+        if got is not None:
+            return got
     from scipy.optimize import least_squares
     from scipy.sparse import coo_matrix, csr_matrix
 
@@ -1229,10 +1287,9 @@ def _polish(
         return r, col, v
 
     def normal(x: FloatArray, res: FloatArray) -> tuple[FloatArray, FloatArray]:
-        if sparse:  # a few entries per row: summed row by row
-            return _normal_equations(*entries(x), res, len(which))
-        jd = exact(x)  # dense: by BLAS
-        return jd.T @ jd, jd.T @ res
+        # summed row by row from the entries (a few per row for a long piece), dense or sparse:
+        # the compiled polish's arithmetic (solver.raster.simplify_loop)
+        return _normal_equations(*entries(x), res, len(which))
 
     def exact(x: FloatArray) -> Any:
         shape = (len(rows), len(which))
@@ -1295,6 +1352,35 @@ def _polish(
     return best, out, (d, off)
 
 
+def _polish_compiled(
+    pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, curve: Fitted,
+    tolerance: float, check: FloatArray, measured: tuple[FloatArray, FloatArray], evals: int, reach: float,
+) -> tuple[Fitted, FloatArray, tuple[FloatArray, FloatArray]] | None:  # fmt: skip
+    """:func:`_polish` in one compiled call (:func:`solver.raster.simplify_loop.polish`), or None.
+
+    None: the curve has no state the compiled code takes, or it met a refit the Python polish
+    hands to :func:`solver.fit`; the Python polish then runs instead, as it would have.
+    """
+    from solver.raster import simplify_loop
+
+    state = _kappa_state(curve, len(idx), closed)
+    if state is None:
+        return None
+    status, kept, pos, ctrl, c, lam, t, d, off, steps = simplify_loop.polish(
+        np.ascontiguousarray(pts), np.ascontiguousarray(normals), np.ascontiguousarray(where),
+        np.asarray(idx, dtype=np.int64), closed, *state, np.ascontiguousarray(measured[1]), float(tolerance),
+        np.ascontiguousarray(check, dtype=np.float64), int(evals), float(reach), _kappa_cfg(), POLISH_MOVE,
+        POLISH_XTOL, POLISH_DENSE, POLISH_REACH,
+    )  # fmt: skip
+    if status != simplify_loop.DONE:
+        return None
+    _count(int(steps))
+    if not kept:
+        return curve, where, measured
+    return _Quick(ctrl, CurveState(closed=closed, controls=c, ratios=lam, parameters=t), closed), pos, (d, off)
+
+
+@njit(cache=True, error_model="numpy")
 def _trace_gaps(pts: FloatArray, at: FloatArray, sample: IntArray, closed: bool) -> FloatArray:
     """Per point of ``at``: an upper bound on its distance from the trace ``pts``.
 
@@ -1302,12 +1388,16 @@ def _trace_gaps(pts: FloatArray, at: FloatArray, sample: IntArray, closed: bool)
     sample ``sample`` (8 px at the traces' 0.5 px spacing; a polish moves a point at most
     1.5 px along each axis).
     """
-    n = len(pts)
-    window = np.arange(-16, 17)
-    near = sample[:, None] + window[None, :]
-    near = near % n if closed else np.clip(near, 0, n - 1)
-    gap = np.hypot(*(pts[near] - at[:, None, :]).transpose(2, 0, 1)).min(axis=1)
-    return np.asarray(gap, dtype=np.float64)
+    n = pts.shape[0]
+    gap = np.empty(at.shape[0])
+    for k in range(at.shape[0]):
+        best = math.inf
+        for w in range(-16, 17):
+            j = sample[k] + w
+            j = j % n if closed else min(max(j, 0), n - 1)
+            best = min(best, math.hypot(pts[j, 0] - at[k, 0], pts[j, 1] - at[k, 1]))
+        gap[k] = best
+    return gap
 
 
 def corner_position(
@@ -1424,48 +1514,104 @@ def _without(state: CurveState | None, k: int, closed: bool) -> CurveState | Non
                       parameters=state.parameters[keep])  # fmt: skip
 
 
+#: Removal trials per compiled call of :func:`_prune` when ``until`` is finite (the budget
+#: is checked between calls; a compiled trial takes ~0.1–1 ms).
+PRUNE_CHUNK = 16
+
+
 def _prune(
     pts: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str, opts: dict[str, Any],
     tolerance: float, sharpness: FloatArray, check: FloatArray, keep: set[int] | None, curve: Fitted,
     d: FloatArray, state: Any, until: float = math.inf,
 ) -> tuple[Fitted, list[int], FloatArray, Any, bool]:  # fmt: skip
-    """Drop points while the guarantee holds; the last value says whether ``until`` cut it short."""
+    """Drop points while the guarantee holds; the last value says whether ``until`` cut it short.
+
+    For κ with its defaults the trials run compiled (:func:`solver.raster.simplify_loop.prune`,
+    the same numbers), PRUNE_CHUNK at a time when ``until`` is finite; a trial the compiled
+    code hands back runs here (:func:`_prune_trial`).
+    """
     fixed = set(keep or ())
     if not closed:
         fixed |= {idx[0], idx[-1]}
     order = sorted((i for i in idx if i not in fixed), key=lambda i: float(sharpness[i]))
     normals = trace_normals(pts, closed)
     trial_opts = _trial_options(family, opts)
-    for i in order:
+    compiled = COMPILED_KAPPA and family == "kappa" and not opts
+    at = 0
+    while at < len(order):
+        if compiled and (kappa := _kappa_state(curve, len(idx), closed)) is not None:
+            from solver.raster import simplify_loop
+
+            if time.perf_counter() > until:
+                return curve, idx, d, state, True
+            stop = len(order) if math.isinf(until) else min(len(order), at + PRUNE_CHUNK)
+            outcome, at, changed, idx_c, where_c, ctrl, c, lam, t, d_c, steps = simplify_loop.prune(
+                np.ascontiguousarray(pts), normals, np.ascontiguousarray(where), np.asarray(idx, dtype=np.int64),
+                closed, np.asarray(order, dtype=np.int64), at, stop, np.ascontiguousarray(curve.controls), *kappa,
+                np.ascontiguousarray(d), float(tolerance), np.ascontiguousarray(check, dtype=np.float64), _kappa_cfg(),
+                PRUNE_NUDGE, PRUNE_MEAN, POLISH_EVALS, NUDGE_REACH * tolerance, POLISH_MOVE, POLISH_XTOL,
+                POLISH_DENSE, POLISH_REACH,
+            )  # fmt: skip
+            _count(int(steps))
+            if changed:
+                where[:] = where_c
+                idx, d = [int(i) for i in idx_c], d_c
+                if len(idx) == 2 and not closed:
+                    from solver.fitting import line_curve
+
+                    curve = line_curve(where[idx])
+                else:
+                    curve = _Quick(ctrl, CurveState(closed=closed, controls=c, ratios=lam, parameters=t), closed)
+                state = curve.state
+            if outcome == simplify_loop.ENDED:
+                break
+            if outcome == simplify_loop.DONE:
+                continue
+        i = order[at]  # this trial in Python (a compiled one handed back, or not compiled at all)
+        at += 1
         trial = [j for j in idx if j != i]
         if len(trial) < (3 if closed else 2):
             break
         if time.perf_counter() > until:
             return curve, idx, d, state, True
-        try:
-            fitted = _refit(np.array([where[j] for j in trial]), closed, family, trial_opts,
-                            _without(curve.state, idx.index(i), closed), fallbacks=False)  # fmt: skip
-        except solver.SolverError:
-            continue
-        if not fitted.diagnostics.converged:
-            continue
-        measured = nearest(fitted, pts, normals, trial)
-        worst = float((measured[0] * check).max())
-        moved = where
-        if tolerance < worst <= PRUNE_NUDGE * tolerance:
-            # just over: a nudge of the remaining points may bring it back within tolerance
-            if family == "kappa" and not opts:
-                fitted, moved, measured = _polish(pts, normals, where, trial, closed, fitted, np.inf, check,
-                                                  measured, POLISH_EVALS, reach=NUDGE_REACH * tolerance)  # fmt: skip
-            else:
-                fitted, moved, measured = _nudge(pts, normals, where, trial, closed, family, opts, fitted, 1,
-                                                 tolerance, check, measured)  # fmt: skip
-            worst = float((measured[0] * check).max())
-        if worst <= tolerance and float(measured[0][check > 0.0].mean()) <= PRUNE_MEAN * tolerance:
-            # kept: the curve without point i, through the (possibly polished) positions
-            where[:] = moved
-            idx, curve, d, state = trial, fitted, measured[0], fitted.state
+        got = _prune_trial(pts, normals, where, idx, trial, i, closed, family, opts, trial_opts, tolerance, check,
+                           curve)  # fmt: skip
+        if got is not None:
+            idx, curve, d = trial, got[0], got[1]
+            state = curve.state
     return curve, idx, d, state, False
+
+
+def _prune_trial(
+    pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], trial: list[int], i: int, closed: bool,
+    family: str, opts: dict[str, Any], trial_opts: dict[str, Any], tolerance: float, check: FloatArray,
+    curve: Fitted,
+) -> tuple[Fitted, FloatArray] | None:  # fmt: skip
+    """One trial of :func:`_prune`: the curve without point ``i`` and its distances if kept (``where`` updated), else None."""
+    try:
+        fitted = _refit(np.array([where[j] for j in trial]), closed, family, trial_opts,
+                        _without(curve.state, idx.index(i), closed), fallbacks=False)  # fmt: skip
+    except solver.SolverError:
+        return None
+    if not fitted.diagnostics.converged:
+        return None
+    measured = nearest(fitted, pts, normals, trial)
+    worst = float((measured[0] * check).max())
+    moved = where
+    if tolerance < worst <= PRUNE_NUDGE * tolerance:
+        # just over: a nudge of the remaining points may bring it back within tolerance
+        if family == "kappa" and not opts:
+            fitted, moved, measured = _polish(pts, normals, where, trial, closed, fitted, np.inf, check,
+                                              measured, POLISH_EVALS, reach=NUDGE_REACH * tolerance)  # fmt: skip
+        else:
+            fitted, moved, measured = _nudge(pts, normals, where, trial, closed, family, opts, fitted, 1,
+                                             tolerance, check, measured)  # fmt: skip
+        worst = float((measured[0] * check).max())
+    if worst <= tolerance and float(measured[0][check > 0.0].mean()) <= PRUNE_MEAN * tolerance:
+        # kept: the curve without point i, through the (possibly polished) positions
+        where[:] = moved
+        return fitted, measured[0]
+    return None
 
 
 #: Whether κ pieces (the defaults) refine in the compiled loop (:mod:`solver.raster.kappa_loop`);
@@ -1489,20 +1635,41 @@ def _forget_threads() -> None:
 os.register_at_fork(after_in_child=_forget_threads)
 
 
-def _kappa_args(
-    pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, tolerance: float,
-    max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int, straight: npt.NDArray[np.bool_] | None,
-) -> tuple[Any, ...]:  # fmt: skip
-    """The arguments of :func:`solver.raster.kappa_loop.refine` for one piece (see :func:`_refine`)."""
+def _kappa_cfg() -> FloatArray:
+    """refit_kappa's options as the compiled loops take them (:func:`solver.raster.kappa_loop.config`)."""
     global _KAPPA_CFG
     from solver.raster import kappa_loop
 
     if _KAPPA_CFG is None:
         _KAPPA_CFG = kappa_loop.config()
+    return _KAPPA_CFG
+
+
+def _kappa_state(curve: Fitted, count: int, closed: bool) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+    """A κ-curve's state (c, λ, t) as the compiled simplify takes it, or None (the Python code's turn).
+
+    None unless the curve has a state with one unknown per point of its ``count`` input
+    points (refit_kappa's check: the compiled solves read that many unchecked).
+    """
+    state = curve.state
+    if state is None or curve.controls.ndim != 3 or curve.controls.shape[1] != 3 or curve.basis is not None:
+        return None
+    k = count if closed else count - 2
+    if not len(state.controls) == len(state.ratios) == len(state.parameters) == k:
+        return None
+    return (np.ascontiguousarray(state.controls, dtype=np.float64), np.ascontiguousarray(state.ratios, dtype=np.float64),
+            np.ascontiguousarray(state.parameters, dtype=np.float64))  # fmt: skip
+
+
+def _kappa_args(
+    pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, tolerance: float,
+    max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int, straight: npt.NDArray[np.bool_] | None,
+) -> tuple[Any, ...]:  # fmt: skip
+    """The arguments of :func:`solver.raster.kappa_loop.refine` for one piece (see :func:`_refine`)."""
     flags = straight if straight is not None else np.zeros(len(pts), dtype=np.bool_)
     return (pts, normals, where, np.asarray(idx, dtype=np.int64), closed, tolerance, max_rounds, sharpness, check,
             snap, flags, _stretches(straight, len(pts)), EARLY_FINAL, NUDGE_START, NUDGE_FINAL,
-            NUDGE_REACH * tolerance, NUDGE_GAIN, NUDGE_STEP, BEND_PROGRESS, _KAPPA_CFG)  # fmt: skip
+            NUDGE_REACH * tolerance, NUDGE_GAIN, NUDGE_STEP, BEND_PROGRESS, _kappa_cfg())  # fmt: skip
 
 
 def _stretches(straight: npt.NDArray[np.bool_] | None, n: int) -> IntArray:
@@ -1513,21 +1680,67 @@ def _stretches(straight: npt.NDArray[np.bool_] | None, n: int) -> IntArray:
     return run
 
 
-def _refine_ahead(jobs: list[tuple[Any, ...] | None]) -> list[Future[tuple[Any, ...]] | None]:
-    """:func:`solver.raster.kappa_loop.refine` of each job (None: none), started on FIT_THREADS threads.
+def _refine_ahead(
+    jobs: list[tuple[Any, ...] | None], simplify_until: float | None = None
+) -> list[Future[tuple[Any, Any]] | None]:  # fmt: skip
+    """:func:`_ahead` of each job (None: none), started on FIT_THREADS threads.
 
     The longest pieces start first; the caller takes each piece's result when it comes to
-    that piece (settling the ones before it meanwhile).
+    that piece (settling the ones before it meanwhile). ``simplify_until``: simplify each
+    piece there too, within that budget (None: no simplify).
     """
     global _THREADS
-    from solver.raster import kappa_loop
 
     if _THREADS is None:
         _THREADS = ThreadPoolExecutor(FIT_THREADS, thread_name_prefix="kcurve-fit")
-    out: list[Future[tuple[Any, ...]] | None] = [None] * len(jobs)
+    out: list[Future[tuple[Any, Any]] | None] = [None] * len(jobs)
     for k in sorted((k for k, job in enumerate(jobs) if job is not None), key=lambda k: -len(jobs[k][0])):  # type: ignore[index]
-        out[k] = _THREADS.submit(kappa_loop.refine, *jobs[k])  # type: ignore[misc]
+        out[k] = _THREADS.submit(_ahead, jobs[k], simplify_until)  # type: ignore[arg-type]
     return out
+
+
+def _ahead(job: tuple[Any, ...], simplify_until: float | None) -> tuple[Any, Any]:
+    """On a fit thread: the compiled κ loop of one piece, then (``simplify_until`` given) its ``simplify``.
+
+    Returns the loop's outcome (:func:`solver.raster.kappa_loop.refine`) and, where the piece
+    came out within tolerance, :func:`_simplify` of its curve as :func:`_refine` would have
+    made it (curve, indices, distances, stopped, positions, solver steps), or None. The
+    removals and polishes are compiled (:mod:`solver.raster.simplify_loop`, without the GIL)
+    but for the trials they hand back; their answer is the same on any thread.
+    """
+    from solver.raster import kappa_loop
+
+    outcome = kappa_loop.refine(*job)
+    pts, normals, where, idx, closed, tolerance, _, sharpness, check = job[:9]
+    if simplify_until is None or outcome[0] != kappa_loop.DONE:
+        return outcome, None
+    moved = where.copy()
+    curve, final, d = _compiled_curve(outcome, closed, moved)
+    if float((d * check).max()) > tolerance:
+        return outcome, None
+    tally = [0]
+    token = _STEPS.set(tally)
+    try:
+        curve, final, d, stopped = _simplify(pts, normals, moved, final, closed, "kappa", {}, tolerance, sharpness,
+                                             check, None, curve, d, curve.state, simplify_until)  # fmt: skip
+    finally:
+        _STEPS.reset(token)
+    return outcome, (curve, final, d, stopped, moved, tally[0])
+
+
+def _compiled_curve(ahead: tuple[Any, ...], closed: bool, where: FloatArray) -> tuple[Fitted, list[int], FloatArray]:
+    """The curve, indices and distances of a compiled κ loop's outcome (DONE); ``where`` receives its positions."""
+    _, idx_a, where_a, d, ctrl, c, lam, t, _, _ = ahead
+    where[:] = where_a
+    final = [int(i) for i in idx_a]
+    curve: Fitted
+    if len(final) == 2 and not closed:
+        from solver.fitting import line_curve
+
+        curve = line_curve(where[final])
+    else:
+        curve = _Quick(ctrl, CurveState(closed=closed, controls=c, ratios=lam, parameters=t), closed)
+    return curve, final, d
 
 
 def _refine_compiled(
@@ -1551,20 +1764,11 @@ def _refine_compiled(
     if ahead is None:
         ahead = kappa_loop.refine(*_kappa_args(pts, normals, where, idx, closed, tolerance, max_rounds, sharpness,
                                                check, snap, straight))  # fmt: skip
-    outcome, idx_a, where_a, d, ctrl, c, lam, t, rounds, steps = ahead
-    if outcome != kappa_loop.DONE:
+    if ahead[0] != kappa_loop.DONE:
         return None
-    where[:] = where_a
-    _count(int(steps))
-    final = [int(i) for i in idx_a]
-    curve: Fitted
-    if len(final) == 2 and not closed:
-        from solver.fitting import line_curve
-
-        curve = line_curve(where[final])
-    else:
-        curve = _Quick(ctrl, CurveState(closed=closed, controls=c, ratios=lam, parameters=t), closed)
-    return curve, final, d, int(rounds)
+    _count(int(ahead[9]))
+    curve, final, d = _compiled_curve(ahead, closed, where)
+    return curve, final, d, int(ahead[8])
 
 
 def _refine(
@@ -1573,6 +1777,7 @@ def _refine(
     notes: list[str], keep: set[int] | None = None, simplify: bool = False,
     straight: npt.NDArray[np.bool_] | None = None, until: float = math.inf, fit_until: float = math.inf,
     normals: FloatArray | None = None, ahead: tuple[Any, ...] | None = None,
+    simplified: tuple[Any, ...] | None = None,
 ) -> tuple[Curve, list[int], FloatArray, int]:  # fmt: skip
     """Fit one piece (``pts`` its samples, ``idx`` its input samples), inserting until within tolerance.
 
@@ -1585,7 +1790,8 @@ def _refine(
     :func:`time.perf_counter` instant ``until`` no removal or polish starts (a note says so).
     Past ``fit_until`` no point is inserted and no nudge made (a note says so: the curve
     may then stray beyond the tolerance). ``ahead``: the compiled κ loop's outcome for this
-    piece, computed beforehand (:func:`_refine_ahead`; it then stands for the budget check).
+    piece, computed beforehand (:func:`_refine_ahead`; it then stands for the budget check),
+    and ``simplified`` what ``simplify`` made of its curve there (None: simplify here).
 
     ``where`` overrides the position of input samples (corner points) and receives the nudged
     positions (:func:`_nudge`); ``check`` is 0 where the tolerance is not checked. Returns the
@@ -1706,27 +1912,48 @@ def _refine(
             d = measured[0]
             last_state = curve.state
     if simplify and float((d * check).max()) <= tolerance:
-        polish = family == "kappa" and not opts
-        stopped = False
-        for step in range(PRUNE_PASSES if polish else 1):
-            before = len(idx)
-            curve, idx, d, last_state, stopped = _prune(pts, where, idx, closed, family, opts, tolerance,
-                                                        sharpness, check, keep, curve, d, last_state, until)  # fmt: skip
-            if stopped or not polish or (step and len(idx) == before):
-                break
-            if time.perf_counter() > until:  # the polish (and the passes after it) not started
-                stopped = True
-                break
-            curve, moved, measured = _polish(pts, normals, where, idx, closed, curve, tolerance, check,
-                                             nearest(curve, pts, normals, idx), POLISH_FINAL_EVALS,
-                                             reach=NUDGE_REACH * tolerance)  # fmt: skip
+        if simplified is not None:  # done on the fit's threads, from this very curve (_refine_ahead)
+            curve, idx, d, stopped, moved, steps = simplified
             where[:] = moved
-            d = measured[0]
-            if float((d * check).max()) > tolerance:
-                break
+            _count(steps)
+        else:
+            curve, idx, d, stopped = _simplify(pts, normals, where, idx, closed, family, opts, tolerance, sharpness,
+                                               check, keep, curve, d, last_state, until)  # fmt: skip
         if stopped and SIMPLIFY_STOPPED not in notes:
             notes.append(SIMPLIFY_STOPPED)
     return _settle(curve, np.array([where[i] for i in idx]), closed), idx, d, rounds
+
+
+def _simplify(
+    pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str,
+    opts: dict[str, Any], tolerance: float, sharpness: FloatArray, check: FloatArray, keep: set[int] | None,
+    curve: Fitted, d: FloatArray, state: Any, until: float,
+) -> tuple[Fitted, list[int], FloatArray, bool]:  # fmt: skip
+    """``simplify`` of a piece within tolerance: removals (:func:`_prune`) and, for κ, polishes.
+
+    Up to PRUNE_PASSES passes, each a round of removals then a polish of every point, while
+    a pass still removes one. ``where`` receives the moved positions. Returns the curve, the
+    indices, the distances and whether ``until`` stopped it.
+    """
+    polish = family == "kappa" and not opts
+    stopped = False
+    for step in range(PRUNE_PASSES if polish else 1):
+        before = len(idx)
+        curve, idx, d, state, stopped = _prune(pts, where, idx, closed, family, opts, tolerance, sharpness, check,
+                                               keep, curve, d, state, until)  # fmt: skip
+        if stopped or not polish or (step and len(idx) == before):
+            break
+        if time.perf_counter() > until:  # the polish (and the passes after it) not started
+            stopped = True
+            break
+        curve, moved, measured = _polish(pts, normals, where, idx, closed, curve, tolerance, check,
+                                         nearest(curve, pts, normals, idx), POLISH_FINAL_EVALS,
+                                         reach=NUDGE_REACH * tolerance)  # fmt: skip
+        where[:] = moved
+        d = measured[0]
+        if float((d * check).max()) > tolerance:
+            break
+    return curve, idx, d, stopped
 
 
 def fit_polyline(pts: FloatArray, closed: bool, salient: Salient, **options: Any) -> FittedPath:
@@ -1834,6 +2061,8 @@ def _fit_polyline(
         corner_idx = [i for i in corner_idx if 0 < i < n - 1]
     where = pts.copy()
     check = np.ones(n)
+    # the pieces go to the fit's threads with their simplify too (_refine's budget: the sooner)
+    ahead_until = min(simplify_until, fit_until) if simplify else None
     if corner_idx:
         where[corner_idx] = corner_positions(pts, corner_idx, closed, zone, 3 * zone, max_corner_shift)
     for i in corner_idx:
@@ -1851,16 +2080,16 @@ def _fit_polyline(
         normals = trace_normals(pts, closed)
         started = (
             _refine_ahead([_kappa_args(pts, normals, where, idx, closed, tolerance, max_rounds, sharpness, check,
-                                       snap, straight)])[0]  # fmt: skip
+                                       snap, straight)], ahead_until)[0]  # fmt: skip
             if _threaded(family, opts) and time.perf_counter() <= fit_until
             else None
         )
         yield
+        got = started.result() if started is not None else (None, None)
         curve, idx, dist, rounds = _refine(pts, where, idx, closed, family, opts, tolerance, max_rounds,
                                            sharpness, check, snap, notes, simplify=simplify,
                                            straight=straight, until=simplify_until, fit_until=fit_until,
-                                           normals=normals,
-                                           ahead=started.result() if started is not None else None)  # fmt: skip
+                                           normals=normals, ahead=got[0], simplified=got[1])  # fmt: skip
         if elevate:
             curve = _elevated(curve, dist, notes)
         curves, final = [curve], idx
@@ -1887,21 +2116,22 @@ def _fit_polyline(
             pieces.append((sub_pts, sub_where, local, straight, sharpness[span], check[span]))
         # the compiled κ loop of every piece at once (FIT_THREADS); the fit's budget is checked
         # as they start, all together here (one after the other, _refine checks it for each)
-        ahead: list[Future[tuple[Any, ...]] | None] = [None] * len(pieces)
+        ahead: list[Future[tuple[Any, Any]] | None] = [None] * len(pieces)
         if _threaded(family, opts):
             ahead = _refine_ahead([
                 _kappa_args(p, piece_n, w, loc, False, tolerance, max_rounds, sh, ch, snap, st)
                 if time.perf_counter() <= fit_until else None
                 for (p, w, loc, st, sh, ch), piece_n in zip(pieces, piece_normals, strict=True)
-            ])  # fmt: skip
+            ], ahead_until)  # fmt: skip
         yield
         for span, piece_n, piece, done in zip(spans, piece_normals, pieces, ahead, strict=True):
             sub_pts, sub_where, local, straight, sub_sharp, sub_check = piece
+            got = done.result() if done is not None else (None, None)
             curve, loc, d, r = _refine(sub_pts, sub_where, local, False, family, opts, tolerance,
                                        max_rounds, sub_sharp, sub_check, snap, notes,
                                        simplify=simplify, straight=straight, until=simplify_until,
-                                       fit_until=fit_until, normals=piece_n,
-                                       ahead=done.result() if done is not None else None)  # fmt: skip
+                                       fit_until=fit_until, normals=piece_n, ahead=got[0],
+                                       simplified=got[1])  # fmt: skip
             if elevate:
                 curve = _elevated(curve, d, notes)
             where[span[1:-1]] = sub_where[1:-1]  # the nudged positions (the piece's ends stay)

@@ -520,7 +520,7 @@ def test_prune_trials_of_other_families_give_up_within_the_nudge_budget(monkeypa
 
     def recorded(*args, **kwargs):
         curve = real(*args, **kwargs)
-        if sys._getframe(2).f_code.co_name == "_prune":
+        if sys._getframe(2).f_code.co_name == "_prune_trial":
             trials.append((curve.diagnostics.converged, curve.diagnostics.iterations, kwargs))
         return curve
 
@@ -530,7 +530,7 @@ def test_prune_trials_of_other_families_give_up_within_the_nudge_budget(monkeypa
 
     def recorded_fast(points, closed, family, params, state, max_iterations=None, fallbacks=True):
         got = real_fast(points, closed, family, params, state, max_iterations, fallbacks)
-        if sys._getframe(2).f_code.co_name == "_prune" and got is not None:
+        if sys._getframe(2).f_code.co_name == "_prune_trial" and got is not None:
             done = (got.diagnostics.converged, got.diagnostics.iterations) if isinstance(got, solver.Curve) else (
                 True, got.steps)
             trials.append((*done, {"fallbacks": fallbacks, "max_iterations": max_iterations}))
@@ -678,32 +678,44 @@ def test_a_paths_pieces_refined_on_threads_give_the_answer_of_one_after_the_othe
     """FIT_THREADS: the compiled κ loops of a path's pieces (between its corners) run at once on
     threads, the next path started while the last one settles, and the answer is the one of
     the pieces and paths fitted one after the other, number for number; the threads did run
-    loops (every image has several pieces or several paths)."""
+    loops (every image has several pieces or several paths). With ``simplify`` each piece's
+    removals and polishes run on its thread too, and the answer is again the same."""
     import cv2
 
-    from solver.raster import kappa_loop
+    from solver.raster import kappa_loop, simplify_loop
     from solver.raster.pipeline import VectorizeOptions, vectorize
 
     gray = cv2.imread(str(shared_dir / "raster-samples" / f"{name}.png"), cv2.IMREAD_GRAYSCALE)
     threads: set[str] = set()
+    pruned: set[str] = set()
     pooled = False
-    refine = kappa_loop.refine
+    refine, prune = kappa_loop.refine, simplify_loop.prune
 
     def seen(*args):
         threads.add(threading.current_thread().name)
         return refine(*args)
 
+    def seen_prune(*args):
+        pruned.add(threading.current_thread().name)
+        return prune(*args)
+
     monkeypatch.setattr(kappa_loop, "refine", seen)
+    monkeypatch.setattr(simplify_loop, "prune", seen_prune)
     for opts in (VectorizeOptions(mode="outline"), VectorizeOptions(mode="outline", tolerance=0.4),
-                 VectorizeOptions(mode="centerline")):  # fmt: skip
+                 VectorizeOptions(mode="centerline"), VectorizeOptions(mode="outline", simplify=True)):  # fmt: skip
         threads.clear()
+        pruned.clear()
         monkeypatch.setattr(fit, "FIT_THREADS", 1)
         alone = vectorize(gray, opts)
         assert threads == {threading.current_thread().name}
+        assert pruned <= {threading.current_thread().name}
         monkeypatch.setattr(fit, "FIT_THREADS", 2)
         together = vectorize(gray, opts)
         _same_answers(alone, together)
         pooled = pooled or any(t.startswith("kcurve-fit") for t in threads)
+        if opts.simplify and name != "syn_star_filled":  # the star's pieces are lines: nothing to try
+            # (a piece the compiled loop handed back is refined, and simplified, on the caller's thread)
+            assert any(t.startswith("kcurve-fit") for t in pruned), pruned
     assert pooled
 
 

@@ -472,6 +472,7 @@ def test_simplify_stops_at_its_time_budget_and_keeps_the_guarantee(monkeypatch):
     ticks = Ticks()
     monkeypatch.setattr(fit, "time", ticks)
     monkeypatch.setattr(pipeline, "time", ticks)
+    monkeypatch.setattr(fit, "PRUNE_CHUNK", 1)  # the compiled removals read the clock before each trial
     part = vectorize(img, VectorizeOptions(mode="outline", tolerance=0.5, simplify=True, simplify_budget=12.0))
     (path,) = part["paths"]
     assert part["simplify_stopped"] and path["diagnostics"]["simplify_stopped"]
