@@ -12,7 +12,8 @@ Every tool's SVG is measured by the same code in the same run, on every image of
   least of ``REPEATS`` (5) runs after a warm one. Below the table, sk_horse with the
   defaults again, its pieces refined on one thread and on ``KCURVE_FIT_THREADS`` (default 2)
   in alternated runs (least of 20 each), and with every API default (``mode`` auto, which
-  thins each component to classify it) against outline mode (least of 10 each).
+  thins each component to classify it) against outline mode (least of 10 each), and
+  ``simplify`` with its removals and polishes compiled against the Python code (least of 5).
 
 ``kcurve`` runs with the defaults (tolerance 1 px); ``kcurve-s`` adds ``simplify``;
 ``kcurve-t`` fits the εκ-curves of the trigonometric basis (``family: epsilon-trig``, a =
@@ -285,6 +286,7 @@ def _outline_table() -> None:
               f"{'met' if horse_ms <= 25 else 'missed'}")
         horse_threads()
         horse_auto()
+        simplify_compiled()
 
 
 def horse_threads(runs: int = 20) -> None:
@@ -337,6 +339,35 @@ def horse_auto(runs: int = 10) -> None:
     print(f"sk_horse with every API default (mode auto), least of {runs} alternated runs: {best['auto'][0]:.1f} ms "
           f"(classify {best['auto'][1]:.1f} ms), outline mode {best['outline'][0]:.1f} ms ({same}); "
           f"target 25 ms with auto: {'met' if best['auto'][0] <= 25 else 'missed'}")
+
+
+def simplify_compiled(runs: int = 5) -> None:
+    """``simplify`` with its removals and polishes compiled (the default) against the Python code, alternated.
+
+    Both give the same SVG (a test holds them to it bit for bit); the Python code
+    (``fit.COMPILED_SIMPLIFY`` off: simplify as it ran before session 28, on the caller's
+    thread after each piece's compiled loop) is the baseline, measured in the same run.
+    """
+    from solver.raster import fit
+
+    print("simplify, least of alternated runs: compiled (default) vs Python code, same process")
+    for name in ("sk_horse", "syn_sketch_junctions", "syn_wobbly_loop", "syn_circles"):
+        gray = cv2.imread(str(SAMPLES / f"{name}.png"), cv2.IMREAD_GRAYSCALE)
+        opts = VectorizeOptions(mode="outline", simplify=True)
+        best = {True: np.inf, False: np.inf}
+        svg = {}
+        try:
+            for _ in range(runs):
+                for compiled in best:
+                    fit.COMPILED_SIMPLIFY = compiled
+                    t = time.perf_counter()
+                    svg[compiled] = vectorize(gray, opts)["svg"]
+                    best[compiled] = min(best[compiled], (time.perf_counter() - t) * 1e3)
+        finally:
+            fit.COMPILED_SIMPLIFY = True
+        same = "the same SVG" if svg[True] == svg[False] else "DIFFERENT SVGs"
+        print(f"  {name:22} compiled {best[True]:7.1f} ms   Python {best[False]:7.1f} ms   "
+              f"x{best[False] / best[True]:.2f} ({same})")
 
 
 def main() -> None:

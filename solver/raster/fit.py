@@ -1211,7 +1211,7 @@ def _polish(
     squared offsets and keeps the checked maximum within ``tolerance``. Same arguments and
     returns as :func:`_nudge`.
     """
-    if COMPILED_KAPPA and jacobian == "implicit" and method == "lm":
+    if COMPILED_KAPPA and COMPILED_SIMPLIFY and jacobian == "implicit" and method == "lm":
         got = _polish_compiled(pts, normals, where, idx, closed, curve, tolerance, check, measured, evals, reach)
         if got is not None:
             return got
@@ -1536,7 +1536,7 @@ def _prune(
     order = sorted((i for i in idx if i not in fixed), key=lambda i: float(sharpness[i]))
     normals = trace_normals(pts, closed)
     trial_opts = _trial_options(family, opts)
-    compiled = COMPILED_KAPPA and family == "kappa" and not opts
+    compiled = COMPILED_KAPPA and COMPILED_SIMPLIFY and family == "kappa" and not opts
     at = 0
     while at < len(order):
         if compiled and (kappa := _kappa_state(curve, len(idx), closed)) is not None:
@@ -1617,6 +1617,11 @@ def _prune_trial(
 #: Whether κ pieces (the defaults) refine in the compiled loop (:mod:`solver.raster.kappa_loop`);
 #: False runs the Python loop, which gives the same numbers (a test compares them).
 COMPILED_KAPPA = True
+#: Whether ``simplify``'s removals and polishes of κ pieces run compiled
+#: (:mod:`solver.raster.simplify_loop`; with COMPILED_KAPPA also on), each piece's on the fit
+#: threads after its loop; False runs the Python code on the caller's thread, which gives the
+#: same numbers (a test compares them; ``bench/vectorize.py`` times both).
+COMPILED_SIMPLIFY = True
 _KAPPA_CFG: FloatArray | None = None
 #: Threads that run the compiled κ loop of a path's pieces (between its corners) at once
 #: (``KCURVE_FIT_THREADS``, at most the CPU count; 1: one piece after the other). The loop
@@ -2062,7 +2067,7 @@ def _fit_polyline(
     where = pts.copy()
     check = np.ones(n)
     # the pieces go to the fit's threads with their simplify too (_refine's budget: the sooner)
-    ahead_until = min(simplify_until, fit_until) if simplify else None
+    ahead_until = min(simplify_until, fit_until) if simplify and COMPILED_SIMPLIFY else None
     if corner_idx:
         where[corner_idx] = corner_positions(pts, corner_idx, closed, zone, 3 * zone, max_corner_shift)
     for i in corner_idx:

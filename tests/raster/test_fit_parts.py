@@ -842,3 +842,79 @@ def test_a_forked_child_starts_its_own_fit_threads(shared_dir):
     finally:
         fit.FIT_THREADS = old
     assert child["svg"] == svg
+
+
+def _count_simplify_outcomes(monkeypatch) -> list[tuple[str, int]]:
+    """The outcomes of every compiled removal and polish call (``simplify_loop``) from here on."""
+    from solver.raster import simplify_loop
+
+    outcomes: list[tuple[str, int]] = []
+    for name in ("prune", "polish"):
+        real = getattr(simplify_loop, name)
+
+        def counted(*args, _real=real, _name=name):
+            got = _real(*args)
+            outcomes.append((_name, int(got[0])))
+            return got
+
+        monkeypatch.setattr(simplify_loop, name, counted)
+    return outcomes
+
+
+@pytest.mark.parametrize("name", ["sk_horse", "syn_sketch_junctions", "syn_wobbly_loop"])
+def test_compiled_simplify_gives_the_python_codes_answer_bit_for_bit(monkeypatch, shared_dir, name):
+    """``simplify``'s removals and polishes in compiled calls (``simplify_loop``, on the fit
+    threads) against the Python code alone (the κ loop compiled in both): the same points,
+    segments, SVG and diagnostics (solver steps included), number for number, at the default
+    tolerance and a tighter one; and the compiled calls did the work."""
+    import cv2
+
+    from solver.raster import simplify_loop
+    from solver.raster.pipeline import VectorizeOptions, vectorize
+
+    gray = cv2.imread(str(shared_dir / "raster-samples" / f"{name}.png"), cv2.IMREAD_GRAYSCALE)
+    for tolerance in (1.0, 0.5):
+        opts = VectorizeOptions(mode="outline", tolerance=tolerance, simplify=True)
+        outcomes = _count_simplify_outcomes(monkeypatch)
+        monkeypatch.setattr(fit, "COMPILED_SIMPLIFY", False)
+        python = vectorize(gray, opts)
+        assert outcomes == []
+        monkeypatch.setattr(fit, "COMPILED_SIMPLIFY", True)
+        compiled = vectorize(gray, opts)
+        _same_answers(python, compiled)
+        done = [kind for kind, outcome in outcomes if outcome == simplify_loop.DONE]
+        assert done.count("prune") > 0 and done.count("polish") > 0, outcomes
+        # handed back: a polish whose trial positions no warm or cold refit solves (solver.fit's
+        # fallbacks then), and the removal trial it was in (the wobbly loop at 0.5 px: 2 of 8)
+        bailed = [kind for kind, outcome in outcomes if outcome == simplify_loop.BAILED]
+        assert len(bailed) <= 0.3 * len(outcomes), outcomes
+
+
+def test_a_removal_the_compiled_code_hands_back_is_tried_in_python(monkeypatch):
+    """A removal that leaves three collinear points is a refit the fast path leaves to
+    ``solver.fit`` (its straight closed form): the compiled removals hand that trial back, the
+    Python code makes it (and keeps it: the line is within tolerance), and the answer is the
+    one of the Python code alone."""
+    from solver.raster import simplify_loop
+
+    pts = np.column_stack([np.arange(0.0, 60.0, 0.5), np.zeros(120)])
+    pts[:, 1] += 0.2 * np.sin(pts[:, 0] / 3.0)
+    idx = [0, 30, 60, 119]
+    sharp = np.ones(len(pts))
+    sharp[30] = 0.0  # tried first
+    check = np.ones(len(pts))
+    answers = []
+    outcomes = _count_simplify_outcomes(monkeypatch)
+    for compiled in (False, True):
+        monkeypatch.setattr(fit, "COMPILED_SIMPLIFY", compiled)
+        where = pts.copy()
+        where[[0, 60, 119], 1] = 0.0
+        where[30, 1] = 0.4
+        curve = fit._refit(where[idx], False, "kappa", {}, None)
+        d = fit.nearest(curve, pts, fit.trace_normals(pts, False), idx)[0]
+        got, final, dist, _, stopped = fit._prune(pts, where, list(idx), False, "kappa", {}, 1.0, sharp, check, None,
+                                                 curve, d, curve.state)  # fmt: skip
+        answers.append((got.controls.tolist(), final, dist.tolist(), where.tolist(), stopped))
+    assert ("prune", simplify_loop.BAILED) in outcomes
+    assert 30 not in answers[1][1]  # the point that made the curve bend was dropped: a straight line
+    assert answers[0] == answers[1]
