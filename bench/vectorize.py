@@ -35,6 +35,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -289,6 +290,25 @@ def _outline_table() -> None:
         simplify_compiled()
 
 
+def _alternated(
+    runs: int, choices: tuple[Any, ...], choose: Callable[[Any], None], run: Callable[[], str]
+) -> tuple[dict[Any, float], dict[Any, str]]:  # fmt: skip
+    """``run()`` under each of ``choices`` (set by ``choose``) in turn, ``runs`` rounds: least ms and SVG of each.
+
+    This machine's speed drifts by tens of percent within minutes; alternating and taking the
+    least of each is the fair comparison (and the least is what the code costs).
+    """
+    best = dict.fromkeys(choices, np.inf)
+    svg: dict[Any, str] = {}
+    for _ in range(runs):
+        for choice in choices:
+            choose(choice)
+            t = time.perf_counter()
+            svg[choice] = run()
+            best[choice] = min(best[choice], (time.perf_counter() - t) * 1e3)
+    return best, svg
+
+
 def horse_threads(runs: int = 20) -> None:
     """sk_horse with the defaults, its pieces on one thread and on KCURVE_FIT_THREADS, alternated.
 
@@ -300,17 +320,9 @@ def horse_threads(runs: int = 20) -> None:
     gray = cv2.imread(str(SAMPLES / "sk_horse.png"), cv2.IMREAD_GRAYSCALE)
     opts = VectorizeOptions(mode="outline")
     configured = fit.FIT_THREADS
-    best = {1: np.inf, configured: np.inf}
-    svg = {}
-    try:
-        for _ in range(runs):
-            for threads in best:
-                fit.FIT_THREADS = threads
-                t = time.perf_counter()
-                svg[threads] = vectorize(gray, opts)["svg"]
-                best[threads] = min(best[threads], (time.perf_counter() - t) * 1e3)
-    finally:
-        fit.FIT_THREADS = configured
+    best, svg = _alternated(runs, (1, configured), lambda threads: setattr(fit, "FIT_THREADS", threads),
+                            lambda: vectorize(gray, opts)["svg"])  # fmt: skip
+    fit.FIT_THREADS = configured
     same = "the same SVG" if len(set(svg.values())) == 1 else "DIFFERENT SVGs"
     print(f"sk_horse defaults, least of {runs} alternated runs: pieces on 1 thread {best[1]:.1f} ms, "
           f"on {configured} (KCURVE_FIT_THREADS) {best[configured]:.1f} ms ({same}); "
@@ -354,17 +366,9 @@ def simplify_compiled(runs: int = 5) -> None:
     for name in ("sk_horse", "syn_sketch_junctions", "syn_wobbly_loop", "syn_circles"):
         gray = cv2.imread(str(SAMPLES / f"{name}.png"), cv2.IMREAD_GRAYSCALE)
         opts = VectorizeOptions(mode="outline", simplify=True)
-        best = {True: np.inf, False: np.inf}
-        svg = {}
-        try:
-            for _ in range(runs):
-                for compiled in best:
-                    fit.COMPILED_SIMPLIFY = compiled
-                    t = time.perf_counter()
-                    svg[compiled] = vectorize(gray, opts)["svg"]
-                    best[compiled] = min(best[compiled], (time.perf_counter() - t) * 1e3)
-        finally:
-            fit.COMPILED_SIMPLIFY = True
+        best, svg = _alternated(runs, (True, False), lambda on: setattr(fit, "COMPILED_SIMPLIFY", on),
+                                lambda g=gray, o=opts: vectorize(g, o)["svg"])  # fmt: skip
+        fit.COMPILED_SIMPLIFY = True
         same = "the same SVG" if svg[True] == svg[False] else "DIFFERENT SVGs"
         print(f"  {name:22} compiled {best[True]:7.1f} ms   Python {best[False]:7.1f} ms   "
               f"x{best[False] / best[True]:.2f} ({same})")

@@ -1123,6 +1123,39 @@ def _lm_step(
     return step, mu, False
 
 
+@njit(cache=True, error_model="numpy")
+def _lm_trial(
+    x: FloatArray, step: FloatArray, lower: FloatArray, upper: FloatArray, xtol: float
+) -> tuple[FloatArray, FloatArray, float, bool]:  # fmt: skip
+    """:func:`_box_lm`'s trial: x + step clipped to the box, the step, its length, and whether it is short.
+
+    Short: below ``xtol`` × (``xtol`` + |x|), where the iteration stops.
+    """
+    trial = np.minimum(np.maximum(x + step, lower), upper)
+    s = trial - x
+    size = math.sqrt(_dot(s, s))
+    return trial, s, size, size <= xtol * (xtol + math.sqrt(_dot(x, x)))
+
+
+@njit(cache=True, error_model="numpy")
+def _lm_judge(
+    a: FloatArray, g: FloatArray, s: FloatArray, size: float, cost: float, cost_t: float, radius: float, ftol: float
+) -> tuple[float, bool, bool]:  # fmt: skip
+    """:func:`_box_lm`'s verdict on a trial: the next radius, whether it is taken, whether to stop.
+
+    The radius follows the gain ratio; a trial is taken when it lowers the cost, and the
+    iteration stops after one whose decrease is below ``ftol`` × the cost.
+    """
+    predicted = -(2.0 * _dot(g, s) + _dot(s, _matvec(a, s)))
+    rho = (cost - cost_t) / predicted if predicted > 0.0 else 0.0
+    if rho < 0.25:
+        radius = 0.25 * size
+    elif rho > 0.75 and size >= 0.95 * radius:
+        radius *= 2.0
+    take = cost_t < cost
+    return radius, take, take and cost - cost_t <= ftol * cost and rho > 0.25
+
+
 def _box_lm(
     fun: Any, normal: Any, q: int, bound: float | tuple[FloatArray, FloatArray], max_nfev: int, xtol: float,
     ftol: float,
@@ -1159,22 +1192,14 @@ def _box_lm(
         step, mu, stop = _lm_step(a, g, x, near_lower, near_upper, radius, mu)
         if stop:
             break  # a zero Jacobian: nothing to go on
-        trial = np.minimum(np.maximum(x + step, lower), upper)
-        s = trial - x
-        size = math.sqrt(_dot(s, s))
-        if size <= xtol * (xtol + math.sqrt(_dot(x, x))):
+        trial, s, size, short = _lm_trial(x, step, lower, upper, xtol)
+        if short:
             break
         r_t = fun(trial)
         nfev += 1
         cost_t = _dot(r_t, r_t)
-        predicted = -(2.0 * _dot(g, s) + _dot(s, _matvec(a, s)))
-        rho = (cost - cost_t) / predicted if predicted > 0.0 else 0.0
-        if rho < 0.25:
-            radius = 0.25 * size
-        elif rho > 0.75 and size >= 0.95 * radius:
-            radius *= 2.0
-        if cost_t < cost:
-            small = cost - cost_t <= ftol * cost and rho > 0.25
+        radius, take, small = _lm_judge(a, g, s, size, cost, cost_t, radius, ftol)
+        if take:
             x, r, cost = trial, r_t, cost_t
             if small or nfev >= max_nfev:
                 break

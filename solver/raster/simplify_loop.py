@@ -20,8 +20,6 @@ or that one removal trial, in Python instead.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
@@ -30,8 +28,9 @@ from solver.local_global import KAPPA, point_sensitivity
 from solver.points import FloatArray, IntArray
 from solver.raster.fit import (
     _dot,
+    _lm_judge,
     _lm_step,
-    _matvec,
+    _lm_trial,
     _normal_equations,
     _offset_jacobian,
     _pairwise_sum,
@@ -144,10 +143,8 @@ def _lm(
         step, mu, stop = _lm_step(a, g, x, near_lower, near_upper, radius, mu)
         if stop:
             break
-        trial = np.minimum(np.maximum(x + step, lower), upper)
-        s = trial - x
-        size = math.sqrt(_dot(s, s))
-        if size <= xtol * (xtol + math.sqrt(_dot(x, x))):
+        trial, s, size, short = _lm_trial(x, step, lower, upper, xtol)
+        if short:
             break
         ok, ctrl, c, lam, t, r_t, seg, par, spent = _evaluate(trial, base, mv, nrm, tan, closed, c, lam, t, cfg, lo,
                                                               hi, at_pts, at_normals)  # fmt: skip
@@ -156,14 +153,8 @@ def _lm(
         steps += spent
         nfev += 1
         cost_t = _dot(r_t, r_t)
-        predicted = -(2.0 * _dot(g, s) + _dot(s, _matvec(a, s)))
-        rho = (cost - cost_t) / predicted if predicted > 0.0 else 0.0
-        if rho < 0.25:
-            radius = 0.25 * size
-        elif rho > 0.75 and size >= 0.95 * radius:
-            radius *= 2.0
-        if cost_t < cost:
-            small = cost - cost_t <= ftol * cost and rho > 0.25
+        radius, take, small = _lm_judge(a, g, s, size, cost, cost_t, radius, ftol)
+        if take:
             x, r, cost = trial, r_t, cost_t
             if small or nfev >= max_nfev:
                 break

@@ -588,16 +588,17 @@ def _count_outcomes(monkeypatch) -> list[int]:
     return outcomes
 
 
-def _vectorize_both(monkeypatch, gray, opts):
-    """The vectorize with the Python refinement loop and with the compiled one, and the
-    compiled loop's outcomes (DONE / BAILED) in the second."""
+def _vectorize_both(monkeypatch, gray, opts, switch="COMPILED_KAPPA", counter=None):
+    """The vectorize with the Python code and with the compiled one (``fit.<switch>`` off, on),
+    and the compiled calls' outcomes (DONE / BAILED) in the second (``counter``: what counts
+    them, by default the κ loop's)."""
     from solver.raster.pipeline import vectorize
 
-    outcomes = _count_outcomes(monkeypatch)
-    monkeypatch.setattr(fit, "COMPILED_KAPPA", False)
+    outcomes = (counter or _count_outcomes)(monkeypatch)
+    monkeypatch.setattr(fit, switch, False)
     python = vectorize(gray, opts)
     assert outcomes == []
-    monkeypatch.setattr(fit, "COMPILED_KAPPA", True)
+    monkeypatch.setattr(fit, switch, True)
     compiled = vectorize(gray, opts)
     return python, compiled, outcomes
 
@@ -870,17 +871,13 @@ def test_compiled_simplify_gives_the_python_codes_answer_bit_for_bit(monkeypatch
     import cv2
 
     from solver.raster import simplify_loop
-    from solver.raster.pipeline import VectorizeOptions, vectorize
+    from solver.raster.pipeline import VectorizeOptions
 
     gray = cv2.imread(str(shared_dir / "raster-samples" / f"{name}.png"), cv2.IMREAD_GRAYSCALE)
     for tolerance in (1.0, 0.5):
         opts = VectorizeOptions(mode="outline", tolerance=tolerance, simplify=True)
-        outcomes = _count_simplify_outcomes(monkeypatch)
-        monkeypatch.setattr(fit, "COMPILED_SIMPLIFY", False)
-        python = vectorize(gray, opts)
-        assert outcomes == []
-        monkeypatch.setattr(fit, "COMPILED_SIMPLIFY", True)
-        compiled = vectorize(gray, opts)
+        python, compiled, outcomes = _vectorize_both(monkeypatch, gray, opts, "COMPILED_SIMPLIFY",
+                                                     _count_simplify_outcomes)  # fmt: skip
         _same_answers(python, compiled)
         done = [kind for kind, outcome in outcomes if outcome == simplify_loop.DONE]
         assert done.count("prune") > 0 and done.count("polish") > 0, outcomes
