@@ -247,19 +247,21 @@ paths:
             points'' positions are then polished by least squares (each kept within 0.95 x tolerance of
             the trace), and dropping and polishing repeat while the polish frees more points. Up to ~40%
             fewer segments (the reference samples: 0-37%) at a mean distance within 0.28 x tolerance,
-            1-12 times slower (0.02-0.45 s on the reference samples). Bounded in time: past `KCURVE_SIMPLIFY_BUDGET`
-            seconds into the request (`x-kcurve-limits.simplify_budget_seconds`) no more points are tried;
-            the answer''s `simplify_stopped` then says the rest were returned as fitted.'
+            1-11 times slower (0.02-0.32 s on the reference samples). Bounded in time: past `KCURVE_SIMPLIFY_BUDGET`
+            seconds into the request (`x-kcurve-limits.simplify_budget_seconds`, read before every 16
+            removal trials) no more points are tried; the answer''s `simplify_stopped` then says the rest
+            were returned as fitted.'
           default: false
           title: Simplify
         description: 'After the fit is within tolerance, drop points (least sharp first) while it stays
           within tolerance and its mean distance within 0.28 x tolerance; with the kappa family the points''
           positions are then polished by least squares (each kept within 0.95 x tolerance of the trace),
           and dropping and polishing repeat while the polish frees more points. Up to ~40% fewer segments
-          (the reference samples: 0-37%) at a mean distance within 0.28 x tolerance, 1-12 times slower
-          (0.02-0.45 s on the reference samples). Bounded in time: past `KCURVE_SIMPLIFY_BUDGET` seconds
-          into the request (`x-kcurve-limits.simplify_budget_seconds`) no more points are tried; the answer''s
-          `simplify_stopped` then says the rest were returned as fitted.'
+          (the reference samples: 0-37%) at a mean distance within 0.28 x tolerance, 1-11 times slower
+          (0.02-0.32 s on the reference samples). Bounded in time: past `KCURVE_SIMPLIFY_BUDGET` seconds
+          into the request (`x-kcurve-limits.simplify_budget_seconds`, read before every 16 removal trials)
+          no more points are tried; the answer''s `simplify_stopped` then says the rest were returned
+          as fitted.'
       responses:
         '200':
           description: Successful Response

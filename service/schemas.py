@@ -387,9 +387,10 @@ class VectorizeQuery(BaseModel):
         "points' positions are then polished by least squares (each kept within 0.95 x tolerance of "
         "the trace), and dropping and polishing repeat while the polish frees more points. Up to "
         "~40% fewer segments (the reference samples: 0-37%) at a mean distance within 0.28 x "
-        "tolerance, 1-12 times slower (0.02-0.45 s on the reference samples). Bounded in time: past "
-        "`KCURVE_SIMPLIFY_BUDGET` seconds into the request (`x-kcurve-limits.simplify_budget_seconds`) no "
-        "more points are tried; the answer's `simplify_stopped` then says the rest were returned as fitted.",
+        "tolerance, 1-11 times slower (0.02-0.32 s on the reference samples). Bounded in time: past "
+        "`KCURVE_SIMPLIFY_BUDGET` seconds into the request (`x-kcurve-limits.simplify_budget_seconds`, "
+        "read before every 16 removal trials) no more points are tried; the answer's `simplify_stopped` "
+        "then says the rest were returned as fitted.",
     )
 
 
