@@ -213,9 +213,11 @@ def salient_f1() -> None:
     sys.path.insert(0, str(ROOT / "scripts"))
     import synthetic
 
-    print(f"\nsalient points on {len(HELD_OUT)} held-out synthetic sketches (seeds {HELD_OUT.start}..{HELD_OUT.stop - 1},"
-          f" {synthetic.STROKES:.0%} strokes; training uses 0..1199), F1 at 3 px:")  # fmt: skip
     sketches = [synthetic.make(s) for s in HELD_OUT]
+    blocky = sum(sk.kind == "blocky" for sk in sketches)
+    print(f"\nsalient points on {len(HELD_OUT)} held-out synthetic sketches (seeds {HELD_OUT.start}..{HELD_OUT.stop - 1},"
+          f" {blocky} of them blocky glyphs, of the rest {synthetic.STROKES:.0%} strokes; training uses 0..1199),"
+          " F1 at 3 px (by mode and by kind):")  # fmt: skip
     for detector, target in (("classical", 0.93), ("learned", 0.95)):
         tp = fp = fn = 0
         ms = 0.0
@@ -228,10 +230,11 @@ def salient_f1() -> None:
             samples += n
             a, b, c = synthetic.f1(found, sk)
             tp, fp, fn = tp + a, fp + b, fn + c
-            acc = per_mode.setdefault(sk.mode, [0, 0, 0])
-            acc[0] += a
-            acc[1] += b
-            acc[2] += c
+            for key in (sk.mode, sk.kind):
+                acc = per_mode.setdefault(key, [0, 0, 0])
+                acc[0] += a
+                acc[1] += b
+                acc[2] += c
         p, r = tp / max(tp + fp, 1), tp / max(tp + fn, 1)
         f1 = 2 * p * r / max(p + r, 1e-12)
         modes = ", ".join(

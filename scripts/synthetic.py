@@ -5,6 +5,12 @@ centre, some of them corners (one sketch in five: all, a polygon), filled or (tw
 stroked with a random width, rendered at 4x and reduced (anti-aliased), then degraded:
 boundary tremor (a smooth random normal offset), blur, gray noise and JPEG artefacts.
 
+One sketch in seven (drawn from a stream of its own, so that the others are the same
+sketches as before there were blocky ones) is instead a blocky glyph: the outline of a
+connected union of grid cells 4–30 px wide and high (1–6 of them across and down), the
+shapes of block letters, bars with square ends and small rectangles, axis-aligned or turned,
+filled and degraded alike; its truth is every vertex, a corner (90°, convex or concave).
+
 Ground truth: the corners, and the curvature maxima, i.e. the curve's own input points
 (a κ-family curve has its |κ| maxima exactly there). A maximum counts only if it is one a
 viewer can see and place: |κ| at least 1/40 px⁻¹, at least twice the smallest |κ| on either
@@ -38,6 +44,7 @@ class Sketch:
     corners: np.ndarray  # (k, 2)
     maxima: np.ndarray  # (m, 2)
     ignore: np.ndarray  # (j, 2)
+    kind: str = "curve"  # or "blocky" (see the module docstring)
 
 
 def _curve(rng: np.random.Generator) -> tuple[solver.Curve, np.ndarray, np.ndarray]:
@@ -92,8 +99,87 @@ def _visible_maxima(curve: solver.Curve, pts: np.ndarray, corners: np.ndarray) -
     return good, weak
 
 
+def _degrade(big: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """The SUPER× drawing reduced (anti-aliased), blurred, noisy and JPEG-compressed, at random."""
+    img = cv2.resize(big, (SIZE, SIZE), interpolation=cv2.INTER_AREA)
+    sigma = rng.uniform(0.0, 1.0)
+    if sigma > 0.2:
+        img = cv2.GaussianBlur(img, (0, 0), sigma)
+    noise = rng.normal(0, rng.uniform(0, 8), img.shape)
+    img = np.clip(img.astype(float) + noise, 0, 255).astype(np.uint8)
+    quality = int(rng.integers(40, 96))
+    ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    return cv2.imdecode(buf, cv2.IMREAD_GRAYSCALE)
+
+
+def _cells(rng: np.random.Generator) -> np.ndarray:
+    """A random connected union of grid cells without holes or pinches (bool, padded by one cell)."""
+    rows, cols = (int(v) for v in rng.integers(1, 7, 2))
+    while True:
+        grid = np.zeros((rows + 2, cols + 2), np.uint8)
+        grid[1:-1, 1:-1] = rng.random((rows, cols)) < 0.75
+        count, labels = cv2.connectedComponents(grid, connectivity=4)
+        if count < 2:
+            continue
+        sizes = np.bincount(labels.ravel())[1:]
+        cells = labels == 1 + int(np.argmax(sizes))
+        # two cells touching at a vertex only (a pinch): fill one of the other two
+        for r in range(cells.shape[0] - 1):
+            for c in range(cells.shape[1] - 1):
+                q = cells[r : r + 2, c : c + 2]
+                if q[0, 0] == q[1, 1] and q[0, 1] == q[1, 0] and q[0, 0] != q[0, 1]:
+                    q[0, 1] = q[1, 0] = True
+        # holes: every empty cell not reachable from the border is filled
+        outside = cv2.floodFill((~cells).astype(np.uint8), None, (0, 0), 2)[1] == 2
+        return ~outside
+
+
+def _rectilinear(cells: np.ndarray) -> np.ndarray:
+    """The vertices (grid units, x right, y down) of the outline of ``cells``, in order."""
+    k = 8  # each cell drawn k × k: the traced contour's corners round to grid vertices
+    big = np.kron(cells.astype(np.uint8), np.ones((k, k), np.uint8))
+    contours, _ = cv2.findContours(big, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    raw = contours[0].reshape(-1, 2).astype(float)
+    # a contour point is a boundary pixel's centre: its grid vertex is the nearest one
+    vert = np.round((raw + 0.5) / k)
+    keep = []
+    for i in range(len(vert)):
+        a, b, c = vert[i - 1], vert[i], vert[(i + 1) % len(vert)]
+        if np.array_equal(a, b):
+            continue
+        cross = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])
+        if cross != 0.0 or np.array_equal(b, c):
+            keep.append(b)
+    out = [v for i, v in enumerate(keep) if not np.array_equal(v, keep[i - 1])]
+    return np.array(out)
+
+
+def _blocky(rng: np.random.Generator) -> Sketch:
+    """A blocky glyph (see the module docstring): its outline filled, its vertices the truth."""
+    cells = _cells(rng)
+    vert = _rectilinear(cells) - 1.0  # without the padding cell
+    cw, ch = rng.uniform(4.0, 30.0, 2)
+    xy = vert * [cw, ch]
+    xy -= xy.mean(axis=0)
+    angle = 0.0 if rng.random() < 0.5 else rng.uniform(0.0, np.pi)
+    rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    xy = xy @ rot.T + SIZE / 2 + rng.uniform(-30.0, 30.0, 2)
+    big = np.full((SIZE * SUPER, SIZE * SUPER), 255, np.uint8)
+    fine = [np.round((xy * SUPER - 0.5) * 16).astype(np.int32)]
+    cv2.fillPoly(big, fine, 0, cv2.LINE_AA, shift=4)
+    img = _degrade(big, rng)
+    none = np.zeros((0, 2))
+    return Sketch(image=img, mode="outline", corners=xy, maxima=none, ignore=none, kind="blocky")
+
+
+#: Share of sketches that are blocky glyphs (see the module docstring).
+BLOCKY = 1 / 7
+
+
 def make(seed: int) -> Sketch:
     """One sketch from ``seed`` (reproducible)."""
+    if np.random.default_rng([seed, 2]).random() < BLOCKY:
+        return _blocky(np.random.default_rng([seed, 3]))
     rng = np.random.default_rng(seed)
     while True:
         try:
@@ -123,15 +209,7 @@ def make(seed: int) -> Sketch:
         cv2.polylines(big, fine, True, 0, max(1, int(round(width * SUPER))), cv2.LINE_AA, shift=4)
     else:
         cv2.fillPoly(big, fine, 0, cv2.LINE_AA, shift=4)
-    img = cv2.resize(big, (SIZE, SIZE), interpolation=cv2.INTER_AREA)
-    sigma = rng.uniform(0.0, 1.0)
-    if sigma > 0.2:
-        img = cv2.GaussianBlur(img, (0, 0), sigma)
-    noise = rng.normal(0, rng.uniform(0, 8), img.shape)
-    img = np.clip(img.astype(float) + noise, 0, 255).astype(np.uint8)
-    quality = int(rng.integers(40, 96))
-    ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, quality])
-    img = cv2.imdecode(buf, cv2.IMREAD_GRAYSCALE)
+    img = _degrade(big, rng)
     good, weak = _visible_maxima(curve, pts, corners)
     sharp = corners.copy()
     sharp[weak] = False

@@ -25,6 +25,11 @@ SCORE_FLOOR = 0.6
 #: arc around a true point are that point, so its score is a plateau there and the peak may
 #: fall anywhere on it (chosen on the validation sketches: F1 0.963 → 0.970).
 PLATEAU = 0.7
+#: Corners closer together than the suppression radius (a bar's square end, a block letter's
+#: stem and foot) are found by a second suppression of the corner probability alone, within
+#: 1/CORNER_DIVISOR of that radius, away from the points already found (chosen on the
+#: validation sketches with blocky glyphs: F1 0.955 → 0.970, their blocky ones 0.857 → 0.946).
+CORNER_DIVISOR = 2
 _lock = threading.Lock()
 _session: Any = None
 
@@ -65,11 +70,23 @@ def detect(
     prob = scores(salient.features(pts, closed, spacing, scale))
     radius = 3 * max(1, int(round(scale / spacing)))
     score = 1.0 - prob[:, 0]
-    idx = np.array([centre(score, int(i), closed, radius, PLATEAU)
-                    for i in salient.suppress(score, closed, radius, SCORE_FLOOR)], dtype=np.int64)  # fmt: skip
+    found = [centre(score, int(i), closed, radius, PLATEAU) for i in salient.suppress(score, closed, radius, SCORE_FLOOR)]
     corner_floor = 0.5 + 0.4 * (0.5 - sensitivity)
-    kinds = [salient.CORNER if prob[i, 1] >= corner_floor * score[i] else salient.CURVATURE_MAX for i in idx]
-    return salient.Salient(index=idx, kind=kinds, score=score[idx])
+    kinds = [salient.CORNER if prob[i, 1] >= corner_floor * score[i] else salient.CURVATURE_MAX for i in found]
+    # corners within the radius of each other (CORNER_DIVISOR): the ones the first pass suppressed
+    near = max(2, radius // CORNER_DIVISOR)
+    n = len(pts)
+    for i in salient.suppress(prob[:, 1], closed, near, SCORE_FLOOR):
+        j = centre(prob[:, 1], int(i), closed, near, PLATEAU)
+        gap = np.abs(np.asarray(found, dtype=np.int64) - j)
+        if closed:
+            gap = np.minimum(gap, n - gap)
+        if not len(gap) or int(gap.min()) > near:
+            found.append(j)
+            kinds.append(salient.CORNER)
+    order = np.argsort(np.asarray(found, dtype=np.int64), kind="stable")
+    idx = np.asarray(found, dtype=np.int64)[order]
+    return salient.Salient(index=idx, kind=[kinds[k] for k in order], score=score[idx])
 
 
 def centre(score: FloatArray, i: int, closed: bool, radius: int, frac: float) -> int:

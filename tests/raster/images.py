@@ -40,6 +40,25 @@ def filled_star(size: int = 300, **kw) -> tuple[np.ndarray, np.ndarray]:
     return _down(img, size), pts
 
 
+def filled_polygon(size: tuple[int, int], pts: np.ndarray) -> np.ndarray:
+    """A filled black polygon on a ``size`` = (width, height) canvas; its vertices are ``pts``."""
+    w, h = size
+    img = np.full((h * SS, w * SS), 255, np.uint8)
+    cv2.fillPoly(img, [np.round(np.asarray(pts) * SS).astype(np.int32)], 0, cv2.LINE_8)
+    return cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
+
+
+#: Block letters and bars (vertices in px, x right, y down): square ends, concave and convex
+#: right angles 14–20 px apart, the shapes of a sans-serif glyph's stems and feet.
+BLOCK_SHAPES = {
+    "L": [(20, 20), (38, 20), (38, 86), (76, 86), (76, 104), (20, 104)],
+    "T": [(14, 20), (100, 20), (100, 38), (66, 38), (66, 104), (48, 104), (48, 38), (14, 38)],
+    "E": [(20, 20), (80, 20), (80, 36), (36, 36), (36, 54), (70, 54), (70, 70), (36, 70), (36, 88), (80, 88),
+          (80, 104), (20, 104)],
+    "bar": [(14, 50), (106, 50), (106, 66), (14, 66)],
+}
+
+
 def ring(size: int = 200, centre=(100.0, 100.0), radius: float = 60.0, width: float = 8.0) -> np.ndarray:
     """A stroked circle (annulus) of the given width; its centreline is the circle."""
     img = _canvas(size)

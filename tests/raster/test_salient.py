@@ -62,6 +62,27 @@ def test_synthetic_sketches_are_reproducible():
     assert len(a.corners) + len(a.maxima) > 0
 
 
+def test_blocky_sketches_are_right_angled_outlines_with_their_vertices_on_the_ink_edge():
+    """The generator's blocky glyphs (one sketch in seven, synthetic.BLOCKY): every vertex turns
+    by 90° and lies on the traced outline, so that its truth is where a viewer sees corners."""
+    from solver.raster.pipeline import VectorizeOptions, traces
+
+    seeds = [s for s in range(200_000, 200_200) if np.random.default_rng([s, 2]).random() < synthetic.BLOCKY]
+    assert 15 <= len(seeds) <= 45  # about one in seven
+    for seed in seeds[:12]:
+        sk = synthetic.make(seed)
+        assert sk.kind == "blocky" and sk.mode == "outline" and len(sk.maxima) == 0
+        v = sk.corners
+        assert len(v) >= 4 and len(v) % 2 == 0
+        a, b = np.roll(v, 1, axis=0) - v, np.roll(v, -1, axis=0) - v
+        cos = (a * b).sum(axis=1) / (np.hypot(*a.T) * np.hypot(*b.T))
+        assert np.abs(cos).max() < 1e-9, seed
+        outline = np.vstack([tr.points for tr in traces(sk.image, VectorizeOptions(mode="outline"))[1]])
+        d = np.hypot(*(outline[None, :, :] - v[:, None, :]).transpose(2, 0, 1)).min(axis=1)
+        # the trace cuts a corner by ~0.6 px (anti-aliasing, blur), more where it is blurred most
+        assert np.median(d) < 0.9 and d.max() < 1.5, (seed, d)
+
+
 def test_a_detection_sits_in_the_middle_of_its_score_plateau():
     score = np.zeros(40)
     score[10:17] = [0.5, 0.8, 0.9, 0.95, 0.9, 0.85, 0.75]  # peak at 13, plateau (>= 0.7 x) 11..16

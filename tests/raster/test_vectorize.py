@@ -109,6 +109,49 @@ def test_a_filled_star_gives_its_ten_corners_as_corner_points():
     assert LINE_NOTE not in res["paths"][0]["diagnostics"]["notes"]
 
 
+def _corner_points(img: np.ndarray, detector: str) -> np.ndarray:
+    res = vectorize(img, VectorizeOptions(mode="outline", detector=detector))
+    assert len(res["paths"]) == 1
+    return np.array([p["position"] for p in res["paths"][0]["points"] if p["kind"] == "corner"])
+
+
+@pytest.mark.parametrize("detector", ["classical", "learned"])
+@pytest.mark.parametrize("shape", [*images.BLOCK_SHAPES, "turned E"])
+def test_block_letters_and_bars_keep_every_vertex_as_a_corner(detector, shape):
+    """Square ends and right angles of block glyphs are corner points with either detector.
+
+    Until session 29 the learned model had seen no such shapes (its sketches were smooth
+    curves and polygons with long sides) and took a bar's square end for a round cap: the
+    corners of an L's foot, a T's bar and an E's arms came out rounded, as curvature maxima.
+    """
+    pts = np.asarray(images.BLOCK_SHAPES["E" if shape == "turned E" else shape], dtype=float)
+    if shape == "turned E":
+        a = np.radians(20.0)
+        pts = (pts - 62.0) @ np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]]) + 62.0
+    img = images.filled_polygon((124, 124), pts)
+    found = _corner_points(img, detector)
+    assert len(found) == len(pts), found
+    d, _ = cKDTree(found).query(pts + OFFSET)
+    assert d.max() < 1.5, d
+
+
+@pytest.mark.parametrize("detector", ["classical", "learned"])
+@pytest.mark.parametrize(("size", "pad"), [((63, 22), 0), ((63, 22), 5), ((80, 40), 5)])
+def test_small_rectangles_have_four_corners_with_either_detector(detector, size, pad):
+    """A small filled rectangle, also one that fills its image (its edges at the border), has its
+    four vertices as corner points. The learned model had found none on 63 × 22 (ten curvature
+    maxima instead, and the fit then inserted points along every side)."""
+    w, h = size
+    img = np.full((h + 2 * pad, w + 2 * pad), 255, np.uint8)
+    img[pad : pad + h, pad : pad + w] = 0
+    found = _corner_points(img, detector)
+    want = np.array([(pad, pad), (pad + w, pad), (pad + w, pad + h), (pad, pad + h)], dtype=float)
+    assert len(found) == 4, found
+    d, _ = cKDTree(found).query(want)
+    # the outline runs along the border pixels' edges half a pixel in where the ink fills the image
+    assert d.max() < (1.0 if pad else 1.5), d
+
+
 def test_the_reference_star_tips_are_all_corner_points(shared_dir):
     import cv2
 
