@@ -194,12 +194,12 @@ paths:
           type: string
           description: 'Salient-point detector: `classical` (scale-space curvature and an integrated-turn
             test) or `learned` (a small MLP over the same features, run with onnxruntime; shipped in the
-            image).'
+            image; its corners pass the same `corner_sensitivity` turn).'
           default: classical
           title: Detector
         description: 'Salient-point detector: `classical` (scale-space curvature and an integrated-turn
           test) or `learned` (a small MLP over the same features, run with onnxruntime; shipped in the
-          image).'
+          image; its corners pass the same `corner_sensitivity` turn).'
       - name: family
         in: query
         required: false

@@ -223,11 +223,13 @@ def salient_f1() -> None:
         ms = 0.0
         samples = 0
         per_mode: dict[str, list[int]] = {}
+        kind_right = np.zeros(4, dtype=int)
         for sk in sketches:
             t = time.perf_counter()
-            found, n = synthetic.detected(sk, detector)
+            found, kinds, n = synthetic.detected_kinds(sk, detector)
             ms += (time.perf_counter() - t) * 1e3
             samples += n
+            kind_right += synthetic.kind_counts(found, kinds, sk)
             a, b, c = synthetic.f1(found, sk)
             tp, fp, fn = tp + a, fp + b, fn + c
             for key in (sk.mode, sk.kind):
@@ -243,6 +245,9 @@ def salient_f1() -> None:
         print(f"  {detector:9} precision {p:.3f} recall {r:.3f} F1 {f1:.3f} (target {target}: "
               f"{'met' if f1 >= target else 'NOT met'}; {modes}); {ms / samples * 800:.2f} ms per 800 trace "
               "samples, tracing included")  # fmt: skip
+        cc, cn, mm, mn = kind_right
+        print(f"  {'':9} kinds of the points found: corners as corners {cc}/{cn} ({cc / max(cn, 1):.0%}), "
+              f"curvature maxima as maxima {mm}/{mn} ({mm / max(mn, 1):.0%}); F1 counts positions only")  # fmt: skip
 
 
 def _outline_table() -> None:

@@ -224,6 +224,12 @@ IGNORE_RADIUS = 8.0
 
 def detected(sketch: Sketch, detector: str) -> tuple[np.ndarray, int]:
     """Salient points the vectorizer's detector finds in ``sketch`` (in its mode), and trace samples."""
+    pts, _, samples = detected_kinds(sketch, detector)
+    return pts, samples
+
+
+def detected_kinds(sketch: Sketch, detector: str) -> tuple[np.ndarray, list[str], int]:
+    """:func:`detected` with each point's kind (``corner``, ``curvature-max``)."""
     from solver.raster.fit import corner_position
     from solver.raster.outline import SPACING
     from solver.raster.pipeline import VectorizeOptions, detect, traces
@@ -231,8 +237,10 @@ def detected(sketch: Sketch, detector: str) -> tuple[np.ndarray, int]:
     opts = VectorizeOptions(mode=sketch.mode, detector=detector)
     _, found = traces(sketch.image, opts)
     pts = []
+    kinds: list[str] = []
     for tr in found:
         sal = detect(tr.points, tr.closed, tr.width, opts, tr.reach)
+        kinds.extend(sal.kind)
         zone = max(2, int(round(tr.reach / SPACING)))
         # corners where the vectorizer puts them: where their sides meet (as fit_polyline does)
         pts.extend(
@@ -240,7 +248,7 @@ def detected(sketch: Sketch, detector: str) -> tuple[np.ndarray, int]:
             else tr.points[i]
             for i, k in zip(sal.index, sal.kind, strict=True)
         )  # fmt: skip
-    return (np.vstack(pts) if pts else np.zeros((0, 2))), sum(len(tr.points) for tr in found)
+    return (np.vstack(pts) if pts else np.zeros((0, 2))), kinds, sum(len(tr.points) for tr in found)
 
 
 def f1(found: np.ndarray, sketch: Sketch, radius: float = 3.0) -> tuple[int, int, int]:
@@ -250,16 +258,11 @@ def f1(found: np.ndarray, sketch: Sketch, radius: float = 3.0) -> tuple[int, int
     """
     truth = np.vstack([sketch.corners.reshape(-1, 2), sketch.maxima.reshape(-1, 2)])
     used = np.zeros(len(truth), bool)
-    tp = fp = 0
-    pairs = sorted(
-        ((float(np.hypot(*(f - t))), i, j) for i, f in enumerate(found) for j, t in enumerate(truth)),
-    )
     matched = np.zeros(len(found), bool)
-    for dist, i, j in pairs:
-        if dist > radius or matched[i] or used[j]:
-            continue
+    for i, j in _matches(found, truth, radius):
         matched[i] = used[j] = True
-        tp += 1
+    tp = int(matched.sum())
+    fp = 0
     for i, f in enumerate(found):
         if matched[i]:
             continue
@@ -267,3 +270,40 @@ def f1(found: np.ndarray, sketch: Sketch, radius: float = 3.0) -> tuple[int, int
             continue
         fp += 1
     return tp, fp, int((~used).sum())
+
+
+def _matches(found: np.ndarray, truth: np.ndarray, radius: float) -> list[tuple[int, int]]:
+    """Greedy nearest matching within ``radius``: (detection, truth) index pairs."""
+    pairs = sorted(
+        ((float(np.hypot(*(f - t))), i, j) for i, f in enumerate(found) for j, t in enumerate(truth)),
+    )
+    taken_f: set[int] = set()
+    taken_t: set[int] = set()
+    out = []
+    for dist, i, j in pairs:
+        if dist > radius or i in taken_f or j in taken_t:
+            continue
+        taken_f.add(i)
+        taken_t.add(j)
+        out.append((i, j))
+    return out
+
+
+def kind_counts(found: np.ndarray, kinds: list[str], sketch: Sketch, radius: float = 3.0) -> tuple[int, int, int, int]:
+    """Of the matched true corners and maxima (as :func:`f1` matches), how many got their own kind.
+
+    Returns (corners found as corners, corners found, maxima found as curvature maxima, maxima
+    found): F1 counts positions only, and a maximum taken for a corner breaks the curve's
+    tangent there.
+    """
+    corners = len(sketch.corners.reshape(-1, 2))
+    truth = np.vstack([sketch.corners.reshape(-1, 2), sketch.maxima.reshape(-1, 2)])
+    cc = cn = mm = mn = 0
+    for i, j in _matches(found, truth, radius):
+        if j < corners:
+            cn += 1
+            cc += kinds[i] == "corner"
+        else:
+            mn += 1
+            mm += kinds[i] != "corner"
+    return cc, cn, mm, mn

@@ -363,7 +363,8 @@ class VectorizeQuery(BaseModel):
     detector: Literal["classical", "learned"] = Field(
         "classical",
         description="Salient-point detector: `classical` (scale-space curvature and an integrated-turn test) "
-        "or `learned` (a small MLP over the same features, run with onnxruntime; shipped in the image).",
+        "or `learned` (a small MLP over the same features, run with onnxruntime; shipped in the image; its "
+        "corners pass the same `corner_sensitivity` turn).",
     )
     family: Literal["kappa", "epsilon", "epsilon-trig", "rational"] = Field(
         "kappa",

@@ -30,6 +30,10 @@ PLATEAU = 0.7
 #: 1/CORNER_DIVISOR of that radius, away from the points already found (chosen on the
 #: validation sketches with blocky glyphs: F1 0.955 → 0.970, their blocky ones 0.857 → 0.946).
 CORNER_DIVISOR = 2
+#: Whether a corner must also pass the corner angle of ``corner_sensitivity`` (the turn across
+#: ±(1..2) detection scales, :func:`solver.raster.salient.corner_turn`): the API's meaning of
+#: the option, which the model's probability alone did not keep (see README).
+TURN_CHECK = True
 _lock = threading.Lock()
 _session: Any = None
 
@@ -72,7 +76,15 @@ def detect(
     score = 1.0 - prob[:, 0]
     found = [centre(score, int(i), closed, radius, PLATEAU) for i in salient.suppress(score, closed, radius, SCORE_FLOOR)]
     corner_floor = 0.5 + 0.4 * (0.5 - sensitivity)
-    kinds = [salient.CORNER if prob[i, 1] >= corner_floor * score[i] else salient.CURVATURE_MAX for i in found]
+    # a corner turns by the sensitivity's angle at least, as the classical detector's (TURN_CHECK)
+    turn = np.abs(salient.corner_turn(pts, closed, spacing, scale, corner_reach)) if TURN_CHECK else None
+    angle = salient.corner_angle(sensitivity)
+
+    def sharp(i: int) -> bool:
+        return turn is None or bool(turn[i] >= angle)
+
+    kinds = [salient.CORNER if prob[i, 1] >= corner_floor * score[i] and sharp(i) else salient.CURVATURE_MAX
+             for i in found]  # fmt: skip
     # corners within the radius of each other (CORNER_DIVISOR): the ones the first pass suppressed
     near = max(2, radius // CORNER_DIVISOR)
     n = len(pts)
@@ -81,7 +93,7 @@ def detect(
         gap = np.abs(np.asarray(found, dtype=np.int64) - j)
         if closed:
             gap = np.minimum(gap, n - gap)
-        if not len(gap) or int(gap.min()) > near:
+        if (not len(gap) or int(gap.min()) > near) and sharp(j):
             found.append(j)
             kinds.append(salient.CORNER)
     order = np.argsort(np.asarray(found, dtype=np.int64), kind="stable")

@@ -119,6 +119,24 @@ def peaks(values: FloatArray, closed: bool, distance: int, height: float, rel_pr
     return np.unique(found).astype(np.int64)
 
 
+def corner_angle(sensitivity: float) -> float:
+    """The turn (radians) a corner must pass at ``corner_sensitivity``: 100° at 0 to 10° at 1."""
+    return float(np.radians(100.0 - CORNER_SLOPE * sensitivity))
+
+
+def corner_window(spacing: float, scale: float, corner_reach: float | None) -> int:
+    """The corner test's window, samples: the detection scale, or ``corner_reach`` where wider."""
+    return max(1, int(round(max(scale, corner_reach or 0.0) / spacing)))
+
+
+def corner_turn(
+    pts: FloatArray, closed: bool, spacing: float, scale: float, corner_reach: float | None
+) -> FloatArray:  # fmt: skip
+    """The turn across each sample between the chords ±(1..2) corner windows away (radians, signed)."""
+    w = corner_window(spacing, scale, corner_reach)
+    return polyline.turning(pts, closed, w, 2 * w)
+
+
 def classical(
     pts: FloatArray,
     closed: bool,
@@ -136,12 +154,12 @@ def classical(
     corners over a longer stretch (a centreline, over about a stroke width).
     """
     scale = base_scale(width)
-    corner_angle = np.radians(100.0 - CORNER_SLOPE * sensitivity)
-    w = max(1, int(round(max(scale, corner_reach or 0.0) / spacing)))
-    t_small = polyline.turning(pts, closed, w, 2 * w)
+    angle = corner_angle(sensitivity)
+    w = corner_window(spacing, scale, corner_reach)
+    t_small = corner_turn(pts, closed, spacing, scale, corner_reach)
     t_large = polyline.turning(pts, closed, 2 * w, 4 * w)
     concentrated = np.abs(t_large) <= 1.35 * np.abs(t_small)
-    corner_score = np.where(concentrated & (np.abs(t_small) >= corner_angle), np.abs(t_small), 0.0)
+    corner_score = np.where(concentrated & (np.abs(t_small) >= angle), np.abs(t_small), 0.0)
     radius = 3 * w
     corners = suppress(corner_score, closed, radius, 0.0)
     radius = 3 * max(1, int(round(scale / spacing)))

@@ -152,6 +152,27 @@ def test_small_rectangles_have_four_corners_with_either_detector(detector, size,
     assert d.max() < (1.0 if pad else 1.5), d
 
 
+@pytest.mark.parametrize("detector", ["classical", "learned"])
+def test_corner_sensitivity_means_the_same_turn_for_either_detector(detector):
+    """``corner_sensitivity`` 0 makes only turns over 100° corners: a rectangle's 90° vertices are
+    not corners then, with the learned detector as with the classical one (its probability alone
+    had made corners of turns of ~20° on a wobbly outline); at the default 0.5 (55°) they are."""
+    img = images.filled_polygon((124, 124), np.asarray(images.BLOCK_SHAPES["L"], dtype=float))
+    for sensitivity, corners in ((0.0, 0), (0.5, 6)):
+        res = vectorize(img, VectorizeOptions(mode="outline", detector=detector, corner_sensitivity=sensitivity))
+        assert sum(p["kind"] == "corner" for p in res["paths"][0]["points"]) == corners, sensitivity
+
+
+def test_the_learned_detector_finds_no_corners_on_a_smooth_wobbly_outline(shared_dir):
+    """syn_wobbly_loop is a hand-drawn-like loop: curvature maxima, no corners (its ground truth)."""
+    import cv2
+
+    gray = cv2.imread(str(shared_dir / "raster-samples" / "syn_wobbly_loop.png"), cv2.IMREAD_GRAYSCALE)
+    res = vectorize(gray, VectorizeOptions(mode="outline", detector="learned"))
+    assert len(res["paths"]) == 2
+    assert all(p["kind"] != "corner" for path in res["paths"] for p in path["points"])
+
+
 def test_the_reference_star_tips_are_all_corner_points(shared_dir):
     import cv2
 
