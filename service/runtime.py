@@ -76,6 +76,16 @@ def warm() -> None:
     raster_fit._dot(np.ones(2), np.ones(2))
     raster_fit._matvec(np.eye(2), np.ones(2))
     raster_fit._trace_gaps(np.zeros((4, 2)), np.zeros((1, 2)), np.zeros(1, np.int64), True)
+    # the bounded least-squares fallback of a non-κ solve that Newton did not converge (its
+    # dense system, row scales and the automatic weights' rows): a rational vectorize reached it
+    # after the warm-up and compiled for ~9–18 s in every worker (session 29)
+    from solver import bases, fitting, rational
+    from solver.options import Options
+
+    ring = np.array(square, dtype=np.float64)
+    for mode in (rational.FIXED, rational.CLAMPED):
+        fitting._least_squares_fallback(bases.RATIONAL, mode, np.ones(4), np.full(4, 1.01), ring, True, ring.copy(),
+                                        np.full(4, 0.5), np.full(4, 0.5), Options())  # fmt: skip
     from solver.raster import learned
 
     if learned.available():

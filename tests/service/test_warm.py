@@ -55,6 +55,26 @@ def check() -> None:
     for family, extra in WARM_FAMILIES:
         options = {k: v for k, v in extra.items() if k not in ("weights", "tangents")}
         solver.fit(ring, closed=True, family=family, **options).to_json("cubic")
+    # a rational fit whose Newton solve fails: the least-squares fallback (fuzz seed 28, image
+    # 71, had compiled its dense system for ~9–18 s after the warm-up)
+    from solver import fitting
+
+    calls = []
+    real = fitting._least_squares_fallback
+
+    def spy(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    fitting._least_squares_fallback = spy
+    try:
+        pts = [[38.9, 13.5], [72.1, 52.5], [31.0, 48.6], [88.9, 93.4], [35.8, 57.2], [32.2, 59.4], [33.8, 39.2],
+               [89.0, 22.7], [62.3, 8.4]]  # fmt: skip
+        weights = [0.78, 0.75, 0.37, 0.81, 0.24, 0.44, 0.31, 0.52, 0.76]
+        solver.fit(pts, closed=True, family="rational", weights=weights).to_json("native")
+    finally:
+        fitting._least_squares_fallback = real
+    assert calls, "the rational fit did not reach the least-squares fallback"
     after = _signatures()
     compiled = {k: (before.get(k, 0), n) for k, n in after.items() if n > before.get(k, 0)}
     assert not compiled, f"compiled after the warm-up (signatures before, after): {compiled}"
