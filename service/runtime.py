@@ -78,7 +78,7 @@ def warm() -> None:
     raster_fit._trace_gaps(np.zeros((4, 2)), np.zeros((1, 2)), np.zeros(1, np.int64), True)
     # the bounded least-squares fallback of a non-κ solve that Newton did not converge (its
     # dense system, row scales and the automatic weights' rows): a rational vectorize reached it
-    # after the warm-up and compiled for ~9–18 s in every worker (session 29)
+    # after the warm-up and compiled for ~8 s in every worker (session 29)
     from solver import bases, fitting, rational
     from solver.options import Options
 

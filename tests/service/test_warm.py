@@ -56,7 +56,7 @@ def check() -> None:
         options = {k: v for k, v in extra.items() if k not in ("weights", "tangents")}
         solver.fit(ring, closed=True, family=family, **options).to_json("cubic")
     # a rational fit whose Newton solve fails: the least-squares fallback (fuzz seed 28, image
-    # 71, had compiled its dense system for ~9–18 s after the warm-up)
+    # 71, had compiled its dense system for ~8 s after the warm-up)
     from solver import fitting
 
     calls = []
