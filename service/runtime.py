@@ -71,7 +71,16 @@ def warm() -> None:
     # the other families' loop: their fast refits and windowed distances
     vectorize(img, VectorizeOptions(mode="outline", family="epsilon-trig"))
     raster_fit._normal_equations(np.zeros(1, np.int64), np.zeros(1, np.int64), np.ones(1), np.ones(1), 1)
-    # the Python polish's compiled steps, which only a polish the compiled one hands back reaches
+    # the Python refinement, removals and polish, which only a piece the compiled code hands back
+    # reaches (collinear points, a solve that does not converge): its kernels (the refit, the
+    # implicit-function Jacobian, the offsets' Jacobian, the LM steps) had compiled at such a
+    # request after the warm-up (session 29: a checkerboard's `auto` simplify)
+    compiled = raster_fit.COMPILED_KAPPA, raster_fit.COMPILED_SIMPLIFY
+    raster_fit.COMPILED_KAPPA = raster_fit.COMPILED_SIMPLIFY = False
+    try:
+        vectorize(img, VectorizeOptions(mode="outline", simplify=True))
+    finally:
+        raster_fit.COMPILED_KAPPA, raster_fit.COMPILED_SIMPLIFY = compiled
     raster_fit._lm_step(np.eye(2), np.ones(2), np.zeros(2), -np.ones(2), np.ones(2), 1.0, 0.0)
     raster_fit._dot(np.ones(2), np.ones(2))
     raster_fit._matvec(np.eye(2), np.ones(2))

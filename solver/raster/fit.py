@@ -1632,7 +1632,9 @@ def _prune_trial(
             fitted, moved, measured = _nudge(pts, normals, where, trial, closed, family, opts, fitted, 1,
                                              tolerance, check, measured)  # fmt: skip
         worst = float((measured[0] * check).max())
-    if worst <= tolerance and float(measured[0][check > 0.0].mean()) <= PRUNE_MEAN * tolerance:
+    inside = measured[0][check > 0.0]
+    mean = float(inside.mean()) if len(inside) else math.nan  # none checked: NaN, as the compiled trial's
+    if worst <= tolerance and mean <= PRUNE_MEAN * tolerance:
         # kept: the curve without point i, through the (possibly polished) positions
         where[:] = moved
         return fitted, measured[0]

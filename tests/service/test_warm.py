@@ -55,6 +55,16 @@ def check() -> None:
     for family, extra in WARM_FAMILIES:
         options = {k: v for k, v in extra.items() if k not in ("weights", "tangents")}
         solver.fit(ring, closed=True, family=family, **options).to_json("cubic")
+    # the Python refinement and simplify, where the compiled code hands a piece back (a
+    # checkerboard's `auto` simplify reached the Python polish's kernels after the warm-up)
+    from solver.raster import fit as raster_fit
+
+    compiled = raster_fit.COMPILED_KAPPA, raster_fit.COMPILED_SIMPLIFY
+    raster_fit.COMPILED_KAPPA = raster_fit.COMPILED_SIMPLIFY = False
+    try:
+        vectorize(gray, VectorizeOptions(mode="outline", simplify=True))
+    finally:
+        raster_fit.COMPILED_KAPPA, raster_fit.COMPILED_SIMPLIFY = compiled
     # a rational fit whose Newton solve fails: the least-squares fallback (fuzz seed 28, image
     # 71, had compiled its dense system for ~8 s after the warm-up)
     from solver import fitting
