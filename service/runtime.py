@@ -75,12 +75,8 @@ def warm() -> None:
     # reaches (collinear points, a solve that does not converge): its kernels (the refit, the
     # implicit-function Jacobian, the offsets' Jacobian, the LM steps) had compiled at such a
     # request after the warm-up (session 29: a checkerboard's `auto` simplify)
-    compiled = raster_fit.COMPILED_KAPPA, raster_fit.COMPILED_SIMPLIFY
-    raster_fit.COMPILED_KAPPA = raster_fit.COMPILED_SIMPLIFY = False
-    try:
+    with raster_fit.python_code():
         vectorize(img, VectorizeOptions(mode="outline", simplify=True))
-    finally:
-        raster_fit.COMPILED_KAPPA, raster_fit.COMPILED_SIMPLIFY = compiled
     raster_fit._lm_step(np.eye(2), np.ones(2), np.zeros(2), -np.ones(2), np.ones(2), 1.0, 0.0)
     raster_fit._dot(np.ones(2), np.ones(2))
     raster_fit._matvec(np.eye(2), np.ones(2))

@@ -38,8 +38,9 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Generator
+from collections.abc import Generator, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass, field
 from typing import Any
@@ -1650,6 +1651,24 @@ COMPILED_KAPPA = True
 #: same numbers (a test compares them; ``bench/vectorize.py`` times both).
 COMPILED_SIMPLIFY = True
 _KAPPA_CFG: FloatArray | None = None
+
+
+@contextmanager
+def python_code() -> Iterator[None]:
+    """COMPILED_KAPPA and COMPILED_SIMPLIFY off within, restored after.
+
+    The Python code then runs, as for a piece the compiled code hands back (the warm-up
+    compiles its kernels so). Not for use beside vectorizes running on other threads.
+    """
+    global COMPILED_KAPPA, COMPILED_SIMPLIFY
+    saved = COMPILED_KAPPA, COMPILED_SIMPLIFY
+    COMPILED_KAPPA = COMPILED_SIMPLIFY = False
+    try:
+        yield
+    finally:
+        COMPILED_KAPPA, COMPILED_SIMPLIFY = saved
+
+
 #: Threads that run the compiled κ loop of a path's pieces (between its corners) at once
 #: (``KCURVE_FIT_THREADS``, at most the CPU count; 1: one piece after the other). The loop
 #: releases the GIL and each piece's work is its own, so the outputs are the same bit for bit

@@ -59,12 +59,8 @@ def check() -> None:
     # checkerboard's `auto` simplify reached the Python polish's kernels after the warm-up)
     from solver.raster import fit as raster_fit
 
-    compiled = raster_fit.COMPILED_KAPPA, raster_fit.COMPILED_SIMPLIFY
-    raster_fit.COMPILED_KAPPA = raster_fit.COMPILED_SIMPLIFY = False
-    try:
+    with raster_fit.python_code():
         vectorize(gray, VectorizeOptions(mode="outline", simplify=True))
-    finally:
-        raster_fit.COMPILED_KAPPA, raster_fit.COMPILED_SIMPLIFY = compiled
     # a rational fit whose Newton solve fails: the least-squares fallback (fuzz seed 28, image
     # 71, had compiled its dense system for ~8 s after the warm-up)
     from solver import fitting
