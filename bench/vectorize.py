@@ -209,7 +209,11 @@ def centerlines() -> None:
 
 
 def salient_f1() -> None:
-    """Salient-point F1 at 3 px of both detectors on held-out synthetic sketches (never trained on)."""
+    """Salient-point F1 at 3 px of both detectors on held-out synthetic sketches (never trained on), and kinds.
+
+    F1 matches positions only; the kind line says how many matched true corners came out as
+    corners and true maxima as curvature maxima (a maximum taken for a corner breaks the tangent).
+    """
     sys.path.insert(0, str(ROOT / "scripts"))
     import synthetic
 
