@@ -28,7 +28,8 @@ PLATEAU = 0.7
 #: Corners closer together than the suppression radius (a bar's square end, a block letter's
 #: stem and foot) are found by a second suppression of the corner probability alone, within
 #: 1/CORNER_DIVISOR of that radius, away from the points already found (chosen on the
-#: validation sketches with blocky glyphs: F1 0.955 → 0.970, their blocky ones 0.857 → 0.946).
+#: validation sketches with blocky glyphs: F1 0.955 → 0.970, their blocky ones 0.857 → 0.946;
+#: with TURN_CHECK 0.969 and 0.931).
 CORNER_DIVISOR = 2
 #: Whether a corner must also pass the corner angle of ``corner_sensitivity`` (the turn across
 #: ±(1..2) detection scales, :func:`solver.raster.salient.corner_turn`): the API's meaning of
