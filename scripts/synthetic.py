@@ -230,7 +230,7 @@ def detected(sketch: Sketch, detector: str) -> tuple[np.ndarray, int]:
 
 def detected_kinds(sketch: Sketch, detector: str) -> tuple[np.ndarray, list[str], int]:
     """:func:`detected` with each point's kind (``corner``, ``curvature-max``)."""
-    from solver.raster.fit import corner_position
+    from solver.raster.fit import corner_positions
     from solver.raster.outline import SPACING
     from solver.raster.pipeline import VectorizeOptions, detect, traces
 
@@ -242,12 +242,14 @@ def detected_kinds(sketch: Sketch, detector: str) -> tuple[np.ndarray, list[str]
         sal = detect(tr.points, tr.closed, tr.width, opts, tr.reach)
         kinds.extend(sal.kind)
         zone = max(2, int(round(tr.reach / SPACING)))
-        # corners where the vectorizer puts them: where their sides meet (as fit_polyline does)
-        pts.extend(
-            corner_position(tr.points, int(i), tr.closed, zone, 3 * zone, max(2.5, tr.reach)) if k == "corner"
-            else tr.points[i]
-            for i, k in zip(sal.index, sal.kind, strict=True)
-        )  # fmt: skip
+        # corners where the vectorizer puts them: where their sides meet, each side short of
+        # the next corner (as fit_polyline does)
+        where = tr.points[sal.index].copy()
+        at = [q for q, k in enumerate(sal.kind) if k == "corner"]
+        if at:
+            where[at] = corner_positions(tr.points, [int(sal.index[q]) for q in at], tr.closed, zone, 3 * zone,
+                                         max(2.5, tr.reach))  # fmt: skip
+        pts.extend(where)
     return (np.vstack(pts) if pts else np.zeros((0, 2))), kinds, sum(len(tr.points) for tr in found)
 
 

@@ -1442,15 +1442,25 @@ def corner_positions(
 ) -> FloatArray:
     """:func:`corner_position` of each of ``corners``, (k, 2): the sides' lines fitted in one batch per side length.
 
-    The same numbers as one :func:`polyline.meet` per corner (:func:`polyline.fit_lines`).
+    The same numbers as one :func:`polyline.meet` per corner (:func:`polyline.fit_lines`), each
+    side stopping ``near`` samples short of the next corner along the trace: the two corners
+    of a thin stroke's square end are closer than ``far`` (5 px apart, ``far`` 9 px in the
+    pipeline), and a side line fitted across the other corner put them 2.5 px off the ink.
     """
     n = len(pts)
     out = np.array([pts[i] for i in corners], dtype=np.float64).reshape(-1, 2)
     sides: dict[int, list[tuple[int, int, IntArray]]] = {}  # side length → (corner, side, sample indices)
+    order = sorted(corners)
+    rank = {i: k for k, i in enumerate(order)}
     for q, i in enumerate(corners):
         found = []
+        k = rank[i]
         for sign in (-1, 1):
-            j = i + sign * np.arange(near, far + 1)
+            reach = far
+            if len(order) > 1 and (closed or 0 <= k + sign < len(order)):
+                other = order[(k + sign) % len(order)]
+                reach = min(far, (sign * (other - i)) % n - near)  # short of the neighbour's own rounding
+            j = i + sign * np.arange(near, reach + 1)
             j = j % n if closed else j[(j >= 0) & (j < n)]
             if len(j) < 3:
                 break

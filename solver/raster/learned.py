@@ -38,6 +38,10 @@ TURN_CHECK = True
 _lock = threading.Lock()
 _session: Any = None
 
+#: Corners of a square end merged into one (a stroke narrower than the corner window) are
+#: split again (:func:`solver.raster.salient.split_ends`), as the classical detector's are.
+SPLIT = True
+
 
 def available() -> bool:
     """True when the model file is present."""
@@ -78,7 +82,8 @@ def detect(
     found = [centre(score, int(i), closed, radius, PLATEAU) for i in salient.suppress(score, closed, radius, SCORE_FLOOR)]
     corner_floor = 0.5 + 0.4 * (0.5 - sensitivity)
     # a corner turns by the sensitivity's angle at least, as the classical detector's (TURN_CHECK)
-    turn = np.abs(salient.corner_turn(pts, closed, spacing, scale, corner_reach)) if TURN_CHECK else None
+    signed = salient.corner_turn(pts, closed, spacing, scale, corner_reach) if TURN_CHECK or SPLIT else None
+    turn = np.abs(signed) if TURN_CHECK and signed is not None else None
     angle = salient.corner_angle(sensitivity)
 
     def sharp(i: int) -> bool:
@@ -97,6 +102,15 @@ def detect(
         if (not len(gap) or int(gap.min()) > near) and sharp(j):
             found.append(j)
             kinds.append(salient.CORNER)
+    if SPLIT and signed is not None:
+        w = salient.corner_window(spacing, scale, corner_reach)
+        corners = np.sort(np.asarray([i for i, k in zip(found, kinds, strict=True) if k == salient.CORNER],
+                                     dtype=np.int64))  # fmt: skip
+        split, _ = salient.split_ends(pts, closed, spacing, corners, signed, angle, w)
+        if len(split) != len(corners):
+            rest = [(i, k) for i, k in zip(found, kinds, strict=True) if k != salient.CORNER]
+            found = [*(int(i) for i in split), *(i for i, _ in rest)]
+            kinds = [salient.CORNER] * len(split) + [k for _, k in rest]
     order = np.argsort(np.asarray(found, dtype=np.int64), kind="stable")
     idx = np.asarray(found, dtype=np.int64)[order]
     return salient.Salient(index=idx, kind=[kinds[k] for k in order], score=score[idx])

@@ -34,6 +34,18 @@ PERSIST = 1.0
 #: The corner angle falls from 100° at sensitivity 0 by CORNER_SLOPE degrees per unit of sensitivity.
 CORNER_SLOPE = 90.0
 
+#: Square ends (:func:`split_ends`): a corner turning by more than SPLIT_TURN × the corner
+#: angle is looked at again with chords SPLIT_PX px long; it becomes two corners where that
+#: finer turn has two peaks past the angle, SPLIT_GAP px apart at least, that hold at least
+#: SPLIT_SHARE of its turn between them, with the turn between them falling under SPLIT_VALLEY
+#: of the smaller peak.
+SPLIT_TURN = 2.0
+SPLIT_PX = 1.0
+SPLIT_GAP = 2.0
+SPLIT_SHARE = 0.8
+SPLIT_VALLEY = 0.5
+SPLIT = True  # False: no split (the detector until session 30)
+
 #: Detection scales, multiples of the base scale (px), at which features are computed.
 FEATURE_SCALES = (0.5, 1.0, 2.0, 4.0, 8.0)
 
@@ -137,6 +149,74 @@ def corner_turn(
     return polyline.turning(pts, closed, w, 2 * w)
 
 
+def split_ends(
+    pts: FloatArray, closed: bool, spacing: float, corners: IntArray, turn: FloatArray, angle: float, window: int
+) -> tuple[IntArray, FloatArray]:  # fmt: skip
+    """Corners with a square end's two right angles merged into one, split again.
+
+    ``corners`` are sorted along the trace; ``turn`` is the corner test's signed turn per sample (chords ``window`` samples away), by
+    which a square end narrower than the window (a thin stroke's, a serif's) reads as one
+    corner turning ~180° at its middle. Such a corner (past SPLIT_TURN × ``angle``) is looked at
+    with chords SPLIT_PX px long: where that turn has two peaks of the corner's sign past
+    ``angle``, SPLIT_GAP px apart or more, holding SPLIT_SHARE of the corner's turn between them
+    and with a straight stretch between (the turn there under SPLIT_VALLEY of the smaller
+    peak), the two peaks are the corners. A spike's tip (one peak) and a round cap (its turn
+    spread evenly, no peak standing out) stay one corner. Returns the corners and their finer
+    turns (the corner's own turn where it stays one).
+    """
+    n = len(pts)
+    corners = np.asarray(corners, dtype=np.int64)
+    own = turn[corners]
+    big = np.flatnonzero(np.abs(own) >= SPLIT_TURN * angle)
+    if not len(big):
+        return corners, own
+    wf = max(1, int(round(SPLIT_PX / spacing)))
+    fine = polyline.turning(pts, closed, wf, 2 * wf)
+    gap = max(1, int(round(SPLIT_GAP / spacing)))
+    offs = np.arange(-2 * window, 2 * window + 1)
+    split: dict[int, tuple[int, int, float, float]] = {}  # position in corners → the two corners, turns
+    for q in (int(q) for q in big):
+        c = int(corners[q])
+        # (corners come sorted along the trace: the nearest others are its neighbours)
+        if len(corners) > 1 and (closed or q > 0) and (c - int(corners[q - 1])) % n <= 2 * window:
+            continue  # its other corner is found already (the learned detector's pairs)
+        if len(corners) > 1 and (closed or q + 1 < len(corners)) and (int(corners[(q + 1) % len(corners)]) - c) % n <= 2 * window:
+            continue
+        sign = 1.0 if own[q] > 0 else -1.0
+        at = (c + offs) % n if closed else np.clip(c + offs, 0, n - 1)
+        f = sign * fine[at]
+        # local maxima of the finer turn past the angle, largest first
+        inner = np.flatnonzero((f[1:-1] >= angle) & (f[1:-1] >= f[:-2]) & (f[1:-1] >= f[2:])) + 1
+        if len(inner) < 2:
+            continue
+        inner = inner[np.argsort(-f[inner], kind="stable")]
+        a = int(inner[0])
+        rest = inner[np.abs(inner - a) >= gap]
+        if not len(rest):
+            continue
+        lo, hi = sorted((a, int(rest[0])))
+        if f[lo] + f[hi] >= SPLIT_SHARE * abs(own[q]) and f[lo : hi + 1].min() <= SPLIT_VALLEY * min(f[lo], f[hi]):
+            split[q] = (int(at[lo]), int(at[hi]), float(sign * f[lo]), float(sign * f[hi]))
+    if not split:
+        return corners, own
+    out: list[int] = []
+    turns: list[float] = []
+    for q, c in enumerate(corners):
+        if q in split:
+            a, b, ta, tb = split[q]
+            out += [a, b]
+            turns += [ta, tb]
+        else:
+            out.append(int(c))
+            turns.append(float(own[q]))
+    idx = np.asarray(out, dtype=np.int64)
+    order = np.argsort(idx, kind="stable")
+    idx, tv = idx[order], np.asarray(turns, dtype=np.float64)[order]
+    keep = np.ones(len(idx), dtype=bool)
+    keep[1:] = idx[1:] != idx[:-1]
+    return idx[keep], tv[keep]
+
+
 def classical(
     pts: FloatArray,
     closed: bool,
@@ -162,6 +242,7 @@ def classical(
     corner_score = np.where(concentrated & (np.abs(t_small) >= angle), np.abs(t_small), 0.0)
     radius = 3 * w
     corners = suppress(corner_score, closed, radius, 0.0)
+    corners, corner_turns = split_ends(pts, closed, spacing, corners, t_small, angle, w) if SPLIT else (corners, t_small[corners])
     radius = 3 * max(1, int(round(scale / spacing)))
     # curvature maxima: prominent |κ| peaks at the detection scale, away from the corners
     k = polyline.curvature(pts, closed, scale / spacing)
@@ -188,7 +269,7 @@ def classical(
     index = np.concatenate([corners, maxima])
     kinds = [CORNER] * len(corners) + [CURVATURE_MAX] * len(maxima)
     score = np.concatenate([
-        np.clip(np.abs(t_small[corners]) / np.pi, 0.0, 1.0),
+        np.clip(np.abs(corner_turns) / np.pi, 0.0, 1.0),
         np.clip(ak[maxima] * scale, 0.0, 1.0),
     ])  # fmt: skip
     order = np.argsort(index, kind="stable")

@@ -777,7 +777,8 @@ def test_the_subpixel_boundary_is_the_numpy_searchs_bit_for_bit(shared_dir):
 def test_batched_side_lines_and_corners_are_the_per_corner_ones_bit_for_bit():
     """polyline.fit_lines over a stack is fit_line of each member, and fit.corner_positions is
     one polyline.meet per corner (the form until session 25), on random noisy polygons,
-    open and closed, with corners near an open trace's ends (short sides: kept in place)."""
+    open and closed, with corners near an open trace's ends (short sides: kept in place) and
+    near each other (a side stops ``near`` samples short of the next corner, since session 30)."""
     rng = np.random.default_rng(11)
     for _ in range(40):
         stack = rng.normal(size=(int(rng.integers(1, 12)), int(rng.integers(3, 30)), 2)) * 40 + rng.uniform(-300, 300)
@@ -798,7 +799,11 @@ def test_batched_side_lines_and_corners_are_the_per_corner_ones_bit_for_bit():
         for q, i in enumerate(corners):
             sides = []
             for sign in (-1, 1):
-                j = i + sign * np.arange(near, far + 1)
+                reach = far
+                k = q + sign
+                if len(corners) > 1 and (closed or 0 <= k < len(corners)):
+                    reach = min(far, (sign * (corners[k % len(corners)] - i)) % n - near)
+                j = i + sign * np.arange(near, reach + 1)
                 j = j % n if closed else j[(j >= 0) & (j < n)]
                 sides.append(pts[j] if len(j) >= 3 else None)
             want = pts[i]
@@ -807,7 +812,8 @@ def test_batched_side_lines_and_corners_are_the_per_corner_ones_bit_for_bit():
                 if hit is not None and np.hypot(*(hit - pts[i])) <= shift:
                     want = hit
             assert np.array_equal(batched[q], want), (trial, i)
-            assert np.array_equal(fit.corner_position(pts, i, closed, near, far, shift), want)
+            lone = fit.corner_positions(pts, [i], closed, near, far, shift)[0]
+            assert np.array_equal(fit.corner_position(pts, i, closed, near, far, shift), lone)
 
 
 def test_pieces_normals_filtered_together_are_each_pieces_own_bit_for_bit():

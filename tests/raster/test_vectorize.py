@@ -152,6 +152,44 @@ def test_small_rectangles_have_four_corners_with_either_detector(detector, size,
     assert d.max() < (1.0 if pad else 1.5), d
 
 
+def _turned_bar(width: float, degrees: float) -> np.ndarray:
+    """The vertices of an 80 px bar ``width`` px thick, turned by ``degrees`` about its centre."""
+    pts = np.array([(20, 56), (100, 56), (100, 56 + width), (20, 56 + width)], dtype=float)
+    a = np.radians(degrees)
+    centre = pts.mean(axis=0)
+    return (pts - centre) @ np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]]) + centre
+
+
+@pytest.mark.parametrize("detector", ["classical", "learned"])
+@pytest.mark.parametrize("width", [5, 6, 7])
+@pytest.mark.parametrize("degrees", [0, 17, 45])
+def test_thin_bars_keep_both_corners_of_each_square_end(detector, width, degrees):
+    """A bar 5–7 px thick has four corners, each within a pixel of its vertex, with either detector.
+
+    Its square end is narrower than the corner test's window, which sees one turn of ~180° in
+    its middle: until session 30 the classical detector (the default) made one corner of it
+    there, and the fit a pointed end (``salient.split_ends`` splits it again), and a corner's
+    side line ran across the other corner, putting it 2.5 px off the ink
+    (``fit.corner_positions`` now stops each side short of the next corner).
+    """
+    pts = _turned_bar(width, degrees)
+    found = _corner_points(images.filled_polygon((124, 124), pts), detector)
+    assert len(found) == 4, found
+    d, _ = cKDTree(found).query(pts + OFFSET)
+    assert d.max() < 1.0, d
+
+
+@pytest.mark.parametrize("width", [5.0, 6.0, 7.0])
+def test_round_caps_of_thin_strokes_are_not_split_into_two_corners(width):
+    """A round cap turns by ~180° as a square end does, but evenly: the classical detector keeps
+    one point there (a spike's tip, one sharp turn, stays one corner too: the star test)."""
+    res = vectorize(images.stadium(200, width=width), VectorizeOptions(mode="outline"))
+    (path,) = res["paths"]
+    corners = np.array([p["position"] for p in path["points"] if p["kind"] == "corner"]).reshape(-1, 2)
+    assert len(corners) <= 2, corners
+    assert len(corners) == 0 or abs(corners[:, 0] - 100.0).min() > 55.0, corners  # at the caps, x = 40 / 160
+
+
 @pytest.mark.parametrize("detector", ["classical", "learned"])
 def test_corner_sensitivity_means_the_same_turn_for_either_detector(detector):
     """``corner_sensitivity`` 0 makes only turns over 100° corners: a rectangle's 90° vertices are
