@@ -5,7 +5,9 @@ in pixels relative to the stroke width) and :func:`suppress` (non-maximum suppre
 
 - ``classical``: Gaussian-smoothed curvature at the detection scale; a point whose turn
   over a short window passes ``corner_angle`` and is concentrated there (the turn over
-  twice the window adds little) is a corner; other local maxima of |κ| are curvature maxima.
+  twice the window adds little) is a corner (a square end narrower than the window, one
+  corner to that test, is split into its two: :func:`split_ends`); other local maxima of
+  |κ| are curvature maxima.
 - ``learned``: a small MLP (``solver/raster/models/salient.onnx``, trained by
   ``scripts/train_salient.py`` on synthetic sketches it generates) scores every sample as
   none / corner / curvature maximum from the same features; run with onnxruntime.
@@ -154,9 +156,9 @@ def split_ends(
 ) -> tuple[IntArray, FloatArray]:  # fmt: skip
     """Corners with a square end's two right angles merged into one, split again.
 
-    ``corners`` are sorted along the trace; ``turn`` is the corner test's signed turn per sample (chords ``window`` samples away), by
-    which a square end narrower than the window (a thin stroke's, a serif's) reads as one
-    corner turning ~180° at its middle. Such a corner (past SPLIT_TURN × ``angle``) is looked at
+    ``corners`` are sorted along the trace; ``turn`` is the corner test's signed turn per
+    sample (chords ``window`` samples away), by which a square end narrower than the window
+    (a thin stroke's, a serif's) reads as one corner turning ~180° at its middle. Such a corner (past SPLIT_TURN × ``angle``) is looked at
     with chords SPLIT_PX px long: where that turn has two peaks of the corner's sign past
     ``angle``, SPLIT_GAP px apart or more, holding SPLIT_SHARE of the corner's turn between them
     and with a straight stretch between (the turn there under SPLIT_VALLEY of the smaller
@@ -242,7 +244,9 @@ def classical(
     corner_score = np.where(concentrated & (np.abs(t_small) >= angle), np.abs(t_small), 0.0)
     radius = 3 * w
     corners = suppress(corner_score, closed, radius, 0.0)
-    corners, corner_turns = split_ends(pts, closed, spacing, corners, t_small, angle, w) if SPLIT else (corners, t_small[corners])
+    # a thin stroke's square end, one corner to the window: its two corners again
+    corners, corner_turns = (split_ends(pts, closed, spacing, corners, t_small, angle, w) if SPLIT
+                             else (corners, t_small[corners]))  # fmt: skip
     radius = 3 * max(1, int(round(scale / spacing)))
     # curvature maxima: prominent |κ| peaks at the detection scale, away from the corners
     k = polyline.curvature(pts, closed, scale / spacing)
