@@ -45,7 +45,7 @@ SPLIT_TURN = 2.0
 SPLIT_PX = 1.0
 SPLIT_GAP = 2.0
 SPLIT_SHARE = 0.8
-SPLIT_VALLEY = 0.5
+SPLIT_VALLEY = 0.65  # a 5 px bar's end turned by 71°: 0.50; a round cap's flat top: ~0.95
 SPLIT = True  # False: no split (the detector until session 30)
 
 #: Detection scales, multiples of the base scale (px), at which features are computed.

@@ -162,7 +162,7 @@ def _turned_bar(width: float, degrees: float) -> np.ndarray:
 
 @pytest.mark.parametrize("detector", ["classical", "learned"])
 @pytest.mark.parametrize("width", [5, 6, 7])
-@pytest.mark.parametrize("degrees", [0, 17, 45])
+@pytest.mark.parametrize("degrees", [0, 17, 45, 71])
 def test_thin_bars_keep_both_corners_of_each_square_end(detector, width, degrees):
     """A bar 5–7 px thick has four corners, each within a pixel of its vertex, with either detector.
 
