@@ -1445,7 +1445,9 @@ def corner_positions(
     The same numbers as one :func:`polyline.meet` per corner (:func:`polyline.fit_lines`), each
     side stopping ``near`` samples short of the next corner along the trace: the two corners
     of a thin stroke's square end are closer than ``far`` (5 px apart, ``far`` 9 px in the
-    pipeline), and a side line fitted across the other corner put them 2.5 px off the ink.
+    pipeline), and a side line fitted across the other corner put them 2.5 px off the ink. A
+    side too short for that (under 3 samples) takes the samples more than ``near // 2`` from
+    either corner, the middle of a square end.
     """
     n = len(pts)
     out = np.array([pts[i] for i in corners], dtype=np.float64).reshape(-1, 2)
@@ -1456,11 +1458,16 @@ def corner_positions(
         found = []
         k = rank[i]
         for sign in (-1, 1):
-            reach = far
+            start, reach = near, far
             if len(order) > 1 and (closed or 0 <= k + sign < len(order)):
                 other = order[(k + sign) % len(order)]
-                reach = min(far, (sign * (other - i)) % n - near)  # short of the neighbour's own rounding
-            j = i + sign * np.arange(near, reach + 1)
+                gap = (sign * (other - i)) % n
+                reach = min(far, gap - near)  # short of the neighbour's own rounding
+                if reach - near < 2:
+                    # a side too short for that (a thin stroke's square end): its middle
+                    start = max(1, near // 2)
+                    reach = gap - start
+            j = i + sign * np.arange(start, reach + 1)
             j = j % n if closed else j[(j >= 0) & (j < n)]
             if len(j) < 3:
                 break

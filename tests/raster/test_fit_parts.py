@@ -799,11 +799,14 @@ def test_batched_side_lines_and_corners_are_the_per_corner_ones_bit_for_bit():
         for q, i in enumerate(corners):
             sides = []
             for sign in (-1, 1):
-                reach = far
+                start, reach = near, far
                 k = q + sign
                 if len(corners) > 1 and (closed or 0 <= k < len(corners)):
-                    reach = min(far, (sign * (corners[k % len(corners)] - i)) % n - near)
-                j = i + sign * np.arange(near, reach + 1)
+                    gap = (sign * (corners[k % len(corners)] - i)) % n
+                    reach = min(far, gap - near)
+                    if reach - near < 2:
+                        start, reach = max(1, near // 2), gap - max(1, near // 2)
+                j = i + sign * np.arange(start, reach + 1)
                 j = j % n if closed else j[(j >= 0) & (j < n)]
                 sides.append(pts[j] if len(j) >= 3 else None)
             want = pts[i]

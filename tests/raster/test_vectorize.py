@@ -170,13 +170,14 @@ def test_thin_bars_keep_both_corners_of_each_square_end(detector, width, degrees
     its middle: until session 30 the classical detector (the default) made one corner of it
     there, and the fit a pointed end (``salient.split_ends`` splits it again), and a corner's
     side line ran across the other corner, putting it 2.5 px off the ink
-    (``fit.corner_positions`` now stops each side short of the next corner).
+    (``fit.corner_positions`` now stops each side short of the next corner, and fits a short
+    end's line to its middle).
     """
     pts = _turned_bar(width, degrees)
     found = _corner_points(images.filled_polygon((124, 124), pts), detector)
     assert len(found) == 4, found
     d, _ = cKDTree(found).query(pts + OFFSET)
-    assert d.max() < 1.0, d
+    assert d.max() < 0.5, d  # 0.7 px, the traced rounding, while the end's side had no line
 
 
 @pytest.mark.parametrize("width", [5.0, 6.0, 7.0])
