@@ -20,11 +20,19 @@ from numba import njit
 
 from solver import bases, local_global, rational
 from solver.curve import Curve, CurveState, Diagnostics
-from solver.diagnostics import find_peaks, join_arrays, joins_from, off_point_notes, point_reports
+from solver.diagnostics import (
+    FLAT_CURVATURE,
+    _poly_joins,
+    find_peaks,
+    join_arrays,
+    joins_from,
+    off_point_notes,
+    point_reports,
+)
 from solver.errors import DegenerateCurveError, InvalidOptionError, NonFiniteResultError
 from solver.options import Options
 from solver.points import FloatArray, Frame, IntArray, Merged, as_points, merge_duplicates
-from solver.segments import BASIS_TYPES, SegmentSet
+from solver.segments import BASIS_TYPES, SegmentSet, poly_derivatives
 
 FAMILIES = ("kappa", "rational", "epsilon", "epsilon-trig", "hermite")
 #: Names of families that are planned but not available yet (a clear error, not "unknown").
@@ -594,8 +602,12 @@ def settle_refit(
     """
     pts = np.ascontiguousarray(points, dtype=np.float64)
     opts = _REFIT_OPTIONS
-    usual = _plain(pts, closed, opts)
     k = len(pts) if closed else len(pts) - 2
+    if family == "kappa" and not params and len(pts) >= 3 and state.closed == closed and len(state.controls) == k:
+        quick = _settle_kappa(pts, closed, state, opts)
+        if quick is not None:
+            return quick
+    usual = _plain(pts, closed, opts)
     if usual is None or state.closed != closed or len(state.controls) != k or (family != "kappa" and family not in A_RANGE):
         return fit(pts, closed=closed, family=family, measure=False, state=state, **(params or {}))
     spec = family_spec(family, len(pts), params or {})
@@ -614,6 +626,119 @@ def settle_refit(
     solved = _Solved(ctrl, ("quadratic",) * k, seg, tt, boundary, "converged", state=(c, lam, t),
                      code=spec.code, shapes=spec.shape[off : off + k].copy())  # fmt: skip
     return _assemble(pts, closed, family, frame, merged, every, solved, opts, "used", measure=False)
+
+
+#: The note of a settled curve's diagnostics (``measure=False``, as :func:`_assemble` writes it).
+_NOT_MEASURED = "diagnostics not measured (measure=False)"
+
+
+def _settle_kappa(pts: FloatArray, closed: bool, state: CurveState, opts: Options) -> Curve | None:
+    """:func:`settle_refit` of a κ state in one compiled pass (:func:`_settle_kernel`), or None.
+
+    The Curve :func:`_assemble` makes of it with ``measure=False``, value for value (a test
+    compares every field): its per-call numpy steps cost ~0.3 ms a piece, and a traced
+    outline settles one piece per corner (sk_horse: 20). None where the kernel does not
+    apply (points :func:`refit_kappa` would not solve, non-finite controls): the caller's
+    general path answers then.
+    """
+    c_in = np.ascontiguousarray(state.controls, dtype=np.float64)
+    lam = np.ascontiguousarray(state.ratios, dtype=np.float64)
+    t = np.ascontiguousarray(state.parameters, dtype=np.float64)
+    got = _settle_kernel(pts, closed, c_in, lam, t, opts.merge_tolerance, opts.collinear_tolerance, FLAT_CURVATURE)
+    ok, ctrl, c_out, seg, tt, interp, vertex, mismatch, max_err, diag = got
+    if not ok:
+        return None
+    k = len(c_out)
+    status = "converged"
+    notes = [_NOT_MEASURED]
+    if vertex > VERTEX_SLACK:
+        status = "curvature-minimum"
+        notes.append("some points sit at a minimum of |κ| on their segment (see points[].local_max)")
+    off = 0 if closed else 1
+    boundary = sorted(int(j + off) for j in np.flatnonzero((t <= 0.0) | (t >= 1.0)))
+    diagnostics = Diagnostics(
+        converged=status == "converged", status=status, iterations=0, plain_iterations=0, newton_iterations=0,
+        residuals={"interpolation": interp, "vertex": vertex, "curvature": mismatch}, max_interpolation_error=max_err,
+        max_interpolation_error_relative=max_err / diag if diag > 0 else 0.0, max_g1_angle=0.0,
+        max_curvature_mismatch=0.0, inflections=[], straight_joins=[], boundary_points=boundary, peaks=[],
+        off_point_peaks=[], joins=[], points=[], merged=[], warm_start="used", straight=False, notes=notes,
+    )  # fmt: skip
+    curve_state = CurveState(closed=closed, controls=c_out, ratios=lam.copy(), parameters=t.copy())
+    return Curve(ctrl, ("quadratic",) * k, closed, "kappa", pts, seg, tt, diagnostics, curve_state, None, None)
+
+
+@njit(cache=True, error_model="numpy")
+def _settle_kernel(
+    pts: FloatArray, closed: bool, c_in: FloatArray, lam: FloatArray, t: FloatArray, merge: float, collinear: float,
+    flat: float,
+) -> tuple[bool, FloatArray, FloatArray, IntArray, FloatArray, float, float, float, float, float]:  # fmt: skip
+    """:func:`_settle_kappa`'s numbers: the frame, controls and measures of :func:`_assemble` (same operations).
+
+    Returns ok, controls (input coordinates), c through the frame and back (the state's),
+    each point's segment and parameter, the residuals (interpolation, vertex, curvature:
+    unit box), the largest interpolation error (input units) and the unit box's diagonal in
+    input units.
+    """
+    n = pts.shape[0]
+    k = c_in.shape[0]
+    empty = np.zeros((0, 3, 2))
+    ok, cx, cy, scale = _refit_frame(pts, closed, merge, collinear)
+    if not ok:
+        return False, empty, np.zeros((0, 2)), np.zeros(0, np.int64), np.zeros(0), 0.0, 0.0, 0.0, 0.0, 0.0
+    unit = np.empty((n, 2))
+    for i in range(n):
+        unit[i, 0] = (pts[i, 0] - cx) / scale
+        unit[i, 1] = (pts[i, 1] - cy) / scale
+    c = np.empty((k, 2))
+    for i in range(k):
+        c[i, 0] = (c_in[i, 0] - cx) / scale
+        c[i, 1] = (c_in[i, 1] - cy) / scale
+    unit_ctrl = quadratic_controls(unit, closed, c, lam)
+    ctrl = np.empty_like(unit_ctrl)
+    for i in range(k):
+        for j in range(3):
+            ctrl[i, j, 0] = unit_ctrl[i, j, 0] * scale + cx
+            ctrl[i, j, 1] = unit_ctrl[i, j, 1] * scale + cy
+    if not _finite(ctrl):
+        return False, empty, np.zeros((0, 2)), np.zeros(0, np.int64), np.zeros(0), 0.0, 0.0, 0.0, 0.0, 0.0
+    c_out = np.empty((k, 2))
+    for i in range(k):
+        c_out[i, 0] = c[i, 0] * scale + cx
+        c_out[i, 1] = c[i, 1] * scale + cy
+    # joins (input coordinates): the worst relative |κ| mismatch of the curved ones
+    count = k if closed else k - 1
+    _, _, _, mm, _, straight = _poly_joins(ctrl, max(count, 0), flat / scale)
+    mismatch = 0.0
+    for j in range(mm.shape[0]):
+        if not straight[j]:
+            mismatch = max(mismatch, mm[j])
+    off = 0 if closed else 1
+    seg = np.empty(n, np.int64)
+    tt = np.empty(n)
+    for i in range(k):
+        seg[i + off] = i
+        tt[i + off] = t[i]
+    if not closed:
+        seg[0], tt[0] = 0, 0.0
+        seg[n - 1], tt[n - 1] = k - 1, 1.0
+    on = poly_derivatives(unit_ctrl, seg, tt)
+    on_in = poly_derivatives(ctrl, seg, tt)
+    interp = 0.0
+    max_err = 0.0
+    lox, hix, loy, hiy = unit[0, 0], unit[0, 0], unit[0, 1], unit[0, 1]
+    for i in range(n):
+        interp = max(interp, np.hypot(on[i, 0, 0] - unit[i, 0], on[i, 0, 1] - unit[i, 1]))
+        dx = on_in[i, 0, 0] - (unit[i, 0] * scale + cx)
+        dy = on_in[i, 0, 1] - (unit[i, 1] * scale + cy)
+        max_err = max(max_err, np.hypot(dx, dy))
+        lox, hix = min(lox, unit[i, 0]), max(hix, unit[i, 0])
+        loy, hiy = min(loy, unit[i, 1]), max(hiy, unit[i, 1])
+    miss = local_global.vertex_misses(local_global.KAPPA, unit_ctrl, t.copy(), unit[off : off + k].copy(), np.ones(k))
+    vertex = 0.0
+    for j in range(k):
+        vertex = max(vertex, miss[j])
+    diag = scale * np.hypot(hix - lox, hiy - loy)
+    return True, ctrl, c_out, seg, tt, interp, vertex, mismatch, max_err, diag
 
 
 @njit(cache=True, error_model="numpy")

@@ -483,6 +483,52 @@ def test_refit_family_is_fit_without_diagnostics(family, a):
         assert np.array_equal(slow.controls, ref.controls) and slow.diagnostics.notes == ref.diagnostics.notes
 
 
+def _same_fields(a: object, b: object, where: str = "") -> None:
+    """Every field of two (nested) dataclasses equal: arrays element for element, floats exactly."""
+    import dataclasses
+
+    for f in dataclasses.fields(a):  # type: ignore[arg-type]
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        name = f"{where}{f.name}"
+        if dataclasses.is_dataclass(x):
+            _same_fields(x, y, name + ".")
+        elif isinstance(x, np.ndarray):
+            assert x.dtype == y.dtype and np.array_equal(x, y), name
+        else:
+            assert type(x) is type(y) and x == y, name
+
+
+def test_compiled_settle_is_the_general_assembly_field_for_field():
+    """settle_refit's compiled κ path (_settle_kappa) makes the Curve _assemble makes, value for value."""
+    from solver import fitting
+
+    rng = np.random.default_rng(31)
+    cases = 0
+    for closed, n in ((True, 3), (True, 12), (False, 3), (False, 9), (True, 40), (False, 25)):
+        for _ in range(4):
+            t = np.linspace(0, 2 * np.pi if closed else 2.5, n, endpoint=not closed)
+            scale, shift = 10.0 ** rng.uniform(-2, 3), rng.uniform(-1e3, 1e3, 2)
+            pts = scale * (np.column_stack([np.cos(t), 0.7 * np.sin(2 * t)]) + rng.normal(0, 0.05, (n, 2))) + shift
+            got = fitting.refit_kappa(pts, closed, None)
+            if got is None:
+                continue
+            state = got[1]
+            fast = fitting._settle_kappa(np.ascontiguousarray(pts), closed, state, fitting._REFIT_OPTIONS)
+            assert fast is not None
+            original = fitting._settle_kappa
+            try:
+                fitting._settle_kappa = lambda *a: None  # type: ignore[assignment]
+                general = fitting.settle_refit(pts, closed, state)
+            finally:
+                fitting._settle_kappa = original
+            assert fitting.settle_refit(pts, closed, state).controls is not general.controls
+            _same_fields(fast, general)
+            cases += 1
+    assert cases >= 20
+    # a state for other points, coincident neighbours, a line: the general path (fit) answers
+    assert fitting._settle_kappa(np.ascontiguousarray(pts[[0, 0, 1, 2]]), False, state, fitting._REFIT_OPTIONS) is None
+
+
 def test_settle_refit_assembles_the_refitted_curve_itself():
     """The Curve of a refit_kappa solution: its controls, fit's diagnostics, no re-solve."""
     from solver.fitting import refit_kappa, settle_refit
