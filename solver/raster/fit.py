@@ -1447,7 +1447,8 @@ def corner_positions(
     of a thin stroke's square end are closer than ``far`` (5 px apart, ``far`` 9 px in the
     pipeline), and a side line fitted across the other corner put them 2.5 px off the ink. A
     side too short for that (under 3 samples) takes the samples more than ``near // 2`` from
-    either corner, the middle of a square end.
+    either corner, the middle of a square end, or nearer ones where that leaves under 3 (a
+    3.5–4.5 px end: its 3 or more middle samples).
     """
     n = len(pts)
     out = np.array([pts[i] for i in corners], dtype=np.float64).reshape(-1, 2)
@@ -1464,8 +1465,9 @@ def corner_positions(
                 gap = (sign * (other - i)) % n
                 reach = min(far, gap - near)  # short of the neighbour's own rounding
                 if reach - near < 2:
-                    # a side too short for that (a thin stroke's square end): its middle
-                    start = max(1, near // 2)
+                    # a side too short for that (a thin stroke's square end): its middle, at
+                    # least 3 samples of it where it has them (an end 3.5–4.5 px wide)
+                    start = max(1, min(near // 2, (gap - 3) // 2))
                     reach = gap - start
             j = i + sign * np.arange(start, reach + 1)
             j = j % n if closed else j[(j >= 0) & (j < n)]

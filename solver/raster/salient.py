@@ -47,6 +47,21 @@ SPLIT_GAP = 2.0
 SPLIT_SHARE = 0.8
 SPLIT_VALLEY = 0.65  # a 5 px bar's end turned by 71°: 0.50; a round cap's flat top: ~0.95
 SPLIT = True  # False: no split (the detector until session 30)
+#: ... and where those 1 px chords see one broad peak (the square end of a stroke 3.5–4.5 px
+#: thick: its two corners, rounded over ~1 px by the trace, lie closer than the chords reach),
+#: once more with chords SPLIT_FINE_PX long: two peaks of that turn past SPLIT_FINE_PEAK,
+#: SPLIT_GAP px apart or more, the turn between them under SPLIT_FINE_VALLEY of the smaller
+#: one, and the trace's heading turning by the corner angle or more from the window's start
+#: to the valley and from the valley to its end (a square end: ~90° each). Measured on bars
+#: and round-capped lines (cv2.line) 3–8 px thick turned by 0–84° in steps of 7°, (valley
+#: ratio, smaller peak): square ends 4 px (0.28–0.61, 45–55°) but one (0.72, 42°), 4.5 px
+#: (0.29–0.48, 44–50°), 3.5 px 0.31–0.82; round caps 4–7 px ≥ 0.73 where their peaks pass
+#: 37° (a 4.5 px cap: 0.75 at 43°), deeper valleys only between peaks under 31°. Round caps
+#: 3–7 px: none split; square ends: 4.5 px all, 4 px 25 of 26, 3.5 px 17 of 24, 3 px 7 of 24
+#: (their ends are as round as caps to the trace).
+SPLIT_FINE_PX = 0.5
+SPLIT_FINE_PEAK = np.radians(40.0)
+SPLIT_FINE_VALLEY = 0.70
 
 #: Detection scales, multiples of the base scale (px), at which features are computed.
 FEATURE_SCALES = (0.5, 1.0, 2.0, 4.0, 8.0)
@@ -162,9 +177,10 @@ def split_ends(
     with chords SPLIT_PX px long: where that turn has two peaks of the corner's sign past
     ``angle``, SPLIT_GAP px apart or more, holding SPLIT_SHARE of the corner's turn between them
     and with a straight stretch between (the turn there under SPLIT_VALLEY of the smaller
-    peak), the two peaks are the corners. A spike's tip (one peak) and a round cap (its turn
-    spread evenly, no peak standing out) stay one corner. Returns the corners and their finer
-    turns (the corner's own turn where it stays one).
+    peak), the two peaks are the corners; where those chords see one broad peak (ends 3.5–4.5
+    px wide), chords SPLIT_FINE_PX long may still find the two (see SPLIT_FINE_PX). A spike's
+    tip (one peak) and a round cap (its turn spread evenly, no peak standing out) stay one
+    corner. Returns the corners and their finer turns (the corner's own turn where it stays one).
     """
     n = len(pts)
     corners = np.asarray(corners, dtype=np.int64)
@@ -176,6 +192,7 @@ def split_ends(
     fine = polyline.turning(pts, closed, wf, 2 * wf)
     gap = max(1, int(round(SPLIT_GAP / spacing)))
     offs = np.arange(-2 * window, 2 * window + 1)
+    finer: FloatArray | None = None  # the SPLIT_FINE_PX turn, once some corner needs it
     split: dict[int, tuple[int, int, float, float]] = {}  # position in corners → the two corners, turns
     for q in (int(q) for q in big):
         c = int(corners[q])
@@ -187,17 +204,21 @@ def split_ends(
         sign = 1.0 if own[q] > 0 else -1.0
         at = (c + offs) % n if closed else np.clip(c + offs, 0, n - 1)
         f = sign * fine[at]
-        # local maxima of the finer turn past the angle, largest first
-        inner = np.flatnonzero((f[1:-1] >= angle) & (f[1:-1] >= f[:-2]) & (f[1:-1] >= f[2:])) + 1
-        if len(inner) < 2:
-            continue
-        inner = inner[np.argsort(-f[inner], kind="stable")]
-        a = int(inner[0])
-        rest = inner[np.abs(inner - a) >= gap]
-        if not len(rest):
-            continue
-        lo, hi = sorted((a, int(rest[0])))
-        if f[lo] + f[hi] >= SPLIT_SHARE * abs(own[q]) and f[lo : hi + 1].min() <= SPLIT_VALLEY * min(f[lo], f[hi]):
+        pair = _two_peaks(f, angle, gap, SPLIT_VALLEY)
+        if pair is not None and f[pair[0]] + f[pair[1]] < SPLIT_SHARE * abs(own[q]):
+            pair = None
+        if pair is None and SPLIT_FINE_PX > 0.0:
+            if finer is None:
+                wff = max(1, int(round(SPLIT_FINE_PX / spacing)))
+                finer = polyline.turning(pts, closed, wff, 2 * wff)
+            f = sign * finer[at]
+            pair = _two_peaks(f, SPLIT_FINE_PEAK, gap, SPLIT_FINE_VALLEY)
+            if pair is not None:
+                valley = pair[0] + int(np.argmin(f[pair[0] : pair[1] + 1]))
+                if not _square_turns(pts, closed, at, valley, sign, angle, wf):
+                    pair = None
+        if pair is not None:
+            lo, hi = pair
             split[q] = (int(at[lo]), int(at[hi]), float(sign * f[lo]), float(sign * f[hi]))
     if not split:
         return corners, own
@@ -217,6 +238,50 @@ def split_ends(
     keep = np.ones(len(idx), dtype=bool)
     keep[1:] = idx[1:] != idx[:-1]
     return idx[keep], tv[keep]
+
+
+def _two_peaks(f: FloatArray, floor: float, gap: int, valley: float) -> tuple[int, int] | None:
+    """Two peaks of ``f`` with a valley between them (positions in order), or None.
+
+    The two largest local maxima at least ``floor`` and ``gap`` samples apart or more, where
+    the least value between them is under ``valley`` × the smaller one.
+    """
+    inner = np.flatnonzero((f[1:-1] >= floor) & (f[1:-1] >= f[:-2]) & (f[1:-1] >= f[2:])) + 1
+    if len(inner) < 2:
+        return None
+    inner = inner[np.argsort(-f[inner], kind="stable")]
+    a = int(inner[0])
+    rest = inner[np.abs(inner - a) >= gap]
+    if not len(rest):
+        return None
+    lo, hi = sorted((a, int(rest[0])))
+    if f[lo : hi + 1].min() > valley * min(f[lo], f[hi]):
+        return None
+    return lo, hi
+
+
+def _square_turns(
+    pts: FloatArray, closed: bool, at: IntArray, valley: int, sign: float, angle: float, reach: int
+) -> bool:  # fmt: skip
+    """Whether the trace turns by ``angle`` twice across a corner's window, as a square end does.
+
+    Its heading must turn by ``angle`` (the corner's way) from the window's start to its
+    sample ``valley`` and again from there to the window's end (``at``: the window's
+    samples; headings: chords ``reach`` samples either side).
+    """
+    n = len(pts)
+
+    def heading(i: int) -> FloatArray:
+        j = int(at[i])
+        a, b = ((j - reach) % n, (j + reach) % n) if closed else (max(j - reach, 0), min(j + reach, n - 1))
+        d: FloatArray = pts[b] - pts[a]  # (its length does not matter to the turn)
+        return d
+
+    def turn(u: FloatArray, v: FloatArray) -> float:
+        return float(np.arctan2(u[0] * v[1] - u[1] * v[0], u[0] * v[0] + u[1] * v[1]))
+
+    first, middle, last = heading(reach), heading(valley), heading(len(at) - 1 - reach)
+    return sign * turn(first, middle) >= angle and sign * turn(middle, last) >= angle
 
 
 def classical(

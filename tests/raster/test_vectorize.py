@@ -161,23 +161,43 @@ def _turned_bar(width: float, degrees: float) -> np.ndarray:
 
 
 @pytest.mark.parametrize("detector", ["classical", "learned"])
-@pytest.mark.parametrize("width", [5, 6, 7])
-@pytest.mark.parametrize("degrees", [0, 17, 45, 71])
+@pytest.mark.parametrize("width", [4, 5, 6, 7])
+@pytest.mark.parametrize("degrees", [0, 17, 30, 45, 71])
 def test_thin_bars_keep_both_corners_of_each_square_end(detector, width, degrees):
-    """A bar 5–7 px thick has four corners, each within a pixel of its vertex, with either detector.
+    """A bar 4–7 px thick has four corners, each within half a pixel of its vertex, with either detector.
 
     Its square end is narrower than the corner test's window, which sees one turn of ~180° in
     its middle: until session 30 the classical detector (the default) made one corner of it
     there, and the fit a pointed end (``salient.split_ends`` splits it again), and a corner's
     side line ran across the other corner, putting it 2.5 px off the ink
     (``fit.corner_positions`` now stops each side short of the next corner, and fits a short
-    end's line to its middle).
+    end's line to its middle). A 4 px end (session 31) is one broad peak to the split's 1 px
+    chords: 0.5 px chords find its two corners (``salient.SPLIT_FINE_PX``), and its middle
+    has too few samples beyond ``near // 2`` for a line (the corners had stayed at the traced
+    rounding, 0.7 px off, and the fit inserted points along the sides).
     """
     pts = _turned_bar(width, degrees)
-    found = _corner_points(images.filled_polygon((124, 124), pts), detector)
+    res = vectorize(images.filled_polygon((124, 124), pts), VectorizeOptions(mode="outline", detector=detector))
+    (path,) = res["paths"]
+    found = np.array([p["position"] for p in path["points"] if p["kind"] == "corner"])
     assert len(found) == 4, found
     d, _ = cKDTree(found).query(pts + OFFSET)
     assert d.max() < 0.5, d  # 0.7 px, the traced rounding, while the end's side had no line
+    assert len(path["segments"]) == 4  # four straight sides: nothing inserted along them
+
+
+@pytest.mark.parametrize("width", [3.0, 4.0, 4.5, 5.0, 6.0, 7.0])
+def test_round_caps_of_turned_strokes_stay_one_point(width):
+    """A round-capped stroke (cv2.polylines) 3–7 px thick, turned by 0–84°, has at most one
+    corner per cap with the classical detector: the split of square ends (its 0.5 px chords
+    too, ``salient.SPLIT_FINE_PX``) leaves round caps alone."""
+    for degrees in range(0, 90, 14):
+        a = np.radians(degrees)
+        centre, half = np.array([62.0, 62.0]), 40.0 * np.array([np.cos(a), np.sin(a)])
+        img = images.polyline_stroke(124, [tuple(centre - half), tuple(centre + half)], width)
+        res = vectorize(img, VectorizeOptions(mode="outline"))
+        corners = [p["position"] for path in res["paths"] for p in path["points"] if p["kind"] == "corner"]
+        assert len(corners) <= 2, (degrees, corners)
 
 
 @pytest.mark.parametrize("width", [5.0, 6.0, 7.0])
