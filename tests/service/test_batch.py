@@ -176,17 +176,25 @@ def test_the_local_pool_loses_only_the_input_whose_worker_died_or_ran_past_its_t
 
 
 def test_cli_timeout_fails_a_slow_input_worth_a_retry_and_converts_the_rest(tmp_path, capsys):
-    """A 400 × 400 blob field with ``--simplify`` takes seconds; at ``--timeout 1`` it is
-    stopped and reported (504: exit status 1, retry), the star converts."""
+    """A 600 × 600 blob field at ``--timeout 0.25`` is stopped and reported (504: exit status
+    1, retry), the star (~10 ms) converts.
+
+    The fit's and simplify's budgets are shares of ``--timeout`` (``FIT_SHARE``,
+    ``SIMPLIFY_SHARE``): past them no point is inserted or tried, so only work they do not
+    bound can run into the timeout. Here that is the first fits of the field's ~690 paths,
+    ~1 s on this machine in a fast phase (4× the timeout; with no budget its simplify takes
+    minutes). The test had drawn a 400 × 400 field at ``--timeout 1``: with the budgets it
+    took 0.6–0.75 s in session 31 and converted.
+    """
     import cv2
     import numpy as np
 
     src, out = tmp_path / "in", tmp_path / "out"
     src.mkdir()
-    field = cv2.GaussianBlur(np.random.default_rng(3).random((400, 400)), (0, 0), 2.0)
+    field = cv2.GaussianBlur(np.random.default_rng(3).random((600, 600)), (0, 0), 2.0)
     (src / "blobs.png").write_bytes(images.png(np.where(field < np.median(field), 0, 255).astype(np.uint8)))
     (src / "star.png").write_bytes(STAR)
-    argv = [str(src), str(out), "--jobs", "2", "--mode", "outline", "--simplify", "--timeout", "1"]
+    argv = [str(src), str(out), "--jobs", "2", "--mode", "outline", "--simplify", "--timeout", "0.25"]
     assert cli.main(argv) == cli.EXIT_RETRY
     (failure,) = json.loads((out / "failures.json").read_text())
     assert Path(failure["input"]).name == "blobs.png" and failure["status"] == 504
