@@ -165,7 +165,7 @@ def test_saturation_answers_503_with_retry_after_and_timeouts_504():
     proc, url = start_server({"KCURVE_MAX_CONCURRENCY": "1", "KCURVE_MAX_QUEUE": "0",
                               "KCURVE_REQUEST_TIMEOUT": "0.3", "KCURVE_RETRY_AFTER": "2"})  # fmt: skip
     # a solve well over the 0.3 s timeout on a fast machine too (session 31: 3,000 points took
-    # 0.3–0.45 s, 6,000 take ~1–1.5 s)
+    # 0.3–0.45 s, 6,000 take 1–2.2 s)
     n = 6000
     rng = np.random.default_rng(0)
     a = np.linspace(0, 2 * np.pi, n, endpoint=False)
