@@ -60,6 +60,17 @@ SPLIT = True  # False: no split (the detector until session 30)
 #: 3–7 px: none split; square ends: 4.5 px all, 4 px 25 of 26, 3.5 px 17 of 24, 3 px 7 of 24
 #: (their ends are as round as caps to the trace).
 SPLIT_FINE_PX = 0.5
+#: A pair of corners already within two windows of each other, both past SPLIT_TURN × the
+#: angle the same way and with no third one near (the learned detector's pairs: its
+#: probability peaks can sit ~1 px along a side of a 4–6 px end), is placed again where the
+#: same tests find the end's two corners, around the pair's middle (PAIR_PLACE); where they
+#: find none (a round cap, which the model can take for a square end), the pair becomes one
+#: corner at its middle, as the classical detector has it (PAIR_MERGE). Round-capped strokes
+#: (cv2.polylines) 3–8 px turned 0–84° in steps of 7°: caps with two learned corners 6 → 3 of
+#: 182, one corner of such a pair had sat ~1.6 px outside the ink; the samples' outputs and
+#: the held-out F1 are unchanged.
+PAIR_PLACE = True
+PAIR_MERGE = True
 SPLIT_FINE_PEAK = np.radians(40.0)
 SPLIT_FINE_VALLEY = 0.70
 
@@ -180,7 +191,9 @@ def split_ends(
     peak), the two peaks are the corners; where those chords see one broad peak (ends 3.5–4.5
     px wide), chords SPLIT_FINE_PX long may still find the two (see SPLIT_FINE_PX). A spike's
     tip (one peak) and a round cap (its turn spread evenly, no peak standing out) stay one
-    corner. Returns the corners and their finer turns (the corner's own turn where it stays one).
+    corner. A close pair of corners (the learned detector's) is placed again, or merged, by
+    the same tests (PAIR_PLACE). Returns the corners and their finer turns (the corner's own
+    turn where it stays one).
     """
     n = len(pts)
     corners = np.asarray(corners, dtype=np.int64)
@@ -192,41 +205,76 @@ def split_ends(
     fine = polyline.turning(pts, closed, wf, 2 * wf)
     gap = max(1, int(round(SPLIT_GAP / spacing)))
     offs = np.arange(-2 * window, 2 * window + 1)
-    finer: FloatArray | None = None  # the SPLIT_FINE_PX turn, once some corner needs it
-    split: dict[int, tuple[int, int, float, float]] = {}  # position in corners → the two corners, turns
-    for q in (int(q) for q in big):
-        c = int(corners[q])
-        # (corners come sorted along the trace: the nearest others are its neighbours)
-        if len(corners) > 1 and (closed or q > 0) and (c - int(corners[q - 1])) % n <= 2 * window:
-            continue  # its other corner is found already (the learned detector's pairs)
-        if len(corners) > 1 and (closed or q + 1 < len(corners)) and (int(corners[(q + 1) % len(corners)]) - c) % n <= 2 * window:
-            continue
-        sign = 1.0 if own[q] > 0 else -1.0
+    finer: list[FloatArray] = []  # the SPLIT_FINE_PX turn, once some corner needs it
+
+    def end_at(c: int, sign: float, whole: float) -> tuple[int, int, float, float] | None:
+        # the two corners of a square end around sample c (turning ``whole``), or None
         at = (c + offs) % n if closed else np.clip(c + offs, 0, n - 1)
         f = sign * fine[at]
         pair = _two_peaks(f, angle, gap, SPLIT_VALLEY)
-        if pair is not None and f[pair[0]] + f[pair[1]] < SPLIT_SHARE * abs(own[q]):
+        if pair is not None and f[pair[0]] + f[pair[1]] < SPLIT_SHARE * whole:
             pair = None
         if pair is None and SPLIT_FINE_PX > 0.0:
-            if finer is None:
+            if not finer:
                 wff = max(1, int(round(SPLIT_FINE_PX / spacing)))
-                finer = polyline.turning(pts, closed, wff, 2 * wff)
-            f = sign * finer[at]
+                finer.append(polyline.turning(pts, closed, wff, 2 * wff))
+            f = sign * finer[0][at]
             pair = _two_peaks(f, SPLIT_FINE_PEAK, gap, SPLIT_FINE_VALLEY)
             if pair is not None:
                 valley = pair[0] + int(np.argmin(f[pair[0] : pair[1] + 1]))
                 if not _square_turns(pts, closed, at, valley, sign, angle, wf):
                     pair = None
-        if pair is not None:
-            lo, hi = pair
-            split[q] = (int(at[lo]), int(at[hi]), float(sign * f[lo]), float(sign * f[hi]))
-    if not split:
+        if pair is None:
+            return None
+        lo, hi = pair
+        return int(at[lo]), int(at[hi]), float(sign * f[lo]), float(sign * f[hi])
+
+    m = len(corners)
+    bigs = {int(q) for q in big}
+
+    def close(q: int, step: int) -> bool:  # the neighbour of corner q that way is within 2 windows
+        if m < 2 or (not closed and not 0 <= q + step < m):
+            return False
+        return (step * (int(corners[(q + step) % m]) - int(corners[q]))) % n <= 2 * window
+
+    split: dict[int, tuple[int, int, float, float]] = {}  # position in corners → the two corners, turns
+    pairs: dict[int, tuple[int, int, float, float]] = {}  # a close pair's first → its two corners again
+    merged: dict[int, int] = {}  # a close pair's first → the one corner it becomes (no square end there)
+    for q in sorted(bigs):
+        c = int(corners[q])
+        sign = 1.0 if own[q] > 0 else -1.0
+        # (corners come sorted along the trace: the nearest others are its neighbours)
+        if close(q, -1):
+            continue  # its other corner is found already (the learned detector's pairs)
+        if close(q, 1):
+            # such a pair, alone: placed again at its end's two peaks (PAIR_PLACE)
+            q1 = (q + 1) % m
+            if PAIR_PLACE and q1 in bigs and not close(q1, 1) and own[q] * own[q1] > 0:
+                mid = c + ((int(corners[q1]) - c) % n) // 2
+                mid = mid % n if closed else mid
+                found = end_at(mid, sign, abs(own[q]))
+                if found is not None:
+                    pairs[q] = found
+                elif PAIR_MERGE:
+                    merged[q] = mid
+            continue
+        found = end_at(c, sign, abs(own[q]))
+        if found is not None:
+            split[q] = found
+    if not split and not pairs and not merged:
         return corners, own
     out: list[int] = []
     turns: list[float] = []
+    skip = {(q + 1) % m for q in (*pairs, *merged)}
     for q, c in enumerate(corners):
-        if q in split:
-            a, b, ta, tb = split[q]
+        if q in skip:
+            continue
+        if q in merged:
+            out.append(merged[q])
+            turns.append(float(turn[merged[q]]))
+            continue
+        if q in split or q in pairs:
+            a, b, ta, tb = split[q] if q in split else pairs[q]
             out += [a, b]
             turns += [ta, tb]
         else:

@@ -186,16 +186,21 @@ def test_thin_bars_keep_both_corners_of_each_square_end(detector, width, degrees
     assert len(path["segments"]) == 4  # four straight sides: nothing inserted along them
 
 
-@pytest.mark.parametrize("width", [3.0, 4.0, 4.5, 5.0, 6.0, 7.0])
-def test_round_caps_of_turned_strokes_stay_one_point(width):
+@pytest.mark.parametrize(
+    ("detector", "width"),
+    [*(("classical", w) for w in (3.0, 4.0, 4.5, 5.0, 6.0, 7.0)), ("learned", 6.0), ("learned", 7.0)],
+)
+def test_round_caps_of_turned_strokes_stay_one_point(detector, width):
     """A round-capped stroke (cv2.polylines) 3–7 px thick, turned by 0–84°, has at most one
     corner per cap with the classical detector: the split of square ends (its 0.5 px chords
-    too, ``salient.SPLIT_FINE_PX``) leaves round caps alone."""
+    too, ``salient.SPLIT_FINE_PX``) leaves round caps alone. The learned detector's pair of
+    corners on a 6 px cap at 14° (one of them off the ink) is one corner since session 31
+    (``salient.PAIR_MERGE``); it still has pairs on some 4.5–5 px caps."""
     for degrees in range(0, 90, 14):
         a = np.radians(degrees)
         centre, half = np.array([62.0, 62.0]), 40.0 * np.array([np.cos(a), np.sin(a)])
         img = images.polyline_stroke(124, [tuple(centre - half), tuple(centre + half)], width)
-        res = vectorize(img, VectorizeOptions(mode="outline"))
+        res = vectorize(img, VectorizeOptions(mode="outline", detector=detector))
         corners = [p["position"] for path in res["paths"] for p in path["points"] if p["kind"] == "corner"]
         assert len(corners) <= 2, (degrees, corners)
 
