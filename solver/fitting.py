@@ -442,6 +442,11 @@ def _refit_frame(
     return True, cx, cy, scale
 
 
+#: The note of a curve's diagnostics made with ``measure=False`` (:func:`line_curve`,
+#: :func:`_assemble`, :func:`_settle_kappa`).
+_NOT_MEASURED = "diagnostics not measured (measure=False)"
+
+
 def line_curve(points: FloatArray) -> Curve:
     """``fit(points, measure=False)`` for two points (an open line), without fit's generic stages.
 
@@ -470,7 +475,7 @@ def line_curve(points: FloatArray) -> Curve:
         max_interpolation_error_relative=err / diag if diag > 0 else 0.0, max_g1_angle=0.0,
         max_curvature_mismatch=0.0, inflections=[], straight_joins=[], boundary_points=[], peaks=[],
         off_point_peaks=[], joins=[], points=[], merged=[], warm_start="cold", straight=True,
-        notes=["diagnostics not measured (measure=False)", LINE_NOTE],
+        notes=[_NOT_MEASURED, LINE_NOTE],
     )  # fmt: skip
     return Curve(ctrl, ("line",), False, "kappa", pts, seg, t, diagnostics, None)
 
@@ -626,10 +631,6 @@ def settle_refit(
     solved = _Solved(ctrl, ("quadratic",) * k, seg, tt, boundary, "converged", state=(c, lam, t),
                      code=spec.code, shapes=spec.shape[off : off + k].copy())  # fmt: skip
     return _assemble(pts, closed, family, frame, merged, every, solved, opts, "used", measure=False)
-
-
-#: The note of a settled curve's diagnostics (``measure=False``, as :func:`_assemble` writes it).
-_NOT_MEASURED = "diagnostics not measured (measure=False)"
 
 
 def _settle_kappa(pts: FloatArray, closed: bool, state: CurveState, opts: Options) -> Curve | None:
@@ -1320,7 +1321,7 @@ def _assemble(
     max_err = float(errors.max()) if len(errors) else 0.0
     notes: list[str] = []
     if not measure:
-        notes.append("diagnostics not measured (measure=False)" if not peaks else
+        notes.append(_NOT_MEASURED if not peaks else
                      "diagnostics not measured but for the peaks (measure=False)")  # fmt: skip
     if merged.dropped:
         notes.append(f"merged coincident neighbours: input indices {merged.dropped}")
