@@ -78,6 +78,18 @@ STRAIGHT_INSET = 1.0
 #: their sides meet) within STRAIGHT_END px of the stretch's line, is a polygon's side.
 STRAIGHT_PIECE = 0.5
 STRAIGHT_END = 0.5
+#: A stretch that ends within STRAIGHT_CORNER px of a piece's end where that end is a corner
+#: gets no inset point there: the corner is the stretch's point. An input point a few pixels
+#: from a corner is a curvature maximum the trace has not (the corner's rounding is the
+#: trace's smoothing), and the κ segment it holds, running from the corner far along the
+#: line, bulged off it: the insertion rounds then put points on the line (each one more
+#: maximum). Session 32, outline mode, segments at mean boundary px: syn_sketch_junctions
+#: 97 at 0.149 → 84 at 0.143 (its T, X and V arms' stretches end 3.5–4 px from their corners);
+#: 120 synthetic sketches (seeds 500–619) 2,495 → 2,409 segments, mean 0.2196 → 0.2220 px;
+#: the other samples unchanged (kcurve-t: junctions 88 → 71). At 4 and 5 px the junctions the
+#: same, the synthetic set 2,444 and 2,418; at 7 px the junctions 95 at 0.201 (stretches that
+#: end 6.5–7 px from a corner lost the point that held their bend), at 9 px 100 at 0.217.
+STRAIGHT_CORNER = 6.0
 #: Where the curve strays inside a straight stretch, the bends next to it get a point (see
 #: ``_refine``); a stretch whose stray grew after the last round's bend points (its checked
 #: maximum above BEND_PROGRESS × the one before them) gets its point on the line at its worst
@@ -1515,19 +1527,22 @@ def _initial(n: int, closed: bool, salient: Salient, spacing: float, max_gap_px:
 
 
 def _straighten(
-    pts: FloatArray, where: FloatArray, idx: list[int], spacing: float
+    pts: FloatArray, where: FloatArray, idx: list[int], spacing: float, corners: bool = False
 ) -> tuple[list[int], npt.NDArray[np.bool_]]:
     """Straight stretches of an open piece (see ``STRAIGHT_EPS``): points at their insets, on their lines.
 
-    ``where`` is updated in place for the stretches' samples; the piece's ends keep theirs
-    (a stretch that reaches one still gets its inset point: without it, the curve from the
-    last point before the stretch to a corner strayed more, junctions 100 → 95 segments at
-    0.153 → 0.201 px, session 17). Returns the input indices (inset points added, those
-    inside a stretch dropped) and which samples lie strictly inside a stretch.
+    ``where`` is updated in place for the stretches' samples; the piece's ends keep theirs.
+    A stretch that reaches an end gets its inset point there unless ``corners`` (the piece's
+    ends are corners) and it ends within STRAIGHT_CORNER px of it (session 17, every such
+    inset dropped, junctions 100 → 95 segments at 0.153 → 0.201 px: the curve from the last
+    point before a stretch 6.5–7 px off its corner strayed more). Returns the input indices
+    (inset points added, those inside a stretch dropped) and which samples lie strictly
+    inside a stretch.
     """
     n = len(pts)
     straight = np.zeros(n, dtype=bool)
     inset = max(1, int(round(STRAIGHT_INSET / spacing)))
+    near = int(STRAIGHT_CORNER / spacing) if corners else -1
     out = set(idx)
     for lo, hi, centre, direction in polyline.straight_runs(
         pts, STRAIGHT_EPS, int(STRAIGHT_MIN_PX / spacing)
@@ -1543,7 +1558,7 @@ def _straighten(
         where[inner] = polyline.project(pts[inner], centre, direction)
         out -= set(range(a + 1, b))
         straight[a + 1 : b] = True
-        out |= {a, b}
+        out |= {j for j in (a, b) if min(j, n - 1 - j) > near}
     return sorted(out), straight
 
 
@@ -2182,7 +2197,7 @@ def _fit_polyline(
             if a % n == b % n and len(local) < 4:
                 local += [(b - a) // 3, 2 * (b - a) // 3]  # one corner on a loop: ends coincide
             sub_pts, sub_where = pts[span], where[span]
-            local, straight = _straighten(sub_pts, sub_where, sorted(set(local)), spacing)
+            local, straight = _straighten(sub_pts, sub_where, sorted(set(local)), spacing, corners=True)
             pieces.append((sub_pts, sub_where, local, straight, sharpness[span], check[span]))
         # the compiled κ loop of every piece at once (FIT_THREADS); the fit's budget is checked
         # as they start, all together here (one after the other, _refine checks it for each)

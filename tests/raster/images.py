@@ -91,3 +91,23 @@ def stadium(size: int = 200, a=(40.0, 100.0), b=(160.0, 100.0), width: float = 1
     pb = (int(round(b[0] * SS)), int(round(b[1] * SS)))
     cv2.line(img, pa, pb, 0, int(round(width * SS)), cv2.LINE_8)
     return _down(img, size)
+
+
+def tee(size: int = 240, width: float = 10.0, angle: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """A T of two strokes (round-ended lines: a bar y = 60 for 40 ≤ x ≤ 200, a stem x = 120 down
+    to y = 200) turned by ``angle`` degrees about (120, 120); and its two junction corners
+    (where the stem's sides meet the bar's lower side), in pixel-edge coordinates."""
+    img = _canvas(size)
+    c, s = np.cos(np.radians(angle)), np.sin(np.radians(angle))
+
+    def at(x: float, y: float) -> np.ndarray:
+        return np.array([120 + (x - 120) * c - (y - 120) * s, 120 + (x - 120) * s + (y - 120) * c])
+
+    def px(p: np.ndarray) -> tuple[int, int]:
+        return int(round(p[0] * SS)), int(round(p[1] * SS))
+
+    thick = int(round(width * SS))
+    cv2.line(img, px(at(40, 60)), px(at(200, 60)), 0, thick, cv2.LINE_8)
+    cv2.line(img, px(at(120, 60)), px(at(120, 200)), 0, thick, cv2.LINE_8)
+    corners = np.array([at(120 - width / 2, 60 + width / 2), at(120 + width / 2, 60 + width / 2)]) + 1.0 / 16.0
+    return _down(img, size), corners

@@ -556,6 +556,56 @@ def test_a_thick_straight_stroke_keeps_straight_sides_with_few_points():
     assert len(path["segments"]) <= 16
 
 
+@pytest.mark.parametrize("width", [8.0, 10.0, 12.0])
+@pytest.mark.parametrize("angle", [0.0, 45.0])
+def test_a_tee_s_straight_sides_run_into_its_junction_corners_without_a_point_beside_them(width, angle):
+    # the stem's and the bar's straight stretches end a few px short of the junction's corners
+    # (the trace's rounding); the corner is their point there, not an inset point beside it that
+    # the κ segment would bend at (solver.raster.fit.STRAIGHT_CORNER)
+    from solver.raster import fit
+
+    img, corners = images.tee(width=width, angle=angle)
+    (path,) = vectorize(img, VectorizeOptions(mode="outline"))["paths"]
+    assert path["diagnostics"]["within_tolerance"], path["diagnostics"]
+    pos = np.array([p["position"] for p in path["points"]])
+    kinds = [p["kind"] for p in path["points"]]
+    gap = np.hypot(*(pos[:, None, :] - corners[None]).transpose(2, 0, 1))  # point × corner
+    assert gap.min(axis=0).max() < 0.3, gap.min(axis=0)  # both corners found where the sides meet
+    others = gap[[k != "corner" for k in kinds]]
+    assert others.min() >= fit.STRAIGHT_CORNER, others.min()
+    # and the stem's sides stay straight into the corners
+    c, s = np.cos(np.radians(angle)), np.sin(np.radians(angle))
+    q = sample_segments(path["segments"], per=1024) - 120.0 - OFFSET
+    x, y = 120.0 + q[:, 0] * c + q[:, 1] * s, 120.0 - q[:, 0] * s + q[:, 1] * c  # in the T's frame
+    side = np.abs(np.abs(x - 120.0) - width / 2)
+    stem = (side < 1.5) & (y > 60 + width / 2 + 2) & (y < 190)
+    assert stem.sum() > 500 and side[stem].max() < 0.5, (stem.sum(), side[stem].max())
+
+
+def test_straight_stretches_end_at_a_corner_within_straight_corner_px():
+    from solver.raster import fit
+
+    # a piece from a corner at the origin: 4 px of rounding, a straight run along y = 0, a bend
+    s = np.arange(0.0, 60.0, 0.5)
+    rounding = np.column_stack([s[s < 4], 0.02 * (4 - s[s < 4]) ** 2])
+    line = np.column_stack([s[(s >= 4) & (s < 40)], np.zeros(((s >= 4) & (s < 40)).sum())])
+    a = np.radians(np.arange(1.0, 90.0, 1.5))
+    bend = np.column_stack([40 + 10 * np.sin(a), 10 - 10 * np.cos(a)])
+    pts = np.vstack([rounding, line, bend])
+    n = len(pts)
+    kept = {}
+    for corners in (False, True):
+        where = pts.copy()
+        idx, straight = fit._straighten(pts, where, [0, n - 1], 0.5, corners=corners)
+        assert straight[len(rounding) + 4 : len(rounding) + len(line) - 4].all()
+        kept[corners] = idx
+    inset = [i for i in kept[False] if 0 < i < len(rounding) + 6]
+    assert len(inset) == 1  # without corners, the stretch's inset point 1 px inside its start
+    assert [i for i in kept[True] if 0 < i < len(rounding) + 6] == []  # a corner: none beside it
+    far = set(kept[False]) - set(inset)
+    assert far and far == set(kept[True])  # the inset at the bend end stays either way
+
+
 def test_simplify_keeps_the_guarantee_with_fewer_segments():
     from solver.raster import fit
 
