@@ -104,6 +104,17 @@ STRAIGHT_CORNER = 6.0
 #: in every straying span of the stretch instead of one (0.5 px, κ, Hermite, trig: 4 beyond) took the
 #: junctions to 101 segments at 0.179 px: not kept.
 BEND_PROGRESS = 1.0
+#: Where the rounds end within tolerance with points on straight stretches (the BEND_PROGRESS
+#: rule's, or the worst sample's when no bend took a point), those points are dropped again
+#: where the curve through the others stays within tolerance and its checked mean within
+#: PRUNE_MEAN × tolerance (:func:`_off_the_lines`): each is a curvature maximum on a line, put
+#: there before the bends beside the stretch had their points, which hold the line once they
+#: do. Session 32, outline mode, segments at mean boundary px: syn_sketch_junctions 84 at
+#: 0.143 → 74 at 0.150 (the T's stem: four points on its sides, the curve without them 0.19 px
+#: off at worst as with them); 120 synthetic sketches 2,409 → 2,405 (mean 0.2220 → 0.2229 px),
+#: with ``auto`` 1,755 → 1,752; the other samples and every centreline unchanged. Without the
+#: mean bound the junctions 72 at 0.187; with 0.15 × tolerance 81 at 0.144.
+LINE_DROP = True
 
 #: ``epsilon`` with its default a = 2/3 is the κ-curve (the εκ cubic degree-elevated from the
 #: κ quadratic; the εκ paper, Fig. 1: "when a = 2/3, κ- and εκ-curves are identical"), and
@@ -1754,7 +1765,8 @@ def _kappa_args(
     flags = straight if straight is not None else np.zeros(len(pts), dtype=np.bool_)
     return (pts, normals, where, np.asarray(idx, dtype=np.int64), closed, tolerance, max_rounds, sharpness, check,
             snap, flags, _stretches(straight, len(pts)), EARLY_FINAL, NUDGE_START, NUDGE_FINAL,
-            NUDGE_REACH * tolerance, NUDGE_GAIN, NUDGE_STEP, BEND_PROGRESS, _kappa_cfg())  # fmt: skip
+            NUDGE_REACH * tolerance, NUDGE_GAIN, NUDGE_STEP, BEND_PROGRESS,
+            PRUNE_MEAN * tolerance if LINE_DROP else -1.0, _kappa_cfg())  # fmt: skip
 
 
 def _stretches(straight: npt.NDArray[np.bool_] | None, n: int) -> IntArray:
@@ -1854,6 +1866,48 @@ def _refine_compiled(
     _count(int(ahead[9]))
     curve, final, d = _compiled_curve(ahead, closed, where)
     return curve, final, d, int(ahead[8])
+
+
+def _off_the_lines(
+    pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str,
+    opts: dict[str, Any], tolerance: float, check: FloatArray, straight: npt.NDArray[np.bool_], curve: Fitted,
+    d: FloatArray,
+) -> tuple[list[int], Fitted, FloatArray]:  # fmt: skip
+    """The points the rounds put on straight stretches dropped where the curve stays within bounds (LINE_DROP).
+
+    All of them at once, else each in turn (a drop that keeps the bounds stays); each trial a
+    cold refit through the other points, kept where its checked maximum stays within
+    ``tolerance`` and the mean of its checked distances within PRUNE_MEAN × ``tolerance``.
+    :func:`solver.raster.kappa_loop._off_the_lines` is this for κ, compiled (the same numbers).
+    """
+    on_line = [i for i in idx if straight[i]]
+    if not on_line:
+        return idx, curve, d
+
+    def attempt(trial: list[int]) -> tuple[Fitted, FloatArray] | None:
+        if len(trial) < (3 if closed else 2):
+            return None
+        try:
+            fitted = _refit(np.array([where[i] for i in trial]), closed, family, opts, None)
+        except solver.SolverError:
+            return None
+        dist = nearest(fitted, pts, normals, trial)[0]
+        inside = dist[check > 0.0]
+        if not len(inside) or float((dist * check).max()) > tolerance:
+            return None
+        return (fitted, dist) if float(inside.mean()) <= PRUNE_MEAN * tolerance else None
+
+    trial = [i for i in idx if not straight[i]]
+    got = attempt(trial)
+    if got is not None:
+        return trial, *got
+    if len(on_line) > 1:  # each alone (from the points kept so far)
+        for i in on_line:
+            trial = [j for j in idx if j != i]
+            got = attempt(trial)
+            if got is not None:
+                idx, (curve, d) = trial, got
+    return idx, curve, d
 
 
 def _refine(
@@ -1989,6 +2043,11 @@ def _refine(
                 notes.append(f"the last refit failed ({exc}); the previous fit is kept")
                 idx = previous
         assert curve is not None
+        if LINE_DROP and straight is not None and float((d * check).max()) <= tolerance and \
+                time.perf_counter() <= fit_until:
+            idx, curve, d = _off_the_lines(pts, normals, where, idx, closed, family, opts, tolerance, check, straight,
+                                           curve, d)  # fmt: skip
+            last_state = curve.state
         if float((d * check).max()) <= tolerance and time.perf_counter() <= fit_until:
             curve, moved, measured = _nudge(pts, normals, where, idx, closed, family, opts, curve, NUDGE_FINAL,
                                             tolerance, check, nearest(curve, pts, normals, idx),

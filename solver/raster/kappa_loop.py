@@ -177,14 +177,57 @@ def _argmax(a: FloatArray, idx: IntArray, lo: int, hi: int) -> int:
     return best - lo
 
 
+@njit(cache=True, error_model="numpy")
+def _off_the_lines(
+    pts: FloatArray, normals: FloatArray, where: FloatArray, idx: IntArray, closed: bool, tolerance: float,
+    check: FloatArray, straight: np.ndarray, line_mean: float, ctrl: FloatArray, c: FloatArray, lam: FloatArray,
+    t: FloatArray, d: FloatArray, cfg: FloatArray,
+) -> tuple[bool, IntArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, int]:  # fmt: skip
+    """``fit._off_the_lines`` for κ: (ok, indices, controls, c, λ, t, distances, steps); not ok: bail."""
+    count = idx.shape[0]
+    lines = np.empty(count, dtype=np.int64)  # the points on lines, in order
+    m = 0
+    for k in range(count):
+        if straight[idx[k]]:
+            lines[m] = idx[k]
+            m += 1
+    steps = 0
+    rows = np.flatnonzero(check > 0.0)
+    least = 3 if closed else 2
+    # attempt 0: every point on a line at once (done if kept); then, with two or more, each alone
+    for attempt in range(m + 1 if m > 1 else (1 if m else 0)):
+        keep = np.empty(idx.shape[0], dtype=np.bool_)
+        for k in range(idx.shape[0]):
+            keep[k] = (not straight[idx[k]]) if attempt == 0 else idx[k] != lines[attempt - 1]
+        trial = idx[keep]
+        if trial.shape[0] < least:
+            continue
+        ok, ctrl_t, c_t, l_t, t_t, spent = _solve(_gather(where, trial), closed, False, np.zeros((0, 2)), np.zeros(0),
+                                                  np.zeros(0), cfg)  # fmt: skip
+        if not ok:
+            return False, idx, ctrl, c, lam, t, d, steps
+        steps += spent
+        d_t, _ = _measure(ctrl_t, closed, trial, pts, normals)
+        if rows.shape[0] == 0 or _checked_max(d_t, check) > tolerance:
+            continue
+        inside = d_t[rows]
+        if _pairwise_sum(inside, 0, inside.shape[0]) / inside.shape[0] <= line_mean:
+            idx, ctrl, c, lam, t, d = trial, ctrl_t, c_t, l_t, t_t, d_t
+            if attempt == 0:
+                break
+    return True, idx, ctrl, c, lam, t, d, steps
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
 def refine(
     pts: FloatArray, normals: FloatArray, where: FloatArray, idx0: IntArray, closed: bool, tolerance: float,
     max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int, straight: np.ndarray, run: IntArray,
     quick: bool, nudge_start: float, nudge_final: int, reach: float, gain: float, most: float,
-    bend_progress: float, cfg: FloatArray,
+    bend_progress: float, line_mean: float, cfg: FloatArray,
 ) -> tuple[int, IntArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, int, int]:  # fmt: skip
-    """The rounds and final nudges of ``fit._refine`` for κ; see the module docstring.
+    """The rounds, the drop of points on lines and the final nudges of ``fit._refine`` for κ; see the module docstring.
+
+    ``line_mean``: the mean bound of :func:`_off_the_lines` (negative: no drop, ``fit.LINE_DROP`` off).
 
     It releases the GIL (``solver.raster.fit`` runs a path's pieces on threads).
     ``where`` is not changed: the positions come back. Returns (outcome, indices, positions,
@@ -321,6 +364,12 @@ def refine(
     if ran_out:
         # the rounds ran out with points just inserted: fit them and measure that curve
         ok, ctrl, c, lam, t, spent, d, _ = _cold_fit(where, idx, closed, pts, normals, cfg)
+        if not ok:
+            return BAILED, empty, where, d, ctrl, c, lam, t, rounds, steps
+        steps += spent
+    if line_mean >= 0.0 and _checked_max(d, check) <= tolerance:
+        ok, idx, ctrl, c, lam, t, d, spent = _off_the_lines(pts, normals, where, idx, closed, tolerance, check,
+                                                            straight, line_mean, ctrl, c, lam, t, d, cfg)  # fmt: skip
         if not ok:
             return BAILED, empty, where, d, ctrl, c, lam, t, rounds, steps
         steps += spent

@@ -582,6 +582,31 @@ def test_a_tee_s_straight_sides_run_into_its_junction_corners_without_a_point_be
     assert stem.sum() > 500 and side[stem].max() < 0.5, (stem.sum(), side[stem].max())
 
 
+@pytest.mark.parametrize(("width", "angle"), [(10.0, 20.0), (12.0, 30.0), (14.0, 0.0)])
+def test_points_the_rounds_put_on_a_tee_s_straight_stem_are_dropped_again(monkeypatch, width, angle):
+    # the insertion rounds put a point on the stem's straight side before the cap's bends had
+    # theirs; the curve without it stays within bounds, so it goes (solver.raster.fit.LINE_DROP)
+    from solver.raster import fit
+
+    img, _ = images.tee(width=width, angle=angle)
+    c, s = np.cos(np.radians(angle)), np.sin(np.radians(angle))
+
+    def on_stem(path: dict) -> int:
+        p = np.array([q["position"] for q in path["points"]]) - 120.0 - OFFSET
+        x, y = 120.0 + p[:, 0] * c + p[:, 1] * s, 120.0 - p[:, 0] * s + p[:, 1] * c  # in the T's frame
+        side = np.abs(np.abs(x - 120.0) - width / 2) < 0.7
+        return int((side & (y > 60 + width / 2 + 8) & (y < 200 - width / 2 - 8)).sum())
+
+    (path,) = vectorize(img, VectorizeOptions(mode="outline"))["paths"]
+    monkeypatch.setattr(fit, "LINE_DROP", False)
+    (kept,) = vectorize(img, VectorizeOptions(mode="outline"))["paths"]
+    for p in (path, kept):
+        assert p["diagnostics"]["within_tolerance"], p["diagnostics"]
+    assert on_stem(kept) >= 1 and on_stem(path) == 0, (on_stem(kept), on_stem(path))
+    assert len(path["segments"]) < len(kept["segments"])
+    assert path["diagnostics"]["mean_error"] <= fit.PRUNE_MEAN  # the drop's mean bound (tolerance 1 px)
+
+
 def test_straight_stretches_end_at_a_corner_within_straight_corner_px():
     from solver.raster import fit
 
