@@ -15,6 +15,10 @@ Every tool's SVG is measured by the same code in the same run, on every image of
   thins each component to classify it) against outline mode (least of 10 each), and
   ``simplify`` with its removals and polishes compiled against the Python code (least of 5).
 
+After the table, the same measures totalled over SYNTHETIC_OUTLINES (60) held-out synthetic
+sketches (``scripts/synthetic.py``; one run each, outline mode), for a view wider than five
+images.
+
 ``kcurve`` runs with the defaults (tolerance 1 px); ``kcurve-s`` adds ``simplify``;
 ``kcurve-t`` fits the εκ-curves of the trigonometric basis (``family: epsilon-trig``, a =
 0.75) with the other defaults.
@@ -125,27 +129,36 @@ def _least_ms(run: Callable[[], str]) -> tuple[str, float]:
     return out, best
 
 
+def _potrace_in(tmp: str, gray: np.ndarray) -> Callable[[], str]:
+    """A call of potrace on ``gray`` (ink < 128) written as a PBM into ``tmp``: its SVG."""
+    pbm = Path(tmp) / "in.pbm"
+    out = Path(tmp) / "out.svg"
+    ok, buf = cv2.imencode(".pbm", np.where(gray < 128, 0, 255).astype(np.uint8))
+    pbm.write_bytes(buf.tobytes())
+
+    def run() -> str:
+        subprocess.run(["potrace", "-s", "-o", str(out), str(pbm)], check=True)
+        return out.read_text()
+
+    return run
+
+
 def run_potrace(gray: np.ndarray) -> tuple[str, float]:
     with tempfile.TemporaryDirectory() as tmp:
-        pbm = Path(tmp) / "in.pbm"
-        out = Path(tmp) / "out.svg"
-        ok, buf = cv2.imencode(".pbm", np.where(gray < 128, 0, 255).astype(np.uint8))
-        pbm.write_bytes(buf.tobytes())
-
-        def run() -> str:
-            subprocess.run(["potrace", "-s", "-o", str(out), str(pbm)], check=True)
-            return out.read_text()
-
-        return _least_ms(run)
+        return _least_ms(_potrace_in(tmp, gray))
 
 
-def run_vtracer(gray: np.ndarray) -> tuple[str, float]:
+def _vtracer_of(gray: np.ndarray) -> Callable[[], str]:
+    """A call of VTracer on ``gray`` (ink < 128, as a PNG): its SVG."""
     import vtracer
 
     ok, buf = cv2.imencode(".png", np.where(gray < 128, 0, 255).astype(np.uint8))
     data = buf.tobytes()
-    return _least_ms(lambda: vtracer.convert_raw_image_to_svg(data, img_format="png", colormode="binary",
-                                                              mode="spline"))  # fmt: skip
+    return lambda: str(vtracer.convert_raw_image_to_svg(data, img_format="png", colormode="binary", mode="spline"))
+
+
+def run_vtracer(gray: np.ndarray) -> tuple[str, float]:
+    return _least_ms(_vtracer_of(gray))
 
 
 def run_kcurve(gray: np.ndarray, simplify: bool = False, family: str = "kappa") -> tuple[str, float]:
@@ -386,9 +399,59 @@ def simplify_compiled(runs: int = 5) -> None:
               f"x{best[False] / best[True]:.2f} ({same})")
 
 
+#: Held-out synthetic sketches the outline totals run on (the first of HELD_OUT).
+SYNTHETIC_OUTLINES = 60
+
+
+def synthetic_outlines() -> None:
+    """Outline mode on held-out synthetic sketches: every tool's total segments and mean of means.
+
+    Wider than the five samples (random κ and εκ shapes with corners, strokes, blocky glyphs,
+    rendered with tremor, blur, noise and JPEG artefacts: ``scripts/synthetic.py``); one run
+    of each tool per image, measured as the table measures.
+    """
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import synthetic
+
+    tools: list[tuple[str, Callable[[np.ndarray], str]]] = [
+        ("kcurve", lambda g: vectorize(g, VectorizeOptions(mode="outline"))["svg"]),
+        ("kcurve-s", lambda g: vectorize(g, VectorizeOptions(mode="outline", simplify=True))["svg"]),
+        ("vtracer", lambda g: _vtracer_of(g)()),
+    ]
+    if shutil.which("potrace"):
+        tools.insert(0, ("potrace", lambda g: run_potrace_once(g)))
+    seeds = HELD_OUT[:SYNTHETIC_OUTLINES]
+    totals = {name: [0, 0.0, 0.0] for name, _ in tools}  # segments, sum of means, seconds
+    for seed in seeds:
+        gray = synthetic.make(seed).image
+        for name, fn in tools:
+            t = time.perf_counter()
+            svg = fn(gray)
+            totals[name][2] += time.perf_counter() - t
+            m = measure(svg, gray)
+            totals[name][0] += m["segments"]
+            totals[name][1] += m["mean"]
+    print(f"\noutline mode on {len(seeds)} held-out synthetic sketches (seeds {seeds.start}..{seeds.stop - 1}), "
+          "totals: segments, mean of the mean boundary px, s")  # fmt: skip
+    base = totals.get("potrace")
+    for name, (segs, means, secs) in totals.items():
+        cmp = ""
+        if base is not None and name != "potrace":
+            cmp = (f"   segs x{segs / max(base[0], 1):.2f}, mean {(means - base[1]) / len(seeds):+.3f} px"
+                   f" (the samples' target would be {'met' if segs <= base[0] and means <= base[1] + 0.05 * len(seeds) else 'missed'})")  # fmt: skip
+        print(f"  {name:8} {segs:6d} {means / len(seeds):7.3f} {secs:6.1f}{cmp}")
+
+
+def run_potrace_once(gray: np.ndarray) -> str:
+    """The SVG potrace makes of one image, one run (:func:`run_potrace` without its timing)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        return _potrace_in(tmp, gray)()
+
+
 def main() -> None:
-    """Outline table, centrelines, salient-point F1."""
+    """Outline table, synthetic outline totals, centrelines, salient-point F1."""
     _outline_table()
+    synthetic_outlines()
     centerlines()
     salient_f1()
 
