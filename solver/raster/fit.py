@@ -1543,8 +1543,9 @@ def _straighten(
     """Straight stretches of an open piece (see ``STRAIGHT_EPS``): points at their insets, on their lines.
 
     ``where`` is updated in place for the stretches' samples; the piece's ends keep theirs.
-    A stretch that reaches an end gets its inset point there unless ``corners`` (the piece's
-    ends are corners) and it ends within STRAIGHT_CORNER px of it (session 17, every such
+    A stretch that reaches an end gets its inset point there unless ``corners`` (a piece
+    between corners: its ends are corners, or an open stroke's own end for the first and last
+    piece of a centreline) and it ends within STRAIGHT_CORNER px of it (session 17, every such
     inset dropped, junctions 100 → 95 segments at 0.153 → 0.201 px: the curve from the last
     point before a stretch 6.5–7 px off its corner strayed more). Returns the input indices
     (inset points added, those inside a stretch dropped) and which samples lie strictly
@@ -1890,6 +1891,8 @@ def _off_the_lines(
         try:
             fitted = _refit(np.array([where[i] for i in trial]), closed, family, opts, None)
         except solver.SolverError:
+            return None
+        if not fitted.diagnostics.converged:  # (κ's compiled solves converge, or hand the piece back)
             return None
         dist = nearest(fitted, pts, normals, trial)[0]
         inside = dist[check > 0.0]
