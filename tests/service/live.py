@@ -21,9 +21,28 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+_CACHE_WARM = False
+
+
+def _warm_cache(env: dict[str, str]) -> None:
+    """Fill the numba cache once per test session, in one process, before any server starts.
+
+    Each solve worker warms up at start-up; with a cold cache (after a change to ``solver/``)
+    every worker compiles the kernels at once (~2.5 min in one process on 2 cores), past the
+    readiness wait below unless in-process tests that ran first had filled the cache. After
+    this the workers load it (~3 s).
+    """
+    global _CACHE_WARM
+    if not _CACHE_WARM:
+        subprocess.run([sys.executable, "-c", "from service.runtime import warm; warm()"], cwd=ROOT, env=env,
+                       check=True, timeout=900)  # fmt: skip
+        _CACHE_WARM = True
+
+
 def start_server(env_extra: dict[str, str]) -> tuple[subprocess.Popen[bytes], str]:
     port = free_port()
     env = {**os.environ, "KCURVE_HOST": "127.0.0.1", "KCURVE_PORT": str(port), **env_extra}
+    _warm_cache(env)
     log = tempfile.NamedTemporaryFile(prefix="kcurve-server-", suffix=".log", delete=False)  # noqa: SIM115
     proc = subprocess.Popen([sys.executable, "-m", "service"], cwd=ROOT, env=env,
                             stdout=log, stderr=subprocess.STDOUT)  # fmt: skip
