@@ -192,10 +192,12 @@ def _off_the_lines(
             lines[m] = idx[k]
             m += 1
     steps = 0
+    if m == 0:
+        return True, idx, ctrl, c, lam, t, d, steps
     rows = np.flatnonzero(check > 0.0)
     least = 3 if closed else 2
     # attempt 0: every point on a line at once (done if kept); then, with two or more, each alone
-    for attempt in range(m + 1 if m > 1 else (1 if m else 0)):
+    for attempt in range(1 if m == 1 else m + 1):
         keep = np.empty(idx.shape[0], dtype=np.bool_)
         for k in range(idx.shape[0]):
             keep[k] = (not straight[idx[k]]) if attempt == 0 else idx[k] != lines[attempt - 1]
