@@ -143,6 +143,22 @@ NUDGE_GAIN = 0.8
 NUDGE_STEP = 0.5
 NUDGE_START = 3.0
 NUDGE_FINAL = 2
+#: κ with its defaults and without ``simplify``: the final curve's points are polished by
+#: least squares (:func:`_polish`, at most FINAL_POLISH_EVALS evaluations, the compiled one
+#: on the fit's threads) instead of the NUDGE_FINAL nudges; kept only where it lowers the
+#: squared offsets and keeps the curve within tolerance (0: the nudges, as before session 33).
+#: ``simplify`` keeps the nudges (its own polishes follow). The nudges move each point along
+#: its normal by its window's mean offset, whose fixed point is not the least-squares one; a
+#: polish of two evaluations moves the points along the normal and the trace (one Jacobian,
+#: one Levenberg–Marquardt step). Session 33, outline mode, same segments everywhere: mean
+#: boundary px sk_horse 0.313 → 0.292 (potrace 0.250 + 0.05 is the target), junctions 0.150 →
+#: 0.105, wobbly loop 0.240 → 0.223, circles 0.116 → 0.115, star unchanged; 60 held-out
+#: synthetic sketches 0.231 → 0.202 (1,240 segments either way); centrelines against their
+#: truth: junctions 0.211 → 0.189, wobbly loop 0.243 → 0.215, circles 0.166 → 0.162. Cost,
+#: 20 alternated runs (a slow phase of this machine): horse +3–5 ms (21 → 25), junctions
+#: +2–4, wobbly loop +2–4, circles +3–5. After the nudges instead of them: horse 0.290, +6 ms;
+#: one evaluation is no step (the mean unchanged); normal moves only: 0.297.
+FINAL_POLISH_EVALS = 2
 #: κ: a round whose fitted curve is already within tolerance ends the insertions at once,
 #: without its own nudge (which, unbounded, could push a span out and start another round):
 #: the final nudges follow. Session 21, bench/vectorize.py: the same segments on every
@@ -1761,11 +1777,16 @@ def _kappa_state(curve: Fitted, count: int, closed: bool) -> tuple[FloatArray, F
 def _kappa_args(
     pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, tolerance: float,
     max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int, straight: npt.NDArray[np.bool_] | None,
+    polish: bool = False,
 ) -> tuple[Any, ...]:  # fmt: skip
-    """The arguments of :func:`solver.raster.kappa_loop.refine` for one piece (see :func:`_refine`)."""
+    """The arguments of :func:`solver.raster.kappa_loop.refine` for one piece (see :func:`_refine`).
+
+    ``polish``: the final polish follows the loop (:data:`FINAL_POLISH_EVALS`), which then
+    makes no final nudges.
+    """
     flags = straight if straight is not None else np.zeros(len(pts), dtype=np.bool_)
     return (pts, normals, where, np.asarray(idx, dtype=np.int64), closed, tolerance, max_rounds, sharpness, check,
-            snap, flags, _stretches(straight, len(pts)), EARLY_FINAL, NUDGE_START, NUDGE_FINAL,
+            snap, flags, _stretches(straight, len(pts)), EARLY_FINAL, NUDGE_START, 0 if polish else NUDGE_FINAL,
             NUDGE_REACH * tolerance, NUDGE_GAIN, NUDGE_STEP, BEND_PROGRESS,
             PRUNE_MEAN * tolerance if LINE_DROP else -1.0, _kappa_cfg())  # fmt: skip
 
@@ -1779,13 +1800,14 @@ def _stretches(straight: npt.NDArray[np.bool_] | None, n: int) -> IntArray:
 
 
 def _refine_ahead(
-    jobs: list[tuple[Any, ...] | None], simplify_until: float | None = None
+    jobs: list[tuple[Any, ...] | None], simplify_until: float | None = None, polish_until: float | None = None,
 ) -> list[Future[tuple[Any, Any]] | None]:  # fmt: skip
     """:func:`_ahead` of each job (None: none), started on FIT_THREADS threads.
 
     The longest pieces start first; the caller takes each piece's result when it comes to
     that piece (settling the ones before it meanwhile). ``simplify_until``: simplify each
-    piece there too, within that budget (None: no simplify).
+    piece there too, within that budget (None: no simplify); ``polish_until``: its final
+    polish instead (:data:`FINAL_POLISH_EVALS`), unless past that instant.
     """
     global _THREADS
 
@@ -1793,37 +1815,66 @@ def _refine_ahead(
         _THREADS = ThreadPoolExecutor(FIT_THREADS, thread_name_prefix="kcurve-fit")
     out: list[Future[tuple[Any, Any]] | None] = [None] * len(jobs)
     for k in sorted((k for k, job in enumerate(jobs) if job is not None), key=lambda k: -len(jobs[k][0])):  # type: ignore[index]
-        out[k] = _THREADS.submit(_ahead, jobs[k], simplify_until)  # type: ignore[arg-type]
+        out[k] = _THREADS.submit(_ahead, jobs[k], simplify_until, polish_until)  # type: ignore[arg-type]
     return out
 
 
-def _ahead(job: tuple[Any, ...], simplify_until: float | None) -> tuple[Any, Any]:
-    """On a fit thread: the compiled κ loop of one piece, then (``simplify_until`` given) its ``simplify``.
+def _ahead(job: tuple[Any, ...], simplify_until: float | None, polish_until: float | None = None) -> tuple[Any, Any]:
+    """On a fit thread: the compiled κ loop of one piece, then its ``simplify`` or its final polish.
 
     Returns the loop's outcome (:func:`solver.raster.kappa_loop.refine`) and, where the piece
-    came out within tolerance, :func:`_simplify` of its curve as :func:`_refine` would have
-    made it (curve, indices, distances, stopped, positions, solver steps), or None. The
-    removals and polishes are compiled (:mod:`solver.raster.simplify_loop`, without the GIL)
-    but for the trials they hand back; their answer is the same on any thread.
+    came out within tolerance, what :func:`_refine` would have made of its curve (curve,
+    indices, distances, stopped, positions, solver steps), or None: :func:`_simplify` with
+    ``simplify_until`` given, else :func:`_final_polish` with ``polish_until`` given and not
+    passed. The removals and polishes are compiled (:mod:`solver.raster.simplify_loop`,
+    without the GIL) but for the trials they hand back; their answer is the same on any thread.
     """
     from solver.raster import kappa_loop
 
     outcome = kappa_loop.refine(*job)
     pts, normals, where, idx, closed, tolerance, _, sharpness, check = job[:9]
-    if simplify_until is None or outcome[0] != kappa_loop.DONE:
+    if (simplify_until is None and polish_until is None) or outcome[0] != kappa_loop.DONE:
         return outcome, None
     moved = where.copy()
     curve, final, d = _compiled_curve(outcome, closed, moved)
     if float((d * check).max()) > tolerance:
         return outcome, None
+    if simplify_until is None and polish_until is not None and time.perf_counter() > polish_until:
+        return outcome, None
     tally = [0]
     token = _STEPS.set(tally)
+    stopped = False
     try:
-        curve, final, d, stopped = _simplify(pts, normals, moved, final, closed, "kappa", {}, tolerance, sharpness,
-                                             check, None, curve, d, curve.state, simplify_until)  # fmt: skip
+        if simplify_until is not None:
+            curve, final, d, stopped = _simplify(pts, normals, moved, final, closed, "kappa", {}, tolerance,
+                                                 sharpness, check, None, curve, d, curve.state, simplify_until)  # fmt: skip
+        else:
+            curve, d = _final_polish(pts, normals, moved, final, closed, curve, tolerance, check)
     finally:
         _STEPS.reset(token)
     return outcome, (curve, final, d, stopped, moved, tally[0])
+
+
+def _final_polishes(family: str, opts: dict[str, Any], simplify: bool) -> bool:
+    """Whether a piece's fit ends with the final polish (:data:`FINAL_POLISH_EVALS`) instead of the final nudges."""
+    return FINAL_POLISH_EVALS > 0 and family == "kappa" and not opts and not simplify
+
+
+def _final_polish(
+    pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, curve: Fitted,
+    tolerance: float, check: FloatArray,
+) -> tuple[Fitted, FloatArray]:  # fmt: skip
+    """The final polish of a κ piece within tolerance (:data:`FINAL_POLISH_EVALS`): the curve and its distances.
+
+    ``where`` receives the polished positions (each within NUDGE_REACH × tolerance of its
+    traced sample, as a nudge's); the curve comes back unchanged where the polish would
+    not lower the squared offsets or would leave the tolerance.
+    """
+    curve, moved, measured = _polish(pts, normals, where, idx, closed, curve, tolerance, check,
+                                     nearest(curve, pts, normals, idx), FINAL_POLISH_EVALS,
+                                     reach=NUDGE_REACH * tolerance)  # fmt: skip
+    where[:] = moved
+    return curve, measured[0]
 
 
 def _compiled_curve(ahead: tuple[Any, ...], closed: bool, where: FloatArray) -> tuple[Fitted, list[int], FloatArray]:
@@ -1844,7 +1895,7 @@ def _compiled_curve(ahead: tuple[Any, ...], closed: bool, where: FloatArray) -> 
 def _refine_compiled(
     pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], closed: bool, tolerance: float,
     max_rounds: int, sharpness: FloatArray, check: FloatArray, snap: int, straight: npt.NDArray[np.bool_] | None,
-    ahead: tuple[Any, ...] | None = None,
+    ahead: tuple[Any, ...] | None = None, polish: bool = False,
 ) -> tuple[Fitted, list[int], FloatArray, int] | None:  # fmt: skip
     """:func:`_refine`'s rounds and final nudges for κ in one compiled call, or None (the Python loop's turn).
 
@@ -1853,7 +1904,7 @@ def _refine_compiled(
     is then untouched. Otherwise ``where`` holds the nudged positions and the curve (as the
     Python loop's: a fast-path curve, or an open pair's line), the indices, distances and
     rounds come back. ``ahead``: the compiled loop's outcome for these arguments, already
-    computed (:func:`_refine_ahead`).
+    computed (:func:`_refine_ahead`); ``polish``: the final polish follows (no final nudges).
     """
     if not COMPILED_KAPPA:
         return None
@@ -1861,7 +1912,7 @@ def _refine_compiled(
 
     if ahead is None:
         ahead = kappa_loop.refine(*_kappa_args(pts, normals, where, idx, closed, tolerance, max_rounds, sharpness,
-                                               check, snap, straight))  # fmt: skip
+                                               check, snap, straight, polish))  # fmt: skip
     if ahead[0] != kappa_loop.DONE:
         return None
     _count(int(ahead[9]))
@@ -1933,7 +1984,9 @@ def _refine(
     Past ``fit_until`` no point is inserted and no nudge made (a note says so: the curve
     may then stray beyond the tolerance). ``ahead``: the compiled κ loop's outcome for this
     piece, computed beforehand (:func:`_refine_ahead`; it then stands for the budget check),
-    and ``simplified`` what ``simplify`` made of its curve there (None: simplify here).
+    and ``simplified`` what ``simplify`` (or the final polish) made of its curve there (None:
+    here). Without ``simplify`` a κ piece with the defaults ends with the final polish
+    (:data:`FINAL_POLISH_EVALS`) instead of the final nudges.
 
     ``where`` overrides the position of input samples (corner points) and receives the nudged
     positions (:func:`_nudge`); ``check`` is 0 where the tolerance is not checked. Returns the
@@ -1950,10 +2003,11 @@ def _refine(
     last_state = None
     bent: dict[int, float] = {}  # stretch → its stray when bend points last went in for it
     quick = EARLY_FINAL and family == "kappa" and not opts
+    polish = _final_polishes(family, opts, simplify)
     compiled = None
     if quick and (ahead is not None or time.perf_counter() <= fit_until):
         compiled = _refine_compiled(pts, normals, where, idx, closed, tolerance, max_rounds, sharpness, check, snap,
-                                    straight, ahead)  # fmt: skip
+                                    straight, ahead, polish)  # fmt: skip
     if compiled is not None:
         curve, idx, d, rounds = compiled
         last_state = curve.state
@@ -2051,13 +2105,20 @@ def _refine(
             idx, curve, d = _off_the_lines(pts, normals, where, idx, closed, family, opts, tolerance, check, straight,
                                            curve, d)  # fmt: skip
             last_state = curve.state
-        if float((d * check).max()) <= tolerance and time.perf_counter() <= fit_until:
+        if not polish and float((d * check).max()) <= tolerance and time.perf_counter() <= fit_until:
             curve, moved, measured = _nudge(pts, normals, where, idx, closed, family, opts, curve, NUDGE_FINAL,
                                             tolerance, check, nearest(curve, pts, normals, idx),
                                             NUDGE_REACH * tolerance)  # fmt: skip
             where[:] = moved
             d = measured[0]
             last_state = curve.state
+    if polish and float((d * check).max()) <= tolerance:
+        if simplified is not None:  # polished on the fit's threads, from this very curve (_refine_ahead)
+            curve, idx, d, _, moved, steps = simplified
+            where[:] = moved
+            _count(steps)
+        elif time.perf_counter() <= fit_until:
+            curve, d = _final_polish(pts, normals, where, idx, closed, curve, tolerance, check)
     if simplify and float((d * check).max()) <= tolerance:
         if simplified is not None:  # done on the fit's threads, from this very curve (_refine_ahead)
             curve, idx, d, stopped, moved, steps = simplified
@@ -2210,6 +2271,8 @@ def _fit_polyline(
     check = np.ones(n)
     # the pieces go to the fit's threads with their simplify too (_refine's budget: the sooner)
     ahead_until = min(simplify_until, fit_until) if simplify and COMPILED_SIMPLIFY else None
+    polish = _final_polishes(family, opts, simplify)  # each piece's final polish (on the threads too)
+    polish_until = fit_until if polish and COMPILED_SIMPLIFY else None
     if corner_idx:
         where[corner_idx] = corner_positions(pts, corner_idx, closed, zone, 3 * zone, max_corner_shift)
     for i in corner_idx:
@@ -2227,7 +2290,7 @@ def _fit_polyline(
         normals = trace_normals(pts, closed)
         started = (
             _refine_ahead([_kappa_args(pts, normals, where, idx, closed, tolerance, max_rounds, sharpness, check,
-                                       snap, straight)], ahead_until)[0]  # fmt: skip
+                                       snap, straight, polish)], ahead_until, polish_until)[0]  # fmt: skip
             if _threaded(family, opts) and time.perf_counter() <= fit_until
             else None
         )
@@ -2266,10 +2329,10 @@ def _fit_polyline(
         ahead: list[Future[tuple[Any, Any]] | None] = [None] * len(pieces)
         if _threaded(family, opts):
             ahead = _refine_ahead([
-                _kappa_args(p, piece_n, w, loc, False, tolerance, max_rounds, sh, ch, snap, st)
+                _kappa_args(p, piece_n, w, loc, False, tolerance, max_rounds, sh, ch, snap, st, polish)
                 if time.perf_counter() <= fit_until else None
                 for (p, w, loc, st, sh, ch), piece_n in zip(pieces, piece_normals, strict=True)
-            ], ahead_until)  # fmt: skip
+            ], ahead_until, polish_until)  # fmt: skip
         yield
         for span, piece_n, piece, done in zip(spans, piece_normals, pieces, ahead, strict=True):
             sub_pts, sub_where, local, straight, sub_sharp, sub_check = piece

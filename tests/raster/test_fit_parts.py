@@ -427,11 +427,12 @@ def test_rounds_that_run_out_report_the_curve_they_return():
         assert fp.within_tolerance == (fp.max_error <= 0.02)
 
 
-def test_a_kappa_piece_within_tolerance_at_its_first_fit_goes_straight_to_the_final_nudges(monkeypatch):
+def test_a_kappa_piece_within_tolerance_at_its_first_fit_goes_straight_to_its_final_step(monkeypatch):
     """EARLY_FINAL: no round nudge (unbounded, it could push a span out) once the curve fits.
 
-    The Python loop's nudges are recorded (the compiled loop, which gives the same curve as
-    checked at the end, makes them inside one compiled call)."""
+    The final step is the final polish (FINAL_POLISH_EVALS), or with it off the final nudges.
+    The Python loop's nudges and polish are recorded (the compiled loop, which gives the same
+    curve as checked at the end, makes its nudges inside one compiled call)."""
     from solver.raster.salient import CURVATURE_MAX, Salient
 
     monkeypatch.setattr(fit, "COMPILED_KAPPA", False)
@@ -441,30 +442,43 @@ def test_a_kappa_piece_within_tolerance_at_its_first_fit_goes_straight_to_the_fi
     pts = np.column_stack([np.cos(t), 0.45 * np.sin(t)]) * 60.0 + 100.0
     spacing = float(polyline.perimeter(pts, True)) / n
     sal = Salient(index=np.array([0, 100, 200, 300]), kind=[CURVATURE_MAX] * 4, score=np.ones(4))
-    calls: list[int] = []
-    real = fit._nudge
+    calls: list[int | str] = []
+    real_nudge, real_polish = fit._nudge, fit._final_polish
 
     def nudge(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202 - records its rounds argument
         calls.append(args[8])
-        return real(*args, **kwargs)
+        return real_nudge(*args, **kwargs)
+
+    def polish(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202 - records the final polish
+        calls.append("polish")
+        return real_polish(*args, **kwargs)
 
     monkeypatch.setattr(fit, "_nudge", nudge)
-    fp = fit.fit_polyline(pts, True, sal, spacing=spacing, tolerance=1.0)
-    assert fp.rounds == 1 and fp.within_tolerance  # one fit, no insertion
-    assert calls == [fit.NUDGE_FINAL]  # the final nudges only
-    calls.clear()
-    monkeypatch.setattr(fit, "EARLY_FINAL", False)
-    fit.fit_polyline(pts, True, sal, spacing=spacing, tolerance=1.0)
-    assert calls == [1, fit.NUDGE_FINAL]  # the round's nudge, then the final ones
-    for early in (True, False):
-        monkeypatch.setattr(fit, "EARLY_FINAL", early)
-        monkeypatch.setattr(fit, "COMPILED_KAPPA", False)
-        python = fit.fit_polyline(pts, True, sal, spacing=spacing, tolerance=1.0)
-        monkeypatch.setattr(fit, "COMPILED_KAPPA", True)
-        compiled = fit.fit_polyline(pts, True, sal, spacing=spacing, tolerance=1.0)
-        assert python.position.tolist() == compiled.position.tolist()
-        assert python.curves[0].controls.tolist() == compiled.curves[0].controls.tolist()
-        assert (python.rounds, python.iterations) == (compiled.rounds, compiled.iterations)
+    monkeypatch.setattr(fit, "_final_polish", polish)
+    for evals, final in ((fit.FINAL_POLISH_EVALS, "polish"), (0, fit.NUDGE_FINAL)):
+        monkeypatch.setattr(fit, "FINAL_POLISH_EVALS", evals)
+        monkeypatch.setattr(fit, "EARLY_FINAL", True)
+        calls.clear()
+        fp = fit.fit_polyline(pts, True, sal, spacing=spacing, tolerance=1.0)
+        assert fp.rounds == 1 and fp.within_tolerance  # one fit, no insertion
+        assert calls == [final]  # the final step only
+        calls.clear()
+        monkeypatch.setattr(fit, "EARLY_FINAL", False)
+        fit.fit_polyline(pts, True, sal, spacing=spacing, tolerance=1.0)
+        assert calls == [1, final]  # the round's nudge, then the final step
+    monkeypatch.setattr(fit, "_nudge", real_nudge)
+    monkeypatch.setattr(fit, "_final_polish", real_polish)
+    for evals in (2, 0):
+        monkeypatch.setattr(fit, "FINAL_POLISH_EVALS", evals)
+        for early in (True, False):
+            monkeypatch.setattr(fit, "EARLY_FINAL", early)
+            monkeypatch.setattr(fit, "COMPILED_KAPPA", False)
+            python = fit.fit_polyline(pts, True, sal, spacing=spacing, tolerance=1.0)
+            monkeypatch.setattr(fit, "COMPILED_KAPPA", True)
+            compiled = fit.fit_polyline(pts, True, sal, spacing=spacing, tolerance=1.0)
+            assert python.position.tolist() == compiled.position.tolist()
+            assert python.curves[0].controls.tolist() == compiled.curves[0].controls.tolist()
+            assert (python.rounds, python.iterations) == (compiled.rounds, compiled.iterations)
 
 
 def test_cached_gaussian_kernels_filter_as_scipy_does_bit_for_bit():

@@ -524,6 +524,7 @@ def test_every_reported_point_lies_on_its_fitted_curve(shared_dir):
 def test_nudging_points_off_the_trace_brings_the_curve_closer(monkeypatch):
     from solver.raster import fit
 
+    monkeypatch.setattr(fit, "FINAL_POLISH_EVALS", 0)  # the final nudges (the other families', simplify's)
     img = wobbly_shape()
     default = vectorize(img, VectorizeOptions(mode="outline"))["paths"][0]
     monkeypatch.setattr(fit, "NUDGE_START", 0.0)  # no nudging inside the refit loop
@@ -538,6 +539,37 @@ def test_nudging_points_off_the_trace_brings_the_curve_closer(monkeypatch):
     assert final_only["diagnostics"]["max_error"] <= on_trace["diagnostics"]["max_error"]
     # nudged refits stop inserting sooner
     assert len(default["segments"]) <= len(on_trace["segments"])
+
+
+def test_the_final_polish_brings_the_curve_closer_than_the_final_nudges(monkeypatch, shared_dir):
+    """κ without simplify ends with a least-squares polish of its points (fit.FINAL_POLISH_EVALS)
+    instead of the final nudges: the same points, closer to the trace on average and within
+    tolerance, each still within NUDGE_REACH × tolerance of the trace (the curve passes
+    through it), and every reported point on its curve."""
+    import cv2
+
+    from solver.raster import fit, pipeline
+
+    horse = cv2.imread(str(shared_dir / "raster-samples" / "sk_horse.png"), cv2.IMREAD_GRAYSCALE)
+    for image in (wobbly_shape(), horse):
+        opts = VectorizeOptions(mode="outline")
+        polished = vectorize(image, opts)["paths"]
+        with monkeypatch.context() as m:
+            m.setattr(fit, "FINAL_POLISH_EVALS", 0)
+            nudged = vectorize(image, opts)["paths"]
+        assert [len(p["segments"]) for p in polished] == [len(p["segments"]) for p in nudged]
+        for p in polished:  # (max_error also counts the rounded trace beside a corner, which is not checked)
+            assert p["diagnostics"]["within_tolerance"], p["diagnostics"]
+        traced = np.vstack([tr.points for tr in pipeline.traces(image, opts)[1]])
+        smooth = np.array([q["position"] for p in polished for q in p["points"] if q["kind"] != "corner"])
+        assert cKDTree(traced).query(smooth)[0].max() <= fit.NUDGE_REACH * opts.tolerance + 1e-9
+        for p in polished:
+            d, _ = cKDTree(sample_segments(p["segments"], per=4001)).query([q["position"] for q in p["points"]])
+            assert d.max() < 1e-2
+        # the traced samples' mean distance to the curves, measured here on dense samples of both
+        near = [cKDTree(np.vstack([sample_segments(p["segments"], per=401) for p in paths])).query(traced)[0]
+                for paths in (polished, nudged)]  # fmt: skip
+        assert near[0].mean() < 0.95 * near[1].mean(), (near[0].mean(), near[1].mean())
 
 
 def test_a_thick_straight_stroke_keeps_straight_sides_with_few_points():
@@ -663,7 +695,9 @@ def test_simplify_stops_at_its_time_budget_and_keeps_the_guarantee(monkeypatch):
     from solver.raster import fit, pipeline
 
     img = wobbly_shape()
-    plain = vectorize(img, VectorizeOptions(mode="outline", tolerance=0.5))
+    with monkeypatch.context() as m:  # the curve simplify starts from: the final nudges, not the final polish
+        m.setattr(fit, "FINAL_POLISH_EVALS", 0)
+        plain = vectorize(img, VectorizeOptions(mode="outline", tolerance=0.5))
     full = vectorize(img, VectorizeOptions(mode="outline", tolerance=0.5, simplify=True, simplify_budget=1e6))
     assert not full["simplify_stopped"] and not full["paths"][0]["diagnostics"]["simplify_stopped"]
     # no time at all: the curve as fitted, said so
