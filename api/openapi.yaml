@@ -1247,7 +1247,8 @@ components:
           type: integer
           title: Iterations
           description: 'Solver steps (plain and Newton) of every fit made for this path: the refinement''s
-            refits and nudges, `simplify`''s trials and polish, and the final fits of its pieces.'
+            refits and nudges, its final polish (κ) or nudges, `simplify`''s trials and polish, and the
+            final fits of its pieces.'
         rounds:
           type: integer
           title: Rounds

@@ -424,7 +424,8 @@ class VectorPathDiagnostics(BaseModel):
     converged: bool
     iterations: int = Field(
         description="Solver steps (plain and Newton) of every fit made for this path: the refinement's refits "
-        "and nudges, `simplify`'s trials and polish, and the final fits of its pieces."
+        "and nudges, its final polish (κ) or nudges, `simplify`'s trials and polish, and the final fits of its "
+        "pieces."
     )
     rounds: int = Field(description="Fits until every span was within tolerance (or the round limit).")
     max_error: float = Field(description="Largest distance (px) from a trace sample to the curve.")

@@ -269,7 +269,7 @@ class FittedPath:
     #: the refinement stopped at its time budget in some piece (:data:`FIT_STOPPED`)
     fit_stopped: bool = False
     #: solver steps (plain and Newton) of every fit made for this path: the refinement's refits
-    #: and nudges, simplify's trials and polish, the settling (and εκ) fits
+    #: and nudges, the final polish (κ) or nudges, simplify's trials and polish, the settling (and εκ) fits
     iterations: int = 0
     #: how close (px) the SVG's cubics stay to segments without an SVG form (SVG_SHARE)
     svg_tolerance: float = SVG_SHARE
