@@ -207,6 +207,12 @@ PRUNE_MEAN = 0.28
 #: families (no polish, one pass) lose a few removals to the smaller budget:
 #: ``epsilon-trig`` horse, junctions, wobbly +1 segment each, at 0.004, 0.001 and 0.031 px less.
 PRUNE_PASSES = 4
+#: A removal trial that leaves the curve more than PRUNE_HOPELESS × the tolerance from the
+#: trace over the span the point leaves (before any polish) is not made again in a later
+#: pass while the point has the same two neighbours: the passes between only polish the
+#: points, which moves them by a fraction of the tolerance. On the samples (horse, junctions,
+#: wobbly loop, circles) 206 of 681 trials were such repeats and none of them kept a removal.
+PRUNE_HOPELESS = 3.0
 #: ``simplify``, κ family: the input points are polished by least squares (:func:`_polish`):
 #: each movable point moves along the trace's normal and tangent, at most POLISH_MOVE px
 #: either way, to minimise the squared offsets of the checked samples from the curve; at
@@ -1610,14 +1616,18 @@ PRUNE_CHUNK = 16
 def _prune(
     pts: FloatArray, where: FloatArray, idx: list[int], closed: bool, family: str, opts: dict[str, Any],
     tolerance: float, sharpness: FloatArray, check: FloatArray, keep: set[int] | None, curve: Fitted,
-    d: FloatArray, state: Any, until: float = math.inf,
+    d: FloatArray, state: Any, until: float = math.inf, memo: IntArray | None = None,
 ) -> tuple[Fitted, list[int], FloatArray, Any, bool]:  # fmt: skip
     """Drop points while the guarantee holds; the last value says whether ``until`` cut it short.
 
     For κ with its defaults the trials run compiled (:func:`solver.raster.simplify_loop.prune`,
     the same numbers), PRUNE_CHUNK at a time when ``until`` is finite; a trial the compiled
-    code hands back runs here (:func:`_prune_trial`).
+    code hands back runs here (:func:`_prune_trial`). ``memo`` (2, samples; −1: none) holds,
+    per point, the neighbours it had when its trial was hopeless (:data:`PRUNE_HOPELESS`):
+    with the same neighbours it is not tried again. ``_simplify`` keeps one over its passes.
     """
+    if memo is None:
+        memo = np.full((2, len(pts)), -1, dtype=np.int64)
     fixed = set(keep or ())
     if not closed:
         fixed |= {idx[0], idx[-1]}
@@ -1638,7 +1648,7 @@ def _prune(
                 closed, np.asarray(order, dtype=np.int64), at, stop, np.ascontiguousarray(curve.controls), *kappa,
                 np.ascontiguousarray(d), float(tolerance), np.ascontiguousarray(check, dtype=np.float64), _kappa_cfg(),
                 PRUNE_NUDGE, PRUNE_MEAN, POLISH_EVALS, NUDGE_REACH * tolerance, POLISH_MOVE, POLISH_XTOL,
-                POLISH_DENSE, POLISH_REACH,
+                POLISH_DENSE, POLISH_REACH, memo, PRUNE_HOPELESS,
             )  # fmt: skip
             _count(int(steps))
             if changed:
@@ -1660,10 +1670,16 @@ def _prune(
         trial = [j for j in idx if j != i]
         if len(trial) < (3 if closed else 2):
             break
+        k = idx.index(i)
+        a, b = (idx[k - 1], idx[(k + 1) % len(idx)]) if closed else (idx[k - 1], idx[k + 1])
+        if memo[0, i] == a and memo[1, i] == b:
+            continue  # hopeless with these very neighbours before (PRUNE_HOPELESS)
         if time.perf_counter() > until:
             return curve, idx, d, state, True
-        got = _prune_trial(pts, normals, where, idx, trial, i, closed, family, opts, trial_opts, tolerance, check,
-                           curve)  # fmt: skip
+        got, near = _prune_trial(pts, normals, where, idx, trial, i, closed, family, opts, trial_opts, tolerance,
+                                 check, curve, (a, b))  # fmt: skip
+        if near > PRUNE_HOPELESS * tolerance:
+            memo[0, i], memo[1, i] = a, b
         if got is not None:
             idx, curve, d = trial, got[0], got[1]
             state = curve.state
@@ -1673,17 +1689,24 @@ def _prune(
 def _prune_trial(
     pts: FloatArray, normals: FloatArray, where: FloatArray, idx: list[int], trial: list[int], i: int, closed: bool,
     family: str, opts: dict[str, Any], trial_opts: dict[str, Any], tolerance: float, check: FloatArray,
-    curve: Fitted,
-) -> tuple[Fitted, FloatArray] | None:  # fmt: skip
-    """One trial of :func:`_prune`: the curve without point ``i`` and its distances if kept (``where`` updated), else None."""
+    curve: Fitted, around: tuple[int, int],
+) -> tuple[tuple[Fitted, FloatArray] | None, float]:  # fmt: skip
+    """One trial of :func:`_prune`: the curve without point ``i`` and its distances if kept (``where`` updated), else None.
+
+    With it, the largest checked distance over the span the point leaves (``around``: its
+    neighbours), before any polish (NaN where no curve came out).
+    """
     try:
         fitted = _refit(np.array([where[j] for j in trial]), closed, family, trial_opts,
                         _without(curve.state, idx.index(i), closed), fallbacks=False)  # fmt: skip
     except solver.SolverError:
-        return None
+        return None, math.nan
     if not fitted.diagnostics.converged:
-        return None
+        return None, math.nan
     measured = nearest(fitted, pts, normals, trial)
+    a, b = around
+    span = np.arange(a, b + 1) if b >= a else np.concatenate((np.arange(a, len(pts)), np.arange(0, b + 1)))
+    near = float((measured[0][span] * check[span]).max())
     worst = float((measured[0] * check).max())
     moved = where
     if tolerance < worst <= PRUNE_NUDGE * tolerance:
@@ -1700,8 +1723,8 @@ def _prune_trial(
     if worst <= tolerance and mean <= PRUNE_MEAN * tolerance:
         # kept: the curve without point i, through the (possibly polished) positions
         where[:] = moved
-        return fitted, measured[0]
-    return None
+        return (fitted, measured[0]), near
+    return None, near
 
 
 #: Whether κ pieces (the defaults) refine in the compiled loop (:mod:`solver.raster.kappa_loop`);
@@ -2145,10 +2168,11 @@ def _simplify(
     """
     polish = family == "kappa" and not opts
     stopped = False
+    memo = np.full((2, len(pts)), -1, dtype=np.int64)  # the hopeless trials over the passes (PRUNE_HOPELESS)
     for step in range(PRUNE_PASSES if polish else 1):
         before = len(idx)
         curve, idx, d, state, stopped = _prune(pts, where, idx, closed, family, opts, tolerance, sharpness, check,
-                                               keep, curve, d, state, until)  # fmt: skip
+                                               keep, curve, d, state, until, memo)  # fmt: skip
         if stopped or not polish or (step and len(idx) == before):
             break
         if time.perf_counter() > until:  # the polish (and the passes after it) not started

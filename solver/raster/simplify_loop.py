@@ -266,16 +266,34 @@ def polish(
     return DONE, True, out, ctrl, c, lam, t, dist, off, steps
 
 
+@njit(cache=True, error_model="numpy")
+def _neighbours(idx: IntArray, k: int, closed: bool) -> tuple[int, int]:
+    """The input samples before and after ``idx[k]`` (cyclic if closed; an open piece's ends are never tried)."""
+    m = idx.shape[0]
+    if closed:
+        return idx[(k - 1) % m], idx[(k + 1) % m]
+    return idx[k - 1], idx[k + 1]
+
+
+@njit(cache=True, error_model="numpy")
+def _span_samples(a: int, b: int, n: int) -> IntArray:
+    """Samples ``a`` … ``b`` of ``n`` (wrapping past the last where ``b`` < ``a``: a closed piece)."""
+    if b >= a:
+        return np.arange(a, b + 1)
+    return np.concatenate((np.arange(a, n), np.arange(0, b + 1)))
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
 def prune(
     pts: FloatArray, normals: FloatArray, where: FloatArray, idx: IntArray, closed: bool, order: IntArray,
     first: int, stop: int, ctrl: FloatArray, c: FloatArray, lam: FloatArray, t: FloatArray, d: FloatArray,
     tolerance: float, check: FloatArray, cfg: FloatArray, prune_nudge: float, prune_mean: float, evals: int,
-    reach: float, move: float, xtol: float, dense: int, band_reach: int,
+    reach: float, move: float, xtol: float, dense: int, band_reach: int, memo: IntArray, hopeless: float,
 ) -> tuple[int, int, bool, IntArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, int]:  # fmt: skip
     """``fit._prune``'s trials of the points ``order[first:stop]`` (sample indices, each still in ``idx``).
 
-    The curve is (``ctrl``; state c, λ, t) through ``where[idx]``, ``d`` its distances.
+    The curve is (``ctrl``; state c, λ, t) through ``where[idx]``, ``d`` its distances;
+    ``memo`` (2, samples) the hopeless trials' neighbours (``fit._prune``), updated in place.
     Returns (outcome, at, changed, indices, positions, controls, c, λ, t, distances, steps):
     DONE, every trial made (``at`` = stop); ENDED, the loop ended before trial ``at`` (too
     few points left); BAILED, trial ``at`` needs the Python code (the ones before it made,
@@ -286,6 +304,7 @@ def prune(
     changed = False
     least = 3 if closed else 2
     rows = np.flatnonzero(check > 0.0)
+    n = pts.shape[0]
     for o in range(first, stop):
         i = order[o]
         m = idx.shape[0]
@@ -294,6 +313,9 @@ def prune(
         k = 0
         while idx[k] != i:
             k += 1
+        a, b = _neighbours(idx, k, closed)
+        if memo[0, i] == a and memo[1, i] == b:
+            continue  # hopeless with these very neighbours before (fit.PRUNE_HOPELESS)
         trial = np.concatenate((idx[:k], idx[k + 1 :]))
         j = k if closed else k - 1  # fit._without: the warm start without point k's unknowns
         warm = 0 <= j < c.shape[0] and c.shape[0] >= 2
@@ -306,6 +328,16 @@ def prune(
         ok, ctrl_t, c_t, l_t, t_t, spent = _solve(_gather(where, trial), closed, warm, c_w, l_w, t_w, cfg)
         if not ok:
             return BAILED, o, changed, idx, where, ctrl, c, lam, t, d, steps
+        # the span the point leaves first: beyond the polish's reach there, the trial fails
+        span = _span_samples(a, b, n)
+        lo_w, hi_w = _spans(trial, n, closed)
+        d_s = _project_local(ctrl_t, closed, lo_w[span], hi_w[span], pts[span], normals[span])[0]
+        near = _checked_max(d_s, check[span])
+        if near > hopeless * tolerance:
+            memo[0, i], memo[1, i] = a, b
+        if near > prune_nudge * tolerance:
+            steps += spent
+            continue
         d_t, off_t = _measure(ctrl_t, closed, trial, pts, normals)
         worst = _checked_max(d_t, check)
         moved = where

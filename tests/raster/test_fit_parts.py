@@ -938,3 +938,39 @@ def test_a_removal_the_compiled_code_hands_back_is_tried_in_python(monkeypatch):
     assert ("prune", simplify_loop.BAILED) in outcomes
     assert 30 not in answers[1][1]  # the point that made the curve bend was dropped: a straight line
     assert answers[0] == answers[1]
+
+
+def test_simplify_does_not_repeat_a_hopeless_removal_with_the_same_neighbours(monkeypatch, shared_dir):
+    """A removal trial that left the curve beyond PRUNE_HOPELESS × the tolerance over the span
+    the point leaves is not made again while the point keeps both neighbours; every other
+    trial is, and the horse's outline comes out as without that rule: the same points."""
+    import cv2
+
+    from solver.raster.pipeline import VectorizeOptions, vectorize
+
+    gray = cv2.imread(str(shared_dir / "raster-samples" / "sk_horse.png"), cv2.IMREAD_GRAYSCALE)
+    opts = VectorizeOptions(mode="outline", simplify=True)
+    trial = fit._prune_trial
+    answers, tries = [], []
+    for hopeless in (fit.PRUNE_HOPELESS, np.inf):
+        seen: list[tuple[int, int, int, int, float]] = []
+
+        def recorded(pts, normals, where, idx, kept, i, *rest, seen=seen):
+            got, near = trial(pts, normals, where, idx, kept, i, *rest)
+            seen.append((id(pts), i, *rest[-1], near))
+            return got, near
+
+        monkeypatch.setattr(fit, "_prune_trial", recorded)
+        monkeypatch.setattr(fit, "PRUNE_HOPELESS", hopeless)
+        with fit.python_code():
+            answers.append(vectorize(gray, opts))
+        tries.append(seen)
+    hopeless_first: set[tuple[int, int, int, int]] = set()
+    for piece, i, a, b, near in tries[0]:
+        assert (piece, i, a, b) not in hopeless_first
+        if near > fit.PRUNE_HOPELESS * 1.0:
+            hopeless_first.add((piece, i, a, b))
+    # the rule spares trials (repeats of hopeless ones made without it) and changes nothing here
+    assert len(tries[0]) < 0.9 * len(tries[1])
+    assert [p["points"] for p in answers[0]["paths"]] == [p["points"] for p in answers[1]["paths"]]
+    assert all(p["diagnostics"]["within_tolerance"] for p in answers[0]["paths"])
