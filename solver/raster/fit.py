@@ -1670,8 +1670,9 @@ def _prune(
         trial = [j for j in idx if j != i]
         if len(trial) < (3 if closed else 2):
             break
-        k = idx.index(i)
-        a, b = (idx[k - 1], idx[(k + 1) % len(idx)]) if closed else (idx[k - 1], idx[k + 1])
+        from solver.raster.simplify_loop import _neighbours
+
+        a, b = (int(v) for v in _neighbours(np.asarray(idx, dtype=np.int64), idx.index(i), closed))
         if memo[0, i] == a and memo[1, i] == b:
             continue  # hopeless with these very neighbours before (PRUNE_HOPELESS)
         if time.perf_counter() > until:
@@ -1704,8 +1705,9 @@ def _prune_trial(
     if not fitted.diagnostics.converged:
         return None, math.nan
     measured = nearest(fitted, pts, normals, trial)
-    a, b = around
-    span = np.arange(a, b + 1) if b >= a else np.concatenate((np.arange(a, len(pts)), np.arange(0, b + 1)))
+    from solver.raster.simplify_loop import _span_samples
+
+    span = _span_samples(around[0], around[1], len(pts))
     near = float((measured[0][span] * check[span]).max())
     worst = float((measured[0] * check).max())
     moved = where
