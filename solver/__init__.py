@@ -6,6 +6,9 @@ that defines a function, not of the modules whose functions it inlines; so, unle
 directory named by a hash of every solver source (subpackages included), and editing any of
 them starts afresh.
 
+Compiled functions pass constant flags and counts to large compiled callees through
+:mod:`solver.jit` (``runtime_bool(True)``), so that numba compiles each callee once.
+
 numba refuses to decorate a cached function at all when its cache directory is not writable
 (a read-only root filesystem): a cache directory that exists but is read-only is then copied
 once into the temporary directory (an emptyDir or tmpfs in the container) and used from there.

@@ -30,6 +30,7 @@ from solver.diagnostics import (
     point_reports,
 )
 from solver.errors import DegenerateCurveError, InvalidOptionError, NonFiniteResultError
+from solver.jit import runtime_bool, runtime_int
 from solver.options import Options
 from solver.points import FloatArray, Frame, IntArray, Merged, as_points, merge_duplicates
 from solver.segments import BASIS_TYPES, SegmentSet, poly_derivatives
@@ -787,8 +788,8 @@ def _refit_solve(
             lam[j] = v
             t[j] = t_state[j]
         status, spent = local_global.solve(
-            local_global.KAPPA, rational.FIXED, ones, ones, unit, closed, c, lam, t, 0, np.inf,
-            attempt, halvings, True, tol, res_tol, min(max_iter, warm_budget), 0.0,
+            local_global.KAPPA, rational.FIXED, ones, ones, unit, closed, c, lam, t, runtime_int(0), np.inf,
+            attempt, halvings, runtime_bool(True), tol, res_tol, min(max_iter, warm_budget), 0.0,
         )[:2]  # fmt: skip
         steps += spent
     if status != local_global.CONVERGED:
@@ -802,7 +803,7 @@ def _refit_solve(
             lam[k - 1] = 1.0
         status, spent = local_global.solve(
             local_global.KAPPA, rational.FIXED, ones, ones, unit, closed, c, lam, t, warmup, switch,
-            attempt, halvings, True, tol, res_tol, max_iter, 0.0,
+            attempt, halvings, runtime_bool(True), tol, res_tol, max_iter, 0.0,
         )[:2]  # fmt: skip
         steps += spent
     if status != local_global.CONVERGED or not (_finite(c) and _finite(lam)):

@@ -39,6 +39,7 @@ import numpy as np
 from numba import njit
 
 from solver import bases, generic, kappa, rational
+from solver.jit import runtime_bool
 from solver.points import FloatArray
 from solver.tridiagonal import band_factor_solve, solve_cyclic_tridiagonal, solve_tridiagonal
 
@@ -827,7 +828,7 @@ def point_sensitivity(
     active = np.zeros(n, dtype=np.int64)
     infer_active(family, mode, shape, mu, points, closed, c, lam, t, active)
     band, _, kl, ku, pos, _, coef, _, _ = newton_system(
-        family, mode, shape, mu, points, closed, c, lam, t, active, 0.0, True
+        family, mode, shape, mu, points, closed, c, lam, t, active, 0.0, runtime_bool(True)
     )
     rhs = np.zeros((3 * n, q))
     for j in range(q):

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from solver.jit import runtime_int
 from solver.points import FloatArray
 
 #: Relative pivot size below which a banded system is reported singular.
@@ -149,7 +150,7 @@ def solve_tridiagonal(lower: FloatArray, diag: FloatArray, upper: FloatArray, rh
         if i < n - 1:
             band[i, 2] = upper[i]
     x = rhs.copy()
-    if not band_factor_solve(band, 1, 1, x):
+    if not band_factor_solve(band, runtime_int(1), runtime_int(1), x):
         x[:] = np.nan
     return x
 

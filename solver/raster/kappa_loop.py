@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from solver.fitting import _refit_solve
+from solver.jit import runtime_bool, runtime_int
 from solver.points import FloatArray, IntArray
 from solver.raster.fit import _nudged, _pairwise_sum, _project_local, _spans
 
@@ -131,7 +132,7 @@ def _nudge(
     steps = 0
     for _ in range(rounds):
         trial = _nudged(pos, off, normals, centre, start, length, closed, gain, most, pts, reach)
-        ok, ctrl_t, c_t, l_t, t_t, spent = _solve(_gather(trial, idx), closed, True, c, lam, t, cfg)
+        ok, ctrl_t, c_t, l_t, t_t, spent = _solve(_gather(trial, idx), closed, runtime_bool(True), c, lam, t, cfg)
         if not ok:
             return False, pos, ctrl, c, lam, t, d, off, steps
         steps += spent
@@ -159,7 +160,7 @@ def _cold_fit(
 ) -> tuple[bool, FloatArray, FloatArray, FloatArray, FloatArray, int, FloatArray, FloatArray]:  # fmt: skip
     """A round's cold refit through ``where[idx]`` and its measurement (ok False: hand back)."""
     none2, none1 = np.zeros((0, 2)), np.zeros(0)
-    ok, ctrl, c, lam, t, spent = _solve(_gather(where, idx), closed, False, none2, none1, none1, cfg)
+    ok, ctrl, c, lam, t, spent = _solve(_gather(where, idx), closed, runtime_bool(False), none2, none1, none1, cfg)
     if not ok:
         return False, ctrl, c, lam, t, spent, none1, none1
     dist, off = _measure(ctrl, closed, idx, pts, normals)
@@ -204,7 +205,7 @@ def _off_the_lines(
         trial = idx[keep]
         if trial.shape[0] < least:
             continue
-        ok, ctrl_t, c_t, l_t, t_t, spent = _solve(_gather(where, trial), closed, False, np.zeros((0, 2)), np.zeros(0),
+        ok, ctrl_t, c_t, l_t, t_t, spent = _solve(_gather(where, trial), closed, runtime_bool(False), np.zeros((0, 2)), np.zeros(0),
                                                   np.zeros(0), cfg)  # fmt: skip
         if not ok:
             return False, idx, ctrl, c, lam, t, d, steps
@@ -263,7 +264,7 @@ def refine(
             break
         if worst_all <= nudge_start * tolerance:
             ok, where, ctrl, c, lam, t, dm, off, spent = _nudge(
-                pts, normals, where, idx, closed, ctrl, c, lam, t, 1, np.inf, check, dm, off, reach, gain, most, cfg
+                pts, normals, where, idx, closed, ctrl, c, lam, t, runtime_int(1), np.inf, check, dm, off, reach, gain, most, cfg
             )  # fmt: skip
             if not ok:
                 return BAILED, empty, where, d, ctrl, c, lam, t, rounds, steps

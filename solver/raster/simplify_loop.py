@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit
 
 from solver import rational
+from solver.jit import runtime_bool, runtime_int
 from solver.local_global import KAPPA, point_sensitivity
 from solver.points import FloatArray, IntArray
 from solver.raster.fit import (
@@ -73,7 +74,7 @@ def _sensitivity(
     for i in range(n):
         cu[i, 0] = (c[i, 0] - cx) / scale
         cu[i, 1] = (c[i, 1] - cy) / scale
-    ok, dc, dl, _ = point_sensitivity(KAPPA, rational.FIXED, np.ones(n), np.ones(n), unit, closed, cu, lam.copy(),
+    ok, dc, dl, _ = point_sensitivity(runtime_int(KAPPA), runtime_int(rational.FIXED), np.ones(n), np.ones(n), unit, closed, cu, lam.copy(),
                                       t.copy(), k, dirs)  # fmt: skip
     if not ok:
         return False, np.zeros((0, n, 2)), np.zeros((0, n))
@@ -102,9 +103,9 @@ def _evaluate(
     refit failed too, where the Python polish calls :func:`solver.fit` (bail).
     """
     at = _positions(base, mv, nrm, tan, x)
-    ok, ctrl, c1, l1, t1, spent = _solve(at, closed, True, c, lam, t, cfg)
+    ok, ctrl, c1, l1, t1, spent = _solve(at, closed, runtime_bool(True), c, lam, t, cfg)
     if not ok:
-        ok, ctrl, c1, l1, t1, spent = _solve(at, closed, False, np.zeros((0, 2)), np.zeros(0), np.zeros(0), cfg)
+        ok, ctrl, c1, l1, t1, spent = _solve(at, closed, runtime_bool(False), np.zeros((0, 2)), np.zeros(0), np.zeros(0), cfg)
         if not ok:
             return False, ctrl, c1, l1, t1, np.zeros(0), _EMPTY_I, np.zeros(0), 0
     _, off, seg, par = _project_local(ctrl, closed, lo, hi, at_pts, at_normals)
@@ -251,7 +252,7 @@ def polish(
         if (_trace_gaps(pts, _positions(base, mv, nrm, tan, x)[mv], samples, closed) > reach).any():
             return DONE, False, where, none3, none2, none1, none1, none1, none1, steps
     at = _positions(base, mv, nrm, tan, x)
-    ok, ctrl, c, lam, t, spent = _solve(at, closed, True, c, lam, t, cfg)
+    ok, ctrl, c, lam, t, spent = _solve(at, closed, runtime_bool(True), c, lam, t, cfg)
     if not ok:
         return BAILED, False, where, none3, none2, none1, none1, none1, none1, steps
     steps += spent
