@@ -58,8 +58,12 @@ T = TypeVar("T")
 
 #: The first frame a worker sends once its initializer has run.
 READY = b"ready"
-#: Seconds a new worker may take to start and warm up before it counts as failed.
-START_TIMEOUT = 180.0
+#: Seconds a new worker may take by default to start and warm up before it counts as failed
+#: (killed and started again). A warm-up that compiles every kernel (a fresh clone, or the
+#: first start after a change to solver/) took 118 s for the service's two workers at once on
+#: this 2-core machine (session 35), longer on a slower one; the service's own is
+#: ``KCURVE_WORKER_START_TIMEOUT``.
+START_TIMEOUT = 600.0
 #: Curve solves of at most this many points count as brief (a 200-point closed κ-curve
 #: takes ~25 ms here; bench/solver.py): calls may be written behind them.
 PIPELINE_POINTS = 200
@@ -171,6 +175,8 @@ class WorkerPool:
     initializer: Callable[[], None] | None = None
     depth: int = 2
     restarts: int = 0
+    #: Seconds a worker may take to start and run ``initializer`` before it counts as failed.
+    start_timeout: float = START_TIMEOUT
     ready: asyncio.Event = field(default_factory=asyncio.Event)
     _queue: deque[_Call] = field(default_factory=deque)
     _workers: set[_Worker] = field(default_factory=set)
@@ -243,7 +249,7 @@ class WorkerPool:
             worker = _Worker(proc, reader, writer)
             self._starting.add(worker)
             try:
-                hello = await asyncio.wait_for(_read_frame(reader), START_TIMEOUT)
+                hello = await asyncio.wait_for(_read_frame(reader), self.start_timeout)
                 if hello != READY:
                     raise WorkerDied(f"unexpected first frame {hello[:20]!r}")
             except (OSError, EOFError, TimeoutError, WorkerDied) as exc:

@@ -125,10 +125,11 @@ class Runtime:
             # numba's cache (NUMBA_CACHE_DIR) loads in seconds; after a change to solver/ (a new
             # cache directory) each warm-up compiles every kernel first, which takes minutes
             log.info("warming up the solver: its kernels load from the cache in seconds, or compile in "
-                     "about 2-2.5 min on the first start after a change to solver/; /readyz answers 503 until then",
+                     "about 2 min on the first start after a change to solver/; /readyz answers 503 until then",
                      extra={"numba_cache": os.environ.get("NUMBA_CACHE_DIR", "")})  # fmt: skip
         if self.processes:
-            self.pool = WorkerPool(n, warm if self.settings.warmup else None)
+            self.pool = WorkerPool(n, warm if self.settings.warmup else None,
+                                   start_timeout=self.settings.worker_start_timeout)  # fmt: skip
             await self.pool.start()
             pool = self.pool
 

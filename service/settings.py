@@ -43,6 +43,11 @@ class Settings(BaseSettings):
         10.0, gt=0, description="Seconds a request body may take to arrive before 408."
     )
     request_timeout: float = Field(20.0, gt=0, description="Seconds a solve may take before 504.")
+    worker_start_timeout: float = Field(
+        600.0, gt=0,
+        description="Seconds a solve worker process may take to start and warm up (compile the kernels, load "
+        "the model) before it counts as failed and is started again.",
+    )  # fmt: skip
     simplify_budget: float = Field(
         10.0, gt=0,
         description="Seconds into a vectorize request (or batch item) after which `simplify` starts no more "

@@ -265,3 +265,40 @@ def test_closing_while_workers_warm_up_stops_them_at_once():
         assert not pool.ready.is_set() and not any(p.is_alive() for p in procs)
 
     asyncio.run(main())
+
+
+def test_a_worker_that_warms_up_past_its_start_timeout_is_killed_and_started_again():
+    """A worker whose initializer runs past ``start_timeout`` counts as failed: it is killed,
+    the failure logged, and a new one started (the pool is not ready meanwhile)."""
+    from tests.service.batch_work import slow_start
+
+    async def main() -> None:
+        pool = WorkerPool(1, slow_start, start_timeout=0.5)
+        await pool.start()
+        await until(lambda: len(pool._starting) == 1)
+        first = next(iter(pool._starting)).proc
+        await until(lambda: not first.is_alive(), 10)  # killed after 0.5 s, not after its minute
+        await until(lambda: len(pool._starting) == 1 and next(iter(pool._starting)).proc is not first, 10)
+        assert not pool.ready.is_set()
+        await pool.close()
+
+    asyncio.run(main())
+
+
+def test_the_service_pool_takes_its_start_timeout_from_the_settings(monkeypatch):
+    """KCURVE_WORKER_START_TIMEOUT reaches the solve pool the service starts (default 600 s)."""
+    from service.runtime import Runtime
+    from service.settings import Settings
+
+    assert Settings().worker_start_timeout == 600.0
+    monkeypatch.setenv("KCURVE_WORKER_START_TIMEOUT", "42.5")
+
+    async def main() -> None:
+        runtime = Runtime(Settings(warmup=False, max_concurrency=1))
+        await runtime.start()
+        try:
+            assert runtime.pool is not None and runtime.pool.start_timeout == 42.5
+        finally:
+            await runtime.close()
+
+    asyncio.run(main())
