@@ -1428,7 +1428,7 @@ components:
             type: number
           type: object
           title: Timings
-          description: 'Milliseconds per stage: decode, binarize, classify, trace, fit, export.'
+          description: 'Milliseconds per stage: decode, binarize, classify, trace, fit, export. In auto mode on more than one core a thick component is thinned beside the trace and fit: its wait, if any, counts in fit.'
       type: object
       required:
       - image

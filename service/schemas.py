@@ -500,5 +500,5 @@ class VectorizeResponse(BaseModel):
         description="SVG document: outlines filled even-odd, centrelines stroked with their width."
     )
     timings: dict[str, float] = Field(
-        description="Milliseconds per stage: decode, binarize, classify, trace, fit, export."
+        description="Milliseconds per stage: decode, binarize, classify, trace, fit, export. In auto mode on more than one core a thick component is thinned beside the trace and fit: its wait, if any, counts in fit."
     )

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -99,6 +101,17 @@ BUDGET_MIN_WIDTH = 16.0
 COARSE_NOTE = ("auto mode classified this component as an outline on a reduced copy: its width statistics "
                "are within 25% of the stroke rule's bounds, where its full skeleton decides, and that skeleton "
                "would have taken ~{seconds:.0f} s; mode=outline or mode=centerline decides it for certain")  # fmt: skip
+#: ``auto`` on more than one core (``fit.FIT_THREADS`` > 1): a component that a reduced copy
+#: does not decide and whose inscribed radius is at least this (px; the copies start at 2 ×
+#: COARSE_RADIUS) is thinned on a thread of its own (:func:`_classify_pool`) while the image is
+#: traced and fitted as if the full skeleton had called it an outline of at least
+#: OUTLINE_WIDTH_CAP px (what such thick components nearly always are: the horse). Before
+#: the first path is finished :func:`vectorize` checks the guess (:meth:`Components.confirm`);
+#: where it was wrong everything is traced and fitted again without guessing, the skeletons
+#: reused, so the answer is the one the full skeleton gives either way (a test makes the
+#: guess fail on purpose and compares). The horse in ``auto``: its ~8 ms skeleton had run
+#: before the trace began; now it runs beside the trace, the detection and the fit.
+SPECULATE_RADIUS = 2.0 * COARSE_RADIUS
 FAMILY_OPTIONS: dict[str, dict[str, Any]] = {
     "rational": RATIONAL_OPTIONS,
     "epsilon-trig": {"max_iterations": TRIG_MAX_ITERATIONS},
@@ -327,16 +340,70 @@ class Components:
     #: Components ``auto`` classified on a reduced copy without its margin (CLASSIFY_PIXEL_PASSES):
     #: the note their paths carry.
     notes: dict[int, str] = field(default_factory=dict)
+    #: Components taken to be outlines at the width cap while their full skeleton is computed
+    #: on a thread (SPECULATE_RADIUS): the skeleton to come and the distance map in the box.
+    pending: dict[int, tuple[Future[np.ndarray], np.ndarray]] = field(default_factory=dict)
+    #: Full skeletons computed for ``pending`` components (masks in their boxes), to reuse.
+    known: dict[int, np.ndarray] = field(default_factory=dict)
+    #: False once :meth:`confirm` found a guess wrong: the traces are to be made again.
+    held: bool = True
+
+    def confirm(self) -> bool:
+        """Wait for the ``pending`` skeletons: whether each calls its component what it was taken for.
+
+        Each is then classified as :func:`components` does without guessing; True when every
+        one is an outline at least OUTLINE_WIDTH_CAP px wide (its width recorded as then), so
+        the traces and fits made meanwhile stand. ``pending`` is empty after.
+        """
+        held = True
+        for c, (job, dist) in self.pending.items():
+            skel = job.result()
+            self.known[c] = skel
+            w_med, p90 = component_width(dist, skel)
+            bw, bh = (int(v) for v in self.stats[c, 2:4])
+            if is_stroke(w_med, p90, (bw, bh)) or w_med < OUTLINE_WIDTH_CAP:
+                held = False
+            else:
+                self.width[c] = max(w_med, 1.0)
+        self.pending = {}
+        self.held = self.held and held
+        return self.held
 
 
-def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = None) -> Components:
+_CLASSIFY: ThreadPoolExecutor | None = None
+
+
+def _classify_pool() -> ThreadPoolExecutor:
+    """The thread that thins ``auto``'s thick components in full beside the trace (SPECULATE_RADIUS)."""
+    global _CLASSIFY
+    if _CLASSIFY is None:
+        _CLASSIFY = ThreadPoolExecutor(1, thread_name_prefix="kcurve-classify")
+    return _CLASSIFY
+
+
+def _forget_pool() -> None:
+    """In a forked child: the parent's thread does not exist there; a new one starts on use."""
+    global _CLASSIFY
+    _CLASSIFY = None
+
+
+os.register_at_fork(after_in_child=_forget_pool)
+
+
+def components(
+    gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = None, speculate: bool = False,
+    known: dict[int, np.ndarray] | None = None,
+) -> Components:  # fmt: skip
     """Binarise, remove speckles, label components; each gets its mode and stroke width.
 
     The width is 2 × the median distance to the ground along the component's skeleton
     (``auto``, ``centerline``); in ``outline`` mode, where it only sets the detection scale,
     the skeleton is skipped: 2 × the largest distance (capped at OUTLINE_WIDTH_CAP px by the
     trace anyway). ``auto`` classifies a thick component on a reduced copy first
-    (:func:`coarse_outline_width`), and thins it in full only where that copy does not decide.
+    (:func:`coarse_outline_width`), and thins it in full only where that copy does not decide;
+    with ``speculate`` a component of SPECULATE_RADIUS or more is thinned on a thread
+    meanwhile, taken for an outline (``Components.pending``: the caller must
+    :meth:`~Components.confirm` it). ``known``: full skeletons already computed, by component.
     """
     level = binarize.ink_threshold(gray, opts.threshold)
     mask, n_comp, labels, stats = binarize.ink_components(binarize.binarize(gray, level), opts.speckle)
@@ -351,6 +418,7 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
     width: dict[int, float] = {}
     skeletons: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     notes: dict[int, str] = {}
+    pending: dict[int, tuple[Future[np.ndarray], np.ndarray]] = {}
     for c in range(1, n_comp):
         x0, y0, bw, bh = (int(v) for v in stats[c, :4])
         sub = labels[y0 : y0 + bh, x0 : x0 + bw] == c
@@ -359,6 +427,7 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
             mode[c] = "outline"
             continue
         coarse = None
+        radius = 0.0
         if opts.mode == "auto":
             radius = float(dist[y0 : y0 + bh, x0 : x0 + bw][sub].max())
             coarse = coarse_outline_width(sub, radius, (bw, bh))
@@ -371,7 +440,12 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
             width[c] = coarse
             mode[c] = "outline"
             continue
-        skel = binarize.skeleton(sub)
+        if speculate and opts.mode == "auto" and radius >= SPECULATE_RADIUS and not (known and c in known):
+            pending[c] = (_classify_pool().submit(binarize.skeleton, sub), dist[y0 : y0 + bh, x0 : x0 + bw])
+            width[c] = OUTLINE_WIDTH_CAP
+            mode[c] = "outline"
+            continue
+        skel = known[c] if known and c in known else binarize.skeleton(sub)
         w_med, p90 = component_width(dist[y0 : y0 + bh, x0 : x0 + bw], skel)
         width[c] = max(w_med, 1.0)
         if opts.mode == "auto":
@@ -383,7 +457,7 @@ def components(gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = 
             skeletons[c] = (rows, cols)
     if clock:
         clock.lap("classify")
-    return Components(level, edge, binary, mask, labels, stats, mode, width, skeletons, notes)
+    return Components(level, edge, binary, mask, labels, stats, mode, width, skeletons, notes, pending)
 
 
 def _distinct_values(gray: np.ndarray) -> int:
@@ -414,10 +488,14 @@ class Trace:
 
 
 def traces(
-    gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = None
+    gray: np.ndarray, opts: VectorizeOptions, clock: _Clock | None = None, speculate: bool = False,
+    known: dict[int, np.ndarray] | None = None,
 ) -> tuple[Components, list[Trace]]:
-    """Binarise, classify and trace every component (outlines, then centrelines)."""
-    comps = components(gray, opts, clock)
+    """Binarise, classify and trace every component (outlines, then centrelines).
+
+    ``speculate``, ``known``: :func:`components`' (with ``speculate`` the caller confirms).
+    """
+    comps = components(gray, opts, clock, speculate, known)
     h, w = gray.shape
     out: list[Trace] = []
     outlined = [c for c, m in comps.mode.items() if m == "outline"]
@@ -447,7 +525,7 @@ def traces(
             s.points = s.points + np.array([xa, ya], dtype=np.float64)
             s.junctions = [(x + xa, y + ya) for x, y in s.junctions]
             out.append(Trace(s.points, s.closed, "centerline", s.width, max(3.0, 0.6 * s.width), c, stroke=s))
-    if len(out) > opts.max_paths:
+    if len(out) > opts.max_paths and not (comps.pending and not comps.confirm()):  # a wrong guess: no limit
         raise ValueError(f"the image traces to {len(out)} paths (outlines, holes, centrelines); "
                          f"the limit is {opts.max_paths}")  # fmt: skip
     if clock:
@@ -468,6 +546,57 @@ def ink_of(gray: np.ndarray, ink: str, threshold: int | None) -> tuple[str, int 
     return ("light", threshold) if float(np.mean(border < level)) > BORDER_INK else ("dark", level)
 
 
+_Fitted = tuple[list[dict[str, Any]], list[str], list[str], list[dict[str, Any]], list[dict[str, Any]]]
+
+
+def _fitted(found: list[Trace], comps: Components, opts: VectorizeOptions, colour: str, until: float,
+            fit_until: float) -> _Fitted | None:  # fmt: skip
+    """Every trace fitted, in order: paths, SVG fills and strokes, junctions, failed traces.
+
+    None where ``comps`` guessed a component wrong (:meth:`Components.confirm`, checked before
+    the first path is finished): the caller traces the image again.
+    """
+    paths: list[dict[str, Any]] = []
+    svg_fill: list[str] = []
+    svg_strokes: list[str] = []
+    junctions: list[dict[str, Any]] = []
+    failed: list[dict[str, Any]] = []
+    if not comps.held or (comps.pending and not found and not comps.confirm()):
+        return None
+    # each path is started (detection, pieces, their compiled loops set going on the fit's
+    # threads) before the one before it is finished, so that its preparation overlaps them
+    ahead = 1 if fit.FIT_THREADS > 1 else 0
+    started: list[StartedFit | None] = []
+    for k, tr in enumerate(found):
+        while len(started) <= min(k + ahead, len(found) - 1):
+            nxt = found[len(started)]
+            ends = nxt.stroke.ends if nxt.stroke is not None else ("endpoint", "endpoint")
+            started.append(_start(nxt.points, nxt.closed, nxt.width, opts, ends, zone=nxt.reach, until=until,
+                                  fit_until=fit_until))  # fmt: skip
+        if k == 0 and comps.pending and not comps.confirm():
+            for dropped in started:  # the fits under way are let finish (on their threads), then dropped
+                _finish(dropped, opts)
+            return None
+        fp = _finish(started[k], opts)
+        started[k] = None
+        if fp is None:
+            failed.append({"kind": tr.kind, "samples": len(tr.points), "component": tr.component})
+            continue
+        if tr.kind == "outline":
+            if tr.component in comps.notes:
+                fp.notes.insert(0, comps.notes[tr.component])
+            paths.append(_path_json(fp, "outline", tr.points, {"hole": tr.hole, "component": tr.component}))
+            svg_fill.append(paths[-1]["path"])
+            continue
+        assert tr.stroke is not None
+        paths.append(_path_json(fp, "centerline", tr.points, {"width": tr.stroke.width, "component": tr.component}))
+        svg_strokes.append(f'<path d="{paths[-1]["path"]}" fill="none" stroke="{colour}" '
+                           f'stroke-width="{number(tr.stroke.width)}" stroke-linecap="round" '
+                           'stroke-linejoin="round"/>')  # fmt: skip
+        junctions.extend({"position": [q[0], q[1]], "component": tr.component} for q in tr.stroke.junctions)
+    return paths, svg_fill, svg_strokes, junctions, failed
+
+
 def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict[str, Any]:
     """Trace, detect and fit every path of ``gray`` (uint8, H × W); see the module docstring.
 
@@ -485,42 +614,18 @@ def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict
     elif ink == "light":
         gray = 255 - gray
         opts = dataclasses.replace(opts, threshold=None if opts.threshold is None else 256 - opts.threshold)
-    comps, found = traces(gray, opts, clock)
+    # auto on several cores guesses that thick components are outlines while they are thinned
+    # (SPECULATE_RADIUS); a wrong guess, found before any path is finished, is traced again
+    known: dict[int, np.ndarray] | None = None
     colour = "#fff" if ink == "light" else "#000"
-    paths: list[dict[str, Any]] = []
-    svg_fill: list[str] = []
-    svg_strokes: list[str] = []
-    junctions: list[dict[str, Any]] = []
-    failed: list[dict[str, Any]] = []
-    # each path is started (detection, pieces, their compiled loops set going on the fit's
-    # threads) before the one before it is finished, so that its preparation overlaps them
-    ahead = 1 if fit.FIT_THREADS > 1 else 0
-    started: list[StartedFit | None] = []
-    for k, tr in enumerate(found):
-        while len(started) <= min(k + ahead, len(found) - 1):
-            nxt = found[len(started)]
-            ends = nxt.stroke.ends if nxt.stroke is not None else ("endpoint", "endpoint")
-            started.append(_start(nxt.points, nxt.closed, nxt.width, opts, ends, zone=nxt.reach, until=until,
-                                  fit_until=fit_until))  # fmt: skip
-        fp = _finish(started[k], opts)
-        started[k] = None
-        if fp is None:
-            failed.append({"kind": tr.kind, "samples": len(tr.points), "component": tr.component})
-            continue
-        if tr.kind == "outline":
-            if tr.component in comps.notes:
-                fp.notes.insert(0, comps.notes[tr.component])
-            paths.append(_path_json(fp, "outline", tr.points, {"hole": tr.hole, "component": tr.component}))
-            svg_fill.append(paths[-1]["path"])
-            continue
-        assert tr.stroke is not None
-        paths.append(
-            _path_json(fp, "centerline", tr.points, {"width": tr.stroke.width, "component": tr.component})
-        )
-        svg_strokes.append(f'<path d="{paths[-1]["path"]}" fill="none" stroke="{colour}" '
-                           f'stroke-width="{number(tr.stroke.width)}" stroke-linecap="round" '
-                           'stroke-linejoin="round"/>')  # fmt: skip
-        junctions.extend({"position": [q[0], q[1]], "component": tr.component} for q in tr.stroke.junctions)
+    for speculate in ((True, False) if fit.FIT_THREADS > 1 else (False,)):
+        comps, found = traces(gray, opts, clock, speculate=speculate, known=known)
+        done = _fitted(found, comps, opts, colour, until, fit_until)
+        if done is not None:
+            break
+        known = comps.known
+    assert done is not None, "without guessing every trace is fitted"
+    paths, svg_fill, svg_strokes, junctions, failed = done
     clock.lap("fit")
     # as the image shows it: light ink is drawn white on a black ground
     body = [f'<rect width="{w}" height="{h}" fill="#000"/>'] if ink == "light" else []

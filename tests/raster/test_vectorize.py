@@ -375,6 +375,58 @@ def test_auto_decides_by_the_reduced_copy_alone_past_the_thinning_budget_and_say
     assert past["svg"] == within["svg"] == vectorize(horse, VectorizeOptions(mode="outline"))["svg"]
 
 
+def _without_guessing(img: np.ndarray, monkeypatch, **options) -> tuple[dict, list[bool]]:
+    """``vectorize(img)`` with auto's guess (SPECULATE_RADIUS) on two fit threads, the answer it
+    gives without guessing, and what each check of a guess found (timings dropped)."""
+    from solver.raster import fit, pipeline
+
+    monkeypatch.setattr(fit, "FIT_THREADS", 2)
+    checks: list[bool] = []
+    confirm = pipeline.Components.confirm
+
+    def counted(self):
+        checks.append(confirm(self))
+        return checks[-1]
+
+    monkeypatch.setattr(pipeline.Components, "confirm", counted)
+    guessed = vectorize(img, VectorizeOptions(**options))
+    monkeypatch.setattr(pipeline, "SPECULATE_RADIUS", np.inf)
+    plain = vectorize(img, VectorizeOptions(**options))
+    for res in (guessed, plain):
+        res.pop("timings")
+    assert guessed == plain
+    return guessed, checks
+
+
+def test_auto_thins_a_thick_component_beside_the_fit_and_answers_as_its_skeleton_says(shared_dir, monkeypatch):
+    """The horse (thick, left undecided by its reduced copy) is traced and fitted as an outline
+    while its full skeleton is computed on a thread; the skeleton agrees, and the answer is the
+    one computed with the skeleton first."""
+    import cv2
+
+    horse = cv2.imread(str(shared_dir / "raster-samples" / "sk_horse.png"), cv2.IMREAD_GRAYSCALE)
+    res, checks = _without_guessing(horse, monkeypatch)
+    assert checks == [True]
+    assert {p["kind"] for p in res["paths"]} == {"outline"}
+
+
+def test_a_wrong_guess_of_auto_is_traced_again_as_its_skeleton_says(monkeypatch):
+    """A thick but even ring near the stroke rule's bound: taken for an outline while thinned,
+    its skeleton says stroke, and the image is traced again: one closed centreline, as without
+    the guess. With every component guessed (strokes too) the junction sketch still comes out
+    as without guessing."""
+    ring = images.ring(1000, (500.0, 500.0), 440.0, 96.0)
+    res, checks = _without_guessing(ring, monkeypatch)
+    assert checks == [False]
+    assert [(p["kind"], p["closed"]) for p in res["paths"]] == [("centerline", True)]
+    from solver.raster import pipeline
+
+    monkeypatch.setattr(pipeline, "SPECULATE_RADIUS", 0.0)
+    res, checks = _without_guessing(images.tee()[0], monkeypatch)
+    assert checks == [False]
+    assert {p["kind"] for p in res["paths"]} == {"centerline"}
+
+
 def test_an_x_crossing_is_two_straight_strokes_and_a_t_keeps_its_bar():
     x_img = images.polyline_stroke(200, [(20, 20), (180, 180)], 6) & images.polyline_stroke(
         200, [(180, 20), (20, 180)], 6
