@@ -1428,7 +1428,9 @@ components:
             type: number
           type: object
           title: Timings
-          description: 'Milliseconds per stage: decode, binarize, classify, trace, fit, export. In auto mode on more than one core a thick component is thinned beside the trace and fit: its wait, if any, counts in fit.'
+          description: 'Milliseconds per stage: decode, binarize, classify, trace, fit, export. In auto
+            mode on more than one core a thick component is thinned beside the trace and fit: its wait,
+            if any, counts in fit.'
       type: object
       required:
       - image
@@ -1446,7 +1448,7 @@ components:
     max_image_pixels: 16000000
     max_paths: 2000
     max_batch_items: 1000
-    max_concurrency: cpu count / workers
+    max_concurrency: usable CPUs / workers
     max_queue: 16
     request_timeout_seconds: 20.0
     simplify_budget_seconds: 10.0

@@ -37,6 +37,8 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+from solver.cpus import usable_cpus
+
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".webp", ".bmp", ".tif", ".tiff"}
 EXIT_OK, EXIT_RETRY, EXIT_DETERMINISTIC = 0, 1, 3
 #: Seconds of work one input may take in the local pool (``--timeout``; 0: no limit). The
@@ -309,7 +311,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--url", help="use a running service (e.g. http://localhost:8080) instead of a local pool"
     )
-    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel conversions")
+    parser.add_argument("--jobs", type=int, default=usable_cpus(),
+                        help="parallel conversions (default: the usable CPUs, a container's CPU limit included)")
     parser.add_argument("--mode", default="auto", choices=["auto", "outline", "centerline"])
     parser.add_argument("--detector", default="classical", choices=["classical", "learned"])
     parser.add_argument("--ink", default="dark", choices=["dark", "light", "auto"],

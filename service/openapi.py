@@ -56,7 +56,7 @@ def build_openapi(app: FastAPI, settings: Settings) -> dict[str, Any]:
         "max_batch_items": settings.max_batch_items,
         "max_concurrency": settings.max_concurrency
         if "max_concurrency" in settings.model_fields_set
-        else "cpu count / workers",
+        else "usable CPUs / workers",
         "max_queue": settings.max_queue,
         "request_timeout_seconds": settings.request_timeout,
         "simplify_budget_seconds": settings.simplify_budget,

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import os
 from functools import lru_cache
 from typing import Literal
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from solver.cpus import usable_cpus
 
 
 class Settings(BaseSettings):
@@ -22,9 +23,10 @@ class Settings(BaseSettings):
     max_points: int = Field(10_000, ge=3, le=1_000_000, description="Most points in one request.")
     max_body_bytes: int = Field(8 * 1024 * 1024, ge=1024, description="Largest request body, bytes.")
     max_concurrency: int = Field(
-        default_factory=lambda data: max(1, (os.cpu_count() or 1) // data.get("workers", 1)), ge=1, le=256,
+        default_factory=lambda data: max(1, usable_cpus() // data.get("workers", 1)), ge=1, le=256,
         description="Solves running at once in each server process (worker processes, or threads); by default "
-        "the CPU count divided among the server processes (`workers`), at least 1: one solve per core in all.",
+        "the usable CPUs (the process's CPU affinity, capped by a cgroup CPU quota: a container's CPU limit) "
+        "divided among the server processes (`workers`), at least 1: one solve per usable CPU in all.",
     )  # fmt: skip
     max_image_pixels: int = Field(16_000_000, ge=1, le=1_000_000_000,
                                   description="Most pixels (width x height, from the header) in one image.")  # fmt: skip

@@ -51,6 +51,7 @@ from numba import njit
 from scipy.spatial import cKDTree
 
 import solver
+from solver.cpus import usable_cpus
 from solver.curve import Curve, CurveState
 from solver.points import FloatArray, IntArray
 from solver.raster import polyline
@@ -1760,7 +1761,7 @@ def python_code() -> Iterator[None]:
 #: (``KCURVE_FIT_THREADS``, at most the CPU count; 1: one piece after the other). The loop
 #: releases the GIL and each piece's work is its own, so the outputs are the same bit for bit
 #: either way (a test compares them); what follows (settling, diagnostics) stays in order.
-FIT_THREADS = max(1, min(int(os.environ.get("KCURVE_FIT_THREADS", "2")), os.cpu_count() or 1))
+FIT_THREADS = max(1, min(int(os.environ.get("KCURVE_FIT_THREADS", "2")), usable_cpus()))
 _THREADS: ThreadPoolExecutor | None = None
 
 

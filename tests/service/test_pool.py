@@ -220,10 +220,11 @@ def test_workers_load_native_libraries_single_threaded(monkeypatch):
 
 
 def test_default_concurrency_is_one_solve_per_core_across_server_processes(monkeypatch):
-    """KCURVE_WORKERS server processes share the cores: each gets CPU count / workers solve slots."""
+    """KCURVE_WORKERS server processes share the usable CPUs (a container's CPU limit included,
+    solver.cpus): each gets usable CPUs / workers solve slots."""
     from service import settings as st
 
-    monkeypatch.setattr(st.os, "cpu_count", lambda: 8)
+    monkeypatch.setattr(st, "usable_cpus", lambda: 8)
     assert st.Settings().max_concurrency == 8
     assert st.Settings(workers=2).max_concurrency == 4
     assert st.Settings(workers=3).max_concurrency == 2
