@@ -105,4 +105,13 @@ podman stop -t 20 "$NAME" >/dev/null
 code=$(podman inspect -f '{{.State.ExitCode}}' "$NAME")
 echo ">> stopped with SIGTERM, exit code $code"
 [ "$code" = 0 ] || { echo "non-zero exit after SIGTERM"; podman logs "$NAME" | tail -20; exit 1; }
+# a CPU limit (docker run --cpus, a Kubernetes limit) sets the default solve workers, not the host's CPU count
+if podman run --rm --cpus 1 --entrypoint true localhost/kcurve:ci >/dev/null 2>&1; then
+  quota=$(podman run --rm --cpus 1 --entrypoint python localhost/kcurve:ci -c \
+    'from service.settings import Settings; from solver.cpus import usable_cpus; print(usable_cpus(), Settings().max_concurrency)' 2>/dev/null | tail -1)
+  [ "$quota" = "1 1" ] || { echo "with --cpus 1: usable CPUs and solve workers '$quota', not '1 1'"; exit 1; }
+  echo ">> with --cpus 1: 1 usable CPU, 1 solve worker (the host has $(nproc))"
+else
+  echo ">> CPU-limit check skipped: podman run --cpus 1 is not supported here"
+fi
 echo ">> container check passed"
