@@ -1758,7 +1758,7 @@ def python_code() -> Iterator[None]:
 
 
 #: Threads that run the compiled κ loop of a path's pieces (between its corners) at once
-#: (``KCURVE_FIT_THREADS``, at most the CPU count; 1: one piece after the other). The loop
+#: (``KCURVE_FIT_THREADS``, at most the usable CPUs, :mod:`solver.cpus`; 1: one piece after the other). The loop
 #: releases the GIL and each piece's work is its own, so the outputs are the same bit for bit
 #: either way (a test compares them); what follows (settling, diagnostics) stays in order.
 FIT_THREADS = max(1, min(int(os.environ.get("KCURVE_FIT_THREADS", "2")), usable_cpus()))

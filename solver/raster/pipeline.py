@@ -561,6 +561,7 @@ def _fitted(found: list[Trace], comps: Components, opts: VectorizeOptions, colou
     svg_strokes: list[str] = []
     junctions: list[dict[str, Any]] = []
     failed: list[dict[str, Any]] = []
+    # a guess already found wrong (by the path limit's check), or guesses that no trace follows
     if not comps.held or (comps.pending and not found and not comps.confirm()):
         return None
     # each path is started (detection, pieces, their compiled loops set going on the fit's
