@@ -2,11 +2,12 @@
 
 ``os.cpu_count()`` counts the machine's CPUs. In a container limited to 2 CPUs on a 64-core
 node (``docker run --cpus 2``, a Kubernetes CPU limit) it still says 64, and one solve worker
-per CPU would start 64 worker processes, each loading the compiled kernels (~200 MB), to share
-two CPUs' time. The quota is read as the container runtimes write it: cgroup v2's ``cpu.max``
-(``"<quota> <period>"``, or ``"max <period>"`` for none) of the process's cgroup and each
-cgroup above it, or cgroup v1's ``cpu.cfs_quota_us`` / ``cpu.cfs_period_us`` (−1: none); a
-fractional quota (1.5 CPUs) counts as the CPUs it touches (2).
+per CPU would start 64 worker processes, each loading the compiled kernels (~375 MB resident
+here, warmed from the cache), to share two CPUs' time. The quota is read as the container
+runtimes write it: cgroup v2's ``cpu.max`` (``"<quota> <period>"``, or ``"max <period>"`` for
+none) of the process's cgroup and each cgroup above it, or cgroup v1's ``cpu.cfs_quota_us`` /
+``cpu.cfs_period_us`` (−1: none); a fractional quota (1.5 CPUs) counts as the CPUs it touches
+(2).
 """
 
 from __future__ import annotations
