@@ -115,7 +115,8 @@ def test_closed_curves_come_out_periodic(pts):
 
 def test_random_inputs_converge_almost_always():
     # runs after the property tests above (file order): at most 1 in 20 random inputs may
-    # end at max_iterations (hard zig-zags with near-flat stretches; see README)
+    # end at max_iterations: zig-zags with nearly straight stretches, whose vertex rounding
+    # cannot pin down (README, Known limitations: "Nearly straight segments")
     assert TALLY, "the property tests did not run first"
     for name, (seen, failed) in TALLY.items():
         assert seen >= 30, (name, seen)
