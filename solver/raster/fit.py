@@ -1762,6 +1762,14 @@ def python_code() -> Iterator[None]:
 #: releases the GIL and each piece's work is its own, so the outputs are the same bit for bit
 #: either way (a test compares them); what follows (settling, diagnostics) stays in order.
 FIT_THREADS = max(1, min(int(os.environ.get("KCURVE_FIT_THREADS", "2")), usable_cpus()))
+#: ... but a piece of fewer samples than THREAD_MIN_SAMPLES runs on the calling thread, when its
+#: path is finished: its loop (~12 µs at 20 samples, ~140 at 60) costs less than handing it to a
+#: fit thread and back, which also has that thread's Python (the loop's setting out and its
+#: answer) contend for the GIL with the next path's detection. A page of 1,200 glyph outlines
+#: (2,421 pieces, 99% of them under 80 samples; their loops ~0.2 s in all) took 3.0 s (3.6 s of
+#: CPU) with every piece on the threads and 2.1 s (2.4 s of CPU) so (medians of 6 alternated
+#: runs); the samples' outlines are within this machine's noise either way (40 alternated runs).
+THREAD_MIN_SAMPLES = 80
 _THREADS: ThreadPoolExecutor | None = None
 
 
@@ -2318,7 +2326,7 @@ def _fit_polyline(
         started = (
             _refine_ahead([_kappa_args(pts, normals, where, idx, closed, tolerance, max_rounds, sharpness, check,
                                        snap, straight, polish)], ahead_until, polish_until)[0]  # fmt: skip
-            if _threaded(family, opts) and time.perf_counter() <= fit_until
+            if _threaded(family, opts) and n >= THREAD_MIN_SAMPLES and time.perf_counter() <= fit_until
             else None
         )
         yield
@@ -2357,7 +2365,7 @@ def _fit_polyline(
         if _threaded(family, opts):
             ahead = _refine_ahead([
                 _kappa_args(p, piece_n, w, loc, False, tolerance, max_rounds, sh, ch, snap, st, polish)
-                if time.perf_counter() <= fit_until else None
+                if len(p) >= THREAD_MIN_SAMPLES and time.perf_counter() <= fit_until else None
                 for (p, w, loc, st, sh, ch), piece_n in zip(pieces, piece_normals, strict=True)
             ], ahead_until, polish_until)  # fmt: skip
         yield

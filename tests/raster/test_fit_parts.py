@@ -694,7 +694,9 @@ def test_a_paths_pieces_refined_on_threads_give_the_answer_of_one_after_the_othe
     threads, the next path started while the last one settles, and the answer is the one of
     the pieces and paths fitted one after the other, number for number; the threads did run
     loops (every image has several pieces or several paths). With ``simplify`` each piece's
-    removals and polishes run on its thread too, and the answer is again the same."""
+    removals and polishes run on its thread too, and the answer is again the same. Pieces under
+    THREAD_MIN_SAMPLES stay on the caller's thread; with that bound at 0 every piece goes to
+    the threads, and the answer is the same again."""
     import cv2
 
     from solver.raster import kappa_loop, simplify_loop
@@ -706,8 +708,12 @@ def test_a_paths_pieces_refined_on_threads_give_the_answer_of_one_after_the_othe
     pooled = False
     refine, prune = kappa_loop.refine, simplify_loop.prune
 
+    sizes: dict[str, list[int]] = {}  # the samples of each piece a thread's loop refined
+    default = fit.THREAD_MIN_SAMPLES
+
     def seen(*args):
         threads.add(threading.current_thread().name)
+        sizes.setdefault(threading.current_thread().name[:10], []).append(len(args[0]))
         return refine(*args)
 
     def seen_prune(*args):
@@ -725,9 +731,16 @@ def test_a_paths_pieces_refined_on_threads_give_the_answer_of_one_after_the_othe
         assert threads == {threading.current_thread().name}
         assert pruned <= {threading.current_thread().name}
         monkeypatch.setattr(fit, "FIT_THREADS", 2)
+        sizes.clear()
         together = vectorize(gray, opts)
         _same_answers(alone, together)
+        assert min(sizes.get("kcurve-fit", [fit.THREAD_MIN_SAMPLES])) >= fit.THREAD_MIN_SAMPLES
         pooled = pooled or any(t.startswith("kcurve-fit") for t in threads)
+        monkeypatch.setattr(fit, "THREAD_MIN_SAMPLES", 0)
+        sizes.clear()
+        _same_answers(alone, vectorize(gray, opts))
+        assert "kcurve-fit" in sizes
+        monkeypatch.setattr(fit, "THREAD_MIN_SAMPLES", default)
         if opts.simplify and name != "syn_star_filled":  # the star's pieces are lines: nothing to try
             # (a piece the compiled loop handed back is refined, and simplified, on the caller's thread)
             assert any(t.startswith("kcurve-fit") for t in pruned), pruned
