@@ -15,9 +15,11 @@ in pixels relative to the stroke width) and :func:`suppress` (non-maximum suppre
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from solver.points import FloatArray, IntArray
 from solver.raster import polyline
@@ -137,26 +139,103 @@ def suppress(score: FloatArray, closed: bool, radius: int, floor: float) -> IntA
 
 
 def peaks(values: FloatArray, closed: bool, distance: int, height: float, rel_prominence: float) -> IntArray:
-    """Local maxima of ``values`` (scipy.signal.find_peaks) with a height floor.
+    """Local maxima of ``values`` with a height floor, sorted: ``scipy.signal.find_peaks``'s.
 
     Each peak needs a prominence of at least ``rel_prominence`` times its height; closed
-    input wraps around.
+    input wraps around (padded by ``3 * distance + 2`` samples each way, as for scipy). The
+    same indices as ``find_peaks(ext, height=height, distance=distance, prominence=0.0)``
+    (a test holds them to it) in two compiled passes, without its ~50–100 µs of Python per
+    call (two calls per traced path: ~6% of a page of glyph outlines).
     """
-    from scipy.signal import find_peaks
-
     n = len(values)
     if n < 3:
         return np.zeros(0, np.int64)
     pad = min(n, 3 * distance + 2) if closed else 0
     ext = np.concatenate([values[n - pad :], values, values[:pad]]) if closed else values
-    # prominences only when they are asked for (each is a walk along the signal)
-    found, props = find_peaks(ext, height=height, distance=max(1, distance),
-                              prominence=0.0 if rel_prominence > 0.0 else None)  # fmt: skip
-    if rel_prominence > 0.0:
-        found = found[props["prominences"] >= rel_prominence * props["peak_heights"]]
-    found = found - pad
-    found = found[(found >= 0) & (found < n)]
-    return np.unique(found).astype(np.int64)
+    ext = np.ascontiguousarray(ext, dtype=np.float64)
+    found = _maxima_at_least(ext, float(height))
+    # the distance rule keeps the highest first: scipy orders them by np.argsort, ties included
+    order = np.argsort(ext[found])
+    out: IntArray = _peaks_kept(ext, found, order, float(max(1, distance)), float(rel_prominence), pad, n)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _maxima_at_least(x: FloatArray, height: float) -> IntArray:
+    """The local maxima of ``x`` at least ``height``: scipy's ``_local_maxima_1d`` (a plateau's middle, rounded down)."""
+    n = len(x)
+    out = np.empty(n // 2 + 1, dtype=np.int64)
+    m = 0
+    i = 1
+    last = n - 1
+    while i < last:
+        if x[i - 1] < x[i]:
+            ahead = i + 1
+            while ahead < last and x[ahead] == x[i]:
+                ahead += 1
+            if x[ahead] < x[i]:
+                mid = (i + ahead - 1) // 2
+                if x[mid] >= height:
+                    out[m] = mid
+                    m += 1
+                i = ahead
+        i += 1
+    return out[:m]
+
+
+@njit(cache=True, nogil=True)
+def _peaks_kept(
+    x: FloatArray, found: IntArray, order: IntArray, distance: float, rel_prominence: float, pad: int, n: int
+) -> IntArray:
+    """The peaks of ``found`` kept, less ``pad``, within [0, n): scipy's rules in its order.
+
+    Its distance rule (``_select_by_peak_distance``: highest first, by ``order``), then a
+    prominence (``_peak_prominences`` over the whole signal) of at least ``rel_prominence`` ×
+    the height where that is positive.
+    """
+    k = len(found)
+    keep = np.ones(k, dtype=np.bool_)
+    reach = math.ceil(distance)
+    for r in range(k - 1, -1, -1):
+        j = order[r]
+        if not keep[j]:
+            continue
+        q = j - 1
+        while q >= 0 and found[j] - found[q] < reach:
+            keep[q] = False
+            q -= 1
+        q = j + 1
+        while q < k and found[q] - found[j] < reach:
+            keep[q] = False
+            q += 1
+    out = np.empty(k, dtype=np.int64)
+    m = 0
+    size = len(x)
+    for j in range(k):
+        if not keep[j]:
+            continue
+        peak = found[j]
+        top = x[peak]
+        if rel_prominence > 0.0:
+            left = top
+            i = peak
+            while i >= 0 and x[i] <= top:
+                if x[i] < left:
+                    left = x[i]
+                i -= 1
+            right = top
+            i = peak
+            while i < size and x[i] <= top:
+                if x[i] < right:
+                    right = x[i]
+                i += 1
+            if not top - max(left, right) >= rel_prominence * top:
+                continue
+        at = peak - pad
+        if 0 <= at < n:
+            out[m] = at
+            m += 1
+    return out[:m]
 
 
 def corner_angle(sensitivity: float) -> float:

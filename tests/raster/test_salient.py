@@ -125,3 +125,50 @@ def test_the_turn_across_each_sample_is_the_gathered_windows_turn_bit_for_bit():
                 assert np.array_equal(got, want), (n, closed, inner, outer)
     # the detectors' use: a sample trace at their window sizes
     assert np.abs(polyline.turning(pts, True, 6, 12)).max() > 0.1
+
+
+def test_peaks_are_scipys_find_peaks_on_the_padded_trace():
+    """``salient.peaks`` (compiled, session 39) finds the indices ``scipy.signal.find_peaks``
+    found (the code it replaced, here as the reference): the padding of closed traces, the
+    height floor, the distance rule (highest first, ties in np.argsort's order), prominence
+    relative to height, on smooth, noisy, quantised (plateaus, ties) and short signals."""
+    from scipy.signal import find_peaks
+
+    from solver.raster import salient
+
+    def reference(values, closed, distance, height, rel):
+        n = len(values)
+        if n < 3:
+            return np.zeros(0, np.int64)
+        pad = min(n, 3 * distance + 2) if closed else 0
+        ext = np.concatenate([values[n - pad :], values, values[:pad]]) if closed else values
+        found, props = find_peaks(ext, height=height, distance=max(1, distance),
+                                  prominence=0.0 if rel > 0.0 else None)  # fmt: skip
+        if rel > 0.0:
+            found = found[props["prominences"] >= rel * props["peak_heights"]]
+        found = found - pad
+        return np.unique(found[(found >= 0) & (found < n)]).astype(np.int64)
+
+    rng = np.random.default_rng(39)
+    cases = 0
+    for n in (1, 2, 3, 4, 7, 12, 40, 66, 300):
+        for kind in ("smooth", "noise", "steps", "ties"):
+            t = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+            if kind == "smooth":
+                v = np.abs(np.sin(3 * t) + 0.3 * np.sin(11 * t + rng.uniform(0, 6)))
+            elif kind == "noise":
+                v = rng.uniform(0.0, 1.0, n)
+            elif kind == "steps":
+                v = np.round(rng.uniform(0.0, 4.0, n))  # plateaus of equal values
+            else:
+                v = np.tile([0.0, 1.0, 1.0, 0.5], n // 4 + 1)[:n]  # equal peaks, ties for the distance rule
+            for closed in (True, False):
+                for distance in (1, 2, 3, 9, 40):
+                    for height in (0.0, 0.4):
+                        for rel in (0.0, 0.6):
+                            got = salient.peaks(v, closed, distance, height, rel)
+                            want = reference(v, closed, distance, height, rel)
+                            assert got.dtype == np.int64 and np.array_equal(got, want), (n, kind, closed, distance,
+                                                                                           height, rel)  # fmt: skip
+                            cases += len(want)
+    assert cases > 1000  # the cases found peaks to compare
