@@ -15,9 +15,10 @@ Every tool's SVG is measured by the same code in the same run, on every image of
   thins each component to classify it) against outline mode (least of 10 each), and
   ``simplify`` with its removals and polishes compiled against the Python code (least of 5).
 
-After the table, the same measures totalled over SYNTHETIC_OUTLINES (60) held-out synthetic
-sketches (``scripts/synthetic.py``; one run each, outline mode), for a view wider than five
-images.
+After the table, a page of ~1,200 small glyph outlines (:func:`text_page`: kcurve against
+potrace, and against kcurve with every piece on the fit threads), then the same measures
+totalled over SYNTHETIC_OUTLINES (60) held-out synthetic sketches (``scripts/synthetic.py``;
+one run each, outline mode), for a view wider than five images.
 
 ``kcurve`` runs with the defaults (tolerance 1 px); ``kcurve-s`` adds ``simplify``;
 ``kcurve-t`` fits the εκ-curves of the trigonometric basis (``family: epsilon-trig``, a =
@@ -399,6 +400,52 @@ def simplify_compiled(runs: int = 5) -> None:
               f"x{best[False] / best[True]:.2f} ({same})")
 
 
+#: The text page's words (cv2 Hershey text): 20 lines of 8 drawn with default_rng(TEXT_SEED).
+TEXT_WORDS = ("curve", "kappa", "fit", "bezier", "point", "spline", "vector", "trace", "corner", "smooth",
+              "glyph", "outline", "raster", "sketch", "design")  # fmt: skip
+TEXT_SEED = 1
+
+
+def text_image() -> np.ndarray:
+    """An 800 × 600 page of small glyphs: 20 lines of cv2.putText (HERSHEY_SIMPLEX 0.6, anti-aliased)."""
+    rng = np.random.default_rng(TEXT_SEED)
+    img = np.full((600, 800), 255, np.uint8)
+    for i in range(20):
+        line = " ".join(str(w) for w in rng.choice(TEXT_WORDS, 8))
+        cv2.putText(img, line, (10, 25 + i * 29), cv2.FONT_HERSHEY_SIMPLEX, 0.6, 0, 1, cv2.LINE_AA)
+    return img
+
+
+def text_page(runs: int = 3) -> None:
+    """A page of ~1,200 glyph outlines: kcurve (defaults, outline mode) next to potrace.
+
+    Where kcurve is furthest from potrace's speed: each outline costs a few hundred µs of
+    Python (detection, the pieces' preparation and settling, the JSON) around compiled loops
+    of ~10–150 µs. The baseline in the same process: every piece handed to the fit threads
+    (``fit.THREAD_MIN_SAMPLES`` 0, the code before session 39), alternated with the default.
+    """
+    from solver.raster import fit
+
+    gray = text_image()
+    opts = VectorizeOptions(mode="outline")
+    bound = fit.THREAD_MIN_SAMPLES
+    paths = len(vectorize(gray, opts)["paths"])
+    best, svg = _alternated(runs, (bound, 0), lambda b: setattr(fit, "THREAD_MIN_SAMPLES", b),
+                            lambda: vectorize(gray, opts)["svg"])  # fmt: skip
+    fit.THREAD_MIN_SAMPLES = bound
+    same = "the same SVG" if len(set(svg.values())) == 1 else "DIFFERENT SVGs"
+    m = measure(svg[bound], gray)
+    print(f"\ntext page (800 × 600, 20 lines of Hershey text, {paths} outlines), least of {runs} alternated runs:")
+    print(f"  kcurve   {m['segments']:6d} segs, IoU {m['iou']:.3f}, mean {m['mean']:.3f} px, "
+          f"{best[bound]:7.0f} ms ({best[bound] * 1e3 / max(paths, 1):.0f} µs per outline); every piece on the "
+          f"fit threads {best[0]:.0f} ms (x{best[0] / best[bound]:.2f}, {same})")  # fmt: skip
+    if shutil.which("potrace"):
+        ptxt, pms = run_potrace(gray)
+        pm = measure(ptxt, gray)
+        print(f"  potrace  {pm['segments']:6d} segs, IoU {pm['iou']:.3f}, mean {pm['mean']:.3f} px, {pms:7.0f} ms "
+              f"(kcurve x{best[bound] / pms:.0f} its time)")
+
+
 #: Held-out synthetic sketches the outline totals run on (the first of HELD_OUT).
 SYNTHETIC_OUTLINES = 60
 
@@ -449,8 +496,9 @@ def run_potrace_once(gray: np.ndarray) -> str:
 
 
 def main() -> None:
-    """Outline table, synthetic outline totals, centrelines, salient-point F1."""
+    """Outline table, the text page, synthetic outline totals, centrelines, salient-point F1."""
     _outline_table()
+    text_page()
     synthetic_outlines()
     centerlines()
     salient_f1()
