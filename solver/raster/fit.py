@@ -1486,28 +1486,93 @@ def corner_position(
 def corner_positions(
     pts: FloatArray, corners: list[int], closed: bool, near: int, far: int, max_shift: float
 ) -> FloatArray:
-    """:func:`corner_position` of each of ``corners``, (k, 2): the sides' lines fitted in one batch per side length.
+    """:func:`corner_position` of each of ``corners``, (k, 2), in one compiled pass.
 
-    The same numbers as one :func:`polyline.meet` per corner (:func:`polyline.fit_lines`), each
-    side stopping ``near`` samples short of the next corner along the trace: the two corners
-    of a thin stroke's square end are closer than ``far`` (5 px apart, ``far`` 9 px in the
-    pipeline), and a side line fitted across the other corner put them 2.5 px off the ink. A
-    side too short for that (under 3 samples) takes the samples more than ``near // 2`` from
-    either corner, the middle of a square end, or nearer ones where that leaves under 3 (a
-    3.5–4.5 px end: its 3 or more middle samples).
+    The same numbers as one :func:`polyline.meet` per corner (a test holds them to it bit for
+    bit: each side's centroid summed in order as numpy's mean over a stack is, its direction
+    from the same LAPACK SVD), each side stopping ``near`` samples short of the next corner
+    along the trace: the two corners of a thin stroke's square end are closer than ``far`` (5
+    px apart, ``far`` 9 px in the pipeline), and a side line fitted across the other corner put
+    them 2.5 px off the ink. A side too short for that (under 3 samples) takes the samples more
+    than ``near // 2`` from either corner, the middle of a square end, or nearer ones where that
+    leaves under 3 (a 3.5–4.5 px end: its 3 or more middle samples). Compiled since session 39:
+    numpy's per-call overhead (~90 µs for a glyph's corners) was ~5% of a page of glyph outlines.
     """
-    n = len(pts)
-    out = np.array([pts[i] for i in corners], dtype=np.float64).reshape(-1, 2)
-    sides: dict[int, list[tuple[int, int, IntArray]]] = {}  # side length → (corner, side, sample indices)
-    order = sorted(corners)
-    rank = {i: k for k, i in enumerate(order)}
-    for q, i in enumerate(corners):
-        found = []
-        k = rank[i]
-        for sign in (-1, 1):
+    at = np.asarray(corners, dtype=np.int64).reshape(-1)
+    pts = np.ascontiguousarray(pts, dtype=np.float64)
+    out: FloatArray = _corner_positions(pts, at, closed, int(near), int(far), float(max_shift), _MEET_SIN)
+    return out
+
+
+#: :func:`polyline.crossing`'s bound for the corners' side lines (10°), as numpy computes it.
+_MEET_SIN = float(np.sin(np.radians(10.0)))
+
+
+@njit(cache=True, nogil=True)
+def _side_line(pts: FloatArray, i: int, sign: int, start: int, reach: int, closed: bool) -> tuple[bool, float, float, float, float]:
+    """The least-squares line of samples ``i + sign * (start..reach)``, as :func:`polyline.fit_line`.
+
+    The samples wrap around a closed trace and stop at an open one's ends. Returns whether
+    there are 3 or more, their centroid and the line's unit direction.
+    """
+    n = pts.shape[0]
+    m = 0
+    for s in range(start, reach + 1):
+        j = i + sign * s
+        if closed or 0 <= j < n:
+            m += 1
+    if m < 3:
+        return False, 0.0, 0.0, 0.0, 0.0
+    a = np.empty((m, 2))
+    r = 0
+    for s in range(start, reach + 1):
+        j = i + sign * s
+        if closed:
+            j = j % n
+        elif not 0 <= j < n:
+            continue
+        a[r, 0] = pts[j, 0]
+        a[r, 1] = pts[j, 1]
+        r += 1
+    cx = 0.0
+    cy = 0.0
+    for r in range(m):  # numpy's mean over a stack's axis 1: summed in order, then divided
+        cx += a[r, 0]
+        cy += a[r, 1]
+    cx /= m
+    cy /= m
+    for r in range(m):
+        a[r, 0] -= cx
+        a[r, 1] -= cy
+    _, _, vt = np.linalg.svd(a, full_matrices=False)
+    return True, cx, cy, vt[0, 0], vt[0, 1]
+
+
+@njit(cache=True, nogil=True)
+def _corner_positions(
+    pts: FloatArray, corners: IntArray, closed: bool, near: int, far: int, max_shift: float, min_sin: float
+) -> FloatArray:
+    """:func:`corner_positions`' work: each corner where its two side lines cross.
+
+    Where they do at an angle whose sine is ``min_sin`` or more, within ``max_shift`` of the
+    corner's sample; elsewhere the sample itself.
+    """
+    n = pts.shape[0]
+    k = corners.shape[0]
+    order = np.sort(corners)
+    out = np.empty((k, 2))
+    for q in range(k):
+        i = corners[q]
+        out[q, 0] = pts[i, 0]
+        out[q, 1] = pts[i, 1]
+        rank = np.searchsorted(order, i, side="right") - 1  # (the last of equal ones, as a dict keeps it)
+        line = np.empty(8)
+        both = True
+        for side in range(2):
+            sign = -1 if side == 0 else 1
             start, reach = near, far
-            if len(order) > 1 and (closed or 0 <= k + sign < len(order)):
-                other = order[(k + sign) % len(order)]
+            if k > 1 and (closed or 0 <= rank + sign < k):
+                other = order[(rank + sign) % k]
                 gap = (sign * (other - i)) % n
                 reach = min(far, gap - near)  # short of the neighbour's own rounding
                 if reach - near < 2:
@@ -1515,25 +1580,26 @@ def corner_positions(
                     # least 3 samples of it where it has them (an end 3.5–4.5 px wide)
                     start = max(1, min(near // 2, (gap - 3) // 2))
                     reach = gap - start
-            j = i + sign * np.arange(start, reach + 1)
-            j = j % n if closed else j[(j >= 0) & (j < n)]
-            if len(j) < 3:
+            ok, cx, cy, dx, dy = _side_line(pts, i, sign, start, reach, closed)
+            if not ok:
+                both = False
                 break
-            found.append(j)
-        else:
-            for side, j in enumerate(found):
-                sides.setdefault(len(j), []).append((q, side, j))
-    lines: dict[tuple[int, int], tuple[FloatArray, FloatArray]] = {}
-    for group in sides.values():
-        centres, directions = polyline.fit_lines(np.stack([pts[j] for _, _, j in group]))
-        for (q, side, _), c, d in zip(group, centres, directions, strict=True):
-            lines[q, side] = (c, d)
-    for q, i in enumerate(corners):
-        if (q, 0) not in lines:
+            line[4 * side], line[4 * side + 1], line[4 * side + 2], line[4 * side + 3] = cx, cy, dx, dy
+        if not both:
             continue
-        hit = polyline.crossing(*lines[q, 0], *lines[q, 1], 10.0)
-        if hit is not None and not np.hypot(*(hit - pts[i])) > max_shift:
-            out[q] = hit
+        # polyline.crossing, number for number
+        p0x, p0y, d0x, d0y, p1x, p1y, d1x, d1y = line[0], line[1], line[2], line[3], line[4], line[5], line[6], line[7]
+        det = d0x * (-d1y) - d0y * (-d1x)
+        if abs(det) < min_sin:
+            continue
+        rx = p1x - p0x
+        ry = p1y - p0y
+        t = (rx * (-d1y) - ry * (-d1x)) / det
+        hx = p0x + t * d0x
+        hy = p0y + t * d0y
+        if not math.hypot(hx - pts[i, 0], hy - pts[i, 1]) > max_shift:
+            out[q, 0] = hx
+            out[q, 1] = hy
     return out
 
 

@@ -803,9 +803,11 @@ def test_the_subpixel_boundary_is_the_numpy_searchs_bit_for_bit(shared_dir):
 
 def test_batched_side_lines_and_corners_are_the_per_corner_ones_bit_for_bit():
     """polyline.fit_lines over a stack is fit_line of each member, and fit.corner_positions is
-    one polyline.meet per corner (the form until session 25), on random noisy polygons,
-    open and closed, with corners near an open trace's ends (short sides: kept in place) and
-    near each other (a side stops ``near`` samples short of the next corner, since session 30)."""
+    one polyline.meet per corner (the form until session 25; compiled since session 39), on
+    random noisy polygons, open and closed, large and glyph-sized, with corners near an open
+    trace's ends (short sides: kept in place) and near each other (a side stops ``near``
+    samples short of the next corner, since session 30; a square end's short side takes its
+    middle samples)."""
     rng = np.random.default_rng(11)
     for _ in range(40):
         stack = rng.normal(size=(int(rng.integers(1, 12)), int(rng.integers(3, 30)), 2)) * 40 + rng.uniform(-300, 300)
@@ -813,15 +815,16 @@ def test_batched_side_lines_and_corners_are_the_per_corner_ones_bit_for_bit():
         for k in range(len(stack)):
             c, d = polyline.fit_line(stack[k])
             assert np.array_equal(c, centres[k]) and np.array_equal(d, directions[k])
-    for trial in range(30):
+    for trial in range(90):
         closed = bool(trial % 2)
-        corners_xy = rng.uniform(0, 200, (int(rng.integers(3, 7)), 2))
+        corners_xy = rng.uniform(0, 200 if trial < 60 else 12, (int(rng.integers(3, 7)), 2))  # then glyph-sized
         ring = np.vstack([corners_xy, corners_xy[:1]]) if closed else corners_xy
         pts = polyline.resample(ring, False, 0.5) + rng.normal(scale=0.2, size=(1, 2))
         pts = pts + rng.normal(scale=0.15, size=pts.shape)
         n = len(pts)
         corners = sorted({int(i) for i in rng.integers(0, n, 6)})
-        near, far, shift = 2, 6, 2.5
+        # the pipeline's own (outline: zone 6 samples, 3 zones, 3 px), and smaller ones
+        near, far, shift = (2, 6, 2.5) if trial < 30 else (6, 18, 3.0) if trial < 60 else (int(rng.integers(2, 7)), 18, 3.0)
         batched = fit.corner_positions(pts, corners, closed, near, far, shift)
         for q, i in enumerate(corners):
             sides = []
@@ -832,7 +835,8 @@ def test_batched_side_lines_and_corners_are_the_per_corner_ones_bit_for_bit():
                     gap = (sign * (corners[k % len(corners)] - i)) % n
                     reach = min(far, gap - near)
                     if reach - near < 2:
-                        start, reach = max(1, near // 2), gap - max(1, near // 2)
+                        start = max(1, min(near // 2, (gap - 3) // 2))
+                        reach = gap - start
                 j = i + sign * np.arange(start, reach + 1)
                 j = j % n if closed else j[(j >= 0) & (j < n)]
                 sides.append(pts[j] if len(j) >= 3 else None)
