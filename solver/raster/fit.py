@@ -1489,7 +1489,7 @@ def corner_positions(
     """:func:`corner_position` of each of ``corners``, (k, 2), in one compiled pass.
 
     The same numbers as one :func:`polyline.meet` per corner (a test holds them to it bit for
-    bit: each side's centroid summed in order as numpy's mean over a stack is, its direction
+    bit: each side's centroid summed in order as numpy's mean of its samples is, its direction
     from the same LAPACK SVD), each side stopping ``near`` samples short of the next corner
     along the trace: the two corners of a thin stroke's square end are closer than ``far`` (5
     px apart, ``far`` 9 px in the pipeline), and a side line fitted across the other corner put
@@ -1536,7 +1536,7 @@ def _side_line(pts: FloatArray, i: int, sign: int, start: int, reach: int, close
         r += 1
     cx = 0.0
     cy = 0.0
-    for r in range(m):  # numpy's mean over a stack's axis 1: summed in order, then divided
+    for r in range(m):  # numpy's mean over the samples (axis 0 of (m, 2)): summed in order, then divided
         cx += a[r, 0]
         cy += a[r, 1]
     cx /= m

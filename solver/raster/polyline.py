@@ -152,18 +152,6 @@ def fit_line(pts: FloatArray) -> tuple[FloatArray, FloatArray]:
     return np.asarray(centre, dtype=np.float64), np.asarray(vt[0], dtype=np.float64)
 
 
-def fit_lines(stack: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """:func:`fit_line` of each of k point sets of one size, (k, m, 2), in one call: centroids, directions.
-
-    The same numbers as k calls (numpy's mean over the stack's axis 1 and LAPACK's SVD of
-    each matrix of the stack are those of each matrix alone; a test compares them), without
-    ~25 µs of numpy's per-call overhead each.
-    """
-    centre = stack.mean(axis=1)
-    _, _, vt = np.linalg.svd(stack - centre[:, None, :], full_matrices=False)
-    return np.asarray(centre, dtype=np.float64), np.asarray(vt[:, 0], dtype=np.float64)
-
-
 def crossing(p0: FloatArray, d0: FloatArray, p1: FloatArray, d1: FloatArray, min_angle_deg: float) -> FloatArray | None:
     """Where the lines p0 + s·d0 and p1 + u·d1 (unit directions) cross; None if nearly parallel."""
     det = d0[0] * (-d1[1]) - d0[1] * (-d1[0])

@@ -801,20 +801,13 @@ def test_the_subpixel_boundary_is_the_numpy_searchs_bit_for_bit(shared_dir):
     assert np.array_equal(outline.subpixel(square, flat, 127.5, True), square)
 
 
-def test_batched_side_lines_and_corners_are_the_per_corner_ones_bit_for_bit():
-    """polyline.fit_lines over a stack is fit_line of each member, and fit.corner_positions is
-    one polyline.meet per corner (the form until session 25; compiled since session 39), on
-    random noisy polygons, open and closed, large and glyph-sized, with corners near an open
-    trace's ends (short sides: kept in place) and near each other (a side stops ``near``
-    samples short of the next corner, since session 30; a square end's short side takes its
-    middle samples)."""
+def test_corners_placed_in_one_pass_are_the_per_corner_ones_bit_for_bit():
+    """fit.corner_positions is one polyline.meet per corner (the form until session 25; compiled
+    since session 39), on random noisy polygons, open and closed, large and glyph-sized, with
+    corners near an open trace's ends (short sides: kept in place) and near each other (a side
+    stops ``near`` samples short of the next corner, since session 30; a square end's short
+    side takes its middle samples)."""
     rng = np.random.default_rng(11)
-    for _ in range(40):
-        stack = rng.normal(size=(int(rng.integers(1, 12)), int(rng.integers(3, 30)), 2)) * 40 + rng.uniform(-300, 300)
-        centres, directions = polyline.fit_lines(stack)
-        for k in range(len(stack)):
-            c, d = polyline.fit_line(stack[k])
-            assert np.array_equal(c, centres[k]) and np.array_equal(d, directions[k])
     for trial in range(90):
         closed = bool(trial % 2)
         corners_xy = rng.uniform(0, 200 if trial < 60 else 12, (int(rng.integers(3, 7)), 2))  # then glyph-sized
