@@ -237,6 +237,27 @@ paths:
           past `KCURVE_FIT_BUDGET` seconds into the request (`x-kcurve-limits.fit_budget_seconds`) no
           more points are inserted; the answer''s `fit_stopped` then says so, and each path''s `within_tolerance`
           whether it holds.'
+      - name: width_tolerance
+        in: query
+        required: false
+        schema:
+          type: number
+          maximum: 10.0
+          minimum: 0.0
+          description: 'Thin ink: each path''s tolerance is at most this × its width (an outline: its
+            ink component''s, the diameter of the widest circle inside it, at most 10 px; a centreline:
+            its stroke''s measured width), so that a 2 px stroke is fitted within 0.4 px instead of half
+            its width; 0: `tolerance` alone. Each path''s `diagnostics.tolerance` is the one it was fitted
+            to. (On two-level images, outlines of thin ink are also smoothed less before the fit: at most
+            0.2 × the width.)'
+          default: 0.2
+          title: Width Tolerance
+        description: 'Thin ink: each path''s tolerance is at most this × its width (an outline: its ink
+          component''s, the diameter of the widest circle inside it, at most 10 px; a centreline: its
+          stroke''s measured width), so that a 2 px stroke is fitted within 0.4 px instead of half its
+          width; 0: `tolerance` alone. Each path''s `diagnostics.tolerance` is the one it was fitted to.
+          (On two-level images, outlines of thin ink are also smoothed less before the fit: at most 0.2
+          × the width.)'
       - name: simplify
         in: query
         required: false
@@ -358,6 +379,9 @@ paths:
                 tolerance:
                   type: string
                   description: Same as the `tolerance` query parameter.
+                width_tolerance:
+                  type: string
+                  description: Same as the `width_tolerance` query parameter.
                 simplify:
                   type: string
                   description: Same as the `simplify` query parameter.
@@ -1261,9 +1285,15 @@ components:
           type: number
           title: Mean Error
           description: Mean distance (px) from the trace samples to the curve.
+        tolerance:
+          type: number
+          title: Tolerance
+          description: 'The tolerance (px) this path was fitted to: `tolerance`, at most `width_tolerance`
+            × its width.'
         within_tolerance:
           type: boolean
           title: Within Tolerance
+          description: Every trace sample outside the corner zones is within `tolerance` of the curve.
         points_without_peak:
           type: integer
           title: Points Without Peak
@@ -1313,6 +1343,7 @@ components:
       - rounds
       - max_error
       - mean_error
+      - tolerance
       - within_tolerance
       - max_interpolation_error
       - max_g1_angle

@@ -444,6 +444,39 @@ def text_page(runs: int = 3) -> None:
         pm = measure(ptxt, gray)
         print(f"  potrace  {pm['segments']:6d} segs, IoU {pm['iou']:.3f}, mean {pm['mean']:.3f} px, {pms:7.0f} ms "
               f"(kcurve x{best[bound] / pms:.0f} its time)")
+    thin_ink_rules(gray)
+
+
+def thin_ink_rules(gray: np.ndarray) -> None:
+    """The text page, anti-aliased and thresholded to two levels: the thin-ink rules on and off.
+
+    On: the defaults (a path's tolerance at most ``width_tolerance`` × its width, the outline
+    trace smoothed by at most ``pipeline.TRACE_SMOOTHING_WIDTH`` × it). Off, the baseline (the
+    code before session 40): ``width_tolerance`` 0 and the trace smoothed as thick ink is. And
+    the trace itself (its polygon, unfitted), measured the same way. One run each.
+    """
+    from solver.raster import pipeline
+
+    binary = np.where(gray < 128, 0, 255).astype(np.uint8)
+    for name, img in (("anti-aliased", gray), ("two-level", binary)):
+        print(f"  {name} page, thin-ink rules on (the defaults) / off (width_tolerance 0, thick-ink smoothing):")
+        for label, tsw, wt in (("on", pipeline.TRACE_SMOOTHING_WIDTH, VectorizeOptions().width_tolerance),
+                               ("off", np.inf, 0.0)):  # fmt: skip
+            saved = pipeline.TRACE_SMOOTHING_WIDTH
+            pipeline.TRACE_SMOOTHING_WIDTH = tsw
+            try:
+                opts = VectorizeOptions(mode="outline", width_tolerance=wt)
+                t = time.perf_counter()
+                svg = vectorize(img, opts)["svg"]
+                ms = (time.perf_counter() - t) * 1e3
+                comps, found = pipeline.traces(img, opts)
+            finally:
+                pipeline.TRACE_SMOOTHING_WIDTH = saved
+            m = measure(svg, img)
+            rings = " ".join("M" + " L".join(f"{x:.4f},{y:.4f}" for x, y in tr.points) + " Z" for tr in found)
+            tm = measure(f'<svg><path d="{rings}"/></svg>', img)
+            print(f"    {label:3}  kcurve {m['segments']:6d} segs, IoU {m['iou']:.3f}, mean {m['mean']:.3f} px, "
+                  f"{ms:5.0f} ms; the trace itself IoU {tm['iou']:.3f}, mean {tm['mean']:.3f} px")  # fmt: skip
 
 
 #: Held-out synthetic sketches the outline totals run on (the first of HELD_OUT).

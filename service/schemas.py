@@ -381,6 +381,14 @@ class VectorizeQuery(BaseModel):
         "points are inserted; the answer's `fit_stopped` then says so, and each path's `within_tolerance` "
         "whether it holds.",
     )  # fmt: skip
+    width_tolerance: float = Field(
+        0.2, ge=0.0, le=10.0, allow_inf_nan=False,
+        description="Thin ink: each path's tolerance is at most this × its width (an outline: its ink "
+        "component's, the diameter of the widest circle inside it, at most 10 px; a centreline: its stroke's "
+        "measured width), so that a 2 px stroke is fitted within 0.4 px instead of half its width; 0: "
+        "`tolerance` alone. Each path's `diagnostics.tolerance` is the one it was fitted to. (On two-level "
+        "images, outlines of thin ink are also smoothed less before the fit: at most 0.2 × the width.)",
+    )  # fmt: skip
     simplify: bool = Field(
         False,
         description="After the fit is within tolerance, drop points (least sharp first) while it stays "
@@ -430,7 +438,12 @@ class VectorPathDiagnostics(BaseModel):
     rounds: int = Field(description="Fits until every span was within tolerance (or the round limit).")
     max_error: float = Field(description="Largest distance (px) from a trace sample to the curve.")
     mean_error: float = Field(description="Mean distance (px) from the trace samples to the curve.")
-    within_tolerance: bool
+    tolerance: float = Field(
+        description="The tolerance (px) this path was fitted to: `tolerance`, at most `width_tolerance` × its width."
+    )
+    within_tolerance: bool = Field(
+        description="Every trace sample outside the corner zones is within `tolerance` of the curve."
+    )
     points_without_peak: int = Field(
         0,
         description="Points whose curvature_peak is false (the curve passes them without a |curvature| maximum).",

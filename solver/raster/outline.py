@@ -11,6 +11,7 @@ spacing and smoothed at a small Gaussian scale that removes the staircase of bin
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import cv2
@@ -150,10 +151,13 @@ def _to_crossings(
 
 
 def trace(
-    mask: Mask, gray: Gray, edge: float, smoothing_px: float = 0.8, limit: int | None = None
+    mask: Mask, gray: Gray, edge: float, smoothing_px: float | Callable[[FloatArray], float] = 0.8,
+    limit: int | None = None,
 ) -> list[Contour]:
     """Every closed boundary of ``mask`` at sub-pixel accuracy, outer ones first per component.
 
+    ``smoothing_px``: the Gaussian's σ in px, or a function of a boundary's pixel-centre
+    chain (``cv2.findContours``' points, on its ink pixels) that gives it per boundary.
     ``limit``: ValueError when there are more boundaries (outer ones and holes) than this,
     found before any is refined (a 1-px checkerboard has a hole per white cell).
     """
@@ -165,7 +169,8 @@ def trace(
     for i, chain in enumerate(chains):
         pts = subpixel(chain, grayf, edge, True)
         pts = polyline.resample(pts, True, SPACING)
-        pts = polyline.smooth(pts, True, smoothing_px / SPACING)
+        sigma = smoothing_px(chain) if callable(smoothing_px) else smoothing_px
+        pts = polyline.smooth(pts, True, sigma / SPACING)
         label = parents[i] if holes[i] else i
         out.append(Contour(points=pts, hole=holes[i], parent=parents[i], label=label))
     return out

@@ -62,6 +62,18 @@ TRIG_MAX_ITERATIONS = 1000
 #: An outline's trace takes its component's width capped at this (px): beyond it the
 #: detection scale no longer depends on the width.
 OUTLINE_WIDTH_CAP = 10.0
+#: An outline's trace is smoothed (after its sub-pixel search and resampling) with a Gaussian
+#: of TRACE_SMOOTHING px along it; on two-level images, whose boundaries are pixel staircases,
+#: TRACE_SMOOTHING_BINARY px but at most TRACE_SMOOTHING_WIDTH × its component's width:
+#: smoothing shrinks a closed trace where it turns (by ~σ²/2r at a radius r), and on ink a few
+#: pixels wide the turns are a pixel or two across (session 40: a page of two-level Hershey
+#: text, strokes 2.3 px, its trace IoU 0.630 → 0.970 against the ink, 0.339 → 0.152 px). The
+#: same bound on anti-aliased ink (0.8 px) took that page's trace 0.796 → 0.848, but the
+#: learned model trains on anti-aliased traces, and retrained on those it put 4 px bars'
+#: corners 1.5 px off at 0° and 30° (``test_thin_bars_keep_both_corners_of_each_square_end``).
+TRACE_SMOOTHING = 0.8
+TRACE_SMOOTHING_BINARY = 1.5
+TRACE_SMOOTHING_WIDTH = 0.2
 #: ``auto`` classifies a component by its skeleton (:func:`is_stroke`); scikit-image's
 #: thinning takes one pass over the component's box per pixel of its half-width, so a thick
 #: filled shape costs the most (a 1312 × 1600 upscaled horse: 1.3 s of a 1.8 s vectorize, its
@@ -133,6 +145,9 @@ class VectorizeOptions:
     detector: str = "classical"
     family: str = "kappa"
     tolerance: float = 1.0  # px: largest distance of the trace from the fitted curve
+    #: … and at most this × the path's width (outlines: their component's, centrelines: the
+    #: stroke's), so that thin ink keeps its shape; 0: ``tolerance`` alone
+    width_tolerance: float = 0.2
     simplify: bool = False  # drop points while within tolerance (fewer segments, slower)
     max_paths: int = 2000  # most ink components, and most traced paths (outlines, holes, centrelines)
     #: seconds from the start of :func:`vectorize` after which ``simplify`` starts no more
@@ -228,7 +243,14 @@ def detect(
     return salient.classical(pts, closed, outline.SPACING, scale_width, opts.corner_sensitivity, reach)
 
 
-def _path_json(fp: FittedPath, kind: str, pts: FloatArray, extra: dict[str, Any]) -> dict[str, Any]:
+def path_tolerance(opts: VectorizeOptions, width: float) -> float:
+    """The fit tolerance of a path of ``width`` px: ``tolerance``, at most ``width_tolerance`` × the width."""
+    if opts.width_tolerance > 0.0:
+        return min(opts.tolerance, opts.width_tolerance * width)
+    return opts.tolerance
+
+
+def _path_json(fp: FittedPath, kind: str, pts: FloatArray, tolerance: float, extra: dict[str, Any]) -> dict[str, Any]:
     diags = [c.diagnostics for c in fp.curves]
     order = ("converged", "curvature-minimum", "max-iterations", "non-finite", "unreachable")
     status = max((d.status for d in diags), key=lambda s: order.index(s) if s in order else len(order))
@@ -263,6 +285,7 @@ def _path_json(fp: FittedPath, kind: str, pts: FloatArray, extra: dict[str, Any]
             "rounds": fp.rounds,
             "max_error": fp.max_error,
             "mean_error": fp.mean_error,
+            "tolerance": tolerance,
             "within_tolerance": fp.within_tolerance,
             "max_interpolation_error": max(d.max_interpolation_error for d in diags),
             "max_g1_angle": max((j.g1_angle for j in joins), default=0.0),
@@ -301,7 +324,7 @@ def _start(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
     try:
         return start_polyline(pts, closed, sal, spacing=outline.SPACING, family=opts.family,
                               family_options=FAMILY_OPTIONS.get(opts.family),
-                              tolerance=opts.tolerance, corner_zone=zone, max_corner_shift=max(2.5, zone),
+                              tolerance=path_tolerance(opts, width), corner_zone=zone, max_corner_shift=max(2.5, zone),
                               simplify=opts.simplify, simplify_until=until, fit_until=fit_until)  # fmt: skip
     except SolverError:
         return None
@@ -501,7 +524,12 @@ def traces(
     outlined = [c for c, m in comps.mode.items() if m == "outline"]
     if outlined:
         out_mask = comps.mask if len(outlined) == len(comps.mode) else np.isin(comps.labels, outlined)
-        contours = outline.trace(out_mask, gray, comps.edge, 1.5 if comps.binary else 0.8, limit=opts.max_paths)
+        def smoothing(chain: FloatArray) -> float:
+            width = comps.width.get(_component_at(comps.labels, chain[0]), OUTLINE_WIDTH_CAP)
+            return min(TRACE_SMOOTHING_BINARY, TRACE_SMOOTHING_WIDTH * width)
+
+        smoothed = smoothing if comps.binary else TRACE_SMOOTHING
+        contours = outline.trace(out_mask, gray, comps.edge, smoothed, limit=opts.max_paths)
         for ci, cont in enumerate(contours):
             comp = _component_at(comps.labels, cont.points[0]) or ci
             out.append(Trace(cont.points, True, "outline", min(comps.width.get(comp, OUTLINE_WIDTH_CAP), OUTLINE_WIDTH_CAP), 3.0, comp,
@@ -586,11 +614,13 @@ def _fitted(found: list[Trace], comps: Components, opts: VectorizeOptions, colou
         if tr.kind == "outline":
             if tr.component in comps.notes:
                 fp.notes.insert(0, comps.notes[tr.component])
-            paths.append(_path_json(fp, "outline", tr.points, {"hole": tr.hole, "component": tr.component}))
+            paths.append(_path_json(fp, "outline", tr.points, path_tolerance(opts, tr.width),
+                                    {"hole": tr.hole, "component": tr.component}))  # fmt: skip
             svg_fill.append(paths[-1]["path"])
             continue
         assert tr.stroke is not None
-        paths.append(_path_json(fp, "centerline", tr.points, {"width": tr.stroke.width, "component": tr.component}))
+        paths.append(_path_json(fp, "centerline", tr.points, path_tolerance(opts, tr.width),
+                                {"width": tr.stroke.width, "component": tr.component}))  # fmt: skip
         svg_strokes.append(f'<path d="{paths[-1]["path"]}" fill="none" stroke="{colour}" '
                            f'stroke-width="{number(tr.stroke.width)}" stroke-linecap="round" '
                            'stroke-linejoin="round"/>')  # fmt: skip

@@ -111,3 +111,11 @@ def tee(size: int = 240, width: float = 10.0, angle: float = 0.0) -> tuple[np.nd
     cv2.line(img, px(at(120, 60)), px(at(120, 200)), 0, thick, cv2.LINE_8)
     corners = np.array([at(120 - width / 2, 60 + width / 2), at(120 + width / 2, 60 + width / 2)]) + 1.0 / 16.0
     return _down(img, size), corners
+
+
+def small_text(text: str = "kcurve trace", scale: float = 0.6) -> np.ndarray:
+    """A line of small anti-aliased glyphs (cv2.putText, Hershey simplex): strokes ~2 px wide."""
+    (w, h), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
+    img = np.full((h + base + 12, w + 12), 255, np.uint8)
+    cv2.putText(img, text, (6, h + 6), cv2.FONT_HERSHEY_SIMPLEX, scale, 0, 1, cv2.LINE_AA)
+    return img

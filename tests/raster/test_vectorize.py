@@ -1059,3 +1059,70 @@ def test_trigonometric_refits_run_within_their_step_budget(monkeypatch):
     res = vectorize(img, VectorizeOptions(mode="outline", family="epsilon-trig", tolerance=0.5))
     assert res["paths"] and fast
     assert max(budgets + fast) <= pipeline.TRIG_MAX_ITERATIONS
+
+
+def _filled(paths: list[dict], shape: tuple[int, int]) -> np.ndarray:
+    """The pixel centres inside the outline paths (even-odd), as the SVG fills them."""
+    from skimage.draw import polygon
+
+    mask = np.zeros(shape, bool)
+    for p in paths:
+        ring = sample_segments(p["segments"], 16)
+        rr, cc = polygon(ring[:, 1] - 0.5, ring[:, 0] - 0.5, shape=shape)
+        part = np.zeros(shape, bool)
+        part[rr, cc] = True
+        mask ^= part
+    return mask
+
+
+@pytest.mark.parametrize("binary", [False, True])
+def test_outlines_of_thin_glyphs_keep_their_ink(binary):
+    """Glyphs with ~2 px strokes (``images.small_text``, anti-aliased or thresholded to two
+    levels): each path is fitted to ``width_tolerance`` × its component's width (below the 1 px
+    default) and is within it outside its corner zones, and the filled outlines keep the ink:
+    at most 26% of the ink pixels (gray < 128) left out, at most 10% added (a boundary shifted
+    by a few tenths of a pixel flips pixel centres along a whole 2 px stroke: measured here
+    24% / 9% anti-aliased, 20% / 5% two-level). With the 1 px tolerance alone
+    (``width_tolerance`` 0), and on two levels the trace smoothed as thick ink is (1.5 px), 31%
+    / 45% of the ink is left out: the fit may pass half a stroke inside, and smoothing shrinks
+    turns a pixel or two across (by ~σ²/2r).
+    """
+    from solver.raster import pipeline
+
+    img = images.small_text()
+    if binary:
+        img = np.where(img < 128, 0, 255).astype(np.uint8)
+    ink = img < 128
+    opts = VectorizeOptions(mode="outline")
+    res = vectorize(img, opts)
+    assert res["paths"] and not res["failed"]
+    for p in res["paths"]:
+        d = p["diagnostics"]
+        assert d["tolerance"] < opts.tolerance
+        assert d["tolerance"] == pytest.approx(opts.width_tolerance * _component_width(img, p), rel=1e-12)
+        assert d["within_tolerance"], d  # max_error counts the corner zones too
+    filled = _filled(res["paths"], img.shape)
+    assert (ink & ~filled).sum() <= 0.26 * ink.sum(), (ink & ~filled).sum() / ink.sum()
+    assert (filled & ~ink).sum() <= 0.10 * ink.sum(), (filled & ~ink).sum() / ink.sum()
+
+    old = dataclasses.replace(opts, width_tolerance=0.0)
+    saved = pipeline.TRACE_SMOOTHING_WIDTH
+    pipeline.TRACE_SMOOTHING_WIDTH = np.inf
+    try:
+        loose = vectorize(img, old)
+    finally:
+        pipeline.TRACE_SMOOTHING_WIDTH = saved
+    assert all(p["diagnostics"]["tolerance"] == 1.0 for p in loose["paths"])
+    assert (ink & ~_filled(loose["paths"], img.shape)).sum() >= (0.35 if binary else 0.28) * ink.sum()
+
+
+def _component_width(img: np.ndarray, path: dict) -> float:
+    """Outline mode's width of a path's ink component: 2 × its largest distance to the ground
+    − 0.5 px, at most ``pipeline.OUTLINE_WIDTH_CAP``."""
+    from solver.raster import pipeline
+
+    comps = pipeline.components(img, VectorizeOptions(mode="outline"))
+    dist = binarize.distance_map(comps.labels == path["component"])
+    width = max(2.0 * float(dist.max()) - 0.5, 1.0)
+    assert width == comps.width[path["component"]]
+    return min(width, pipeline.OUTLINE_WIDTH_CAP)
