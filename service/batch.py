@@ -44,6 +44,9 @@ EXIT_OK, EXIT_RETRY, EXIT_DETERMINISTIC = 0, 1, 3
 #: Seconds of work one input may take in the local pool (``--timeout``; 0: no limit). The
 #: HTTP mode's requests wait as long; the service's own limit is its KCURVE_REQUEST_TIMEOUT.
 TIMEOUT = 120.0
+#: ``--width-tolerance``'s default: ``VectorizeOptions.width_tolerance``'s (a test holds them equal; the
+#: pipeline is imported only where an image is converted)
+WIDTH_TOLERANCE = 0.2
 #: The local pool's time budgets of a vectorize, as shares of ``--timeout`` (the service's
 #: KCURVE_SIMPLIFY_BUDGET and KCURVE_FIT_BUDGET for a request): past them ``simplify`` tries
 #: no more points and the fit inserts no more, so an input near the limit is written, its
@@ -84,6 +87,8 @@ def options_of(args: argparse.Namespace) -> dict[str, Any]:
         options["simplify"] = True
     if args.ink != "dark":  # likewise
         options["ink"] = args.ink
+    if args.width_tolerance != WIDTH_TOLERANCE:  # likewise
+        options["width_tolerance"] = args.width_tolerance
     return options
 
 
@@ -318,6 +323,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ink", default="dark", choices=["dark", "light", "auto"],
                         help="dark ink on a light ground (default), light on dark, or auto (from the border)")  # fmt: skip
     parser.add_argument("--tolerance", type=float, default=1.0)
+    parser.add_argument("--width-tolerance", type=float, default=WIDTH_TOLERANCE,
+                        help=f"thin ink: each path's tolerance at most this x its width (default {WIDTH_TOLERANCE:g}; "
+                        "0: --tolerance alone; see /v1/vectorize)")  # fmt: skip
     parser.add_argument("--family", default="kappa", choices=["kappa", "epsilon", "epsilon-trig", "rational"])
     parser.add_argument(
         "--simplify",

@@ -227,7 +227,8 @@ def test_light_ink_is_an_option_of_the_outputs_key_only_when_asked(tmp_path):
     import argparse
 
     args = argparse.Namespace(
-        mode="outline", detector="classical", tolerance=1.0, family="kappa", simplify=False
+        mode="outline", detector="classical", tolerance=1.0, family="kappa", simplify=False,
+        width_tolerance=cli.WIDTH_TOLERANCE,
     )
     assert "ink" not in cli.options_of(argparse.Namespace(**vars(args), ink="dark"))
     options = cli.options_of(argparse.Namespace(**vars(args), ink="light"))
@@ -240,6 +241,31 @@ def test_light_ink_is_an_option_of_the_outputs_key_only_when_asked(tmp_path):
     result = json.loads(job.json.read_text())
     assert result["image"]["ink"] == "light" and [p["hole"] for p in result["paths"]] == [False]
     assert sum(p["kind"] == "corner" for p in result["paths"][0]["points"]) == 10
+
+
+def test_width_tolerance_is_an_option_of_the_outputs_key_only_when_not_the_default(tmp_path):
+    """``--width-tolerance`` defaults to the pipeline's own default (outputs made without it
+    keep their keys); given, it reaches the fit: at 0 the glyphs' paths are fitted to the 1 px
+    tolerance, by default to 0.2 × their 2.3–3.5 px widths."""
+    import argparse
+
+    from solver.raster.pipeline import VectorizeOptions
+
+    assert cli.WIDTH_TOLERANCE == VectorizeOptions().width_tolerance
+    args = argparse.Namespace(mode="outline", detector="classical", tolerance=1.0, family="kappa", simplify=False,
+                              ink="dark")  # fmt: skip
+    assert "width_tolerance" not in cli.options_of(argparse.Namespace(**vars(args), width_tolerance=0.2))
+    src = tmp_path / "text.png"
+    src.write_bytes(images.png(images.small_text()))
+    fitted = {}
+    for wt in (0.0, 0.2):
+        options = cli.options_of(argparse.Namespace(**vars(args), width_tolerance=wt))
+        assert ("width_tolerance" in options) == (wt == 0.0)
+        job = cli.Job(src, tmp_path / f"t{wt}.svg", tmp_path / f"t{wt}.json", "vectorize")
+        assert cli.run_local(job, options).ok
+        fitted[wt] = {p["diagnostics"]["tolerance"] for p in json.loads(job.json.read_text())["paths"]}
+    assert fitted[0.0] == {1.0}
+    assert max(fitted[0.2]) < 1.0 and min(fitted[0.2]) < 0.5  # 0.2 × 2.3–3.5 px
 
 
 def test_the_local_pool_feeds_many_inputs_a_few_at_a_time(tmp_path):
