@@ -309,8 +309,12 @@ def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
 
 def _start(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
            ends: tuple[str, str] = ("endpoint", "endpoint"), zone: float = 3.0,
-           until: float = math.inf, fit_until: float = math.inf) -> StartedFit | None:  # fmt: skip
-    """:func:`_fit` up to where the path's compiled loops run (``fit.start_polyline``)."""
+           until: float = math.inf, fit_until: float = math.inf, fit_width: float | None = None,
+           ) -> StartedFit | None:  # fmt: skip
+    """:func:`_fit` up to where the path's compiled loops run (``fit.start_polyline``).
+
+    ``width`` sets the detection scale; ``fit_width`` (default ``width``) bounds the tolerance.
+    """
     if len(pts) < (4 if closed else 2):
         return None
     sal = detect(pts, closed, width, opts, zone)
@@ -324,7 +328,7 @@ def _start(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
     try:
         return start_polyline(pts, closed, sal, spacing=outline.SPACING, family=opts.family,
                               family_options=FAMILY_OPTIONS.get(opts.family),
-                              tolerance=path_tolerance(opts, width), corner_zone=zone, max_corner_shift=max(2.5, zone),
+                              tolerance=path_tolerance(opts, width if fit_width is None else fit_width), corner_zone=zone, max_corner_shift=max(2.5, zone),
                               simplify=opts.simplify, simplify_until=until, fit_until=fit_until)  # fmt: skip
     except SolverError:
         return None
@@ -370,6 +374,9 @@ class Components:
     known: dict[int, np.ndarray] = field(default_factory=dict)
     #: False once :meth:`confirm` found a guess wrong: the traces are to be made again.
     held: bool = True
+    #: Each component's widest inscribed circle's diameter − 0.5 px (at least 1; outline mode's
+    #: ``width``), in every mode: what an outline's tolerance and trace smoothing are bounded by.
+    inscribed: dict[int, float] = field(default_factory=dict)
 
     def confirm(self) -> bool:
         """Wait for the ``pending`` skeletons: whether each calls its component what it was taken for.
@@ -439,20 +446,21 @@ def components(
         clock.lap("binarize")
     mode: dict[int, str] = {}
     width: dict[int, float] = {}
+    inscribed: dict[int, float] = {}
     skeletons: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     notes: dict[int, str] = {}
     pending: dict[int, tuple[Future[np.ndarray], np.ndarray]] = {}
     for c in range(1, n_comp):
         x0, y0, bw, bh = (int(v) for v in stats[c, :4])
         sub = labels[y0 : y0 + bh, x0 : x0 + bw] == c
+        radius = float(dist[y0 : y0 + bh, x0 : x0 + bw][sub].max())
+        inscribed[c] = max(2.0 * radius - 0.5, 1.0)
         if opts.mode == "outline":
-            width[c] = max(2.0 * float(dist[y0 : y0 + bh, x0 : x0 + bw][sub].max()) - 0.5, 1.0)
+            width[c] = inscribed[c]
             mode[c] = "outline"
             continue
         coarse = None
-        radius = 0.0
         if opts.mode == "auto":
-            radius = float(dist[y0 : y0 + bh, x0 : x0 + bw][sub].max())
             coarse = coarse_outline_width(sub, radius, (bw, bh))
             passes = radius * bw * bh
             if coarse is None and passes > opts.thinning_budget:
@@ -480,7 +488,8 @@ def components(
             skeletons[c] = (rows, cols)
     if clock:
         clock.lap("classify")
-    return Components(level, edge, binary, mask, labels, stats, mode, width, skeletons, notes, pending)
+    return Components(level, edge, binary, mask, labels, stats, mode, width, skeletons, notes, pending,
+                      inscribed=inscribed)  # fmt: skip
 
 
 def _distinct_values(gray: np.ndarray) -> int:
@@ -508,6 +517,14 @@ class Trace:
     component: int
     hole: bool = False
     stroke: centerline.Stroke | None = None
+    #: the width the tolerance is bounded by (``width_tolerance``; outlines: the component's
+    #: inscribed diameter, as in outline mode, whatever ``width`` the detectors take); None: ``width``
+    fit_width: float | None = None
+
+    @property
+    def tolerance_width(self) -> float:
+        """The width ``width_tolerance`` multiplies for this path (px)."""
+        return self.width if self.fit_width is None else self.fit_width
 
 
 def traces(
@@ -525,7 +542,7 @@ def traces(
     if outlined:
         out_mask = comps.mask if len(outlined) == len(comps.mode) else np.isin(comps.labels, outlined)
         def smoothing(chain: FloatArray) -> float:
-            width = comps.width.get(_component_at(comps.labels, chain[0]), OUTLINE_WIDTH_CAP)
+            width = comps.inscribed.get(_component_at(comps.labels, chain[0]), OUTLINE_WIDTH_CAP)
             return min(TRACE_SMOOTHING_BINARY, TRACE_SMOOTHING_WIDTH * width)
 
         smoothed = smoothing if comps.binary else TRACE_SMOOTHING
@@ -533,7 +550,7 @@ def traces(
         for ci, cont in enumerate(contours):
             comp = _component_at(comps.labels, cont.points[0]) or ci
             out.append(Trace(cont.points, True, "outline", min(comps.width.get(comp, OUTLINE_WIDTH_CAP), OUTLINE_WIDTH_CAP), 3.0, comp,
-                             hole=cont.hole))  # fmt: skip
+                             hole=cont.hole, fit_width=min(comps.inscribed.get(comp, OUTLINE_WIDTH_CAP), OUTLINE_WIDTH_CAP)))  # fmt: skip
     for c, m in comps.mode.items():
         if m != "centerline":
             continue
@@ -601,7 +618,7 @@ def _fitted(found: list[Trace], comps: Components, opts: VectorizeOptions, colou
             nxt = found[len(started)]
             ends = nxt.stroke.ends if nxt.stroke is not None else ("endpoint", "endpoint")
             started.append(_start(nxt.points, nxt.closed, nxt.width, opts, ends, zone=nxt.reach, until=until,
-                                  fit_until=fit_until))  # fmt: skip
+                                  fit_until=fit_until, fit_width=nxt.tolerance_width))  # fmt: skip
         if k == 0 and comps.pending and not comps.confirm():
             for dropped in started:  # the fits under way are let finish (on their threads), then dropped
                 _finish(dropped, opts)
@@ -614,12 +631,12 @@ def _fitted(found: list[Trace], comps: Components, opts: VectorizeOptions, colou
         if tr.kind == "outline":
             if tr.component in comps.notes:
                 fp.notes.insert(0, comps.notes[tr.component])
-            paths.append(_path_json(fp, "outline", tr.points, path_tolerance(opts, tr.width),
+            paths.append(_path_json(fp, "outline", tr.points, path_tolerance(opts, tr.tolerance_width),
                                     {"hole": tr.hole, "component": tr.component}))  # fmt: skip
             svg_fill.append(paths[-1]["path"])
             continue
         assert tr.stroke is not None
-        paths.append(_path_json(fp, "centerline", tr.points, path_tolerance(opts, tr.width),
+        paths.append(_path_json(fp, "centerline", tr.points, path_tolerance(opts, tr.tolerance_width),
                                 {"width": tr.stroke.width, "component": tr.component}))  # fmt: skip
         svg_strokes.append(f'<path d="{paths[-1]["path"]}" fill="none" stroke="{colour}" '
                            f'stroke-width="{number(tr.stroke.width)}" stroke-linecap="round" '

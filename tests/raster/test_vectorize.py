@@ -1079,7 +1079,8 @@ def _filled(paths: list[dict], shape: tuple[int, int]) -> np.ndarray:
 def test_outlines_of_thin_glyphs_keep_their_ink(binary):
     """Glyphs with ~2 px strokes (``images.small_text``, anti-aliased or thresholded to two
     levels): each path is fitted to ``width_tolerance`` × its component's width (below the 1 px
-    default) and is within it outside its corner zones, and the filled outlines keep the ink:
+    default; the outlines of ``auto`` mode as in outline mode, though ``auto`` measures the
+    detectors' width on the skeleton) and is within it outside its corner zones, and the filled outlines keep the ink:
     at most 26% of the ink pixels (gray < 128) left out, at most 10% added (a boundary shifted
     by a few tenths of a pixel flips pixel centres along a whole 2 px stroke: measured here
     24% / 9% anti-aliased, 20% / 5% two-level). With the 1 px tolerance alone
@@ -1101,6 +1102,11 @@ def test_outlines_of_thin_glyphs_keep_their_ink(binary):
         assert d["tolerance"] < opts.tolerance
         assert d["tolerance"] == pytest.approx(opts.width_tolerance * _component_width(img, p), rel=1e-12)
         assert d["within_tolerance"], d  # max_error counts the corner zones too
+    # auto mode (the default) bounds the glyphs it calls outlines (most of them) by the same width
+    by_component = {p["component"]: p["diagnostics"]["tolerance"] for p in res["paths"]}
+    auto = [p for p in vectorize(img, dataclasses.replace(opts, mode="auto"))["paths"] if p["kind"] == "outline"]
+    assert len(auto) >= 0.7 * len(res["paths"])
+    assert [p["diagnostics"]["tolerance"] for p in auto] == [by_component[p["component"]] for p in auto]
     filled = _filled(res["paths"], img.shape)
     assert (ink & ~filled).sum() <= 0.26 * ink.sum(), (ink & ~filled).sum() / ink.sum()
     assert (filled & ~ink).sum() <= 0.10 * ink.sum(), (filled & ~ink).sum() / ink.sum()
