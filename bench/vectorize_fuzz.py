@@ -15,13 +15,15 @@ Each run's ``ink`` (``dark``, ``light`` or ``auto``) comes from a second generat
 same seed, so that the images and the other options are those of the seed before ``ink``
 was drawn: a ``light`` run traces the inverted image (light ink on a dark ground), an
 ``auto`` run the image or its inverse at even odds.
+Its ``width_tolerance`` comes from a third (0 a fifth of the time, the default 0.2 two
+fifths, else uniform in 0–10), for the same reason.
 
 Runs with ``simplify`` have the service's time budget (``--simplify-budget``, by default
 the service's ``KCURVE_SIMPLIFY_BUDGET``, 10 s unless set; 0: none), as a request would; the summary counts the
 runs it stopped. Every run has the fit's budget too (``--fit-budget``, the service's
 ``KCURVE_FIT_BUDGET``, 15 s unless set; 0: none), and the summary counts the runs it stopped.
 
-Run: ``.venv/bin/python bench/vectorize_fuzz.py [--count 700] [--seed 21] [--slow 2.0]``.
+Run: ``.venv/bin/python bench/vectorize_fuzz.py [--count 700] [--seed 21] [--slow 2.0] [--width-tolerance W]``.
 """
 
 from __future__ import annotations
@@ -109,11 +111,14 @@ def main() -> None:
                     help="seconds: simplify's time budget, as the service's (KCURVE_SIMPLIFY_BUDGET); 0: none")  # fmt: skip
     ap.add_argument("--fit-budget", type=float, default=Settings().fit_budget,
                     help="seconds: the fit's time budget, as the service's (KCURVE_FIT_BUDGET); 0: none")  # fmt: skip
+    ap.add_argument("--width-tolerance", type=float, default=None,
+                    help="every run's width_tolerance (default: drawn; 0 compares with the code before session 40)")  # fmt: skip
     args = ap.parse_args()
     budget = args.simplify_budget or None
     fit_budget = args.fit_budget or None
     rng = np.random.default_rng(args.seed)
     ink_rng = np.random.default_rng([args.seed, 1])
+    width_rng = np.random.default_rng([args.seed, 2])  # width_tolerance: 0, the default, or up to 10
     warm()  # what a service worker loads before its first request (modules, kernels, model), untimed
     slow: list[tuple[float, int, str, tuple[int, int], VectorizeOptions]] = []
     errors = stopped = fit_stopped = 0
@@ -123,7 +128,12 @@ def main() -> None:
         ink = str(ink_rng.choice(INKS))
         if ink == "light" or (ink == "auto" and ink_rng.random() < 0.5):
             img = 255 - img
-        opts = replace(options(rng), simplify_budget=budget, fit_budget=fit_budget, ink=ink)
+        pick = width_rng.random()
+        width_tolerance = 0.0 if pick < 0.2 else 0.2 if pick < 0.6 else float(width_rng.uniform(0.0, 10.0))
+        if args.width_tolerance is not None:
+            width_tolerance = args.width_tolerance
+        opts = replace(options(rng), simplify_budget=budget, fit_budget=fit_budget, ink=ink,
+                       width_tolerance=width_tolerance)  # fmt: skip
         t = time.perf_counter()
         result = None
         try:
@@ -145,8 +155,8 @@ def main() -> None:
           f"the {args.simplify_budget:g} s budget, {fit_stopped} fits stopped at the {args.fit_budget:g} s budget")  # fmt: skip
     for took, k, kind, shape, opts in sorted(slow, key=lambda s: -s[0])[:10]:
         print(f"  {took:6.2f} s  [{k}] {kind} {shape[1]} x {shape[0]}: family {opts.family}, mode {opts.mode}, "
-              f"tolerance {opts.tolerance:.3g}, simplify {opts.simplify}, detector {opts.detector}, "
-              f"ink {opts.ink}")  # fmt: skip
+              f"tolerance {opts.tolerance:.3g} (width_tolerance {opts.width_tolerance:.3g}), simplify {opts.simplify}, "
+              f"detector {opts.detector}, ink {opts.ink}")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -243,10 +243,17 @@ def detect(
     return salient.classical(pts, closed, outline.SPACING, scale_width, opts.corner_sensitivity, reach)
 
 
+#: ``width_tolerance`` takes no path's tolerance below this (px; the API's least ``tolerance``).
+WIDTH_TOLERANCE_FLOOR = 0.1
+
+
 def path_tolerance(opts: VectorizeOptions, width: float) -> float:
-    """The fit tolerance of a path of ``width`` px: ``tolerance``, at most ``width_tolerance`` × the width."""
+    """The fit tolerance of a path of ``width`` px: ``tolerance``, at most ``width_tolerance`` × the width.
+
+    The width's bound stops at WIDTH_TOLERANCE_FLOOR (a ``tolerance`` below it stands).
+    """
     if opts.width_tolerance > 0.0:
-        return min(opts.tolerance, opts.width_tolerance * width)
+        return min(opts.tolerance, max(opts.width_tolerance * width, WIDTH_TOLERANCE_FLOOR))
     return opts.tolerance
 
 

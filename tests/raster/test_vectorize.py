@@ -1132,3 +1132,18 @@ def _component_width(img: np.ndarray, path: dict) -> float:
     width = max(2.0 * float(dist.max()) - 0.5, 1.0)
     assert width == comps.width[path["component"]]
     return min(width, pipeline.OUTLINE_WIDTH_CAP)
+
+
+def test_the_width_bound_of_the_tolerance_stops_at_its_floor():
+    """``width_tolerance`` × the width bounds the tolerance, but never below 0.1 px (the API's
+    least ``tolerance``; a smaller ``tolerance`` given to the library stands), and 0 turns it off."""
+    from solver.raster.pipeline import WIDTH_TOLERANCE_FLOOR, path_tolerance
+
+    opts = VectorizeOptions()
+    assert path_tolerance(opts, 2.5) == pytest.approx(0.5)
+    assert path_tolerance(opts, 10.0) == opts.tolerance == 1.0
+    assert path_tolerance(opts, 1.0) == pytest.approx(0.2)  # the least width: 1 px
+    assert WIDTH_TOLERANCE_FLOOR == 0.1
+    assert path_tolerance(dataclasses.replace(opts, width_tolerance=0.01), 1.0) == WIDTH_TOLERANCE_FLOOR
+    assert path_tolerance(dataclasses.replace(opts, tolerance=0.05, width_tolerance=0.01), 1.0) == 0.05
+    assert path_tolerance(dataclasses.replace(opts, width_tolerance=0.0), 1.0) == 1.0
