@@ -1293,7 +1293,8 @@ components:
         within_tolerance:
           type: boolean
           title: Within Tolerance
-          description: Every trace sample outside the corner zones is within `tolerance` of the curve.
+          description: Every trace sample outside the corner zones is within this path's `tolerance` (above)
+            of the curve.
         points_without_peak:
           type: integer
           title: Points Without Peak

@@ -442,7 +442,8 @@ class VectorPathDiagnostics(BaseModel):
         description="The tolerance (px) this path was fitted to: `tolerance`, at most `width_tolerance` × its width."
     )
     within_tolerance: bool = Field(
-        description="Every trace sample outside the corner zones is within `tolerance` of the curve."
+        description="Every trace sample outside the corner zones is within this path's `tolerance` (above) of "
+        "the curve."
     )
     points_without_peak: int = Field(
         0,
