@@ -248,16 +248,16 @@ paths:
             ink component''s, the diameter of the widest circle inside it less 0.5 px, at most 10 px,
             in every mode; a centreline: its stroke''s measured width), so that a 2 px stroke is fitted
             within 0.4 px instead of half its width, but never below 0.1 px (the least `tolerance`); 0:
-            `tolerance` alone. Each path''s `diagnostics.tolerance` is the one it was fitted to. (On two-level
-            images, outlines of thin ink are also smoothed less before the fit: at most 0.2 × the width.)'
+            `tolerance` alone. Each path''s `diagnostics.tolerance` is the one it was fitted to. (Outlines
+            of thin ink are also smoothed less before the fit: at most 0.2 × the width.)'
           default: 0.2
           title: Width Tolerance
         description: 'Thin ink: each path''s tolerance is at most this × its width (an outline: its ink
           component''s, the diameter of the widest circle inside it less 0.5 px, at most 10 px, in every
           mode; a centreline: its stroke''s measured width), so that a 2 px stroke is fitted within 0.4
           px instead of half its width, but never below 0.1 px (the least `tolerance`); 0: `tolerance`
-          alone. Each path''s `diagnostics.tolerance` is the one it was fitted to. (On two-level images,
-          outlines of thin ink are also smoothed less before the fit: at most 0.2 × the width.)'
+          alone. Each path''s `diagnostics.tolerance` is the one it was fitted to. (Outlines of thin ink
+          are also smoothed less before the fit: at most 0.2 × the width.)'
       - name: simplify
         in: query
         required: false

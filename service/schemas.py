@@ -384,10 +384,11 @@ class VectorizeQuery(BaseModel):
     width_tolerance: float = Field(
         0.2, ge=0.0, le=10.0, allow_inf_nan=False,
         description="Thin ink: each path's tolerance is at most this × its width (an outline: its ink "
-        "component's, the diameter of the widest circle inside it less 0.5 px, at most 10 px, in every mode; a "
-        "centreline: its stroke's measured width), so that a 2 px stroke is fitted within 0.4 px instead of half its width, but never "
-        "below 0.1 px (the least `tolerance`); 0: `tolerance` alone. Each path's `diagnostics.tolerance` is the one it was fitted to. (On two-level "
-        "images, outlines of thin ink are also smoothed less before the fit: at most 0.2 × the width.)",
+        "component's, the diameter of the widest circle inside it less 0.5 px, at most 10 px, in every mode; "
+        "a centreline: its stroke's measured width), so that a 2 px stroke is fitted within 0.4 px instead of "
+        "half its width, but never below 0.1 px (the least `tolerance`); 0: `tolerance` alone. Each path's "
+        "`diagnostics.tolerance` is the one it was fitted to. (Outlines of thin ink are also smoothed less "
+        "before the fit: at most 0.2 × the width.)",
     )  # fmt: skip
     simplify: bool = Field(
         False,

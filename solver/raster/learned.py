@@ -107,7 +107,7 @@ def detect(
         corners = np.sort(np.asarray([i for i, k in zip(found, kinds, strict=True) if k == salient.CORNER],
                                      dtype=np.int64))  # fmt: skip
         split, _ = salient.split_ends(pts, closed, spacing, corners, signed, angle, w)
-        if len(split) != len(corners):
+        if not np.array_equal(split, corners):  # split, merged, or a close pair placed again (PAIR_PLACE)
             rest = [(i, k) for i, k in zip(found, kinds, strict=True) if k != salient.CORNER]
             found = [*(int(i) for i in split), *(i for i, _ in rest)]
             kinds = [salient.CORNER] * len(split) + [k for _, k in rest]

@@ -63,14 +63,13 @@ TRIG_MAX_ITERATIONS = 1000
 #: detection scale no longer depends on the width.
 OUTLINE_WIDTH_CAP = 10.0
 #: An outline's trace is smoothed (after its sub-pixel search and resampling) with a Gaussian
-#: of TRACE_SMOOTHING px along it; on two-level images, whose boundaries are pixel staircases,
-#: TRACE_SMOOTHING_BINARY px but at most TRACE_SMOOTHING_WIDTH × its component's width:
-#: smoothing shrinks a closed trace where it turns (by ~σ²/2r at a radius r), and on ink a few
-#: pixels wide the turns are a pixel or two across (session 40: a page of two-level Hershey
-#: text, strokes 2.3 px, its trace IoU 0.630 → 0.970 against the ink, 0.339 → 0.152 px). The
-#: same bound on anti-aliased ink (0.8 px) took that page's trace 0.796 → 0.848, but the
-#: learned model trains on anti-aliased traces, and retrained on those it put 4 px bars'
-#: corners 1.5 px off at 0° and 30° (``test_thin_bars_keep_both_corners_of_each_square_end``).
+#: of TRACE_SMOOTHING px along it (TRACE_SMOOTHING_BINARY on two-level images, whose
+#: boundaries are pixel staircases), but at most TRACE_SMOOTHING_WIDTH × its component's
+#: inscribed width: smoothing shrinks a closed trace where it turns (by ~σ²/2r at a radius r),
+#: and on ink a few pixels wide the turns are a pixel or two across (session 40: a page of
+#: Hershey text, strokes 2.3 px, its trace's IoU against the ink 0.796 → 0.848 anti-aliased,
+#: 0.630 → 0.970 two-level). The learned model trains on the pipeline's traces, so it was
+#: retrained with the bound (``scripts/train_salient.py``).
 TRACE_SMOOTHING = 0.8
 TRACE_SMOOTHING_BINARY = 1.5
 TRACE_SMOOTHING_WIDTH = 0.2
@@ -548,12 +547,13 @@ def traces(
     outlined = [c for c, m in comps.mode.items() if m == "outline"]
     if outlined:
         out_mask = comps.mask if len(outlined) == len(comps.mode) else np.isin(comps.labels, outlined)
+        base = TRACE_SMOOTHING_BINARY if comps.binary else TRACE_SMOOTHING
+
         def smoothing(chain: FloatArray) -> float:
             width = comps.inscribed.get(_component_at(comps.labels, chain[0]), OUTLINE_WIDTH_CAP)
-            return min(TRACE_SMOOTHING_BINARY, TRACE_SMOOTHING_WIDTH * width)
+            return min(base, TRACE_SMOOTHING_WIDTH * width)
 
-        smoothed = smoothing if comps.binary else TRACE_SMOOTHING
-        contours = outline.trace(out_mask, gray, comps.edge, smoothed, limit=opts.max_paths)
+        contours = outline.trace(out_mask, gray, comps.edge, smoothing, limit=opts.max_paths)
         for ci, cont in enumerate(contours):
             comp = _component_at(comps.labels, cont.points[0]) or ci
             out.append(Trace(cont.points, True, "outline", min(comps.width.get(comp, OUTLINE_WIDTH_CAP), OUTLINE_WIDTH_CAP), 3.0, comp,

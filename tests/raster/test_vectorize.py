@@ -188,14 +188,15 @@ def test_thin_bars_keep_both_corners_of_each_square_end(detector, width, degrees
 
 @pytest.mark.parametrize(
     ("detector", "width"),
-    [*(("classical", w) for w in (3.0, 4.0, 4.5, 5.0, 6.0, 7.0)), ("learned", 6.0), ("learned", 7.0)],
+    [*(("classical", w) for w in (3.0, 4.0, 4.5, 5.0, 6.0, 7.0)), *(("learned", w) for w in (4.5, 5.0, 6.0, 7.0))],
 )
 def test_round_caps_of_turned_strokes_stay_one_point(detector, width):
     """A round-capped stroke (cv2.polylines) 3–7 px thick, turned by 0–84°, has at most one
     corner per cap with the classical detector: the split of square ends (its 0.5 px chords
     too, ``salient.SPLIT_FINE_PX``) leaves round caps alone. The learned detector's pair of
     corners on a 6 px cap at 14° (one of them off the ink) is one corner since session 31
-    (``salient.PAIR_MERGE``); it still has pairs on some 4.5–5 px caps."""
+    (``salient.PAIR_MERGE``), and on its 4.5–5 px caps since session 40 (``learned.detect`` had
+    taken the split's answer only where it changed the number of corners)."""
     for degrees in range(0, 90, 14):
         a = np.radians(degrees)
         centre, half = np.array([62.0, 62.0]), 40.0 * np.array([np.cos(a), np.sin(a)])
@@ -1083,10 +1084,10 @@ def test_outlines_of_thin_glyphs_keep_their_ink(binary):
     detectors' width on the skeleton) and is within it outside its corner zones, and the filled outlines keep the ink:
     at most 26% of the ink pixels (gray < 128) left out, at most 10% added (a boundary shifted
     by a few tenths of a pixel flips pixel centres along a whole 2 px stroke: measured here
-    24% / 9% anti-aliased, 20% / 5% two-level). With the 1 px tolerance alone
-    (``width_tolerance`` 0), and on two levels the trace smoothed as thick ink is (1.5 px), 31%
-    / 45% of the ink is left out: the fit may pass half a stroke inside, and smoothing shrinks
-    turns a pixel or two across (by ~σ²/2r).
+    18% / 7% anti-aliased, 20% / 5% two-level). With the 1 px tolerance alone
+    (``width_tolerance`` 0) and the trace smoothed as thick ink is (0.8 / 1.5 px), 31% / 45% of
+    the ink is left out: the fit may pass half a stroke inside, and smoothing shrinks turns a
+    pixel or two across (by ~σ²/2r).
     """
     from solver.raster import pipeline
 
