@@ -1293,8 +1293,11 @@ components:
         within_tolerance:
           type: boolean
           title: Within Tolerance
-          description: Every trace sample outside the corner zones is within this path's `tolerance` (above)
-            of the curve.
+          description: 'Every trace sample outside the corner zones is within this path''s `tolerance`
+            (above) of the curve. A corner zone is the trace within 3 px of a corner (centrelines: 0.6
+            × the stroke width if more), where the trace is rounded and the curve is not; on outlines
+            at most the width of their ink (as `width_tolerance` measures it). `max_error` counts the
+            zones too.'
         points_without_peak:
           type: integer
           title: Points Without Peak

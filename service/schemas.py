@@ -444,7 +444,9 @@ class VectorPathDiagnostics(BaseModel):
     )
     within_tolerance: bool = Field(
         description="Every trace sample outside the corner zones is within this path's `tolerance` (above) of "
-        "the curve."
+        "the curve. A corner zone is the trace within 3 px of a corner (centrelines: 0.6 × the stroke width if "
+        "more), where the trace is rounded and the curve is not; on outlines at most the width of their ink "
+        "(as `width_tolerance` measures it). `max_error` counts the zones too."
     )
     points_without_peak: int = Field(
         0,

@@ -26,16 +26,51 @@ def ink_threshold(gray: Gray, threshold: int | None) -> int:
     return int(otsu) + 1  # cv2 marks ink where gray <= otsu
 
 
-def edge_level(gray: Gray, level: int) -> float:
-    """The gray level of the ink edge: halfway between the mean ink and mean ground gray.
+#: :func:`edge_level`'s solid ink and bare ground: these quantiles of the ink's and the ground's gray.
+SOLID_INK, BARE_GROUND = 0.05, 0.95
 
-    For anti-aliased ink this is about the threshold; for binary input (0 and 255, where
-    Otsu's threshold sits next to the ink value) it is the pixel edge, not the ink pixel.
+
+def edge_level(gray: Gray, level: int) -> float:
+    """The gray level of the ink edge: halfway between solid ink and bare ground.
+
+    Solid ink is the SOLID_INK quantile of the ink pixels' gray (gray < ``level``), bare
+    ground the BARE_GROUND quantile of the others' (from the image's histogram): anti-aliased
+    ink covers half a pixel where its gray is halfway between the two. For binary input (0 and
+    255, where Otsu's threshold sits next to the ink value) it is the pixel edge, not the ink
+    pixel. Until session 41 it was halfway between the mean ink and mean ground gray, which
+    the partly covered pixels of thin ink pull towards the ground (the bench's page of 2.3 px
+    Hershey glyphs: 150.6, where its pixels are half covered at ~127.5; the traced outlines
+    passed ~0.1 px outside).
+    """
+    hist = np.bincount(np.asarray(gray, dtype=np.uint8).ravel(), minlength=256).astype(np.int64)
+    cut = min(max(int(level), 0), 256)
+    ink, ground = hist[:cut], hist[cut:]
+    if not ink.sum() or not ground.sum():
+        return level - 0.5
+    solid = _quantile(ink, SOLID_INK)
+    bare = cut + _quantile(ground, BARE_GROUND)
+    return 0.5 * (solid + bare)
+
+
+def mean_edge_level(gray: Gray, level: int) -> float:
+    """Halfway between the mean ink and the mean ground gray: :func:`edge_level` until session 41.
+
+    Centrelines still centre each stroke between its edges at this level (their width is
+    measured there): with :func:`edge_level` one round of the wobbly loop sample's centreline
+    fit met a κ solve that ran to its iteration limit (36 → 97 ms) and the junction sketch's
+    centrelines came out with 11 segments instead of 12; the change was made and measured for
+    outlines.
     """
     ink = gray < level
     if not ink.any() or ink.all():
         return level - 0.5
     return 0.5 * (float(gray[ink].mean()) + float(gray[~ink].mean()))
+
+
+def _quantile(hist: npt.NDArray[np.int64], q: float) -> float:
+    """The least gray whose cumulative count reaches ``q`` of the histogram's (its first bin is gray 0)."""
+    cum = np.cumsum(hist)
+    return float(np.searchsorted(cum, q * cum[-1], side="left"))
 
 
 def binarize(gray: Gray, level: int) -> Mask:

@@ -69,8 +69,18 @@ def gray_at(gray: npt.NDArray[np.float32], pts: FloatArray) -> FloatArray:
     return np.asarray(vals, dtype=np.float64).ravel()[:n].reshape(pts.shape[:-1])
 
 
-def subpixel(chain: FloatArray, grayf: npt.NDArray[np.float32], level: float, closed: bool) -> FloatArray:
-    """Move each point along its normal to the nearest crossing of ``level`` (if any)."""
+def subpixel(
+    chain: FloatArray, grayf: npt.NDArray[np.float32], level: float, closed: bool, hole: bool = False
+) -> FloatArray:  # fmt: skip
+    """Move each point along its normal to the nearest crossing of ``level`` from ink to ground (if any).
+
+    ``chain`` is a boundary of ink (gray below ``level``) as :func:`find` gives it, ``hole``
+    whether it is a hole's: the crossing taken is where the gray, followed from the ink
+    towards the ground, rises through ``level``. Of a stroke a pixel or two thick the other
+    side's edge is about as near as its own (the boundary pixel's centre lies mid-stroke), and
+    the nearest crossing either way had put both sides of the stroke on one edge (glyphs'
+    hairlines pinched to nothing).
+    """
     if len(chain) < 3:
         return chain
     d1 = polyline.first_derivative(chain, closed, 2.0)
@@ -79,7 +89,19 @@ def subpixel(chain: FloatArray, grayf: npt.NDArray[np.float32], level: float, cl
     steps = np.linspace(-SEARCH, SEARCH, int(round(2 * SEARCH / 0.1)) + 1)
     mx, my = _probe_maps(chain, normal, steps, REMAP_COLS)
     vals = cv2.remap(grayf, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    return _to_crossings(chain, normal, vals, level, steps, 0.5 * (steps[1:] + steps[:-1]))
+    return _to_crossings(chain, normal, vals, level, steps, 0.5 * (steps[1:] + steps[:-1]), _outward(chain, hole))
+
+
+def _outward(chain: FloatArray, hole: bool) -> float:
+    """+1 where ``chain``'s normals (−y′, x′) point from its ink to the ground, −1 where they point into the ink.
+
+    ``cv2.findContours`` runs outer boundaries one way round and holes the other, so that
+    the ink is on one side of both (their shoelace areas are negative and positive in image
+    coordinates); a chain with the other orientation has its normals into the ink.
+    """
+    x, y = chain[:, 0], chain[:, 1]
+    area = float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    return -1.0 if (hole and area < 0.0) or (not hole and area > 0.0) else 1.0
 
 
 #: Row length of the coordinate maps handed to ``cv2.remap`` (its maps are 2-D images).
@@ -113,15 +135,17 @@ def _probe_maps(chain: FloatArray, normal: FloatArray, steps: FloatArray, cols: 
 
 @njit(cache=True, error_model="numpy")
 def _to_crossings(
-    chain: FloatArray, normal: FloatArray, vals: np.ndarray, level: float, steps: FloatArray, mid: FloatArray
+    chain: FloatArray, normal: FloatArray, vals: np.ndarray, level: float, steps: FloatArray, mid: FloatArray,
+    outward: float = 1.0,
 ) -> FloatArray:  # fmt: skip
-    """Each chain point moved along its normal to the sign change of gray − ``level`` nearest it.
+    """Each chain point moved along its normal to the nearest rise of gray − ``level`` through 0 towards the ground.
 
     ``vals`` are the remapped gray values of the probes (:func:`_probe_maps`' layout); between
-    probes the crossing is interpolated linearly. A point without a sign change stays. Row by
-    row what numpy's masks did over the whole (points × probes) array (the same operations on
-    the same numbers; of two equally near changes the first, on the negative side, as
-    ``argmin`` took it), without its temporaries.
+    probes the crossing is interpolated linearly. ``outward`` (±1): the normals' direction
+    from ink to ground (:func:`_outward`); only a change from negative (ink) to non-negative
+    in that direction counts. A point without one stays. Of two equally near changes the
+    first, on the negative side (as numpy's ``argmin`` took it in the whole-array form this
+    replaced).
     """
     n, count = chain.shape[0], steps.shape[0]
     cols = vals.shape[1]
@@ -136,7 +160,8 @@ def _to_crossings(
         best = np.inf
         for i in range(count - 1):
             # np.signbit: the sign bit (-0.0 counts as negative)
-            if (math.copysign(1.0, v[i]) < 0.0) != (math.copysign(1.0, v[i + 1]) < 0.0):
+            below, after = math.copysign(1.0, v[i]) < 0.0, math.copysign(1.0, v[i + 1]) < 0.0
+            if below != after and below == (outward > 0.0):
                 a = abs(mid[i])
                 if a < best:
                     best, k = a, i
@@ -167,7 +192,7 @@ def trace(
     grayf = gray.astype(np.float32)
     out: list[Contour] = []
     for i, chain in enumerate(chains):
-        pts = subpixel(chain, grayf, edge, True)
+        pts = subpixel(chain, grayf, edge, True, holes[i])
         pts = polyline.resample(pts, True, SPACING)
         sigma = smoothing_px(chain) if callable(smoothing_px) else smoothing_px
         pts = polyline.smooth(pts, True, sigma / SPACING)

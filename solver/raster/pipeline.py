@@ -73,6 +73,18 @@ OUTLINE_WIDTH_CAP = 10.0
 TRACE_SMOOTHING = 0.8
 TRACE_SMOOTHING_BINARY = 1.5
 TRACE_SMOOTHING_WIDTH = 0.2
+#: A path's corners, on ink a few pixels wide: a corner moves to where its two sides' lines
+#: meet (the trace rounds it) by at most CORNER_SHIFT_WIDTH × the path's width (otherwise
+#: 2.5 px, or the corner zone), and the trace within CORNER_ZONE_WIDTH × the width of it
+#: (otherwise 3 px) is left out of the tolerance check. On glyphs with 2.3 px strokes the
+#: sides of a turn rounded over a pixel or two met up to 2.5 px off, past the stroke's other
+#: edge, and 3 px either side of each corner left most of a small counter's trace unchecked
+#: (session 41, outlines only, the bench's page of Hershey text with the ink-side sub-pixel search: segments /
+#: IoU / mean boundary px 7,620 / 0.783 / 0.219 → 8,207 / 0.825 / 0.196 anti-aliased, 7,936 /
+#: 0.855 / 0.208 → 8,978 / 0.889 / 0.176 two-level; the shift bound alone 7,753 / 0.808 /
+#: 0.207). Components 6 px wide and more are not affected.
+CORNER_SHIFT_WIDTH = 0.5
+CORNER_ZONE_WIDTH = 1.0
 #: ``auto`` classifies a component by its skeleton (:func:`is_stroke`); scikit-image's
 #: thinning takes one pass over the component's box per pixel of its half-width, so a thick
 #: filled shape costs the most (a 1312 × 1600 upscaled horse: 1.3 s of a 1.8 s vectorize, its
@@ -316,10 +328,12 @@ def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
 def _start(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
            ends: tuple[str, str] = ("endpoint", "endpoint"), zone: float = 3.0,
            until: float = math.inf, fit_until: float = math.inf, fit_width: float | None = None,
-           ) -> StartedFit | None:  # fmt: skip
+           corner_width: float | None = None) -> StartedFit | None:  # fmt: skip
     """:func:`_fit` up to where the path's compiled loops run (``fit.start_polyline``).
 
-    ``width`` sets the detection scale; ``fit_width`` (default ``width``) bounds the tolerance.
+    ``width`` sets the detection scale; ``fit_width`` (default ``width``) bounds the tolerance;
+    ``corner_width`` (outlines: their component's width; None: no bound) the corners' shift
+    and zone (CORNER_SHIFT_WIDTH, CORNER_ZONE_WIDTH).
     """
     if len(pts) < (4 if closed else 2):
         return None
@@ -331,10 +345,14 @@ def _start(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
         kinds = [ends[0], *[k for k, m in zip(sal.kind, keep, strict=True) if m], ends[1]]
         score = np.concatenate([[1.0], sal.score[keep], [1.0]])
         sal = salient.Salient(index=idx.astype(np.int64), kind=kinds, score=score)
+    shift = max(2.5, zone)
+    if corner_width is not None:
+        zone, shift = min(zone, CORNER_ZONE_WIDTH * corner_width), min(shift, CORNER_SHIFT_WIDTH * corner_width)
     try:
         return start_polyline(pts, closed, sal, spacing=outline.SPACING, family=opts.family,
                               family_options=FAMILY_OPTIONS.get(opts.family),
-                              tolerance=path_tolerance(opts, width if fit_width is None else fit_width), corner_zone=zone, max_corner_shift=max(2.5, zone),
+                              tolerance=path_tolerance(opts, width if fit_width is None else fit_width),
+                              corner_zone=zone, max_corner_shift=shift,
                               simplify=opts.simplify, simplify_until=until, fit_until=fit_until)  # fmt: skip
     except SolverError:
         return None
@@ -359,7 +377,7 @@ class Components:
     """The binarised image and its ink components: mode and stroke width of each."""
 
     level: int
-    edge: float
+    edge: float  # the gray of the ink edge (outlines; binarize.edge_level)
     binary: bool
     mask: np.ndarray
     labels: np.ndarray
@@ -380,6 +398,8 @@ class Components:
     known: dict[int, np.ndarray] = field(default_factory=dict)
     #: False once :meth:`confirm` found a guess wrong: the traces are to be made again.
     held: bool = True
+    #: The gray of the ink edge for centrelines (binarize.mean_edge_level; NaN: ``edge``).
+    stroke_edge: float = math.nan
     #: Each component's widest inscribed circle's diameter − 0.5 px (at least 1; outline mode's
     #: ``width``), in every mode: what an outline's tolerance and trace smoothing are bounded by.
     inscribed: dict[int, float] = field(default_factory=dict)
@@ -495,7 +515,7 @@ def components(
     if clock:
         clock.lap("classify")
     return Components(level, edge, binary, mask, labels, stats, mode, width, skeletons, notes, pending,
-                      inscribed=inscribed)  # fmt: skip
+                      inscribed=inscribed, stroke_edge=binarize.mean_edge_level(gray, level))  # fmt: skip
 
 
 def _distinct_values(gray: np.ndarray) -> int:
@@ -572,7 +592,8 @@ def traces(
             rows, cols = comps.skeleton[c]
             skel = np.zeros_like(sub)
             skel[rows + (y0 - ya), cols + (x0 - xa)] = True
-        strokes = centerline.trace(sub, gray[ya:yb, xa:xb], comps.edge, comps.width[c], skeleton=skel)
+        edge = comps.edge if math.isnan(comps.stroke_edge) else comps.stroke_edge
+        strokes = centerline.trace(sub, gray[ya:yb, xa:xb], edge, comps.width[c], skeleton=skel)
         for s in strokes:
             s.points = s.points + np.array([xa, ya], dtype=np.float64)
             s.junctions = [(x + xa, y + ya) for x, y in s.junctions]
@@ -625,7 +646,8 @@ def _fitted(found: list[Trace], comps: Components, opts: VectorizeOptions, colou
             nxt = found[len(started)]
             ends = nxt.stroke.ends if nxt.stroke is not None else ("endpoint", "endpoint")
             started.append(_start(nxt.points, nxt.closed, nxt.width, opts, ends, zone=nxt.reach, until=until,
-                                  fit_until=fit_until, fit_width=nxt.tolerance_width))  # fmt: skip
+                                  fit_until=fit_until, fit_width=nxt.tolerance_width,
+                                  corner_width=nxt.tolerance_width if nxt.kind == "outline" else None))  # fmt: skip
         if k == 0 and comps.pending and not comps.confirm():
             for dropped in started:  # the fits under way are let finish (on their threads), then dropped
                 _finish(dropped, opts)

@@ -73,6 +73,13 @@ SPLIT_FINE_PX = 0.5
 #: the held-out F1 are unchanged.
 PAIR_PLACE = True
 PAIR_MERGE = True
+#: ... and so is a run of up to PAIR_RUN corners each within two windows of the next, all
+#: turning the same way, one of them past SPLIT_TURN × the angle (a cap's tip and the shoulder
+#: beside it or both, where the model sees corners; session 41, with the model retrained on
+#: the ink-side traces: two or three corners on 6 of the 182 round caps before, none after).
+#: Until session 41 only a pair both past SPLIT_TURN × the angle was, and a pair one of whose
+#: corners had a run of its own was left as it was.
+PAIR_RUN = 3
 SPLIT_FINE_PEAK = np.radians(40.0)
 SPLIT_FINE_VALLEY = 0.70
 
@@ -319,23 +326,34 @@ def split_ends(
     split: dict[int, tuple[int, int, float, float]] = {}  # position in corners → the two corners, turns
     pairs: dict[int, tuple[int, int, float, float]] = {}  # a close pair's first → its two corners again
     merged: dict[int, int] = {}  # a close pair's first → the one corner it becomes (no square end there)
+    runs: dict[int, list[int]] = {}  # a close pair's (or three's) first → its members
+    seen: set[int] = set()
     for q in sorted(bigs):
+        if q in seen:
+            continue
         c = int(corners[q])
         sign = 1.0 if own[q] > 0 else -1.0
-        # (corners come sorted along the trace: the nearest others are its neighbours)
-        if close(q, -1):
-            continue  # its other corner is found already (the learned detector's pairs)
-        if close(q, 1):
-            # such a pair, alone: placed again at its end's two peaks (PAIR_PLACE)
-            q1 = (q + 1) % m
-            if PAIR_PLACE and q1 in bigs and not close(q1, 1) and own[q] * own[q1] > 0:
-                mid = c + ((int(corners[q1]) - c) % n) // 2
+        # (corners come sorted along the trace: the nearest others are its neighbours) the run
+        # of corners around q each within two windows of the next, up to PAIR_RUN of them
+        run = [q]
+        while len(run) <= PAIR_RUN and close(run[0], -1) and (run[0] - 1) % m not in run:
+            run.insert(0, (run[0] - 1) % m)
+        while len(run) <= PAIR_RUN and close(run[-1], 1) and (run[-1] + 1) % m not in run:
+            run.append((run[-1] + 1) % m)
+        seen.update(run)
+        if len(run) > 1:
+            # the learned detector's close corners, alone: placed again at their end's two
+            # peaks (PAIR_PLACE), or one corner at their middle (PAIR_MERGE)
+            if PAIR_PLACE and len(run) <= PAIR_RUN and all(own[r] * own[q] > 0 for r in run):
+                first, last = int(corners[run[0]]), int(corners[run[-1]])
+                mid = first + ((last - first) % n) // 2
                 mid = mid % n if closed else mid
-                found = end_at(mid, sign, abs(own[q]))
+                found = end_at(mid, sign, max(abs(own[r]) for r in run))
                 if found is not None:
-                    pairs[q] = found
+                    pairs[run[0]] = found
                 elif PAIR_MERGE:
-                    merged[q] = mid
+                    merged[run[0]] = mid
+                runs[run[0]] = run
             continue
         found = end_at(c, sign, abs(own[q]))
         if found is not None:
@@ -344,7 +362,7 @@ def split_ends(
         return corners, own
     out: list[int] = []
     turns: list[float] = []
-    skip = {(q + 1) % m for q in (*pairs, *merged)}
+    skip = {r for q in (*pairs, *merged) for r in runs[q][1:]}
     for q, c in enumerate(corners):
         if q in skip:
             continue

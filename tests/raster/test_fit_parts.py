@@ -747,9 +747,11 @@ def test_a_paths_pieces_refined_on_threads_give_the_answer_of_one_after_the_othe
     assert pooled
 
 
-def _subpixel_reference(chain, grayf, level):
+def _subpixel_reference(chain, grayf, level, hole):
     """The sub-pixel search as numpy masks over the whole (points × probes) array (its form
-    until session 25), for :func:`outline.subpixel`'s compiled rows to be held to."""
+    until session 25, with session 41's ink-to-ground direction: a change counts only where
+    the gray rises through ``level`` along the normal that points from the ink, by the
+    chain's orientation), for :func:`outline.subpixel`'s compiled rows to be held to."""
     from solver.raster import outline
 
     d1 = polyline.first_derivative(chain, True, 2.0)
@@ -759,7 +761,10 @@ def _subpixel_reference(chain, grayf, level):
     probe = chain[:, None, :] + steps[None, :, None] * normal[:, None, :]
     v = outline.gray_at(grayf, probe) - level
     sign = np.signbit(v)
-    change = sign[:, 1:] != sign[:, :-1]
+    # the shoelace area: negative for an outer boundary, positive for a hole, as cv2 runs them
+    area = float(np.sum(chain[:, 0] * np.roll(chain[:, 1], -1) - np.roll(chain[:, 0], -1) * chain[:, 1]))
+    from_ink = (area < 0.0) != hole or area == 0.0
+    change = (sign[:, :-1] & ~sign[:, 1:]) if from_ink else (~sign[:, :-1] & sign[:, 1:])
     mid = 0.5 * (steps[1:] + steps[:-1])
     dist = np.where(change, np.abs(mid)[None, :], np.inf)
     k = np.argmin(dist, axis=1)
@@ -788,17 +793,93 @@ def test_the_subpixel_boundary_is_the_numpy_searchs_bit_for_bit(shared_dir):
     for gray in images:
         grayf = gray.astype(np.float32)
         for level in (127.5, 90.0, 200.0):
-            for chain in outline.find(gray < level)[0]:
+            found = outline.find(gray < level)
+            for chain, hole in zip(found[0], found[1], strict=True):
                 if len(chain) < 3:
                     continue
-                assert np.array_equal(outline.subpixel(chain, grayf, level, True),
-                                      _subpixel_reference(chain, grayf, level))  # fmt: skip
+                assert np.array_equal(outline.subpixel(chain, grayf, level, True, hole),
+                                      _subpixel_reference(chain, grayf, level, hole))  # fmt: skip
                 chains += 1
     assert chains > 500
     # a flat image has no crossing: the chain stays
     square = np.array([[5.5, 5.5], [6.5, 5.5], [6.5, 6.5], [5.5, 6.5]])
     flat = np.full((12, 12), 50.0, np.float32)
     assert np.array_equal(outline.subpixel(square, flat, 127.5, True), square)
+
+
+@pytest.mark.parametrize(
+    ("hole", "top", "height"),
+    [(False, 10.0, 1.2), (False, 10.1, 1.0), (False, 10.2, 1.0), (False, 10.7, 1.2), (False, 10.9, 1.0),
+     (True, 10.2, 1.0), (True, 10.0, 1.5)],
+)  # fmt: skip
+def test_the_subpixel_search_keeps_both_edges_of_a_one_pixel_stroke(hole, top, height):
+    """An anti-aliased bar a pixel or two thick (area coverage, its long sides at ``top`` and
+    ``top + height``), as ink or as the ground of a hole in ink: the traced boundary keeps both
+    long sides on their own edges, each within 0.3 px, so the traced thickness is within 0.35
+    px of the bar's. The boundary pixels' centres lie mid-stroke, and the nearest crossing of
+    the level either way had put both sides of each of these ink bars on one edge (a
+    thickness of 0; glyphs' hairlines pinched shut)."""
+    from solver.raster import binarize, outline
+
+    rows = np.arange(24, dtype=float)[:, None]
+    cover = np.clip(np.minimum(rows + 1.0, top + height) - np.maximum(rows, top), 0.0, 1.0)
+    bar = np.zeros((24, 60))
+    bar[:, 5:55] = cover
+    gray = np.round(255.0 * (bar if hole else 1.0 - bar)).astype(np.uint8)
+    if hole:  # the bar is a slot in a block of ink
+        gray[2:22, 2:58] = np.minimum(gray[2:22, 2:58], np.round(255.0 * bar[2:22, 2:58]).astype(np.uint8))
+        gray[:2], gray[22:], gray[:, :2], gray[:, 58:] = 255, 255, 255, 255
+    level = 128
+    edge = binarize.edge_level(gray, level)
+    traced = [c for c in outline.trace(gray < level, gray, edge, 0.4) if c.hole == hole]
+    assert len(traced) == 1
+    pts = traced[0].points
+    mid = pts[(pts[:, 0] > 15) & (pts[:, 0] < 45)]
+    upper, lower = mid[mid[:, 1] < top + height / 2], mid[mid[:, 1] >= top + height / 2]
+    assert len(upper) > 30 and len(lower) > 30
+    assert np.abs(upper[:, 1] - top).max() < 0.3, upper[:, 1]
+    assert np.abs(lower[:, 1] - (top + height)).max() < 0.3, lower[:, 1]
+    assert abs((lower[:, 1].mean() - upper[:, 1].mean()) - height) < 0.35
+
+
+def _coverage_ring(cx: float, cy: float, inner: float, outer: float, size: int = 60, ss: int = 16) -> np.ndarray:
+    """Black ink on white: the ring inner ≤ r ≤ outer around (cx, cy), each pixel's gray by its
+    covered area (``ss`` × ``ss`` samples), as anti-aliased rendering gives it."""
+    o = (np.arange(ss) + 0.5) / ss
+    at = (np.arange(size)[:, None] + o[None, :]).ravel()
+    d = np.hypot(at[None, :] - cx, at[:, None] - cy)
+    cover = ((d >= inner) & (d <= outer)).reshape(size, ss, size, ss).mean(axis=(1, 3))
+    return np.round(255.0 * (1.0 - cover)).astype(np.uint8)
+
+
+@pytest.mark.parametrize("inner", [8.5, 8.8, 6.0])
+def test_thin_anti_aliased_rings_are_traced_at_half_coverage(inner):
+    """A ring of outer radius 10 px and width 1.2–4 px, anti-aliased by area: its outer boundary
+    and its hole's are traced at their radii within 0.06 px on average. The edge level is
+    halfway between solid ink and bare ground (``binarize.edge_level``); halfway between the
+    mean ink and ground gray, as before session 41, the partly covered pixels of a thin ring
+    pulled it to ~154–160 and both boundaries 0.13–0.22 px outward of the ink."""
+    from solver.raster import binarize, outline
+
+    cx, cy = 30.3, 30.7
+    gray = _coverage_ring(cx, cy, inner, 10.0)
+    level = binarize.ink_threshold(gray, None)
+    traced = outline.trace(gray < level, gray, binarize.edge_level(gray, level), 0.2)
+    assert sorted(c.hole for c in traced) == [False, True]
+    for c in traced:
+        r = np.hypot(c.points[:, 0] - cx, c.points[:, 1] - cy)
+        assert abs(r.mean() - (inner if c.hole else 10.0)) < 0.06, (c.hole, r.mean())
+
+
+def test_the_edge_level_of_binary_ink_is_the_pixel_edge():
+    """0 / 255 ink: halfway, 127.5, at Otsu's level (1) or any other between the two."""
+    from solver.raster import binarize
+
+    gray = np.full((20, 20), 255, np.uint8)
+    gray[5:12, 4:15] = 0
+    for level in (binarize.ink_threshold(gray, None), 100, 200):
+        assert binarize.edge_level(gray, level) == 127.5
+    assert binarize.edge_level(np.full((5, 5), 255, np.uint8), 128) == 127.5  # no ink: level − 0.5
 
 
 def test_corners_placed_in_one_pass_are_the_per_corner_ones_bit_for_bit():

@@ -1081,13 +1081,18 @@ def test_outlines_of_thin_glyphs_keep_their_ink(binary):
     """Glyphs with ~2 px strokes (``images.small_text``, anti-aliased or thresholded to two
     levels): each path is fitted to ``width_tolerance`` × its component's width (below the 1 px
     default; the outlines of ``auto`` mode as in outline mode, though ``auto`` measures the
-    detectors' width on the skeleton) and is within it outside its corner zones, and the filled outlines keep the ink:
-    at most 26% of the ink pixels (gray < 128) left out, at most 10% added (a boundary shifted
-    by a few tenths of a pixel flips pixel centres along a whole 2 px stroke: measured here
-    18% / 7% anti-aliased, 20% / 5% two-level). With the 1 px tolerance alone
-    (``width_tolerance`` 0) and the trace smoothed as thick ink is (0.8 / 1.5 px), 31% / 45% of
-    the ink is left out: the fit may pass half a stroke inside, and smoothing shrinks turns a
-    pixel or two across (by ~σ²/2r).
+    detectors' width on the skeleton) and is within it outside its corner zones, which are at
+    most the width itself (``pipeline.CORNER_ZONE_WIDTH``), so that no path strays more than 2.5
+    × its tolerance anywhere (corners may not move off their trace by more than half the width,
+    ``CORNER_SHIFT_WIDTH``; with the 3 px zones and 2.5 px shifts of thick ink one of these
+    two-level glyphs strayed 8.5 × its tolerance); and the filled outlines keep the ink: at most
+    15% of the ink pixels (gray < 128) left out, at most 10% added (a boundary shifted by a few
+    tenths of a pixel flips pixel centres along a whole 2 px stroke: measured here 12% / 7%
+    anti-aliased, 8% / 6% two-level; before session 41's sub-pixel search from the ink side,
+    its edge level between solid ink and bare ground, and the corner bounds, 18% / 7% and 20% /
+    5%). With the 1 px tolerance alone (``width_tolerance`` 0) and the trace smoothed as thick
+    ink is (0.8 / 1.5 px), far more is left out (20% / 32%): the fit may pass half a stroke
+    inside, and smoothing shrinks turns a pixel or two across (by ~σ²/2r).
     """
     from solver.raster import pipeline
 
@@ -1103,13 +1108,14 @@ def test_outlines_of_thin_glyphs_keep_their_ink(binary):
         assert d["tolerance"] < opts.tolerance
         assert d["tolerance"] == pytest.approx(opts.width_tolerance * _component_width(img, p), rel=1e-12)
         assert d["within_tolerance"], d  # max_error counts the corner zones too
+        assert d["max_error"] <= 2.5 * d["tolerance"], d
     # auto mode (the default) bounds the glyphs it calls outlines (most of them) by the same width
     by_component = {p["component"]: p["diagnostics"]["tolerance"] for p in res["paths"]}
     auto = [p for p in vectorize(img, dataclasses.replace(opts, mode="auto"))["paths"] if p["kind"] == "outline"]
     assert len(auto) >= 0.7 * len(res["paths"])
     assert [p["diagnostics"]["tolerance"] for p in auto] == [by_component[p["component"]] for p in auto]
     filled = _filled(res["paths"], img.shape)
-    assert (ink & ~filled).sum() <= 0.26 * ink.sum(), (ink & ~filled).sum() / ink.sum()
+    assert (ink & ~filled).sum() <= 0.15 * ink.sum(), (ink & ~filled).sum() / ink.sum()
     assert (filled & ~ink).sum() <= 0.10 * ink.sum(), (filled & ~ink).sum() / ink.sum()
 
     old = dataclasses.replace(opts, width_tolerance=0.0)
@@ -1120,7 +1126,7 @@ def test_outlines_of_thin_glyphs_keep_their_ink(binary):
     finally:
         pipeline.TRACE_SMOOTHING_WIDTH = saved
     assert all(p["diagnostics"]["tolerance"] == 1.0 for p in loose["paths"])
-    assert (ink & ~_filled(loose["paths"], img.shape)).sum() >= (0.35 if binary else 0.28) * ink.sum()
+    assert (ink & ~_filled(loose["paths"], img.shape)).sum() >= (0.28 if binary else 0.17) * ink.sum()
 
 
 def _component_width(img: np.ndarray, path: dict) -> float:
