@@ -147,6 +147,25 @@ paths:
           border shows the ground). Transparent pixels are ground: white for dark ink, black for light
           (a white logo on transparency), and with `auto` the opposite of the opaque pixels'' mean gray.
           The answer''s `image.ink` says which was used.'
+      - name: flatten
+        in: query
+        required: false
+        schema:
+          type: boolean
+          description: 'Even out the ground''s brightness before the threshold (a photographed page or
+            whiteboard, lit unevenly): the ground is estimated everywhere by a grayscale closing with
+            a square 1/16 of the image''s longer side (at least 15 px), box-blurred, and divided out,
+            so that one threshold (Otsu''s, or `threshold`, then of the flattened image) separates ink
+            from ground across the image. Ink wider than about half that square (a filled shape) is taken
+            for ground: for line art, text and sketches.'
+          default: false
+          title: Flatten
+        description: 'Even out the ground''s brightness before the threshold (a photographed page or whiteboard,
+          lit unevenly): the ground is estimated everywhere by a grayscale closing with a square 1/16
+          of the image''s longer side (at least 15 px), box-blurred, and divided out, so that one threshold
+          (Otsu''s, or `threshold`, then of the flattened image) separates ink from ground across the
+          image. Ink wider than about half that square (a filled shape) is taken for ground: for line
+          art, text and sketches.'
       - name: speckle
         in: query
         required: false
@@ -361,6 +380,9 @@ paths:
                 ink:
                   type: string
                   description: Same as the `ink` query parameter.
+                flatten:
+                  type: string
+                  description: Same as the `flatten` query parameter.
                 speckle:
                   type: string
                   description: Same as the `speckle` query parameter.

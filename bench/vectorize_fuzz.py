@@ -16,7 +16,8 @@ same seed, so that the images and the other options are those of the seed before
 was drawn: a ``light`` run traces the inverted image (light ink on a dark ground), an
 ``auto`` run the image or its inverse at even odds.
 Its ``width_tolerance`` comes from a third (0 a fifth of the time, the default 0.2 two
-fifths, else uniform in 0–10), for the same reason.
+fifths, else uniform in 0–10), for the same reason, and ``flatten`` from a fourth (true a
+quarter of the time).
 
 Runs with ``simplify`` have the service's time budget (``--simplify-budget``, by default
 the service's ``KCURVE_SIMPLIFY_BUDGET``, 10 s unless set; 0: none), as a request would; the summary counts the
@@ -119,6 +120,7 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     ink_rng = np.random.default_rng([args.seed, 1])
     width_rng = np.random.default_rng([args.seed, 2])  # width_tolerance: 0, the default, or up to 10
+    flatten_rng = np.random.default_rng([args.seed, 3])
     warm()  # what a service worker loads before its first request (modules, kernels, model), untimed
     slow: list[tuple[float, int, str, tuple[int, int], VectorizeOptions]] = []
     errors = stopped = fit_stopped = 0
@@ -133,7 +135,7 @@ def main() -> None:
         if args.width_tolerance is not None:
             width_tolerance = args.width_tolerance
         opts = replace(options(rng), simplify_budget=budget, fit_budget=fit_budget, ink=ink,
-                       width_tolerance=width_tolerance)  # fmt: skip
+                       width_tolerance=width_tolerance, flatten=bool(flatten_rng.random() < 0.25))  # fmt: skip
         t = time.perf_counter()
         result = None
         try:
@@ -156,7 +158,7 @@ def main() -> None:
     for took, k, kind, shape, opts in sorted(slow, key=lambda s: -s[0])[:10]:
         print(f"  {took:6.2f} s  [{k}] {kind} {shape[1]} x {shape[0]}: family {opts.family}, mode {opts.mode}, "
               f"tolerance {opts.tolerance:.3g} (width_tolerance {opts.width_tolerance:.3g}), simplify {opts.simplify}, "
-              f"detector {opts.detector}, ink {opts.ink}")  # fmt: skip
+              f"detector {opts.detector}, ink {opts.ink}, flatten {opts.flatten}")  # fmt: skip
 
 
 if __name__ == "__main__":

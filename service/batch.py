@@ -89,6 +89,8 @@ def options_of(args: argparse.Namespace) -> dict[str, Any]:
         options["ink"] = args.ink
     if args.width_tolerance != WIDTH_TOLERANCE:  # likewise
         options["width_tolerance"] = args.width_tolerance
+    if args.flatten:  # likewise
+        options["flatten"] = True
     return options
 
 
@@ -322,6 +324,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--detector", default="classical", choices=["classical", "learned"])
     parser.add_argument("--ink", default="dark", choices=["dark", "light", "auto"],
                         help="dark ink on a light ground (default), light on dark, or auto (from the border)")  # fmt: skip
+    parser.add_argument("--flatten", action="store_true",
+                        help="even out an unevenly lit ground before the threshold (photographed pages; see /v1/vectorize)")  # fmt: skip
     parser.add_argument("--tolerance", type=float, default=1.0)
     parser.add_argument("--width-tolerance", type=float, default=WIDTH_TOLERANCE,
                         help=f"thin ink: each path's tolerance at most this x its width (default {WIDTH_TOLERANCE:g}; "

@@ -73,6 +73,33 @@ def _quantile(hist: npt.NDArray[np.int64], q: float) -> float:
     return float(np.searchsorted(cum, q * cum[-1], side="left"))
 
 
+#: :func:`flatten`'s ground estimate: a closing by a square FLATTEN_FRACTION × the image's
+#: longer side (at least FLATTEN_LEAST px), then a box blur of that size.
+FLATTEN_FRACTION = 1.0 / 16.0
+FLATTEN_LEAST = 15
+
+
+def flatten(gray: Gray) -> Gray:
+    """Dark ink on a ground of uneven brightness (a photographed page), the ground made even.
+
+    The ground's brightness is estimated everywhere by a grayscale closing (each pixel the
+    least of the largest values around it) with a square FLATTEN_FRACTION × the image's longer
+    side, which takes away dark ink narrower than about half of it, then smoothed by a box
+    blur of that size; the image is divided by it (255 × gray / ground, clipped to 0–255):
+    the ground comes out near white everywhere and ink keeps its contrast to the ground near
+    it, so that one threshold (Otsu's, or the one given) separates them across the image.
+    Ink wider than the square (a filled shape) is taken for ground there: for line art, text
+    and sketches.
+    """
+    h, w = gray.shape
+    size = max(FLATTEN_LEAST, int(round(FLATTEN_FRACTION * max(h, w)))) | 1
+    kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (size, size))
+    ground = cv2.morphologyEx(gray, cv2.MORPH_CLOSE, kernel, borderType=cv2.BORDER_REPLICATE)
+    ground = cv2.blur(ground.astype(np.float32), (size, size), borderType=cv2.BORDER_REPLICATE)
+    flat = 255.0 * gray.astype(np.float32) / np.maximum(ground, 1.0)
+    return np.asarray(np.clip(np.rint(flat), 0, 255), dtype=np.uint8)
+
+
 def binarize(gray: Gray, level: int) -> Mask:
     """Ink mask ``gray < level``."""
     return np.asarray(gray < level)

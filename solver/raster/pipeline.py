@@ -150,6 +150,8 @@ class VectorizeOptions:
     #: "dark" ink on a light ground, "light" ink on a dark one (the image is inverted first), or
     #: "auto": light when most of the border would be dark ink (BORDER_INK)
     ink: str = "dark"
+    #: the ground's uneven brightness divided out before the threshold (binarize.flatten)
+    flatten: bool = False
     speckle: int = 4  # px²: ink specks and holes smaller than this are removed
     smoothing: float = 0.33  # detection scale, × the stroke width (kept within 1.5–4 px)
     corner_sensitivity: float = 0.5  # 0: only turns over 100° are corners; 1: over 10° (0.5: 55°)
@@ -686,11 +688,13 @@ def vectorize(gray: np.ndarray, options: VectorizeOptions | None = None) -> dict
     fit_until = math.inf if opts.fit_budget is None else clock.t + opts.fit_budget
     h, w = gray.shape
     ink, level = ink_of(gray, opts.ink, opts.threshold)
-    if ink == "dark" and level != opts.threshold:  # auto's Otsu level, not computed again
+    if ink == "dark" and level != opts.threshold and not opts.flatten:  # auto's Otsu level, not computed again
         opts = dataclasses.replace(opts, threshold=level)
     elif ink == "light":
         gray = 255 - gray
         opts = dataclasses.replace(opts, threshold=None if opts.threshold is None else 256 - opts.threshold)
+    if opts.flatten:  # (the threshold, given or Otsu's, is the flattened image's)
+        gray = binarize.flatten(gray)
     # auto on several cores guesses that thick components are outlines while they are thinned
     # (SPECULATE_RADIUS); a wrong guess, found before any path is finished, is traced again
     known: dict[int, np.ndarray] | None = None

@@ -119,3 +119,12 @@ def small_text(text: str = "kcurve trace", scale: float = 0.6) -> np.ndarray:
     img = np.full((h + base + 12, w + 12), 255, np.uint8)
     cv2.putText(img, text, (6, h + 6), cv2.FONT_HERSHEY_SIMPLEX, scale, 0, 1, cv2.LINE_AA)
     return img
+
+
+def unevenly_lit(gray: np.ndarray, darkest: float = 0.3) -> np.ndarray:
+    """``gray`` photographed under light falling off from the right edge to ``darkest`` × at the
+    left and from the top to the bottom (each pixel's gray times the light there)."""
+    h, w = gray.shape
+    x = np.linspace(darkest, 1.0, w)[None, :]
+    y = np.linspace(1.0, 0.8, h)[:, None]
+    return np.asarray(np.clip(np.rint(gray.astype(float) * x * y), 0, 255), dtype=np.uint8)

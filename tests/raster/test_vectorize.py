@@ -1154,3 +1154,40 @@ def test_the_width_bound_of_the_tolerance_stops_at_its_floor():
     assert path_tolerance(dataclasses.replace(opts, width_tolerance=0.01), 1.0) == WIDTH_TOLERANCE_FLOOR
     assert path_tolerance(dataclasses.replace(opts, tolerance=0.05, width_tolerance=0.01), 1.0) == 0.05
     assert path_tolerance(dataclasses.replace(opts, width_tolerance=0.0), 1.0) == 1.0
+
+
+def test_flatten_evens_out_an_unevenly_lit_page():
+    """Glyphs under light falling to 0.3 × across the page: with ``flatten`` the outlines keep
+    the glyphs' ink (at most 15% of it left out, 15% added; gray < 128 of the evenly lit page),
+    where one Otsu threshold over the unflattened page takes its dark side for ink (more than
+    twice the ink added)."""
+    even = images.small_text("kcurve traces the page", 0.8)
+    ink = even < 128
+    lit = images.unevenly_lit(even)
+    flat = binarize.flatten(lit)
+    ground = ~binarize.binarize(even, 250)
+    assert flat[ground].min() >= 225 and lit[ground].min() < 80  # the ground made even
+    got = vectorize(lit, VectorizeOptions(mode="outline", flatten=True))
+    filled = _filled(got["paths"], even.shape)
+    assert (ink & ~filled).sum() <= 0.15 * ink.sum(), (ink & ~filled).sum() / ink.sum()
+    assert (filled & ~ink).sum() <= 0.15 * ink.sum(), (filled & ~ink).sum() / ink.sum()
+    plain = _filled(vectorize(lit, VectorizeOptions(mode="outline"))["paths"], even.shape)
+    assert (plain & ~ink).sum() > 2.0 * ink.sum()
+
+
+def test_flatten_leaves_an_evenly_lit_drawing_as_it_was():
+    """On an even ground ``flatten`` changes a ring 8 px wide by a gray level or two at most; a
+    filled star wider than its square (its solid ink stays 0, its anti-aliased edge turns a
+    little lighter) keeps its ten corners: the same paths either way."""
+    star, _ = images.filled_star(300)
+    ring = images.ring(200, (100, 100), 60, 8)
+    assert np.abs(binarize.flatten(ring).astype(int) - ring).max() <= 2
+    for img in (star, ring):
+        a = vectorize(img, VectorizeOptions(mode="outline"))
+        b = vectorize(img, VectorizeOptions(mode="outline", flatten=True))
+        assert [p["hole"] for p in a["paths"]] == [p["hole"] for p in b["paths"]]
+        assert [sum(q["kind"] == "corner" for q in p["points"]) for p in a["paths"]] == \
+            [sum(q["kind"] == "corner" for q in p["points"]) for p in b["paths"]]  # fmt: skip
+    assert sum(q["kind"] == "corner" for q in b["paths"][0]["points"]) == 0  # (the ring's)
+    flat_star = vectorize(star, VectorizeOptions(mode="outline", flatten=True))
+    assert sum(q["kind"] == "corner" for q in flat_star["paths"][0]["points"]) == 10

@@ -228,7 +228,7 @@ def test_light_ink_is_an_option_of_the_outputs_key_only_when_asked(tmp_path):
 
     args = argparse.Namespace(
         mode="outline", detector="classical", tolerance=1.0, family="kappa", simplify=False,
-        width_tolerance=cli.WIDTH_TOLERANCE,
+        width_tolerance=cli.WIDTH_TOLERANCE, flatten=False,
     )
     assert "ink" not in cli.options_of(argparse.Namespace(**vars(args), ink="dark"))
     options = cli.options_of(argparse.Namespace(**vars(args), ink="light"))
@@ -243,6 +243,27 @@ def test_light_ink_is_an_option_of_the_outputs_key_only_when_asked(tmp_path):
     assert sum(p["kind"] == "corner" for p in result["paths"][0]["points"]) == 10
 
 
+def test_flatten_is_an_option_of_the_outputs_key_only_when_asked(tmp_path):
+    """``--flatten`` reaches the vectorize (an unevenly lit page's glyphs, not its dark side) and
+    the outputs' key; without it the keys of outputs made before the option stay as they were."""
+    import argparse
+
+    from solver.raster.pipeline import VectorizeOptions, vectorize
+
+    args = argparse.Namespace(mode="outline", detector="classical", tolerance=1.0, family="kappa", simplify=False,
+                              ink="dark", width_tolerance=cli.WIDTH_TOLERANCE)  # fmt: skip
+    assert "flatten" not in cli.options_of(argparse.Namespace(**vars(args), flatten=False))
+    options = cli.options_of(argparse.Namespace(**vars(args), flatten=True))
+    assert options["flatten"] is True
+    src = tmp_path / "page.png"
+    even = images.small_text("kcurve traces the page", 0.8)
+    src.write_bytes(images.png(images.unevenly_lit(even)))
+    job = cli.Job(src, tmp_path / "p.svg", tmp_path / "p.json", "vectorize")
+    assert cli.run_local(job, options).ok
+    paths = json.loads(job.json.read_text())["paths"]
+    assert len(paths) == len(vectorize(even, VectorizeOptions(mode="outline"))["paths"])
+
+
 def test_width_tolerance_is_an_option_of_the_outputs_key_only_when_not_the_default(tmp_path):
     """``--width-tolerance`` defaults to the pipeline's own default (outputs made without it
     keep their keys); given, it reaches the fit: at 0 the glyphs' paths are fitted to the 1 px
@@ -253,7 +274,7 @@ def test_width_tolerance_is_an_option_of_the_outputs_key_only_when_not_the_defau
 
     assert cli.WIDTH_TOLERANCE == VectorizeOptions().width_tolerance
     args = argparse.Namespace(mode="outline", detector="classical", tolerance=1.0, family="kappa", simplify=False,
-                              ink="dark")  # fmt: skip
+                              ink="dark", flatten=False)  # fmt: skip
     assert "width_tolerance" not in cli.options_of(argparse.Namespace(**vars(args), width_tolerance=0.2))
     src = tmp_path / "text.png"
     src.write_bytes(images.png(images.small_text()))

@@ -70,6 +70,24 @@ def test_light_ink_is_traced_as_the_shapes_it_draws(client):
         assert sum(p["kind"] == "corner" for p in body["paths"][0]["points"]) == 10
 
 
+def test_flatten_is_a_query_parameter_and_a_form_field(client):
+    """An unevenly lit page with ``flatten`` (query or form): its glyphs' outlines, as the evenly lit
+    page gives them; without it the answer differs (the dark side is taken for ink)."""
+    even = images.small_text("kcurve traces the page", 0.8)
+    lit = images.png(images.unevenly_lit(even))
+    want = client.post("/v1/vectorize?mode=outline", content=images.png(even), headers={"content-type": "image/png"})
+    assert want.status_code == 200, want.text
+    query = client.post("/v1/vectorize?mode=outline&flatten=true", content=lit, headers={"content-type": "image/png"})
+    form = client.post("/v1/vectorize", files={"image": ("page.png", lit, "image/png")},
+                       data={"mode": "outline", "flatten": "true"})  # fmt: skip
+    plain = client.post("/v1/vectorize?mode=outline", content=lit, headers={"content-type": "image/png"})
+    for resp in (query, form, plain):
+        assert resp.status_code == 200, resp.text
+    assert len(query.json()["paths"]) == len(form.json()["paths"]) == len(want.json()["paths"])
+    assert query.json()["svg"] == form.json()["svg"]
+    assert plain.json()["svg"] != query.json()["svg"]
+
+
 def test_multipart_upload_with_option_fields(client):
     ring = images.ring(200, (100, 100), 60, 8)
     files = {"image": ("ring.png", images.png(ring), "image/png")}
