@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Generator, Iterator
+from collections.abc import Callable, Generator, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from contextvars import ContextVar
@@ -2319,6 +2319,7 @@ def start_polyline(
     simplify: bool = False,
     simplify_until: float = math.inf,
     fit_until: float = math.inf,
+    corner_kept: Callable[[FloatArray], npt.NDArray[np.bool_]] | None = None,
 ) -> StartedFit:
     """:func:`fit_polyline` up to where its pieces' compiled κ loops run on the fit's threads.
 
@@ -2326,11 +2327,15 @@ def start_polyline(
     so that its preparation (in Python, holding the GIL) overlaps this one's loops (compiled,
     without it): :func:`solver.raster.pipeline.vectorize` does. With FIT_THREADS 1 nothing
     runs in between; the answer is the same either way.
+
+    ``corner_kept``: given the corners' moved positions (k, 2), which of them may stay there
+    (the others stay at their trace samples); None: all.
     """
     return StartedFit(_fit_polyline(pts, closed, salient, spacing=spacing, family=family,
                                     family_options=family_options, tolerance=tolerance, max_rounds=max_rounds,
                                     sharpness=sharpness, corner_zone=corner_zone, max_corner_shift=max_corner_shift,
-                                    simplify=simplify, simplify_until=simplify_until, fit_until=fit_until))  # fmt: skip
+                                    simplify=simplify, simplify_until=simplify_until, fit_until=fit_until,
+                                    corner_kept=corner_kept))  # fmt: skip
 
 
 def _threaded(family: str, opts: dict[str, Any]) -> bool:
@@ -2342,6 +2347,7 @@ def _fit_polyline(
     pts: FloatArray, closed: bool, salient: Salient, *, spacing: float, family: str,
     family_options: dict[str, Any] | None, tolerance: float, max_rounds: int, sharpness: FloatArray | None,
     corner_zone: float, max_corner_shift: float, simplify: bool, simplify_until: float, fit_until: float,
+    corner_kept: Callable[[FloatArray], npt.NDArray[np.bool_]] | None = None,
 ) -> Generator[None, None, FittedPath]:  # fmt: skip
     """:func:`fit_polyline`'s work (the caller counts the solver steps), in two stretches.
 
@@ -2375,7 +2381,10 @@ def _fit_polyline(
     polish = _final_polishes(family, opts, simplify)  # each piece's final polish (on the threads too)
     polish_until = fit_until if polish and COMPILED_SIMPLIFY else None
     if corner_idx:
-        where[corner_idx] = corner_positions(pts, corner_idx, closed, zone, 3 * zone, max_corner_shift)
+        moved = corner_positions(pts, corner_idx, closed, zone, 3 * zone, max_corner_shift)
+        if corner_kept is not None:
+            moved = np.where(np.asarray(corner_kept(moved), dtype=bool)[:, None], moved, pts[corner_idx])
+        where[corner_idx] = moved
     for i in corner_idx:
         j = i + np.arange(-zone, zone + 1)
         check[(j % n) if closed else j[(j >= 0) & (j < n)]] = 0.0

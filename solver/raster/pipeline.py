@@ -9,6 +9,7 @@ stay holes; centrelines stroked with their measured width), ``junctions`` and ``
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import time
@@ -330,12 +331,13 @@ def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
 def _start(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
            ends: tuple[str, str] = ("endpoint", "endpoint"), zone: float = 3.0,
            until: float = math.inf, fit_until: float = math.inf, fit_width: float | None = None,
-           corner_width: float | None = None) -> StartedFit | None:  # fmt: skip
+           corner_width: float | None = None, ink: np.ndarray | None = None) -> StartedFit | None:  # fmt: skip
     """:func:`_fit` up to where the path's compiled loops run (``fit.start_polyline``).
 
     ``width`` sets the detection scale; ``fit_width`` (default ``width``) bounds the tolerance;
     ``corner_width`` (outlines: their component's width; None: no bound) the corners' shift
-    and zone (CORNER_SHIFT_WIDTH, CORNER_ZONE_WIDTH).
+    and zone (CORNER_SHIFT_WIDTH, CORNER_ZONE_WIDTH); ``ink`` (centrelines: the ink mask) where
+    a corner may move to (:func:`_on_ink`).
     """
     if len(pts) < (4 if closed else 2):
         return None
@@ -355,9 +357,33 @@ def _start(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
                               family_options=FAMILY_OPTIONS.get(opts.family),
                               tolerance=path_tolerance(opts, width if fit_width is None else fit_width),
                               corner_zone=zone, max_corner_shift=shift,
+                              corner_kept=None if ink is None else functools.partial(_on_ink, ink),
                               simplify=opts.simplify, simplify_until=until, fit_until=fit_until)  # fmt: skip
     except SolverError:
         return None
+
+
+#: :func:`_on_ink`'s reach: a centreline corner may move to within this (px, either axis) of ink.
+CORNER_INK_REACH = 0.5
+
+
+def _on_ink(ink: np.ndarray, positions: FloatArray) -> np.ndarray:
+    """Which of ``positions`` (k × 2, image px) lie within CORNER_INK_REACH of a pixel of the mask ``ink``.
+
+    A centreline's corner moves from its skeleton sample to where the lines of its two sides
+    meet: at a stroke's sharp turn that point is inside the stroke's ink or at its tip (the
+    skeleton rounds the turn), but where the skeleton bends round a curve tight for the
+    stroke (the bowl of a small e) the two lines met below the glyph, 1.5 px off its ink;
+    there the corner stays where the skeleton has it (session 41).
+    """
+    h, w = ink.shape
+    inside = np.zeros(len(positions), dtype=bool)
+    for dx in (-CORNER_INK_REACH, 0.0, CORNER_INK_REACH):
+        for dy in (-CORNER_INK_REACH, 0.0, CORNER_INK_REACH):
+            cols = np.clip(np.floor(positions[:, 0] + dx).astype(np.int64), 0, w - 1)
+            rows = np.clip(np.floor(positions[:, 1] + dy).astype(np.int64), 0, h - 1)
+            inside |= ink[rows, cols]
+    return inside
 
 
 def _finish(started: StartedFit | None, opts: VectorizeOptions) -> FittedPath | None:
@@ -649,7 +675,8 @@ def _fitted(found: list[Trace], comps: Components, opts: VectorizeOptions, colou
             ends = nxt.stroke.ends if nxt.stroke is not None else ("endpoint", "endpoint")
             started.append(_start(nxt.points, nxt.closed, nxt.width, opts, ends, zone=nxt.reach, until=until,
                                   fit_until=fit_until, fit_width=nxt.tolerance_width,
-                                  corner_width=nxt.tolerance_width if nxt.kind == "outline" else None))  # fmt: skip
+                                  corner_width=nxt.tolerance_width if nxt.kind == "outline" else None,
+                                  ink=comps.mask if nxt.kind == "centerline" else None))  # fmt: skip
         if k == 0 and comps.pending and not comps.confirm():
             for dropped in started:  # the fits under way are let finish (on their threads), then dropped
                 _finish(dropped, opts)

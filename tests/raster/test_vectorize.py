@@ -1191,3 +1191,34 @@ def test_flatten_leaves_an_evenly_lit_drawing_as_it_was():
     assert sum(q["kind"] == "corner" for q in b["paths"][0]["points"]) == 0  # (the ring's)
     flat_star = vectorize(star, VectorizeOptions(mode="outline", flatten=True))
     assert sum(q["kind"] == "corner" for q in flat_star["paths"][0]["points"]) == 10
+
+
+def _ink_gap(mask: np.ndarray, q: list[float]) -> float:
+    """The distance (px, the larger of the two axes) from the point ``q`` to the nearest ink pixel's square."""
+    rows, cols = np.nonzero(mask)
+    dx = np.maximum(np.maximum(cols - q[0], 0.0), q[0] - (cols + 1))
+    dy = np.maximum(np.maximum(rows - q[1], 0.0), q[1] - (rows + 1))
+    return float(np.maximum(dx, dy).min())
+
+
+def test_centreline_corners_stay_on_their_ink(monkeypatch):
+    """Centrelines of thin glyphs: every corner lies within half a pixel of the glyph's ink. A
+    corner moves from its skeleton sample to where its sides' lines meet, which at a sharp turn
+    (the v's apex) is in the ink or at its tip, but in the bowl of a small e was 1.5 px below
+    the glyph: such a corner stays at its skeleton sample; the others are where they were."""
+    from solver.raster import pipeline
+
+    img = images.small_text("kcurve trace", 0.8)
+    opts = VectorizeOptions(mode="centerline")
+    mask = pipeline.components(img, opts).mask
+
+    def corners(res):
+        return [q["position"] for p in res["paths"] for q in p["points"] if q["kind"] == "corner"]
+
+    kept = corners(vectorize(img, opts))
+    assert kept and all(_ink_gap(mask, q) <= 0.5 + 1e-9 for q in kept)
+    monkeypatch.setattr(pipeline, "_on_ink", lambda ink, q: np.ones(len(q), dtype=bool))
+    free = corners(vectorize(img, opts))
+    off = [q for q in free if _ink_gap(mask, q) > 0.5 + 1e-9]
+    assert len(off) >= 2  # the two e's
+    assert all(q in kept for q in free if q not in off)
