@@ -156,16 +156,16 @@ paths:
             whiteboard, lit unevenly): the ground is estimated everywhere by a grayscale closing with
             a square 1/16 of the image''s longer side (at least 15 px), box-blurred, and divided out,
             so that one threshold (Otsu''s, or `threshold`, then of the flattened image) separates ink
-            from ground across the image. Ink wider than about half that square (a filled shape) is taken
-            for ground: for line art, text and sketches.'
+            from ground across the image. Ink wider than that square (a filled shape) is divided by itself
+            (a gray fill turns white; solid black stays): for line art, text and sketches.'
           default: false
           title: Flatten
         description: 'Even out the ground''s brightness before the threshold (a photographed page or whiteboard,
           lit unevenly): the ground is estimated everywhere by a grayscale closing with a square 1/16
           of the image''s longer side (at least 15 px), box-blurred, and divided out, so that one threshold
           (Otsu''s, or `threshold`, then of the flattened image) separates ink from ground across the
-          image. Ink wider than about half that square (a filled shape) is taken for ground: for line
-          art, text and sketches.'
+          image. Ink wider than that square (a filled shape) is divided by itself (a gray fill turns white;
+          solid black stays): for line art, text and sketches.'
       - name: speckle
         in: query
         required: false

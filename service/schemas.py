@@ -354,8 +354,8 @@ class VectorizeQuery(BaseModel):
         "whiteboard, lit unevenly): the ground is estimated everywhere by a grayscale closing with a square "
         "1/16 of the image's longer side (at least 15 px), box-blurred, and divided out, so that one "
         "threshold (Otsu's, or `threshold`, then of the flattened image) separates ink from ground across "
-        "the image. Ink wider than about half that square (a filled shape) is taken for ground: for line "
-        "art, text and sketches.",
+        "the image. Ink wider than that square (a filled shape) is divided by itself (a gray fill turns "
+        "white; solid black stays): for line art, text and sketches.",
     )
     speckle: int = Field(
         4, ge=0, le=100_000, description="Ink specks and holes smaller than this (px²) are removed."

@@ -84,12 +84,13 @@ def flatten(gray: Gray) -> Gray:
 
     The ground's brightness is estimated everywhere by a grayscale closing (each pixel the
     least of the largest values around it) with a square FLATTEN_FRACTION × the image's longer
-    side, which takes away dark ink narrower than about half of it, then smoothed by a box
-    blur of that size; the image is divided by it (255 × gray / ground, clipped to 0–255):
-    the ground comes out near white everywhere and ink keeps its contrast to the ground near
-    it, so that one threshold (Otsu's, or the one given) separates them across the image.
-    Ink wider than the square (a filled shape) is taken for ground there: for line art, text
-    and sketches.
+    side, which takes away dark ink narrower than the square, then smoothed by a box blur of
+    that size; the image is divided by it (255 × gray / ground, clipped to 0–255): the ground
+    comes out near white everywhere and ink keeps its contrast to the ground near it, so that
+    one threshold (Otsu's, or the one given) separates them across the image. Ink wider than
+    the square (a filled shape) stays in the estimate and is divided by itself: a gray fill
+    turns white, solid black stays black with its anti-aliased edge lightened. For line art,
+    text and sketches.
     """
     h, w = gray.shape
     size = max(FLATTEN_LEAST, int(round(FLATTEN_FRACTION * max(h, w)))) | 1
