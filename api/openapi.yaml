@@ -746,10 +746,17 @@ components:
           enum:
           - converged
           - max-iterations
+          - stalled
           - non-finite
           - curvature-minimum
           - unreachable
           title: Status
+          description: '`max-iterations`: out of steps (raise `max_iterations` or use fewer points); `stalled`:
+            stopped earlier at a fixed point of the plain iteration that is no solution, every Newton
+            attempt from it failed; `curvature-minimum`: the conditions hold but some point sits at a
+            minimum of |κ|; `unreachable`: a hermite span cannot meet its overrides; `non-finite`: the
+            solve broke down (the start is returned). Only `converged` has `converged: true`; `notes`
+            say what happened.'
         iterations:
           type: integer
           title: Iterations

@@ -209,7 +209,13 @@ class DiagnosticsOut(BaseModel):
     """How the solve went and what the returned curve satisfies, measured on it."""
 
     converged: bool
-    status: Literal["converged", "max-iterations", "non-finite", "curvature-minimum", "unreachable"]
+    status: Literal["converged", "max-iterations", "stalled", "non-finite", "curvature-minimum", "unreachable"] = Field(
+        description="`max-iterations`: out of steps (raise `max_iterations` or use fewer points); `stalled`: stopped "
+        "earlier at a fixed point of the plain iteration that is no solution, every Newton attempt from it failed; "
+        "`curvature-minimum`: the conditions hold but some point sits at a minimum of |κ|; `unreachable`: a hermite "
+        "span cannot meet its overrides; `non-finite`: the solve broke down (the start is returned). Only "
+        "`converged` has `converged: true`; `notes` say what happened."
+    )
     iterations: int
     plain_iterations: int
     newton_iterations: int

@@ -87,6 +87,11 @@ LINE_NOTE = "the points are collinear: the curve is straight and has no curvatur
 #: notes say so, with what to do, instead of a bare ``max-iterations``.
 NEAR_BOUND = 1e-3
 
+#: The note of a solve that stopped at a fixed point of the plain iteration (status ``stalled``).
+STALLED_NOTE = ("stopped after {iterations} iterations at a fixed point of the plain iteration that is no solution: "
+                "every Newton attempt from it failed, and more iterations would not move it; points moved slightly "
+                "(or fewer points) usually solve")  # fmt: skip
+
 #: Iterations a warm-started solve may take before it is abandoned for a cold start.
 WARM_BUDGET = 400
 
@@ -97,6 +102,7 @@ _STATUS = {
     local_global.CONVERGED: "converged",
     local_global.MAX_ITERATIONS: "max-iterations",
     local_global.NON_FINITE: "non-finite",
+    local_global.STALLED: "stalled",
 }
 
 
@@ -1346,6 +1352,8 @@ def _assemble(
                      "segments can be placed")  # fmt: skip
     if status == "max-iterations" and solved.state is not None:
         notes.extend(_approach_note(solved.state[2], opts.max_iterations))
+    elif status == "stalled":
+        notes.append(STALLED_NOTE.format(iterations=solved.iterations))
     notes.extend(off_point_notes(found))
     ends = {0, len(pts) - 1} if not closed else set()
     flat = [r.index for r in reports if not r.local_max and r.index not in ends and r.merged_into is None]

@@ -52,6 +52,9 @@ KAPPA = 0
 CONVERGED = 0
 MAX_ITERATIONS = 1
 NON_FINITE = 2
+#: Stopped before ``max_iter`` at a fixed point of the plain step that is no solution, every
+#: Newton attempt from it failed (and its kicks spent: ``KICKS``); more steps would not move it.
+STALLED = 3
 
 #: Line search: sufficient-decrease constant (the number of halvings is an argument).
 ARMIJO = 1e-4
@@ -85,6 +88,29 @@ NOISE_GROWTH = 10.0
 #: centrelines (wobbly loop 1.7 → 0.22 s, with simplify 1.9 → 0.65; star 0.33 → 0.22, with
 #: simplify 2.0 → 0.7); the learned model rebuilds identically.
 ZONES = (0.2, 1.0, 0.01)
+#: Such a fixed point is often a join that has landed on its point: t_k is within rounding
+#: of a bound while its segment's vertex lies well inside (eq. 5.7 gives t = 0 or 1 whatever
+#: the segment's shape there), which the plain steps cannot leave. Where a failed attempt
+#: leaves the plain steps crawling (their last change below KICK_CRAWL) with a point within
+#: KICK_EARLY of a bound and more than KICK_MISS from its vertex, or where every zone's
+#: attempt has failed from a fixed point, those points start afresh (a cold start's unknowns
+#: for them, :func:`restart_misses`), and the plain steps run KICK_WARMUP steps and on until
+#: they change the unknowns by less than KICK_SWITCH before the next attempt, at most KICKS
+#: times a solve; after that, a fixed point ends it as STALLED. A closed 33-point centreline of
+#: the wobbly loop (``tests/solver/test_fit.py``, JOIN_ON_POINT) stopped at one after 2,479
+#: steps unconverged; now 589, converged. Session 42, the samples' vectorizes (outline and
+#: centreline, κ at 1 and 0.4 px and with simplify, εκ-trig, rational: 40 runs) 129,627 →
+#: 126,551 steps, the same SVG but the horse's κ centreline (55 segments either way); 300
+#: cold random and design curves and the reference shapes the same bit for bit. Kicking
+#: without the crawl condition: 118,677 steps, but 19 SVGs changed and the wobbly loop's
+#: outline 1,760 → 5,683 steps; only where every zone has failed: the 33-point curve 2,496
+#: steps.
+KICKS = 2
+KICK_MISS = 1e-3
+KICK_WARMUP = 3
+KICK_SWITCH = 0.05
+KICK_EARLY = 1e-6
+KICK_CRAWL = 1e-6
 #: Newton steps of an attempt after which its active set is frozen, and the slack of the
 #: complementarity check made once a frozen attempt has converged.
 FREEZE_AFTER = 8
@@ -920,6 +946,44 @@ def infer_active(
 
 
 @njit(cache=True, error_model="numpy")
+def restart_misses(
+    family: int, mode: int, shape: FloatArray, mu: FloatArray, points: FloatArray, closed: bool,
+    c: FloatArray, lam: FloatArray, t: FloatArray, near: float,
+) -> int:  # fmt: skip
+    """Start afresh the points within ``near`` of a bound of t whose t is more than KICK_MISS from their vertex; return how many.
+
+    At a fixed point of the plain step that is no solution (``KICKS``) such a point sits
+    within rounding of a bound of t with its vertex well inside: its join has landed on it,
+    so eq. 5.7 gives t = 0 or 1 whatever the segment's shape, and its middle control point
+    is left to the global step. It gets a
+    cold start's unknowns again (c_k at P_k, t_k and the two ratios beside it at ½; an open
+    curve's fixed ends stay), the rest of the iterate as it is.
+    """
+    n = c.shape[0]
+    off = 0 if closed else 1
+    cp, lp = pad(points, c, lam, closed)
+    res, jac, jac_t, _, _ = workspace()
+    count = 0
+    for k in range(n):
+        if not min(t[k], 1.0 - t[k]) < near:
+            continue
+        vertex, _ = fam_point(
+            family, mode, shape[k], mu[k], cp[k], cp[k + 1], cp[k + 2], lp[k], lp[k + 1], t[k],
+            points[k + off], res, jac, jac_t,
+        )  # fmt: skip
+        if not abs(t[k] - min(1.0, max(0.0, vertex))) > KICK_MISS:
+            continue
+        c[k] = points[k + off]
+        t[k] = 0.5
+        if closed or k > 0:
+            lam[(k - 1) % n] = 0.5
+        if closed or k < n - 1:
+            lam[k] = 0.5
+        count += 1
+    return count
+
+
+@njit(cache=True, error_model="numpy")
 def solve(
     family: int, mode: int, shape: FloatArray, mu: FloatArray,
     points: FloatArray, closed: bool, c: FloatArray, lam: FloatArray, t: FloatArray,
@@ -978,11 +1042,13 @@ def solve(
     change = np.inf
     f = np.inf
     budget = warmup
+    gate = switch  # the first attempt's switch (after a kick: KICK_SWITCH)
     attempt = 0
     c_save = c.copy()
     l_save = lam.copy()
     t_save = t.copy()
     stalled = 0  # attempts made from a fixed point of the plain step that is no solution
+    kicks = 0  # restarts of stuck points from such fixed points (KICKS)
     c_best = c.copy()
     l_best = lam.copy()
     t_best = t.copy()
@@ -990,7 +1056,7 @@ def solve(
     while steps < max_iter:
         ran = 0
         fixed = False
-        while steps < max_iter and (ran < budget or (attempt == 0 and change > switch) or not newton):
+        while steps < max_iter and (ran < budget or (attempt == 0 and change > gate) or not newton):
             change = plain_step(family, mode, shape, mu, points, closed, c, lam, t)
             plain += 1
             steps += 1
@@ -1008,9 +1074,20 @@ def solve(
                 break
         if steps >= max_iter:
             break
+        crawl = change  # the last plain step's change (KICK_CRAWL)
         stalled = stalled + 1 if fixed else 0
         if stalled > len(ZONES):
-            break  # an attempt in every zone has failed from this fixed point (see ZONES)
+            # an attempt in every zone has failed from this fixed point (see ZONES)
+            if kicks >= KICKS or restart_misses(family, mode, shape, mu, points, closed, c, lam, t, np.inf) == 0:
+                f = merit(family, mode, shape, mu, points, closed, c, lam, t, active)
+                return STALLED, steps, plain, newton_steps, change, f
+            kicks += 1  # its stuck points start afresh, and the plain steps go on (KICKS)
+            stalled = 0
+            attempt = 0
+            budget = KICK_WARMUP
+            gate = min(switch, KICK_SWITCH)
+            change = np.inf
+            continue
         c_save[:] = c
         l_save[:] = lam
         t_save[:] = t
@@ -1084,5 +1161,12 @@ def solve(
             t[:] = t_save
         attempt += 1
         budget = max(2 * budget, 8)
+        if KICK_EARLY > 0.0 and kicks < KICKS and crawl < KICK_CRAWL:
+            if restart_misses(family, mode, shape, mu, points, closed, c, lam, t, KICK_EARLY) > 0:
+                kicks += 1
+                attempt = 0
+                budget = KICK_WARMUP
+                gate = min(switch, KICK_SWITCH)
+                change = np.inf
     f = merit(family, mode, shape, mu, points, closed, c, lam, t, active)
     return MAX_ITERATIONS, steps, plain, newton_steps, change, f

@@ -273,7 +273,7 @@ def path_tolerance(opts: VectorizeOptions, width: float) -> float:
 
 def _path_json(fp: FittedPath, kind: str, pts: FloatArray, tolerance: float, extra: dict[str, Any]) -> dict[str, Any]:
     diags = [c.diagnostics for c in fp.curves]
-    order = ("converged", "curvature-minimum", "max-iterations", "non-finite", "unreachable")
+    order = ("converged", "curvature-minimum", "max-iterations", "stalled", "non-finite", "unreachable")
     status = max((d.status for d in diags), key=lambda s: order.index(s) if s in order else len(order))
     points = [
         {"index": int(i), "position": [float(q[0]), float(q[1])], "kind": k, "score": float(s),

@@ -589,13 +589,17 @@ def test_without_fallbacks_a_failed_newton_solve_is_returned_as_it_stands(fallba
 def test_a_plain_fixed_point_that_is_no_solution_ends_newton_after_one_attempt_per_zone():
     """The elephant's 5-point open curve, trigonometric basis at a = 0.55: the plain
     iteration settles on a fixed point whose merit is not small, and every Newton attempt
-    from it fails. The solve stops once each activation zone has failed from there,
-    unconverged (before: plain steps at that point until all 5,000 steps were spent); with
-    the fallbacks (the default) the curve still interpolates its points."""
+    from it fails. The solve stops once each activation zone has failed from there (and its
+    stuck points' restarts, local_global.KICKS, have not helped), as ``stalled`` with a note
+    that says so, not ``max-iterations`` (before the zone rule: plain steps at that point until
+    all 5,000 steps were spent); with the fallbacks (the default) the curve still
+    interpolates its points."""
     curve = json.loads((SHARED / "reference-shapes" / "salvipeter-ekcurves-elephant.json").read_text())["curves"][8]
     assert not curve["closed"] and len(curve["points"]) == 5
     d = solver.fit(curve["points"], False, "epsilon-trig", a=0.55, fallbacks=False).diagnostics
-    assert d.status == "max-iterations"
+    assert d.status == "stalled" and not d.converged
+    assert any(n.startswith(f"stopped after {d.iterations} iterations at a fixed point") for n in d.notes)
+    assert not any("max_iterations" in n for n in d.notes)
     assert d.iterations < 500 and d.plain_iterations < d.iterations
     full = solver.fit(curve["points"], False, "epsilon-trig", a=0.55).diagnostics
     assert full.iterations < 1000

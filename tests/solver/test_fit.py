@@ -658,3 +658,57 @@ def test_line_curve_is_fit_of_two_points_number_for_number():
         assert a.state is None and b.state is None and (a.family, a.closed, a.basis) == (b.family, b.closed, b.basis)
     with pytest.raises(solver.DegenerateCurveError):
         line_curve(np.array([[1.0, 2.0], [1.0, 2.0]]))
+
+
+#: A closed 33-point centreline of syn_wobbly_loop (a fit round at session 41's edge level;
+#: full precision: 1e-3 px moves it off the trap). The plain iteration crawls to a fixed
+#: point that is no solution: point 3's join lands on it (t = 1 − 3e-8, its segment's vertex
+#: at 0.15), and every Newton attempt from there fails.
+JOIN_ON_POINT = [
+    [215.95626009219927, 70.91090596504786],
+    [236.8727546341867, 78.9760496686524],
+    [259.1906228360746, 106.10390379601567],
+    [271.3368218060559, 124.89614511982053],
+    [277.6372455054155, 137.31772501259172],
+    [280.9482592724753, 146.74053188769392],
+    [290.64565517155626, 162.00146507683394],
+    [306.0312211176764, 170.0897717062633],
+    [327.12278739648474, 179.19474175395072],
+    [348.01915905926023, 196.47821274928594],
+    [352.9903252119843, 214.19999879689513],
+    [343.9540086644628, 240.1138161076909],
+    [320.8222043605315, 269.67294704118336],
+    [284.74722610477966, 282.436093647179],
+    [255.64565894150175, 290.15468084471473],
+    [225.50188018821362, 298.89036260020634],
+    [184.41143275359826, 290.80480915726685],
+    [166.18768505180608, 294.90339343533213],
+    [149.43152505095793, 299.8163111769235],
+    [84.10122058857792, 287.5552349335098],
+    [57.88135819202363, 260.52037639256093],
+    [68.36927016321398, 226.5438237306027],
+    [71.52849909232961, 223.32507115006305],
+    [78.19425040826471, 215.22276900146213],
+    [87.50782506497298, 204.7831818382821],
+    [87.76555675406144, 204.34608190645986],
+    [94.95803572339284, 188.24091985763326],
+    [98.15457298594818, 166.71074609263135],
+    [105.90788268505176, 145.23581637205558],
+    [109.32115083203723, 131.3205099063087],
+    [119.7104204221995, 106.47848937390204],
+    [170.93725446734132, 83.57642676820258],
+    [189.2456679971394, 75.6044719978623],
+]  # fmt: skip
+
+
+def test_a_join_landed_on_its_point_is_restarted_and_the_solve_converges():
+    """Before local_global.KICKS the solve stopped at that fixed point after 2,479 steps,
+    unconverged (the vertex residual 0.85; the raster fit's compiled loop handed the path
+    back): now point 3 is started afresh once the plain steps crawl there, and the solve
+    converges to a κ-curve with every point a |κ| maximum or a true boundary point."""
+    curve = solver.fit(JOIN_ON_POINT, closed=True)
+    d = curve.diagnostics
+    assert_kappa_properties(curve, JOIN_ON_POINT, g2_tol=1e-8)
+    assert d.residuals["vertex"] <= 1e-10 and d.iterations < 1_000
+    for r in d.points:
+        assert r.local_max or r.boundary, r
