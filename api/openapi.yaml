@@ -157,7 +157,9 @@ paths:
             a square 1/16 of the image''s longer side (at least 15 px), box-blurred, and divided out,
             so that one threshold (Otsu''s, or `threshold`, then of the flattened image) separates ink
             from ground across the image. Ink wider than that square (a filled shape) is divided by itself
-            (a gray fill turns white; solid black stays): for line art, text and sketches.'
+            (a gray fill turns white; solid black stays): for line art, text and sketches. `ink: auto`
+            looks at the border as sent, before flattening: a photo whose border is mostly in shadow is
+            taken for light ink; send `ink: dark` with such photos.'
           default: false
           title: Flatten
         description: 'Even out the ground''s brightness before the threshold (a photographed page or whiteboard,
@@ -165,7 +167,9 @@ paths:
           of the image''s longer side (at least 15 px), box-blurred, and divided out, so that one threshold
           (Otsu''s, or `threshold`, then of the flattened image) separates ink from ground across the
           image. Ink wider than that square (a filled shape) is divided by itself (a gray fill turns white;
-          solid black stays): for line art, text and sketches.'
+          solid black stays): for line art, text and sketches. `ink: auto` looks at the border as sent,
+          before flattening: a photo whose border is mostly in shadow is taken for light ink; send `ink:
+          dark` with such photos.'
       - name: speckle
         in: query
         required: false

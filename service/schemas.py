@@ -361,7 +361,9 @@ class VectorizeQuery(BaseModel):
         "1/16 of the image's longer side (at least 15 px), box-blurred, and divided out, so that one "
         "threshold (Otsu's, or `threshold`, then of the flattened image) separates ink from ground across "
         "the image. Ink wider than that square (a filled shape) is divided by itself (a gray fill turns "
-        "white; solid black stays): for line art, text and sketches.",
+        "white; solid black stays): for line art, text and sketches. `ink: auto` looks at the border as "
+        "sent, before flattening: a photo whose border is mostly in shadow is taken for light ink; send "
+        "`ink: dark` with such photos.",
     )
     speckle: int = Field(
         4, ge=0, le=100_000, description="Ink specks and holes smaller than this (px²) are removed."
