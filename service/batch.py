@@ -3,7 +3,8 @@
 Inputs: images (``.png .jpg .jpeg .webp .bmp .tif .tiff``) are vectorized, ``.json`` files that
 are ``/v1/curves`` bodies (an object with ``points``) are fitted; other JSON is not an input. Each output pair is ``<name>.<key>.svg`` and ``<name>.<key>.json`` where
 ``key`` hashes the input bytes and the options, so a rerun skips what is done (resumable) and
-a change of options makes new files. Work runs in a local process pool by default, or through a
+a change of options makes new files; the key does not include kcurve's version, so after an
+upgrade ``--force`` converts everything again (replacing the outputs in place). Work runs in a local process pool by default, or through a
 running service with ``--url``. A progress line goes to stderr; failures are listed at the end
 and written to ``OUT/failures.json``.
 
@@ -341,6 +342,11 @@ def main(argv: list[str] | None = None) -> int:
         help=f"seconds one input may take (default {TIMEOUT:g}; 0: no limit); in the local pool its worker "
         "is then stopped and the input reported as failed",
     )  # fmt: skip
+    parser.add_argument(
+        "--force", action="store_true",
+        help="convert every input again, replacing its outputs (the key hashes input and options, not the "
+        "kcurve version: after an upgrade, outputs made before it are otherwise kept)",
+    )  # fmt: skip
     parser.add_argument("--shards", type=int, default=int(os.environ.get("KCURVE_SHARDS", "1")))
     parser.add_argument("--shard", type=int, default=int(os.environ.get("JOB_COMPLETION_INDEX", "0")))
     args = parser.parse_args(argv)
@@ -354,7 +360,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--shard {args.shard} is not in [0, {args.shards})")
     options = options_of(args)
     jobs = plan(args.input, args.output, options, args.shard, args.shards)
-    todo = [j for j in jobs if not (j.svg.exists() and j.json.exists())]
+    todo = jobs if args.force else [j for j in jobs if not (j.svg.exists() and j.json.exists())]
     progress = Progress(len(todo), len(jobs) - len(todo))
     print(f"{len(jobs)} inputs in shard {args.shard}/{args.shards}: {len(todo)} to convert, "
           f"{len(jobs) - len(todo)} already done", file=sys.stderr)  # fmt: skip

@@ -96,6 +96,13 @@ def test_cli_converts_a_folder_resumably_and_reports_deterministic_failures(tmp_
     assert cli.main([str(src), str(out), "--mode", "outline"]) == cli.EXIT_DETERMINISTIC
     assert "converted 0, skipped 2, failed 1" in capsys.readouterr().err
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*.svg") if p in stamp} == stamp
+    # --force converts them again, in place (the same keys: no new files)
+    assert cli.main([str(src), str(out), "--mode", "outline", "--force"]) == cli.EXIT_DETERMINISTIC
+    assert "converted 2, skipped 0, failed 1" in capsys.readouterr().err
+    redone = {p: p.stat().st_mtime_ns for p in out.rglob("*.svg")}
+    assert redone.keys() == stamp.keys() and all(redone[p] > stamp[p] for p in stamp)
+    again = json.loads(next(out.glob("star.*.json")).read_text())
+    assert {k: v for k, v in again.items() if k != "timings"} == {k: v for k, v in star_json.items() if k != "timings"}
     assert cli.main([str(src), str(out), "--mode", "outline", "--tolerance", "2"]) == cli.EXIT_DETERMINISTIC
     assert len(list(out.glob("star.*.svg"))) == 2
     # --simplify is an option of its own (new outputs); without it the keys stay as they were
