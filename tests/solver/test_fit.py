@@ -712,3 +712,26 @@ def test_a_join_landed_on_its_point_is_restarted_and_the_solve_converges():
     assert d.residuals["vertex"] <= 1e-10 and d.iterations < 1_000
     for r in d.points:
         assert r.local_max or r.boundary, r
+
+
+def test_restart_misses_starts_afresh_only_the_points_whose_join_landed_on_them():
+    """JOIN_ON_POINT after 300 steps of its solve: point 3 sits 3e-8 from t = 1, more than
+    KICK_MISS from its vertex. restart_misses gives it, and the two ratios beside it, a cold
+    start's unknowns and leaves every other unknown as it was; with a tighter ``near`` than
+    its distance to the bound it touches nothing."""
+    from solver import local_global as lg
+
+    pts = np.asarray(JOIN_ON_POINT)
+    m = (pts - pts.min(0)) / np.ptp(pts, axis=0).max()
+    n = len(m)
+    ones = np.ones(n)
+    c, lam, t = m.copy(), np.full(n, 0.5), np.full(n, 0.5)
+    status = lg.solve(lg.KAPPA, 0, ones, ones, m, True, c, lam, t, 3, 0.05, 30, 8, True, 1e-12, 1e-10, 300, 0.0)[0]
+    assert status == lg.MAX_ITERATIONS and 1e-9 < 1.0 - t[3] < 1e-6
+    before = (c.copy(), lam.copy(), t.copy())
+    assert lg.restart_misses(lg.KAPPA, 0, ones, ones, m, True, c, lam, t, 1e-9) == 0
+    assert lg.restart_misses(lg.KAPPA, 0, ones, ones, m, True, c, lam, t, 1e-6) == 1
+    assert np.array_equal(c[3], m[3]) and t[3] == 0.5 and lam[2] == lam[3] == 0.5
+    others = np.arange(n) != 3
+    assert np.array_equal(c[others], before[0][others]) and np.array_equal(t[others], before[2][others])
+    assert np.array_equal(np.delete(lam, [2, 3]), np.delete(before[1], [2, 3]))
