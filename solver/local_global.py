@@ -950,14 +950,14 @@ def restart_misses(
     family: int, mode: int, shape: FloatArray, mu: FloatArray, points: FloatArray, closed: bool,
     c: FloatArray, lam: FloatArray, t: FloatArray, near: float,
 ) -> int:  # fmt: skip
-    """Start afresh the points within ``near`` of a bound of t whose t is more than KICK_MISS from their vertex; return how many.
+    """Start afresh the points near a bound whose t misses their vertex; return how many.
 
-    At a fixed point of the plain step that is no solution (``KICKS``) such a point sits
-    within rounding of a bound of t with its vertex well inside: its join has landed on it,
-    so eq. 5.7 gives t = 0 or 1 whatever the segment's shape, and its middle control point
-    is left to the global step. It gets a
-    cold start's unknowns again (c_k at P_k, t_k and the two ratios beside it at ½; an open
-    curve's fixed ends stay), the rest of the iterate as it is.
+    A point within ``near`` of a bound of t and more than KICK_MISS from its vertex: at a
+    fixed point of the plain step that is no solution (``KICKS``) such a point sits within
+    rounding of the bound with its vertex well inside; its join has landed on it, so eq. 5.7
+    gives t = 0 or 1 whatever the segment's shape, and its middle control point is left to
+    the global step. It gets a cold start's unknowns again (c_k at P_k, t_k and the two
+    ratios beside it at ½; an open curve's fixed ends stay), the rest of the iterate stays.
     """
     n = c.shape[0]
     off = 0 if closed else 1
@@ -1033,6 +1033,8 @@ def solve(
     Returns
     -------
     status, iterations, plain_steps, newton_steps, last_change, last_merit
+        status: CONVERGED, MAX_ITERATIONS (``max_iter`` steps taken), NON_FINITE, or STALLED
+        (ended early at a fixed point that is no solution, see ZONES and KICKS).
     """
     n = c.shape[0]
     active = np.zeros(n, dtype=np.int64)
