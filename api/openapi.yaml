@@ -1297,6 +1297,8 @@ components:
         status:
           type: string
           title: Status
+          description: The worst of its pieces' final solves, in the order converged, curvature-minimum,
+            max-iterations, stalled, non-finite (each as `/v1/curves` `diagnostics.status` means it).
         converged:
           type: boolean
           title: Converged

@@ -446,7 +446,10 @@ class VectorPathDiagnostics(BaseModel):
     `/v1/curves` is not repeated here: send the points' positions there for it.
     """
 
-    status: str
+    status: str = Field(
+        description="The worst of its pieces' final solves, in the order converged, curvature-minimum, "
+        "max-iterations, stalled, non-finite (each as `/v1/curves` `diagnostics.status` means it)."
+    )
     converged: bool
     iterations: int = Field(
         description="Solver steps (plain and Newton) of every fit made for this path: the refinement's refits "
