@@ -4,9 +4,9 @@ Inputs: images (``.png .jpg .jpeg .webp .bmp .tif .tiff``) are vectorized, ``.js
 are ``/v1/curves`` bodies (an object with ``points``) are fitted; other JSON is not an input. Each output pair is ``<name>.<key>.svg`` and ``<name>.<key>.json`` where
 ``key`` hashes the input bytes and the options, so a rerun skips what is done (resumable) and
 a change of options makes new files; the key does not include kcurve's version, so after an
-upgrade ``--force`` converts everything again (replacing the outputs in place). Work runs in a local process pool by default, or through a
-running service with ``--url``. A progress line goes to stderr; failures are listed at the end
-and written to ``OUT/failures.json``.
+upgrade ``--force`` converts everything again (replacing the outputs in place). Work runs in a
+local process pool by default, or through a running service with ``--url``. A progress line
+goes to stderr; failures are listed at the end and written to ``OUT/failures.json``.
 
 The local pool (:class:`service.pool.WorkerPool`, warmed up as the service's workers are) gives
 each input at most ``--timeout`` seconds of work, counted from when a worker takes it: past

@@ -89,8 +89,8 @@ NEAR_BOUND = 1e-3
 
 #: The note of a solve that stopped at a fixed point of the plain iteration (status ``stalled``).
 STALLED_NOTE = ("stopped after {iterations} iterations at a fixed point of the plain iteration that is no solution: "
-                "every Newton attempt from it failed, and more iterations would not move it; points moved slightly "
-                "(or fewer points) usually solve")  # fmt: skip
+                "every Newton attempt from it failed, and more iterations would not move it; moving the points "
+                "slightly, or fewer points, may let it solve")  # fmt: skip
 
 #: Iterations a warm-started solve may take before it is abandoned for a cold start.
 WARM_BUDGET = 400
