@@ -735,3 +735,25 @@ def test_restart_misses_starts_afresh_only_the_points_whose_join_landed_on_them(
     others = np.arange(n) != 3
     assert np.array_equal(c[others], before[0][others]) and np.array_equal(t[others], before[2][others])
     assert np.array_equal(np.delete(lam, [2, 3]), np.delete(before[1], [2, 3]))
+
+
+def test_thousands_of_wavy_closed_and_open_curves_all_converge():
+    """3,000 seeded wavy curves (6–40 points, 2–7 lobes, evenly or randomly spaced, noise up
+    to 3% of the size; two in three closed): every κ solve converges. Before the kicks
+    (local_global.KICKS) two of them stopped at a fixed point that was no solution (1,927
+    steps between them); at 40–150 points 2 of 500 more now converge (docs/history.md,
+    session 42)."""
+    rng = np.random.default_rng(13)
+    failed = []
+    for i in range(3000):
+        n = int(rng.integers(6, 40))
+        closed = bool(rng.integers(0, 3) > 0)
+        lobes, amp, noise = int(rng.integers(2, 8)), rng.uniform(0.05, 0.4), rng.choice([0.0, 0.002, 0.01, 0.03])
+        u = np.sort(rng.uniform(0, 1, n)) if rng.random() < 0.5 else np.linspace(0, 1, n, endpoint=not closed)
+        a = 2 * np.pi * u
+        r = 1 + amp * np.sin(lobes * a + rng.uniform(0, 6)) + amp * 0.5 * np.sin((lobes + 3) * a)
+        pts = np.c_[r * np.cos(a), r * np.sin(a)] * 150 + rng.normal(0, noise * 150, (n, 2))
+        d = solver.fit(pts, closed=closed).diagnostics
+        if not d.converged:
+            failed.append((i, d.status, d.iterations))
+    assert failed == []
