@@ -828,13 +828,14 @@ def _refit_solve(
 
 def kappa_sensitivity(
     points: FloatArray, closed: bool, state: CurveState, which: IntArray, dirs: FloatArray
-) -> tuple[FloatArray, FloatArray] | None:
-    """Derivatives of a converged κ-curve's middles c and join ratios λ by moves of its points.
+) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+    """Derivatives of a converged κ-curve's middles c, join ratios λ and parameters t by moves of its points.
 
     Move j shifts input point ``which[j]`` along ``dirs[j]`` (per unit of length in the
     points' coordinates); ``state`` is the converged solution through ``points``, as
-    :func:`refit_kappa` or :func:`fit` (default options) return it. Returns dc (q, n, 2) and
-    dλ (q, n), n the unknowns of ``state``, from one factorisation of the Newton matrix at
+    :func:`refit_kappa` or :func:`fit` (default options) return it. Returns dc (q, n, 2),
+    dλ (q, n) and dt (q, n) (0 for a point held at a bound of t), n the unknowns of
+    ``state``, from one factorisation of the Newton matrix at
     the solution (:func:`solver.local_global.point_sensitivity`), or None when it is
     singular or a moved point is an open curve's end (those are not unknowns' points).
     """
@@ -846,15 +847,15 @@ def kappa_sensitivity(
         return None
     frame = Frame.of(pts)
     unit = frame.to_unit(pts)
-    ok, dc, dl, _ = local_global.point_sensitivity(
+    ok, dc, dl, dt = local_global.point_sensitivity(
         local_global.KAPPA, rational.FIXED, np.ones(n), np.ones(n), unit, closed,
         frame.to_unit(state.controls), np.asarray(state.ratios, dtype=np.float64).copy(),
         np.asarray(state.parameters, dtype=np.float64).copy(), k, np.ascontiguousarray(dirs, dtype=np.float64),
     )  # fmt: skip
     if not ok:
         return None
-    # a move of 1 in the points' units is 1/scale in the unit box: c scales back, λ does not
-    return dc, dl / frame.scale
+    # a move of 1 in the points' units is 1/scale in the unit box: c scales back, λ and t do not
+    return dc, dl / frame.scale, dt / frame.scale
 
 
 def _raise_non_finite(status: str, name: str) -> None:

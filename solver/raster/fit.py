@@ -240,6 +240,13 @@ POLISH_XTOL = 1e-3
 #: with the factorisation on the envelope (:func:`_cholesky`) 3.2 s, and the 4× upscaled horse
 #: 5.1 → 3.0 s (961 segments either way; the defaults: 0.7 s, 1,075).
 POLISH_DENSE = 40
+#: A polish's trial refit (a Levenberg–Marquardt step) starts at the first-order prediction of
+#: the solution there (:func:`_predicted`, from the derivatives its normal equations were taken
+#: with) instead of the latest evaluation's solution, and the polish's solution is refitted from
+#: its own evaluation's state. Session 43, the horse's final polishes: 1,008 → 573 solver steps,
+#: the same solutions; a step that moves a point's join across a bound of t (a fold of the
+#: solution in the points) still costs 40–160 steps either way.
+POLISH_PREDICT = True
 POLISH_LSMR_STEPS = 20
 #: The note of a piece whose ``simplify`` stopped at its time budget (``simplify_until``).
 SIMPLIFY_STOPPED = ("simplify stopped at its time budget: points it had not tried to drop are kept "
@@ -987,6 +994,36 @@ def _nudge(
 
 
 @njit(cache=True, error_model="numpy")
+def _predicted(
+    c: FloatArray, lam: FloatArray, t: FloatArray, dc: FloatArray, dl: FloatArray, dt: FloatArray, dx: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray]:  # fmt: skip
+    """The first-order prediction (c + dc·dx, λ + dλ·dx, t + dt·dx) of a κ solution after moves ``dx``.
+
+    (c, λ, t) is the solution where the derivatives ``dc`` (q, n, 2), ``dl``, ``dt`` (q, n)
+    were taken (:func:`solver.fitting.kappa_sensitivity`); λ and t are kept in [0, 1]. A
+    polish's trial refit starts here instead of at the solution it moves from
+    (:data:`POLISH_PREDICT`).
+    """
+    cp = c.copy()
+    lp = lam.copy()
+    tp = t.copy()
+    n = c.shape[0]
+    for j in range(dx.shape[0]):
+        s = dx[j]
+        if s == 0.0:
+            continue
+        for k in range(n):
+            cp[k, 0] += s * dc[j, k, 0]
+            cp[k, 1] += s * dc[j, k, 1]
+            lp[k] += s * dl[j, k]
+            tp[k] += s * dt[j, k]
+    for k in range(n):
+        lp[k] = min(max(lp[k], 0.0), 1.0)
+        tp[k] = min(max(tp[k], 0.0), 1.0)
+    return cp, lp, tp
+
+
+@njit(cache=True, error_model="numpy")
 def _normal_equations(
     r: IntArray, col: IntArray, v: FloatArray, res: FloatArray, q: int
 ) -> tuple[FloatArray, FloatArray]:  # fmt: skip
@@ -1311,8 +1348,12 @@ def _polish(
     near = which - (0 if closed else 1)
     sparse = len(which) > POLISH_DENSE
     band = POLISH_REACH + 1 if sparse else len(which)  # the moves entered per row
-    last = [curve.state]  # the state of the latest evaluation: the next one's warm start
+    last = [curve.state]  # the state of the latest evaluation
     seen: list[Any] = [None]  # (x, controls, segments, parameters) of the latest evaluation
+    # (x, state, derivatives) where the latest normal equations were taken: the trials' start
+    # (POLISH_PREDICT), and every evaluation's (x, state), for the state where the solve ends
+    taken: list[Any] = [None]
+    states: list[tuple[FloatArray, Any]] = []
     start = measured[1][rows]
     failed = np.full(len(rows), 10.0 * (1.0 + float(np.abs(start).max())))
 
@@ -1330,9 +1371,16 @@ def _polish(
 
     def residuals(x: FloatArray) -> FloatArray:
         # warm from the last evaluation: the finite differences around an iterate are 1e-4 px
-        # from it, where Newton takes ~3 steps (from the polish's start, ~1 px away, 100s)
+        # from it, where Newton takes ~3 steps (from the polish's start, ~1 px away, 100s);
+        # an LM trial from the prediction at the point its step was taken from
         seen[0] = None
-        got = refit_kappa(positions(x), closed, last[0])
+        warm = last[0]
+        if taken[0] is not None and POLISH_PREDICT:
+            x0, s0, (dc, dl, dt) = taken[0]
+            cp, lp, tp = _predicted(np.asarray(s0.controls, dtype=np.float64), np.asarray(s0.ratios, dtype=np.float64),
+                                    np.asarray(s0.parameters, dtype=np.float64), dc, dl, dt, x - x0)  # fmt: skip
+            warm = CurveState(closed=closed, controls=cp, ratios=lp, parameters=tp)
+        got = refit_kappa(positions(x), closed, warm)
         if got is not None:
             ctrl, last[0], steps = got
             _count(steps)
@@ -1343,9 +1391,10 @@ def _polish(
             ctrl, last[0] = c.controls, c.state
         _, off, seg, par = _project_local(ctrl, closed, lo, hi, at_pts, at_normals)
         seen[0] = (x.copy(), ctrl, seg, par)
+        states.append((x.copy(), last[0]))
         return off
 
-    def entries(x: FloatArray) -> tuple[IntArray, IntArray, FloatArray]:
+    def entries(x: FloatArray) -> tuple[IntArray, IntArray, FloatArray, Any]:
         if seen[0] is None or not np.array_equal(seen[0][0], x):
             residuals(x)  # least_squares asks for the Jacobian where it last evaluated; else refit
         r, col, v = np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)  # zero: ends the polish
@@ -1355,17 +1404,20 @@ def _polish(
         if got is not None and seen[0] is not None and last[0] is not None:
             _, ctrl, seg, par = seen[0]
             r, col, v = _offset_jacobian(ctrl, closed, seg, par, at_pts, at_normals, last[0].controls,
-                                         np.asarray(last[0].ratios, dtype=np.float64), *got, near, band)  # fmt: skip
-        return r, col, v
+                                         np.asarray(last[0].ratios, dtype=np.float64), got[0], got[1], near,
+                                         band)  # fmt: skip
+        return r, col, v, got
 
     def normal(x: FloatArray, res: FloatArray) -> tuple[FloatArray, FloatArray]:
         # summed row by row from the entries (a few per row for a long piece), dense or sparse:
         # the compiled polish's arithmetic (solver.raster.simplify_loop)
-        return _normal_equations(*entries(x), res, len(which))
+        r, col, v, got = entries(x)
+        taken[0] = (x.copy(), last[0], got) if got is not None else None
+        return _normal_equations(r, col, v, res, len(which))
 
     def exact(x: FloatArray) -> Any:
         shape = (len(rows), len(which))
-        r, col, v = entries(x)
+        r, col, v, _ = entries(x)
         if sparse:
             return csr_matrix((v, (r, col)), shape=shape)
         out = np.zeros(shape)
@@ -1391,8 +1443,14 @@ def _polish(
         sparsity = coo_matrix((np.ones(len(r_all)), (r_all, c_all)), shape=(len(rows), 2 * len(mv))).tocsr()
         sparsity.data[:] = 1.0
     def solve(lower: FloatArray, upper: FloatArray) -> FloatArray:
+        taken[0] = None
+        states.clear()
         if jacobian == "implicit" and method == "lm":
-            return _box_lm(residuals, normal, 2 * len(mv), (lower, upper), evals, POLISH_XTOL, POLISH_XTOL)
+            x = _box_lm(residuals, normal, 2 * len(mv), (lower, upper), evals, POLISH_XTOL, POLISH_XTOL)
+            if POLISH_PREDICT:
+                # the refit of the solution starts at its own evaluation's state
+                last[0] = next((s for at, s in reversed(states) if np.array_equal(at, x)), last[0])
+            return x
         jac: Any = exact if jacobian == "implicit" else "2-point"
         # scipy wants the start strictly inside: a bound at 0 opens by a hair
         return np.asarray(least_squares(

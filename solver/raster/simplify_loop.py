@@ -28,6 +28,7 @@ from solver.jit import runtime_bool, runtime_int
 from solver.local_global import KAPPA, point_sensitivity
 from solver.points import FloatArray, IntArray
 from solver.raster.fit import (
+    POLISH_PREDICT,
     _dot,
     _lm_judge,
     _lm_step,
@@ -35,6 +36,7 @@ from solver.raster.fit import (
     _normal_equations,
     _offset_jacobian,
     _pairwise_sum,
+    _predicted,
     _project_local,
     _spans,
     _trace_gaps,
@@ -51,8 +53,8 @@ _EMPTY_I = np.zeros(0, dtype=np.int64)
 @njit(cache=True, error_model="numpy")
 def _sensitivity(
     at: FloatArray, closed: bool, c: FloatArray, lam: FloatArray, t: FloatArray, which: IntArray, dirs: FloatArray
-) -> tuple[bool, FloatArray, FloatArray]:  # fmt: skip
-    """:func:`solver.fitting.kappa_sensitivity` of the κ-curve (c, λ, t) through ``at``: ok, dc, dλ."""
+) -> tuple[bool, FloatArray, FloatArray, FloatArray]:  # fmt: skip
+    """:func:`solver.fitting.kappa_sensitivity` of the κ-curve (c, λ, t) through ``at``: ok, dc, dλ, dt."""
     n = c.shape[0]
     off = 0 if closed else 1
     lox, hix, loy, hiy = at[0, 0], at[0, 0], at[0, 1], at[0, 1]
@@ -62,10 +64,10 @@ def _sensitivity(
     scale = max(hix - lox, hiy - loy)
     cx, cy = 0.5 * (lox + hix), 0.5 * (loy + hiy)
     if not scale > 0.0 or scale <= 4.0 * np.finfo(np.float64).eps * max(abs(cx), abs(cy)):
-        return False, np.zeros((0, n, 2)), np.zeros((0, n))
+        return False, np.zeros((0, n, 2)), np.zeros((0, n)), np.zeros((0, n))
     k = which - off
     if at.shape[0] != n + 2 * off or (k.shape[0] and (k.min() < 0 or k.max() >= n)):
-        return False, np.zeros((0, n, 2)), np.zeros((0, n))
+        return False, np.zeros((0, n, 2)), np.zeros((0, n)), np.zeros((0, n))
     unit = np.empty_like(at)
     for i in range(at.shape[0]):
         unit[i, 0] = (at[i, 0] - cx) / scale
@@ -74,11 +76,11 @@ def _sensitivity(
     for i in range(n):
         cu[i, 0] = (c[i, 0] - cx) / scale
         cu[i, 1] = (c[i, 1] - cy) / scale
-    ok, dc, dl, _ = point_sensitivity(runtime_int(KAPPA), runtime_int(rational.FIXED), np.ones(n), np.ones(n), unit, closed, cu, lam.copy(),
-                                      t.copy(), k, dirs)  # fmt: skip
+    ok, dc, dl, dt = point_sensitivity(runtime_int(KAPPA), runtime_int(rational.FIXED), np.ones(n), np.ones(n), unit, closed, cu, lam.copy(),
+                                       t.copy(), k, dirs)  # fmt: skip
     if not ok:
-        return False, np.zeros((0, n, 2)), np.zeros((0, n))
-    return True, dc, dl / scale
+        return False, np.zeros((0, n, 2)), np.zeros((0, n)), np.zeros((0, n))
+    return True, dc, dl / scale, dt / scale
 
 
 @njit(cache=True, error_model="numpy")
@@ -121,8 +123,10 @@ def _lm(
 ) -> tuple[bool, FloatArray, FloatArray, FloatArray, FloatArray, int]:  # fmt: skip
     """``fit._box_lm`` over the polish's residuals and normal equations (see there), from x = 0.
 
-    Returns (ok, x, c, λ, t, steps): the solution and the state of the latest evaluation (the
-    next refit's warm start, as the Python polish keeps it); not ok: bail.
+    Each trial's refit starts at the prediction from the latest normal equations' point
+    (``fit.POLISH_PREDICT``). Returns (ok, x, c, λ, t, steps): the solution and its own
+    evaluation's state (the final refit's warm start, as the Python polish keeps it); not ok:
+    bail.
     """
     q = lower.shape[0]
     near_upper = upper - 1e-9 * np.abs(upper)
@@ -136,8 +140,9 @@ def _lm(
     steps += spent
     cost = _dot(r, r)
     nfev = 1
-    a, g = _normal(base, mv, nrm, tan, x, closed, ctrl, c, lam, t, seg, par, at_pts, at_normals, which, dirs,
-                   near, band, r)  # fmt: skip
+    c_x, l_x, t_x = c, lam, t  # the state at x
+    a, g, dc, dl, dt = _normal(base, mv, nrm, tan, x, closed, ctrl, c, lam, t, seg, par, at_pts, at_normals, which,
+                               dirs, near, band, r)  # fmt: skip
     radius = 1.0
     mu = 0.0
     while nfev < max_nfev:
@@ -147,6 +152,8 @@ def _lm(
         trial, s, size, short = _lm_trial(x, step, lower, upper, xtol)
         if short:
             break
+        if POLISH_PREDICT and dc.shape[0] == q:
+            c, lam, t = _predicted(c_x, l_x, t_x, dc, dl, dt, trial - x)
         ok, ctrl, c, lam, t, r_t, seg, par, spent = _evaluate(trial, base, mv, nrm, tan, closed, c, lam, t, cfg, lo,
                                                               hi, at_pts, at_normals)  # fmt: skip
         if not ok:
@@ -157,10 +164,13 @@ def _lm(
         radius, take, small = _lm_judge(a, g, s, size, cost, cost_t, radius, ftol)
         if take:
             x, r, cost = trial, r_t, cost_t
+            c_x, l_x, t_x = c, lam, t
             if small or nfev >= max_nfev:
                 break
-            a, g = _normal(base, mv, nrm, tan, x, closed, ctrl, c, lam, t, seg, par, at_pts, at_normals, which,
-                           dirs, near, band, r)  # fmt: skip
+            a, g, dc, dl, dt = _normal(base, mv, nrm, tan, x, closed, ctrl, c, lam, t, seg, par, at_pts, at_normals,
+                                       which, dirs, near, band, r)  # fmt: skip
+    if POLISH_PREDICT:
+        return True, x, c_x, l_x, t_x, steps
     return True, x, c, lam, t, steps
 
 
@@ -170,14 +180,19 @@ def _normal(
     ctrl: FloatArray, c: FloatArray, lam: FloatArray, t: FloatArray, seg: IntArray, par: FloatArray,
     at_pts: FloatArray, at_normals: FloatArray, which: IntArray, dirs: FloatArray, near: IntArray, band: int,
     res: FloatArray,
-) -> tuple[FloatArray, FloatArray]:  # fmt: skip
-    """JᵀJ and Jᵀres of the offsets at ``x`` (the curve there: ``ctrl``, state c, λ, t; nearest ``seg``, ``par``)."""
-    ok, dc, dl = _sensitivity(_positions(base, mv, nrm, tan, x), closed, c, lam, t, which, dirs)
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:  # fmt: skip
+    """JᵀJ and Jᵀres of the offsets at ``x`` (the curve there: ``ctrl``, state c, λ, t; nearest ``seg``, ``par``).
+
+    Also the solution's derivatives there (dc, dλ, dt; empty where the Newton matrix is
+    singular, and JᵀJ zero), from which the next trial's refit starts (``fit.POLISH_PREDICT``).
+    """
+    ok, dc, dl, dt = _sensitivity(_positions(base, mv, nrm, tan, x), closed, c, lam, t, which, dirs)
     if ok:
         r, col, v = _offset_jacobian(ctrl, closed, seg, par, at_pts, at_normals, c, lam, dc, dl, near, band)
     else:  # singular: a zero Jacobian, which ends the polish where it is
         r, col, v = _EMPTY_I, _EMPTY_I, np.zeros(0)
-    return _normal_equations(r, col, v, res, which.shape[0])
+    a, g = _normal_equations(r, col, v, res, which.shape[0])
+    return a, g, dc, dl, dt
 
 
 @njit(cache=True, error_model="numpy", nogil=True)

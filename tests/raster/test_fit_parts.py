@@ -271,7 +271,7 @@ def test_polish_jacobian_is_the_derivative_of_the_offsets():
         which = np.repeat(inner, 2)
         dirs = np.empty((len(which), 2))
         dirs[0::2], dirs[1::2] = normals[np.asarray(idx)[inner]], np.eye(2)[np.arange(len(inner)) % 2]
-        dc, dl = kappa_sensitivity(at, closed, curve.state, which, dirs)
+        dc, dl, _ = kappa_sensitivity(at, closed, curve.state, which, dirs)
         near = which - (0 if closed else 1)
         r, col, v = fit._offset_jacobian(curve.controls, closed, seg, par, pts, normals, curve.state.controls,
                                          np.asarray(curve.state.ratios), dc, dl, near, len(which))  # fmt: skip
@@ -287,6 +287,57 @@ def test_polish_jacobian_is_the_derivative_of_the_offsets():
                 offs.append(fit._project_local(ctrl, closed, lo, hi, pts, normals)[1])
             fd = (offs[0] - offs[1]) / (2 * h)
             assert np.abs(fd - jac[:, j]).max() <= 1e-6 + 1e-5 * np.abs(fd).max(), (closed, j)
+
+
+def test_predicted_state_is_first_order_in_the_moves():
+    """``fit._predicted`` from the solution's derivatives: its distance from the moved points'
+    solution falls with the square of the move (h → h/2: about a quarter), and at every size it
+    is nearer that solution than the unmoved one is."""
+    from solver.fitting import kappa_sensitivity, refit_kappa
+
+    pts, normals, idx, curve, _ = _sixteen_points()
+    at = pts[idx]
+    state = curve.state
+    which = np.repeat(np.arange(len(idx)), 2)
+    dirs = np.empty((len(which), 2))
+    dirs[0::2], dirs[1::2] = normals[idx], normals[idx] @ np.array([[0.0, -1.0], [1.0, 0.0]])
+    dc, dl, dt = kappa_sensitivity(at, True, state, which, dirs)
+    dx = np.random.default_rng(43).normal(size=len(which))
+    misses = []
+    for h in (0.2, 0.1, 0.05):
+        moved = at.copy()
+        np.add.at(moved, which, h * dx[:, None] * dirs)
+        _, exact, _ = refit_kappa(moved, True, state)
+        cp, lp, tp = fit._predicted(np.asarray(state.controls), np.asarray(state.ratios),
+                                    np.asarray(state.parameters), dc, dl, dt, h * dx)  # fmt: skip
+        miss = np.abs(cp - exact.controls).max()
+        assert miss < 0.5 * np.abs(np.asarray(state.controls) - exact.controls).max(), h
+        assert np.abs(lp - exact.ratios).max() < np.abs(np.asarray(state.ratios) - exact.ratios).max(), h
+        misses.append(miss)
+    assert misses[1] < 0.35 * misses[0] and misses[2] < 0.35 * misses[1], misses
+
+
+def test_polish_from_predicted_starts_finds_the_same_points_in_fewer_steps(monkeypatch):
+    """The polish's trial refits start at the prediction (``POLISH_PREDICT``): on the wobbly
+    trace's 16 points at 20 evaluations it ends at the points it ends at from the latest
+    evaluation's solution, with fewer solver steps (the Python polish, which reads the flag at
+    run time)."""
+    monkeypatch.setattr(fit, "COMPILED_SIMPLIFY", False)
+    pts, normals, idx, curve, before = _sixteen_points()
+    check = np.ones(len(pts))
+    got = {}
+    for predict in (False, True):
+        monkeypatch.setattr(fit, "POLISH_PREDICT", predict)
+        tally = [0]
+        token = fit._STEPS.set(tally)
+        try:
+            _, moved, after = fit._polish(pts, normals, pts.copy(), idx, True, curve, np.inf, check, before, 20)
+        finally:
+            fit._STEPS.reset(token)
+        got[predict] = (moved[idx], np.sum(after[1] ** 2), tally[0])
+    assert np.abs(got[True][0] - got[False][0]).max() < 1e-6
+    assert got[True][1] == pytest.approx(got[False][1], rel=1e-9)
+    assert got[True][2] < got[False][2], (got[True][2], got[False][2])
 
 
 def test_window_mean_sums_as_numpy_does_bit_for_bit():

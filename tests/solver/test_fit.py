@@ -592,7 +592,7 @@ def test_kappa_sensitivity_is_the_derivative_of_the_solution_by_the_points(close
     dirs = np.column_stack([np.cos(angle), np.sin(angle)])
     got = kappa_sensitivity(pts, closed, base.state, which, dirs)
     assert got is not None
-    dc, dl = got
+    dc, dl, dt = got
     h = 1e-4
     for j, (k, v) in enumerate(zip(which, dirs, strict=True)):
         moved = []
@@ -604,8 +604,11 @@ def test_kappa_sensitivity_is_the_derivative_of_the_solution_by_the_points(close
             moved.append(refit[1])
         fd_c = (moved[0].controls - moved[1].controls) / (2 * h)
         fd_l = (moved[0].ratios - moved[1].ratios) / (2 * h)
+        fd_t = (moved[0].parameters - moved[1].parameters) / (2 * h)
         assert np.abs(fd_c - dc[j]).max() <= 1e-5 * (1 + np.abs(fd_c).max()), j
         assert np.abs(fd_l - dl[j]).max() <= 1e-5 * (1 + np.abs(fd_l).max()), j
+        assert np.abs(fd_t - dt[j]).max() <= 1e-5 * (1 + np.abs(fd_t).max()), j
+        assert not dt[j][(t <= 0) | (t >= 1)].any()  # the points at a bound stay there
     # an open curve's ends are not unknowns' points: declined
     if not closed:
         assert kappa_sensitivity(pts, closed, base.state, np.array([0]), np.array([[1.0, 0.0]])) is None
