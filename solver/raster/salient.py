@@ -48,6 +48,12 @@ SPLIT_PX = 1.0
 SPLIT_GAP = 2.0
 SPLIT_SHARE = 0.8
 SPLIT_VALLEY = 0.65  # a 5 px bar's end turned by 71°: 0.50; a round cap's flat top: ~0.95
+#: A step (a notch, a serif's shoulder: two opposite turns a few px apart) is two corners:
+#: the corner suppression, which keeps the largest turn within its radius (3 windows), also
+#: takes the step's other corner, where each of the two is a single corner (its turn under
+#: SPLIT_TURN × the angle: no square end or spike) whose turn across SPLIT_PX chords peaks
+#: past the angle (:func:`steps`). False: the suppression alone (the detector until session 43).
+STEPS = True
 SPLIT = True  # False: no split (the detector until session 30)
 #: ... and where those 1 px chords see one broad peak (the square end of a stroke 3.5–4.5 px
 #: thick: its two corners, rounded over ~1 px by the trace, lie closer than the chords reach),
@@ -263,6 +269,47 @@ def corner_turn(
     return polyline.turning(pts, closed, w, 2 * w)
 
 
+def steps(
+    pts: FloatArray, closed: bool, spacing: float, corners: IntArray, score: FloatArray, turn: FloatArray,
+    angle: float, window: int, radius: int,
+) -> IntArray:  # fmt: skip
+    """``corners`` (the suppression's) with the second corners of steps added (see STEPS).
+
+    ``score`` is the corner test's score and ``turn`` its signed turn per sample (chords
+    ``window`` samples away), ``radius`` the suppression's. The turns of either sign are
+    suppressed apart; a corner of one sign that only the other sign's larger turn had
+    suppressed is added where a corner of the other sign lies within twice ``radius`` of it
+    (the turn the suppression saw is the other corner's, spread over a window either side of
+    it) and both are sharp single corners (STEPS). A blocky glyph's 7 px steps had kept one
+    corner each, the other rounded into the fitted curve.
+    """
+    n = len(pts)
+    both = np.union1d(suppress(np.where(turn > 0, score, 0.0), closed, radius, 0.0),
+                      suppress(np.where(turn < 0, score, 0.0), closed, radius, 0.0))  # fmt: skip
+    extra = np.setdiff1d(both, corners)
+    if not len(extra):
+        return corners
+    wf = max(1, int(round(SPLIT_PX / spacing)))
+    fine = polyline.turning(pts, closed, wf, 2 * wf)
+    offs = np.arange(-window, window + 1)
+
+    def sharp(i: int) -> bool:
+        if abs(turn[i]) >= SPLIT_TURN * angle:
+            return False
+        at = (i + offs) % n if closed else np.clip(i + offs, 0, n - 1)
+        return bool((np.sign(turn[i]) * fine[at]).max() >= angle)
+
+    def apart(a: int, b: int) -> int:
+        return min((a - b) % n, (b - a) % n) if closed else abs(a - b)
+
+    add = [int(e) for e in extra if sharp(int(e)) and any(
+        turn[c] * turn[e] < 0 and apart(int(c), int(e)) <= 2 * radius and sharp(int(c)) for c in both
+    )]  # fmt: skip
+    if not add:
+        return corners
+    return np.union1d(corners, np.asarray(add, dtype=np.int64))
+
+
 def split_ends(
     pts: FloatArray, closed: bool, spacing: float, corners: IntArray, turn: FloatArray, angle: float, window: int
 ) -> tuple[IntArray, FloatArray]:  # fmt: skip
@@ -454,6 +501,8 @@ def classical(
     corner_score = np.where(concentrated & (np.abs(t_small) >= angle), np.abs(t_small), 0.0)
     radius = 3 * w
     corners = suppress(corner_score, closed, radius, 0.0)
+    if STEPS:  # a step's two opposite turns, closer than the suppression's radius: both corners
+        corners = steps(pts, closed, spacing, corners, corner_score, t_small, angle, w, radius)
     # a thin stroke's square end, one corner to the window: its two corners again
     corners, corner_turns = (split_ends(pts, closed, spacing, corners, t_small, angle, w) if SPLIT
                              else (corners, t_small[corners]))  # fmt: skip

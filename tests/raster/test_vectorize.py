@@ -152,6 +152,40 @@ def test_small_rectangles_have_four_corners_with_either_detector(detector, size,
     assert d.max() < (1.0 if pad else 1.5), d
 
 
+def _staircase(step: float, degrees: float) -> np.ndarray:
+    """The vertices of a block with three steps ``step`` px deep down its right side, turned by ``degrees``."""
+    pts = [(30.0, 20.0), (70.0, 20.0), (70.0, 50.0)]
+    x, y = 70.0, 50.0
+    for k in range(3):
+        x -= step
+        pts.append((x, y))
+        if k < 2:
+            y += 14.0
+            pts.append((x, y))
+    pts += [(x, 104.0), (30.0, 104.0)]
+    a = np.radians(degrees)
+    centre = np.array([62.0, 62.0])
+    return (np.array(pts) - centre) @ np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]]) + centre
+
+
+@pytest.mark.parametrize("step", [5, 6, 8])
+@pytest.mark.parametrize("degrees", [0, 11, 30, 45, 80])
+def test_the_two_corners_of_a_small_step_are_both_corners(step, degrees):
+    """Each step of a staircase, its two opposite right angles 5–8 px apart, keeps both as
+    corners with the classical detector (the default), and the outline is its ten straight
+    sides. The corner suppression keeps the largest turn within 3 windows (10.5 px here): it
+    had taken one of each step's corners (a blocky glyph's 7 px steps came out with one corner
+    and a rounded bend each; ``salient.STEPS``)."""
+    pts = _staircase(step, degrees)
+    res = vectorize(images.filled_polygon((124, 124), pts), VectorizeOptions(mode="outline"))
+    (path,) = res["paths"]
+    found = np.array([p["position"] for p in path["points"] if p["kind"] == "corner"])
+    assert len(found) == len(pts), found
+    d, _ = cKDTree(found).query(pts + OFFSET)
+    assert d.max() < 1.0, d
+    assert len(path["segments"]) == len(pts)
+
+
 def _turned_bar(width: float, degrees: float) -> np.ndarray:
     """The vertices of an 80 px bar ``width`` px thick, turned by ``degrees`` about its centre."""
     pts = np.array([(20, 56), (100, 56), (100, 56 + width), (20, 56 + width)], dtype=float)
