@@ -243,9 +243,11 @@ POLISH_DENSE = 40
 #: A polish's trial refit (a Levenberg–Marquardt step) starts at the first-order prediction of
 #: the solution there (:func:`_predicted`, from the derivatives its normal equations were taken
 #: with) instead of the latest evaluation's solution, and the polish's solution is refitted from
-#: its own evaluation's state. Session 43, the horse's final polishes: 1,008 → 573 solver steps,
-#: the same solutions; a step that moves a point's join across a bound of t (a fold of the
-#: solution in the points) still costs 40–160 steps either way.
+#: its own evaluation's state. Session 43, the same solutions in fewer steps where a polish
+#: takes several LM steps (``simplify`` on four samples at 1 and 0.5 px: 233,083 → 158,696);
+#: the final polishes' single step: the horse's 1,008 → 573, 288 others' about the same
+#: (12,228 → 12,139): a step that moves a point's join across a bound of t (a fold of the
+#: solution in the points) costs 40–160 steps from either start.
 POLISH_PREDICT = True
 POLISH_LSMR_STEPS = 20
 #: The note of a piece whose ``simplify`` stopped at its time budget (``simplify_until``).
