@@ -8,6 +8,7 @@ onnxruntime. :func:`available` says whether this build ships it.
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +38,14 @@ CORNER_DIVISOR = 2
 TURN_CHECK = True
 _lock = threading.Lock()
 _session: Any = None
+
+#: Where a corner's score plateau has no sharp turn at its middle (TURN_CHECK), the corners are
+#: the turn's extremes within the plateau that pass the angle: a step a few px deep (two
+#: opposite right angles, a blocky glyph's stair) is one plateau to the model, p(corner) ≈ 1
+#: across both corners and the tread between, whose middle turns by little. Until session 44
+#: such a plateau gave one curvature maximum on the tread (4 of a staircase's 10 corners at
+#: 4–5 px steps).
+PLATEAU_TURNS = True
 
 #: Corners of a square end merged into one (a stroke narrower than the corner window) are
 #: split again (:func:`solver.raster.salient.split_ends`), as the classical detector's are.
@@ -79,7 +88,8 @@ def detect(
     prob = scores(salient.features(pts, closed, spacing, scale))
     radius = 3 * max(1, int(round(scale / spacing)))
     score = 1.0 - prob[:, 0]
-    found = [centre(score, int(i), closed, radius, PLATEAU) for i in salient.suppress(score, closed, radius, SCORE_FLOOR)]
+    first = [int(i) for i in salient.suppress(score, closed, radius, SCORE_FLOOR)]
+    found = [centre(score, i, closed, radius, PLATEAU) for i in first]
     corner_floor = 0.5 + 0.4 * (0.5 - sensitivity)
     # a corner turns by the sensitivity's angle at least, as the classical detector's (TURN_CHECK)
     signed = salient.corner_turn(pts, closed, spacing, scale, corner_reach) if TURN_CHECK or SPLIT else None
@@ -89,21 +99,45 @@ def detect(
     def sharp(i: int) -> bool:
         return turn is None or bool(turn[i] >= angle)
 
-    kinds = [salient.CORNER if prob[i, 1] >= corner_floor * score[i] and sharp(i) else salient.CURVATURE_MAX
-             for i in found]  # fmt: skip
+    w = salient.corner_window(spacing, scale, corner_reach)
+    single = salient.single_corner(pts, closed, spacing, signed, angle, w) if signed is not None else None
+
+    kinds: list[str] = []
+    placed: list[int] = []
+    for i, j in zip(first, found, strict=True):
+        if prob[j, 1] < corner_floor * score[j]:
+            kinds.append(salient.CURVATURE_MAX)
+            placed.append(j)
+        elif sharp(j):
+            kinds.append(salient.CORNER)
+            placed.append(j)
+        elif PLATEAU_TURNS and single is not None and signed is not None and (
+                turns := [t for t in _plateau_turns(score, signed, single, i, closed, radius, angle) if t not in placed]):
+            kinds.extend([salient.CORNER] * len(turns))
+            placed.extend(turns)
+        else:
+            kinds.append(salient.CURVATURE_MAX)
+            placed.append(j)
+    found = placed
     # corners within the radius of each other (CORNER_DIVISOR): the ones the first pass suppressed
     near = max(2, radius // CORNER_DIVISOR)
     n = len(pts)
     for i in salient.suppress(prob[:, 1], closed, near, SCORE_FLOOR):
         j = centre(prob[:, 1], int(i), closed, near, PLATEAU)
-        gap = np.abs(np.asarray(found, dtype=np.int64) - j)
-        if closed:
-            gap = np.minimum(gap, n - gap)
-        if (not len(gap) or int(gap.min()) > near) and sharp(j):
-            found.append(j)
-            kinds.append(salient.CORNER)
+        if sharp(j):
+            candidates = [j]
+        elif PLATEAU_TURNS and single is not None and signed is not None:
+            candidates = _plateau_turns(prob[:, 1], signed, single, int(i), closed, near, angle)
+        else:
+            continue
+        for j in candidates:
+            gap = np.abs(np.asarray(found, dtype=np.int64) - j)
+            if closed:
+                gap = np.minimum(gap, n - gap)
+            if not len(gap) or int(gap.min()) > near:
+                found.append(j)
+                kinds.append(salient.CORNER)
     if SPLIT and signed is not None:
-        w = salient.corner_window(spacing, scale, corner_reach)
         corners = np.sort(np.asarray([i for i, k in zip(found, kinds, strict=True) if k == salient.CORNER],
                                      dtype=np.int64))  # fmt: skip
         split, _ = salient.split_ends(pts, closed, spacing, corners, signed, angle, w)
@@ -116,8 +150,46 @@ def detect(
     return salient.Salient(index=idx, kind=[kinds[k] for k in order], score=score[idx])
 
 
-def centre(score: FloatArray, i: int, closed: bool, radius: int, frac: float) -> int:
-    """The middle sample of the run around ``i`` where ``score`` ≥ ``frac`` × score[i] (± ``radius``)."""
+def _plateau_turns(score: FloatArray, turn: FloatArray, single: Callable[[int], bool], i: int, closed: bool,
+                   radius: int, angle: float) -> list[int]:  # fmt: skip
+    """The corners of the plateau around ``i`` (PLATEAU_TURNS): its largest turn of each sign past ``angle``.
+
+    ``turn`` is the corner test's signed turn per sample; each such turn's peak (uphill from
+    the plateau's extreme) must be a sharp single corner (``single``:
+    :func:`solver.raster.salient.single_corner`; a spike's tip, turning past twice the angle,
+    is not). Empty where none is (the curvature maximum stays).
+    """
+    lo, hi = _run(score, i, closed, radius, PLATEAU)
+    n = len(score)
+    at = np.arange(i - lo, i + hi + 1) % n if closed else np.arange(i - lo, i + hi + 1)
+    seen = turn[at]
+    out = []
+    for sign, k in ((1.0, int(np.argmax(seen))), (-1.0, int(np.argmin(seen)))):
+        if sign * seen[k] >= angle and single(top := _climb(sign * turn, int(at[k]), closed)):
+            out.append(top)
+    return sorted(set(out))
+
+
+def _climb(f: FloatArray, i: int, closed: bool) -> int:
+    """From ``i`` uphill along ``f`` to its local maximum (a plateau's extreme may lie on its edge)."""
+    n = len(f)
+    while True:
+        step = 0
+        for d in (-1, 1):
+            j = i + d
+            if closed:
+                j %= n
+            elif not 0 <= j < n:
+                continue
+            if f[j] > f[i] and (not step or f[j] > f[(i + step) % n]):
+                step = d
+        if not step:
+            return i
+        i = (i + step) % n if closed else i + step
+
+
+def _run(score: FloatArray, i: int, closed: bool, radius: int, frac: float) -> tuple[int, int]:
+    """How far the run around ``i`` where ``score`` ≥ ``frac`` × score[i] reaches back and on (± ``radius``)."""
     n = len(score)
     level = frac * score[i]
     lo = 0
@@ -126,5 +198,11 @@ def centre(score: FloatArray, i: int, closed: bool, radius: int, frac: float) ->
     hi = 0
     while hi < radius and (closed or i + hi + 1 < n) and score[(i + hi + 1) % n] >= level:
         hi += 1
+    return lo, hi
+
+
+def centre(score: FloatArray, i: int, closed: bool, radius: int, frac: float) -> int:
+    """The middle sample of the run around ``i`` where ``score`` ≥ ``frac`` × score[i] (± ``radius``)."""
+    lo, hi = _run(score, i, closed, radius, frac)
     j = int(round(i + (hi - lo) / 2.0))
-    return j % n if closed else j
+    return j % len(score) if closed else j

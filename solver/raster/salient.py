@@ -16,6 +16,7 @@ in pixels relative to the stroke width) and :func:`suppress` (non-maximum suppre
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -289,15 +290,7 @@ def steps(
     extra = np.setdiff1d(both, corners)
     if not len(extra):
         return corners
-    wf = max(1, int(round(SPLIT_PX / spacing)))
-    fine = polyline.turning(pts, closed, wf, 2 * wf)
-    offs = np.arange(-window, window + 1)
-
-    def sharp(i: int) -> bool:
-        if abs(turn[i]) >= SPLIT_TURN * angle:
-            return False
-        at = (i + offs) % n if closed else np.clip(i + offs, 0, n - 1)
-        return bool((np.sign(turn[i]) * fine[at]).max() >= angle)
+    sharp = single_corner(pts, closed, spacing, turn, angle, window)
 
     def apart(a: int, b: int) -> int:
         return min((a - b) % n, (b - a) % n) if closed else abs(a - b)
@@ -308,6 +301,32 @@ def steps(
     if not add:
         return corners
     return np.union1d(corners, np.asarray(add, dtype=np.int64))
+
+
+def single_corner(
+    pts: FloatArray, closed: bool, spacing: float, turn: FloatArray, angle: float, window: int
+) -> Callable[[int], bool]:  # fmt: skip
+    """Whether a sample is a sharp single corner: a step's (STEPS), or a learned plateau's (``learned.PLATEAU_TURNS``).
+
+    Its turn (``turn``: the corner test's, chords ``window`` samples away) is under
+    SPLIT_TURN × ``angle`` (not a square end or a spike's tip, which turn by more), and the
+    turn across chords SPLIT_PX long peaks past ``angle`` within ``window`` of it, with the
+    same sign. The finer turn is computed at the first question.
+    """
+    n = len(pts)
+    offs = np.arange(-window, window + 1)
+    fine: list[FloatArray] = []
+
+    def sharp(i: int) -> bool:
+        if abs(turn[i]) >= SPLIT_TURN * angle:
+            return False
+        if not fine:
+            wf = max(1, int(round(SPLIT_PX / spacing)))
+            fine.append(polyline.turning(pts, closed, wf, 2 * wf))
+        at = (i + offs) % n if closed else np.clip(i + offs, 0, n - 1)
+        return bool((np.sign(turn[i]) * fine[0][at]).max() >= angle)
+
+    return sharp
 
 
 def split_ends(

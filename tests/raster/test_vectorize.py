@@ -168,16 +168,19 @@ def _staircase(step: float, degrees: float) -> np.ndarray:
     return (np.array(pts) - centre) @ np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]]) + centre
 
 
+@pytest.mark.parametrize("detector", ["classical", "learned"])
 @pytest.mark.parametrize("step", [5, 6, 8])
 @pytest.mark.parametrize("degrees", [0, 11, 30, 45, 80])
-def test_the_two_corners_of_a_small_step_are_both_corners(step, degrees):
+def test_the_two_corners_of_a_small_step_are_both_corners(detector, step, degrees):
     """Each step of a staircase, its two opposite right angles 5–8 px apart, keeps both as
-    corners with the classical detector (the default), and the outline is its ten straight
-    sides. The corner suppression keeps the largest turn within 3 windows (10.5 px here): it
-    had taken one of each step's corners (a blocky glyph's 7 px steps came out with one corner
-    and a rounded bend each; ``salient.STEPS``)."""
+    corners with either detector, and the outline is its ten straight sides. The classical
+    corner suppression keeps the largest turn within 3 windows (10.5 px here): it had taken
+    one of each step's corners (a blocky glyph's 7 px steps came out with one corner and a
+    rounded bend each; ``salient.STEPS``). The learned model's corner score is one plateau
+    across a 5–6 px step, whose middle, on the tread, turns by little: it had made a curvature
+    maximum there (4 of the 10 corners found at 5 px; ``learned.PLATEAU_TURNS``)."""
     pts = _staircase(step, degrees)
-    res = vectorize(images.filled_polygon((124, 124), pts), VectorizeOptions(mode="outline"))
+    res = vectorize(images.filled_polygon((124, 124), pts), VectorizeOptions(mode="outline", detector=detector))
     (path,) = res["paths"]
     found = np.array([p["position"] for p in path["points"] if p["kind"] == "corner"])
     assert len(found) == len(pts), found
