@@ -124,14 +124,23 @@ def detect(
     n = len(pts)
     for i in salient.suppress(prob[:, 1], closed, near, SCORE_FLOOR):
         j = centre(prob[:, 1], int(i), closed, near, PLATEAU)
+        stepped = False
         if sharp(j):
             candidates = [j]
         elif PLATEAU_TURNS and single is not None and signed is not None:
             candidates = _plateau_turns(prob[:, 1], signed, single, int(i), closed, near, angle)
+            stepped = True
         else:
             continue
         for j in candidates:
-            gap = np.abs(np.asarray(found, dtype=np.int64) - j)
+            at = np.asarray(found, dtype=np.int64)
+            if stepped and signed is not None:
+                # a step's corner: only a found corner of its own sign takes it (its partner,
+                # of the other sign, may lie as close as the step is deep)
+                at = at[signed[at] * signed[j] > 0]
+                if j in found:
+                    continue
+            gap = np.abs(at - j)
             if closed:
                 gap = np.minimum(gap, n - gap)
             if not len(gap) or int(gap.min()) > near:
@@ -150,14 +159,15 @@ def detect(
     return salient.Salient(index=idx, kind=[kinds[k] for k in order], score=score[idx])
 
 
-def _plateau_turns(score: FloatArray, turn: FloatArray, single: Callable[[int], bool], i: int, closed: bool,
+def _plateau_turns(score: FloatArray, turn: FloatArray, single: Callable[[int], int | None], i: int, closed: bool,
                    radius: int, angle: float) -> list[int]:  # fmt: skip
     """The corners of the plateau around ``i`` (PLATEAU_TURNS): its largest turn of each sign past ``angle``.
 
     ``turn`` is the corner test's signed turn per sample; each such turn's peak (uphill from
     the plateau's extreme) must be a sharp single corner (``single``:
     :func:`solver.raster.salient.single_corner`; a spike's tip, turning past twice the angle,
-    is not). Empty where none is (the curvature maximum stays).
+    is not), and the corner is placed where that says (``salient.STEP_PLACE``). Empty where
+    none is (the curvature maximum stays).
     """
     lo, hi = _run(score, i, closed, radius, PLATEAU)
     n = len(score)
@@ -165,8 +175,11 @@ def _plateau_turns(score: FloatArray, turn: FloatArray, single: Callable[[int], 
     seen = turn[at]
     out = []
     for sign, k in ((1.0, int(np.argmax(seen))), (-1.0, int(np.argmin(seen)))):
-        if sign * seen[k] >= angle and single(top := _climb(sign * turn, int(at[k]), closed)):
-            out.append(top)
+        if sign * seen[k] < angle:
+            continue
+        top = _climb(sign * turn, int(at[k]), closed)
+        if (sharp_at := single(top)) is not None:
+            out.append(sharp_at if salient.STEP_PLACE else top)
     return sorted(set(out))
 
 

@@ -55,6 +55,10 @@ SPLIT_VALLEY = 0.65  # a 5 px bar's end turned by 71°: 0.50; a round cap's flat
 #: SPLIT_TURN × the angle: no square end or spike) whose turn across SPLIT_PX chords peaks
 #: past the angle (:func:`steps`). False: the suppression alone (the detector until session 43).
 STEPS = True
+#: Whether a step's two corners (STEPS; ``learned.PLATEAU_TURNS``) sit where the turn across
+#: 1 px chords peaks (``single_corner``) rather than where the corner test's turn does: across a
+#: 4 px step that turn, its chords 1–2 windows (3.5–7 px) away, peaks ~3.5 px up each riser.
+STEP_PLACE = True
 SPLIT = True  # False: no split (the detector until session 30)
 #: ... and where those 1 px chords see one broad peak (the square end of a stroke 3.5–4.5 px
 #: thick: its two corners, rounded over ~1 px by the trace, lie closer than the chords reach),
@@ -290,43 +294,56 @@ def steps(
     extra = np.setdiff1d(both, corners)
     if not len(extra):
         return corners
-    sharp = single_corner(pts, closed, spacing, turn, angle, window)
+    peak = single_corner(pts, closed, spacing, turn, angle, window)
 
     def apart(a: int, b: int) -> int:
         return min((a - b) % n, (b - a) % n) if closed else abs(a - b)
 
-    add = [int(e) for e in extra if sharp(int(e)) and any(
-        turn[c] * turn[e] < 0 and apart(int(c), int(e)) <= 2 * radius and sharp(int(c)) for c in both
-    )]  # fmt: skip
+    add: list[int] = []
+    paired: set[int] = set()
+    for e in (int(v) for v in extra):
+        if peak(e) is None:
+            continue
+        partners = [int(c) for c in both if turn[c] * turn[e] < 0 and apart(int(c), e) <= 2 * radius
+                    and peak(int(c)) is not None]  # fmt: skip
+        if partners:
+            add.append(e)
+            paired.update([e, *partners])
     if not add:
         return corners
-    return np.union1d(corners, np.asarray(add, dtype=np.int64))
+    out = np.union1d(corners, np.asarray(add, dtype=np.int64))
+    if STEP_PLACE:
+        out = np.unique([peak(int(i)) if int(i) in paired else int(i) for i in out]).astype(np.int64)
+    return out
 
 
 def single_corner(
     pts: FloatArray, closed: bool, spacing: float, turn: FloatArray, angle: float, window: int
-) -> Callable[[int], bool]:  # fmt: skip
-    """Whether a sample is a sharp single corner: a step's (STEPS), or a learned plateau's (``learned.PLATEAU_TURNS``).
+) -> Callable[[int], int | None]:  # fmt: skip
+    """Where a sample's sharp single corner is, or None: a step's (STEPS), a learned plateau's (``learned.PLATEAU_TURNS``).
 
-    Its turn (``turn``: the corner test's, chords ``window`` samples away) is under
-    SPLIT_TURN × ``angle`` (not a square end or a spike's tip, which turn by more), and the
-    turn across chords SPLIT_PX long peaks past ``angle`` within ``window`` of it, with the
-    same sign. The finer turn is computed at the first question.
+    A sample is one where its turn (``turn``: the corner test's, chords ``window`` samples
+    away) is under SPLIT_TURN × ``angle`` (not a square end or a spike's tip, which turn by
+    more), and the turn across chords SPLIT_PX long peaks past ``angle`` within ``window`` of
+    it, with the same sign; that peak is where the corner is (STEP_PLACE). The finer turn is
+    computed at the first question.
     """
     n = len(pts)
     offs = np.arange(-window, window + 1)
     fine: list[FloatArray] = []
 
-    def sharp(i: int) -> bool:
+    def where(i: int) -> int | None:
         if abs(turn[i]) >= SPLIT_TURN * angle:
-            return False
+            return None
         if not fine:
             wf = max(1, int(round(SPLIT_PX / spacing)))
             fine.append(polyline.turning(pts, closed, wf, 2 * wf))
         at = (i + offs) % n if closed else np.clip(i + offs, 0, n - 1)
-        return bool((np.sign(turn[i]) * fine[0][at]).max() >= angle)
+        seen = np.sign(turn[i]) * fine[0][at]
+        k = int(np.argmax(seen))
+        return int(at[k]) if seen[k] >= angle else None
 
-    return sharp
+    return where
 
 
 def split_ends(

@@ -168,17 +168,20 @@ def _staircase(step: float, degrees: float) -> np.ndarray:
     return (np.array(pts) - centre) @ np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]]) + centre
 
 
-@pytest.mark.parametrize("detector", ["classical", "learned"])
-@pytest.mark.parametrize("step", [5, 6, 8])
+@pytest.mark.parametrize("detector, step", [("classical", 4), *((d, s) for d in ("classical", "learned") for s in (5, 6, 8))])
 @pytest.mark.parametrize("degrees", [0, 11, 30, 45, 80])
 def test_the_two_corners_of_a_small_step_are_both_corners(detector, step, degrees):
-    """Each step of a staircase, its two opposite right angles 5–8 px apart, keeps both as
-    corners with either detector, and the outline is its ten straight sides. The classical
-    corner suppression keeps the largest turn within 3 windows (10.5 px here): it had taken
-    one of each step's corners (a blocky glyph's 7 px steps came out with one corner and a
-    rounded bend each; ``salient.STEPS``). The learned model's corner score is one plateau
-    across a 5–6 px step, whose middle, on the tread, turns by little: it had made a curvature
-    maximum there (4 of the 10 corners found at 5 px; ``learned.PLATEAU_TURNS``)."""
+    """Each step of a staircase, its two opposite right angles 5–8 px apart (4 px with the
+    classical detector), keeps both as corners within 1 px of their vertices with either
+    detector, and the outline is its ten straight sides. The classical corner suppression
+    keeps the largest turn within 3 windows (10.5 px here): it had taken one of each step's
+    corners (a blocky glyph's 7 px steps came out with one corner and a rounded bend each;
+    ``salient.STEPS``). The learned model's corner score is one plateau across a 5–6 px step,
+    whose middle, on the tread, turns by little: it had made a curvature maximum there (4 of
+    the 10 corners found at 5 px; ``learned.PLATEAU_TURNS``). Across a 4 px step the corner
+    test's turn peaks ~3.5 px up each riser: a step's corners sit where the turn across 1 px
+    chords peaks (``salient.STEP_PLACE``; 3 of the 10 had been 4 px off). The learned
+    detector's 4 px steps keep all ten at 11°–80°, nine at 0°."""
     pts = _staircase(step, degrees)
     res = vectorize(images.filled_polygon((124, 124), pts), VectorizeOptions(mode="outline", detector=detector))
     (path,) = res["paths"]
