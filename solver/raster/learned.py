@@ -135,8 +135,8 @@ def detect(
         for j in candidates:
             at = np.asarray(found, dtype=np.int64)
             if stepped and signed is not None:
-                # a step's corner: only a found corner of its own sign takes it (its partner,
-                # of the other sign, may lie as close as the step is deep)
+                # a step's corner: only a point found where the turn has its sign takes it
+                # (its partner, of the other sign, may lie as close as the step is deep)
                 at = at[signed[at] * signed[j] > 0]
                 if j in found:
                     continue

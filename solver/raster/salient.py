@@ -277,8 +277,8 @@ def corner_turn(
 def steps(
     pts: FloatArray, closed: bool, spacing: float, corners: IntArray, score: FloatArray, turn: FloatArray,
     angle: float, window: int, radius: int,
-) -> IntArray:  # fmt: skip
-    """``corners`` (the suppression's) with the second corners of steps added (see STEPS).
+) -> tuple[IntArray, dict[int, int]]:  # fmt: skip
+    """``corners`` (the suppression's) with the second corners of steps added (see STEPS), and which moved.
 
     ``score`` is the corner test's score and ``turn`` its signed turn per sample (chords
     ``window`` samples away), ``radius`` the suppression's. The turns of either sign are
@@ -286,14 +286,16 @@ def steps(
     suppressed is added where a corner of the other sign lies within twice ``radius`` of it
     (the turn the suppression saw is the other corner's, spread over a window either side of
     it) and both are sharp single corners (STEPS). A blocky glyph's 7 px steps had kept one
-    corner each, the other rounded into the fitted curve.
+    corner each, the other rounded into the fitted curve. A step's corners are placed at
+    their finer turn's peak (STEP_PLACE); the second value maps each moved corner to the
+    sample it was found at.
     """
     n = len(pts)
     both = np.union1d(suppress(np.where(turn > 0, score, 0.0), closed, radius, 0.0),
                       suppress(np.where(turn < 0, score, 0.0), closed, radius, 0.0))  # fmt: skip
     extra = np.setdiff1d(both, corners)
     if not len(extra):
-        return corners
+        return corners, {}
     peak = single_corner(pts, closed, spacing, turn, angle, window)
 
     def apart(a: int, b: int) -> int:
@@ -310,11 +312,16 @@ def steps(
             add.append(e)
             paired.update([e, *partners])
     if not add:
-        return corners
+        return corners, {}
     out = np.union1d(corners, np.asarray(add, dtype=np.int64))
+    moved: dict[int, int] = {}
     if STEP_PLACE:
+        for i in (int(v) for v in out):
+            at = peak(i) if i in paired else None
+            if at is not None and at != i:
+                moved.setdefault(at, i)
         out = np.unique([peak(int(i)) if int(i) in paired else int(i) for i in out]).astype(np.int64)
-    return out
+    return out, moved
 
 
 def single_corner(
@@ -537,11 +544,15 @@ def classical(
     corner_score = np.where(concentrated & (np.abs(t_small) >= angle), np.abs(t_small), 0.0)
     radius = 3 * w
     corners = suppress(corner_score, closed, radius, 0.0)
+    moved: dict[int, int] = {}
     if STEPS:  # a step's two opposite turns, closer than the suppression's radius: both corners
-        corners = steps(pts, closed, spacing, corners, corner_score, t_small, angle, w, radius)
+        corners, moved = steps(pts, closed, spacing, corners, corner_score, t_small, angle, w, radius)
     # a thin stroke's square end, one corner to the window: its two corners again
     corners, corner_turns = (split_ends(pts, closed, spacing, corners, t_small, angle, w) if SPLIT
                              else (corners, t_small[corners]))  # fmt: skip
+    if moved:  # a step's corner placed at its finer turn (STEP_PLACE) scores the turn it was found by
+        corner_turns = np.array([t_small[moved[int(c)]] if int(c) in moved else t for c, t in
+                                 zip(corners, corner_turns, strict=True)], dtype=np.float64)  # fmt: skip
     radius = 3 * max(1, int(round(scale / spacing)))
     # curvature maxima: prominent |κ| peaks at the detection scale, away from the corners
     k = polyline.curvature(pts, closed, scale / spacing)

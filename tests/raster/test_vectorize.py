@@ -180,8 +180,10 @@ def test_the_two_corners_of_a_small_step_are_both_corners(detector, step, degree
     whose middle, on the tread, turns by little: it had made a curvature maximum there (4 of
     the 10 corners found at 5 px; ``learned.PLATEAU_TURNS``). Across a 4 px step the corner
     test's turn peaks ~3.5 px up each riser: a step's corners sit where the turn across 1 px
-    chords peaks (``salient.STEP_PLACE``; 3 of the 10 had been 4 px off). The learned
-    detector's 4 px steps keep all ten at 11°–80°, nine at 0°."""
+    chords peaks (``salient.STEP_PLACE``; 3 of the 10 had been 4 px off), and scores the turn
+    it was found by (its turn there, by the corner test's chords, can be 10°: a classical
+    corner's score is its turn / 180°). The learned detector's 4 px steps keep all ten at
+    11°–80°, nine at 0°."""
     pts = _staircase(step, degrees)
     res = vectorize(images.filled_polygon((124, 124), pts), VectorizeOptions(mode="outline", detector=detector))
     (path,) = res["paths"]
@@ -190,6 +192,8 @@ def test_the_two_corners_of_a_small_step_are_both_corners(detector, step, degree
     d, _ = cKDTree(found).query(pts + OFFSET)
     assert d.max() < 1.0, d
     assert len(path["segments"]) == len(pts)
+    scores = [p["score"] for p in path["points"] if p["kind"] == "corner"]
+    assert min(scores) >= 55.0 / 180.0, scores  # past the default corner angle, 55°
 
 
 def _turned_bar(width: float, degrees: float) -> np.ndarray:
