@@ -180,8 +180,8 @@ def test_the_two_corners_of_a_small_step_are_both_corners(detector, step, degree
     whose middle, on the tread, turns by little: it had made a curvature maximum there (4 of
     the 10 corners found at 5 px; ``learned.PLATEAU_TURNS``). Across a 4 px step the corner
     test's turn peaks ~3.5 px up each riser: a step's corners sit where the turn across 1 px
-    chords peaks (``salient.STEP_PLACE``; 3 of the 10 had been 4 px off), and scores the turn
-    it was found by (its turn there, by the corner test's chords, can be 10°: a classical
+    chords peaks (``salient.STEP_PLACE``; 3 of the 10 had been 4 px off), each scored by the
+    turn it was found by (the corner test's turn where it now sits can be 10°, and a classical
     corner's score is its turn / 180°). The learned detector's 4 px steps keep all ten at
     11°–80°, nine at 0°."""
     pts = _staircase(step, degrees)
