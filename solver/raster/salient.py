@@ -314,14 +314,16 @@ def steps(
     if not add:
         return corners, {}
     out = np.union1d(corners, np.asarray(add, dtype=np.int64))
+    if not STEP_PLACE:
+        return out, {}
     moved: dict[int, int] = {}
-    if STEP_PLACE:
-        for i in (int(v) for v in out):
-            at = peak(i) if i in paired else None
-            if at is not None and at != i:
-                moved.setdefault(at, i)
-        out = np.unique([peak(int(i)) if int(i) in paired else int(i) for i in out]).astype(np.int64)
-    return out, moved
+    placed: list[int] = []
+    for i in (int(v) for v in out):
+        at = peak(i) if i in paired else None  # (every paired corner has its peak: checked above)
+        if at is not None and at != i:
+            moved.setdefault(at, i)
+        placed.append(i if at is None else at)
+    return np.unique(placed).astype(np.int64), moved
 
 
 def single_corner(
