@@ -94,6 +94,21 @@ PAIR_RUN = 3
 SPLIT_FINE_PEAK = np.radians(40.0)
 SPLIT_FINE_VALLEY = 0.70
 
+#: A square end 2–4 corner windows wide (an 8 px bar's, the window 3 px): the corner test's
+#: wider turn (chords 2–4 windows away) spans both of its right angles, ~180°, so neither passes
+#: the concentration test (|wider turn| ≤ 1.35 × its turn), and with its corners' own turns
+#: ~90° it is no end to :func:`split_ends` either. Turned 0–84° in steps of 7°, 8 px bars kept
+#: their four corners at 1 of 13 angles (at 17°: none, 9 segments). Where the wider turn passes
+#: SPLIT_TURN × the angle, its peak is looked at as an end (:func:`wide_ends`): two peaks of the
+#: 1 px-chord turn past the angle within ±WIDE_REACH windows, 2 windows apart or more and at
+#: most WIDE_WIDTH × the stroke width (a glyph's 2.3 px strokes turn that much between two
+#: corners 8–17 px apart, no end of theirs), holding SPLIT_SHARE of the wider turn, with a
+#: valley under SPLIT_VALLEY of the smaller one and the heading turning by the angle twice;
+#: each without a corner within a window becomes one. False: the detector until session 45.
+WIDE_ENDS = True
+WIDE_REACH = 4
+WIDE_WIDTH = 1.5
+
 #: Detection scales, multiples of the base scale (px), at which features are computed.
 FEATURE_SCALES = (0.5, 1.0, 2.0, 4.0, 8.0)
 
@@ -477,6 +492,57 @@ def split_ends(
     return idx[keep], tv[keep]
 
 
+def wide_ends(
+    pts: FloatArray, closed: bool, spacing: float, corners: IntArray, turns: FloatArray, wide: FloatArray,
+    angle: float, window: int, width: float,
+) -> tuple[IntArray, FloatArray]:  # fmt: skip
+    """Corners with those of square ends 2–4 windows wide added (see WIDE_ENDS).
+
+    ``corners`` and their ``turns`` as :func:`split_ends` gives them; ``wide`` is the turn across
+    chords 2–4 windows (``window`` samples) away, signed; ``width`` the detection width (px: the stroke width at the default smoothing). Returns
+    the corners, sorted, and their turns (an added corner's: its 1 px-chord turn).
+    """
+    n = len(pts)
+    ends = suppress(np.where(np.abs(wide) >= SPLIT_TURN * angle, np.abs(wide), 0.0), closed, 2 * window, 0.0)
+    if not len(ends):
+        return corners, turns
+    wf = max(1, int(round(SPLIT_PX / spacing)))
+    fine = polyline.turning(pts, closed, wf, 2 * wf)
+    gap = max(1, int(round(SPLIT_GAP / spacing)))
+    offs = np.arange(-WIDE_REACH * window, WIDE_REACH * window + 1)
+    out = [int(c) for c in corners]
+    out_turns = [float(v) for v in turns]
+
+    def apart(a: int, b: int) -> int:
+        return min((a - b) % n, (b - a) % n) if closed else abs(a - b)
+
+    for m in (int(v) for v in ends):
+        at = (m + offs) % n if closed else np.clip(m + offs, 0, n - 1)
+        # (the wider turn's sign is not the end's: it is near ±180°, where either may come out)
+        sign = 1.0 if fine[at].sum() > 0 else -1.0
+        f = sign * fine[at]
+        pair = _two_peaks(f, angle, gap, SPLIT_VALLEY)
+        # (two corners closer than 2 windows are the corner test's one corner, split_ends' case;
+        # farther apart than WIDE_WIDTH × the stroke width, two corners of a glyph, no end)
+        if (pair is None or not 2 * window <= pair[1] - pair[0] <= WIDE_WIDTH * width / spacing
+                or f[pair[0]] + f[pair[1]] < SPLIT_SHARE * abs(wide[m])):  # fmt: skip
+            continue
+        lo, hi = pair
+        valley = lo + int(np.argmin(f[lo : hi + 1]))
+        if not _square_turns(pts, closed, at, valley, sign, angle, wf):
+            continue
+        for k in (lo, hi):
+            c = int(at[k])
+            if all(apart(c, q) > window for q in out):
+                out.append(c)
+                out_turns.append(float(sign * f[k]))
+    if len(out) == len(corners):
+        return corners, turns
+    idx = np.asarray(out, dtype=np.int64)
+    order = np.argsort(idx, kind="stable")
+    return idx[order], np.asarray(out_turns, dtype=np.float64)[order]
+
+
 def _two_peaks(f: FloatArray, floor: float, gap: int, valley: float) -> tuple[int, int] | None:
     """Two peaks of ``f`` with a valley between them (positions in order), or None.
 
@@ -555,6 +621,8 @@ def classical(
     if moved:  # a step's corner placed at its finer turn (STEP_PLACE) scores the turn it was found by
         corner_turns = np.array([t_small[moved[int(c)]] if int(c) in moved else t for c, t in
                                  zip(corners, corner_turns, strict=True)], dtype=np.float64)  # fmt: skip
+    if WIDE_ENDS:  # a square end a few windows wide, its corners not concentrated to the wider turn
+        corners, corner_turns = wide_ends(pts, closed, spacing, corners, corner_turns, t_large, angle, w, width)
     radius = 3 * max(1, int(round(scale / spacing)))
     # curvature maxima: prominent |κ| peaks at the detection scale, away from the corners
     k = polyline.curvature(pts, closed, scale / spacing)

@@ -205,12 +205,12 @@ def _turned_bar(width: float, degrees: float) -> np.ndarray:
 
 
 @pytest.mark.parametrize("detector", ["classical", "learned"])
-@pytest.mark.parametrize("width", [4, 5, 6, 7])
+@pytest.mark.parametrize("width", [4, 5, 6, 7, 8, 10, 12])
 @pytest.mark.parametrize("degrees", [0, 17, 30, 45, 71])
 def test_thin_bars_keep_both_corners_of_each_square_end(detector, width, degrees):
-    """A bar 4–7 px thick has four corners, each within half a pixel of its vertex, with either detector.
+    """A bar 4–12 px thick has four corners, each within half a pixel of its vertex, with either detector.
 
-    Its square end is narrower than the corner test's window, which sees one turn of ~180° in
+    A 4–7 px bar's square end is narrower than the corner test's window, which sees one turn of ~180° in
     its middle: until session 30 the classical detector (the default) made one corner of it
     there, and the fit a pointed end (``salient.split_ends`` splits it again), and a corner's
     side line ran across the other corner, putting it 2.5 px off the ink
@@ -219,6 +219,10 @@ def test_thin_bars_keep_both_corners_of_each_square_end(detector, width, degrees
     chords: 0.5 px chords find its two corners (``salient.SPLIT_FINE_PX``), and its middle
     has too few samples beyond ``near // 2`` for a line (the corners had stayed at the traced
     rounding, 0.7 px off, and the fit inserted points along the sides).
+
+    An 8 px end is 2–3 corner windows wide (3 px): the classical corner test's wider turn spans
+    both of its right angles, so neither passed the concentration test (at 17° the bar had no
+    corner and 9 segments, at 30° one, at 71° two, until session 45: ``salient.WIDE_ENDS``).
     """
     pts = _turned_bar(width, degrees)
     res = vectorize(images.filled_polygon((124, 124), pts), VectorizeOptions(mode="outline", detector=detector))
