@@ -578,8 +578,6 @@ def test_prune_trials_of_other_families_give_up_within_the_nudge_budget(monkeypa
 
     from solver.raster.pipeline import VectorizeOptions, vectorize
 
-    rng = np.random.default_rng(0)
-    gray = (cv2.GaussianBlur(rng.uniform(0, 255, (40, 40)), (0, 0), 2.5) > 127).astype(np.uint8) * 255
     real = solver.fit
     trials: list[tuple[bool, int, dict]] = []
 
@@ -603,12 +601,16 @@ def test_prune_trials_of_other_families_give_up_within_the_nudge_budget(monkeypa
 
     monkeypatch.setattr(fit.solver, "fit", recorded)
     monkeypatch.setattr(fitting, "refit_family", recorded_fast)  # the loop's fast path
-    res = vectorize(gray, VectorizeOptions(mode="outline", family="epsilon-trig", tolerance=0.15, simplify=True))
+    # blobs of blurred noise (seed 0 alone until session 45, whose detector change left it no failing trial)
+    for seed in (0, 1, 2):
+        rng = np.random.default_rng(seed)
+        gray = (cv2.GaussianBlur(rng.uniform(0, 255, (40, 40)), (0, 0), 2.5) > 127).astype(np.uint8) * 255
+        res = vectorize(gray, VectorizeOptions(mode="outline", family="epsilon-trig", tolerance=0.15, simplify=True))
+        assert res["paths"] and not res["failed"]
     assert all(kw["fallbacks"] is False and kw["max_iterations"] <= fit.NUDGE_MAX_ITERATIONS for _, _, kw in trials)
     failed = [it for ok, it, _ in trials if not ok]
-    assert failed, "the input no longer exercises a failing prune trial"
+    assert failed, "the inputs no longer exercise a failing prune trial"
     assert max(failed) <= 2 * fit.NUDGE_MAX_ITERATIONS
-    assert res["paths"] and not res["failed"]
 
 
 def test_windowed_distances_of_other_families_are_the_nearest_of_each_samples_own_segments():
