@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from solver.points import FloatArray
-from solver.raster import salient
+from solver.raster import polyline, salient
 
 MODEL = Path(__file__).resolve().parent / "models" / "salient.onnx"
 #: A sample is salient where the model's probability of "none" is below 1 − SCORE_FLOOR
@@ -46,6 +46,13 @@ _session: Any = None
 #: such a plateau gave one curvature maximum on the tread (4 of a staircase's 10 corners at
 #: 4–5 px steps).
 PLATEAU_TURNS = True
+
+#: Whether a corner must also be concentrated as the classical detector's (its turn across
+#: chords 2–4 windows away at most ``salient.CONCENTRATION`` × its own), or be sharp at 1 px
+#: (its 1 px-chord turn peaking past the angle within a window: a square end's corner): the
+#: round cap of a stroke 8 px thick or more turns past the angle across the corner test's
+#: chords, and the model called its tip, or a shoulder beside it, a corner.
+CAP_CHECK = True
 
 #: Corners of a square end merged into one (a stroke narrower than the corner window) are
 #: split again (:func:`solver.raster.salient.split_ends`), as the classical detector's are.
@@ -96,10 +103,12 @@ def detect(
     turn = np.abs(signed) if TURN_CHECK and signed is not None else None
     angle = salient.corner_angle(sensitivity)
 
-    def sharp(i: int) -> bool:
-        return turn is None or bool(turn[i] >= angle)
-
     w = salient.corner_window(spacing, scale, corner_reach)
+    capped = _cap_test(pts, closed, spacing, signed, angle, w) if CAP_CHECK and signed is not None else None
+
+    def sharp(i: int) -> bool:
+        return turn is None or bool(turn[i] >= angle and (capped is None or capped(i)))
+
     single = salient.single_corner(pts, closed, spacing, signed, angle, w) if signed is not None else None
 
     kinds: list[str] = []
@@ -157,6 +166,27 @@ def detect(
     order = np.argsort(np.asarray(found, dtype=np.int64), kind="stable")
     idx = np.asarray(found, dtype=np.int64)[order]
     return salient.Salient(index=idx, kind=[kinds[k] for k in order], score=score[idx])
+
+
+def _cap_test(
+    pts: FloatArray, closed: bool, spacing: float, signed: FloatArray, angle: float, window: int
+) -> Callable[[int], bool]:  # fmt: skip
+    """Whether a sample may be a corner by CAP_CHECK: its turn concentrated, or its 1 px-chord turn peaking past ``angle``."""
+    n = len(pts)
+    wide = polyline.turning(pts, closed, 2 * window, 4 * window)
+    offs = np.arange(-window, window + 1)
+    fine: list[FloatArray] = []
+
+    def ok(i: int) -> bool:
+        if abs(wide[i]) <= salient.CONCENTRATION * abs(signed[i]):
+            return True
+        if not fine:
+            wf = max(1, int(round(salient.SPLIT_PX / spacing)))
+            fine.append(polyline.turning(pts, closed, wf, 2 * wf))
+        at = (i + offs) % n if closed else np.clip(i + offs, 0, n - 1)
+        return bool((np.sign(signed[i]) * fine[0][at]).max() >= angle)
+
+    return ok
 
 
 def _plateau_turns(score: FloatArray, turn: FloatArray, single: Callable[[int], int | None], i: int, closed: bool,

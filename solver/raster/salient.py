@@ -109,6 +109,10 @@ WIDE_ENDS = True
 WIDE_REACH = 4
 WIDE_WIDTH = 1.5
 
+#: A corner's turn must be concentrated: across chords 2–4 windows away the trace turns by at
+#: most CONCENTRATION × its turn across 1–2 windows (an arc's turn would double).
+CONCENTRATION = 1.35
+
 #: Detection scales, multiples of the base scale (px), at which features are computed.
 FEATURE_SCALES = (0.5, 1.0, 2.0, 4.0, 8.0)
 
@@ -608,7 +612,7 @@ def classical(
     w = corner_window(spacing, scale, corner_reach)
     t_small = corner_turn(pts, closed, spacing, scale, corner_reach)
     t_large = polyline.turning(pts, closed, 2 * w, 4 * w)
-    concentrated = np.abs(t_large) <= 1.35 * np.abs(t_small)
+    concentrated = np.abs(t_large) <= CONCENTRATION * np.abs(t_small)
     corner_score = np.where(concentrated & (np.abs(t_small) >= angle), np.abs(t_small), 0.0)
     radius = 3 * w
     corners = suppress(corner_score, closed, radius, 0.0)

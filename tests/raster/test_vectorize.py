@@ -254,6 +254,24 @@ def test_round_caps_of_turned_strokes_stay_one_point(detector, width):
         assert len(corners) <= 2, (degrees, corners)
 
 
+@pytest.mark.parametrize("detector", ["classical", "learned"])
+@pytest.mark.parametrize("width", [8.0, 10.0, 12.0, 14.0])
+def test_round_caps_of_thick_strokes_have_no_corner(detector, width):
+    """A round-capped stroke 8–14 px thick, turned by 0–84°, has no corner with either detector:
+    its caps are half circles. Across the corner test's chords (1–2 windows, 3–8 px) a cap turns
+    by ~90°–120°, past the corner angle, but twice as much across chords twice as far, which the
+    classical test takes for an arc. The learned detector had no such test, and put one or two
+    corners on each cap (25–47 on 13 strokes of each width turned 0°–84°; since session 45 none:
+    ``learned.CAP_CHECK``)."""
+    for degrees in range(0, 90, 14):
+        a = np.radians(degrees)
+        centre, half = np.array([100.0, 100.0]), 60.0 * np.array([np.cos(a), np.sin(a)])
+        img = images.stadium(200, tuple(centre - half), tuple(centre + half), width)
+        res = vectorize(img, VectorizeOptions(mode="outline", detector=detector))
+        corners = [p["position"] for path in res["paths"] for p in path["points"] if p["kind"] == "corner"]
+        assert not corners, (degrees, corners)
+
+
 @pytest.mark.parametrize("width", [5.0, 6.0, 7.0])
 def test_round_caps_of_thin_strokes_are_not_split_into_two_corners(width):
     """A round cap turns by ~180° as a square end does, but evenly: the classical detector keeps
