@@ -91,6 +91,15 @@ STRAIGHT_END = 0.5
 #: same, the synthetic set 2,444 and 2,418; at 7 px the junctions 95 at 0.201 (stretches that
 #: end 6.5–7 px from a corner lost the point that held their bend), at 9 px 100 at 0.217.
 STRAIGHT_CORNER = 6.0
+#: Whether two straight stretches side by side that together are a polygon's side (one line
+#: within STRAIGHT_EPS of its chord, over STRAIGHT_PIECE of the piece and its ends within
+#: STRAIGHT_END) count as that side: the stretches' splitting (``polyline.straight_runs``) cuts
+#: at the sample farthest from the chord, and on a side between two traced corners (rounded
+#: ~1 px, so the chord runs off the side) that may be any sample of the side. An 11 px bar's long
+#: side at 63° and 84° came out as two stretches meeting in its middle, each given an inset
+#: point there: two points and curves on a straight side. Joining every such pair (not only a
+#: side's) cost a held-out sketch's `simplify` 17 → 24 segments. False: until session 45.
+JOIN_SIDES = True
 #: Where the curve strays inside a straight stretch, the bends next to it get a point (see
 #: ``_refine``); a stretch whose stray grew after the last round's bend points (its checked
 #: maximum above BEND_PROGRESS × the one before them) gets its point on the line at its worst
@@ -1705,15 +1714,14 @@ def _straighten(
     inset = max(1, int(round(STRAIGHT_INSET / spacing)))
     near = int(STRAIGHT_CORNER / spacing) if corners else -1
     out = set(idx)
-    for lo, hi, centre, direction in polyline.straight_runs(
-        pts, STRAIGHT_EPS, int(STRAIGHT_MIN_PX / spacing)
-    ):
+    runs = polyline.straight_runs(pts, STRAIGHT_EPS, int(STRAIGHT_MIN_PX / spacing))
+    if JOIN_SIDES:
+        runs = _sides_joined(pts, where, runs)
+    for lo, hi, centre, direction in runs:
         a, b = max(lo + inset, 1), min(hi - inset, n - 2)
         if b - a < 2 * inset:
             continue
-        ends = where[[0, n - 1]] - centre
-        off_line = np.abs(ends[:, 0] * direction[1] - ends[:, 1] * direction[0])
-        if hi - lo >= STRAIGHT_PIECE * (n - 1) and off_line.max() <= STRAIGHT_END:
+        if _polygon_side(where, n, lo, hi, centre, direction):
             continue  # a polygon's side: the line between its corners is the curve, no point needed
         inner = np.arange(a, b + 1)
         where[inner] = polyline.project(pts[inner], centre, direction)
@@ -1721,6 +1729,30 @@ def _straighten(
         straight[a + 1 : b] = True
         out |= {j for j in (a, b) if min(j, n - 1 - j) > near}
     return sorted(out), straight
+
+
+def _polygon_side(where: FloatArray, n: int, lo: int, hi: int, centre: FloatArray, direction: FloatArray) -> bool:
+    """Whether the stretch ``lo``..``hi`` of an ``n``-sample piece is a polygon's side (STRAIGHT_PIECE, STRAIGHT_END)."""
+    ends = where[[0, n - 1]] - centre
+    off_line = np.abs(ends[:, 0] * direction[1] - ends[:, 1] * direction[0])
+    return bool(hi - lo >= STRAIGHT_PIECE * (n - 1) and off_line.max() <= STRAIGHT_END)
+
+
+def _sides_joined(
+    pts: FloatArray, where: FloatArray, runs: list[tuple[int, int, FloatArray, FloatArray]]
+) -> list[tuple[int, int, FloatArray, FloatArray]]:  # fmt: skip
+    """``runs`` with two neighbours that meet joined where together they are a polygon's side (JOIN_SIDES)."""
+    out: list[tuple[int, int, FloatArray, FloatArray]] = []
+    n = len(pts)
+    for run in runs:
+        if out and run[0] <= out[-1][1] + 1 and polyline.within_chord(pts, out[-1][0], run[1], STRAIGHT_EPS):
+            lo, hi = out[-1][0], run[1]
+            centre, direction = polyline.fit_line(pts[lo : hi + 1])
+            if _polygon_side(where, n, lo, hi, centre, direction):
+                out[-1] = (lo, hi, centre, direction)
+                continue
+        out.append(run)
+    return out
 
 
 def _without(state: CurveState | None, k: int, closed: bool) -> CurveState | None:

@@ -186,6 +186,29 @@ def straight_runs(
     return sorted(out, key=lambda r: r[0])
 
 
+def within_chord(pts: FloatArray, lo: int, hi: int, eps: float) -> bool:
+    """Whether ``pts[lo : hi + 1]`` lie within ``eps`` of the chord ``pts[lo]`` → ``pts[hi]`` (the splitting's test)."""
+    return bool(_chord_offset(np.ascontiguousarray(pts, dtype=np.float64), lo, hi)[0] <= eps)
+
+
+@njit(cache=True)
+def _chord_offset(pts: FloatArray, lo: int, hi: int) -> tuple[float, int]:
+    """The largest distance of ``pts[lo : hi + 1]`` from the chord ``pts[lo]`` → ``pts[hi]``, and where (from ``lo``)."""
+    cx = pts[hi, 0] - pts[lo, 0]
+    cy = pts[hi, 1] - pts[lo, 1]
+    length = np.hypot(cx, cy)
+    k = 0
+    worst = -1.0
+    for j in range(hi - lo + 1):
+        rx = pts[lo + j, 0] - pts[lo, 0]
+        ry = pts[lo + j, 1] - pts[lo, 1]
+        off = abs(rx * cy - ry * cx) / length if length > 0.0 else np.hypot(rx, ry)
+        if off > worst:
+            worst = off
+            k = j
+    return worst, k
+
+
 @njit(cache=True)
 def _straight_spans(pts: FloatArray, eps: float, min_samples: int) -> list[tuple[int, int]]:
     """The splitting of :func:`straight_runs`, compiled: its (first, last) stretches, in the order found."""
@@ -196,18 +219,7 @@ def _straight_spans(pts: FloatArray, eps: float, min_samples: int) -> list[tuple
         lo, hi = todo.pop()
         if hi - lo + 1 < min_samples:
             continue
-        cx = pts[hi, 0] - pts[lo, 0]
-        cy = pts[hi, 1] - pts[lo, 1]
-        length = np.hypot(cx, cy)
-        k = 0
-        worst = -1.0
-        for j in range(hi - lo + 1):
-            rx = pts[lo + j, 0] - pts[lo, 0]
-            ry = pts[lo + j, 1] - pts[lo, 1]
-            off = abs(rx * cy - ry * cx) / length if length > 0.0 else np.hypot(rx, ry)
-            if off > worst:
-                worst = off
-                k = j
+        worst, k = _chord_offset(pts, lo, hi)
         if worst <= eps:
             out.append((lo, hi))
             continue

@@ -29,6 +29,33 @@ def test_straight_runs_find_the_straight_parts_of_a_stadium_and_not_its_arcs():
         assert abs(centre[1] - pts[a, 1]) < 1e-9
 
 
+@pytest.mark.parametrize("bow", [0.3, 0.6, 1.0])
+def test_a_straight_side_between_rounded_ends_gets_no_point(bow):
+    """A piece between two traced corners: a straight 64 px side, its ends bent ``bow`` px off
+    its line over their last 1.5 px (the trace's rounding of a corner; the corners themselves
+    where the sides meet, on the line). Its chord runs off the
+    side, so the stretches' splitting cuts it at the side sample farthest from the chord (here
+    its middle); since session 45 two stretches side by side that together are a polygon's side
+    count as that side (``fit.JOIN_SIDES``): no point inside it. An 11 px bar's side at 63° had
+    been two stretches meeting in its middle, each given an inset point there."""
+    spacing = 0.5
+    x = np.arange(0.0, 64.0 + spacing / 2, spacing)
+    y = np.zeros_like(x)
+    end = x <= 1.5
+    y[end] = bow * (1.0 - x[end] / 1.5) ** 2
+    y[x >= 62.5] = bow * ((x[x >= 62.5] - 62.5) / 1.5) ** 2
+    y[len(x) // 2] = -0.04  # the trace's few hundredths of a pixel of noise, largest mid-side
+    pts = np.column_stack([x, y])
+    runs = polyline.straight_runs(pts, fit.STRAIGHT_EPS, int(fit.STRAIGHT_MIN_PX / spacing))
+    assert len(runs) == 2  # the splitting's cut mid-side (what the joining is for)
+    where = pts.copy()
+    where[[0, -1], 1] = 0.0  # the corners where their sides meet (``fit.corner_positions``)
+    before = where.copy()
+    idx, straight = fit._straighten(pts, where, [0, len(pts) - 1], spacing, corners=True)
+    assert idx == [0, len(pts) - 1]  # a polygon's side: no point on it
+    assert not straight.any() and np.array_equal(where, before)
+
+
 def test_local_projection_gives_the_exact_distance_to_a_kappa_curve():
     rng = np.random.default_rng(3)
     t = np.linspace(0, 2 * np.pi, 12, endpoint=False)

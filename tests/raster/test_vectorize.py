@@ -234,6 +234,23 @@ def test_thin_bars_keep_both_corners_of_each_square_end(detector, width, degrees
     assert len(path["segments"]) == 4  # four straight sides: nothing inserted along them
 
 
+def test_a_turned_bar_has_four_straight_sides():
+    """An 11 × 64 px bar turned 0°–77° in 7° steps is four corners and four line segments at
+    every angle. At 63° one long side had two points and two curves mid-side before
+    ``fit.JOIN_SIDES``: the straight stretches' splitting had cut it in two there. (At 84° the
+    trace of a side 6° off vertical ripples ±0.1 px, and the stretches' 0.15 px test keeps
+    only part of it: a curve point on each side of that part, 5 segments; not fixed.)"""
+    corners = np.array([(40.0, 30.0), (51.0, 30.0), (51.0, 94.0), (40.0, 94.0)])
+    centre = np.array([62.0, 62.0])
+    for degrees in range(0, 80, 7):
+        a = np.radians(degrees)
+        pts = (corners - centre) @ np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]]) + centre
+        (path,) = vectorize(images.filled_polygon((124, 124), pts), VectorizeOptions(mode="outline"))["paths"]
+        kinds = [p["kind"] for p in path["points"]]
+        assert kinds.count("corner") == 4 and len(path["segments"]) == 4, (degrees, kinds)
+        assert all(seg["type"] == "line" for seg in path["segments"]), (degrees, [s["type"] for s in path["segments"]])
+
+
 @pytest.mark.parametrize(
     ("detector", "width"),
     [*(("classical", w) for w in (3.0, 4.0, 4.5, 5.0, 6.0, 7.0)), *(("learned", w) for w in (4.5, 5.0, 6.0, 7.0))],
