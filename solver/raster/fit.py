@@ -95,10 +95,10 @@ STRAIGHT_CORNER = 6.0
 #: within STRAIGHT_EPS of its chord, over STRAIGHT_PIECE of the piece and its ends within
 #: STRAIGHT_END) count as that side: the stretches' splitting (``polyline.straight_runs``) cuts
 #: at the sample farthest from the chord, and on a side between two traced corners (rounded
-#: ~1 px, so the chord runs off the side) that may be any sample of the side. An 11 px bar's long
-#: side at 63° and 84° came out as two stretches meeting in its middle, each given an inset
-#: point there: two points and curves on a straight side. Joining every such pair (not only a
-#: side's) cost a held-out sketch's `simplify` 17 → 24 segments. False: until session 45.
+#: ~1 px, so the chord runs off the side) that may be any sample of the side. An 11 × 64 px bar's
+#: long side at 63° came out as two stretches meeting in its middle, each given an inset point
+#: there: two points and curves on a straight side. Joining every such pair (not only a side's)
+#: cost a held-out sketch's `simplify` 17 → 24 segments. False: until session 45.
 JOIN_SIDES = True
 #: Where the curve strays inside a straight stretch, the bends next to it get a point (see
 #: ``_refine``); a stretch whose stray grew after the last round's bend points (its checked

@@ -503,8 +503,9 @@ def wide_ends(
     """Corners with those of square ends 2–4 windows wide added (see WIDE_ENDS).
 
     ``corners`` and their ``turns`` as :func:`split_ends` gives them; ``wide`` is the turn across
-    chords 2–4 windows (``window`` samples) away, signed; ``width`` the detection width (px: the stroke width at the default smoothing). Returns
-    the corners, sorted, and their turns (an added corner's: its 1 px-chord turn).
+    chords 2–4 windows (``window`` samples) away, signed; ``width`` the detection width (px: the
+    stroke width at the default smoothing). Returns the corners, sorted, and their turns (an
+    added corner's: its 1 px-chord turn).
     """
     n = len(pts)
     ends = suppress(np.where(np.abs(wide) >= SPLIT_TURN * angle, np.abs(wide), 0.0), closed, 2 * window, 0.0)
