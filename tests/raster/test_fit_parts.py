@@ -33,11 +33,11 @@ def test_straight_runs_find_the_straight_parts_of_a_stadium_and_not_its_arcs():
 def test_a_straight_side_between_rounded_ends_gets_no_point(bow):
     """A piece between two traced corners: a straight 64 px side, its ends bent ``bow`` px off
     its line over their last 1.5 px (the trace's rounding of a corner; the corners themselves
-    where the sides meet, on the line). Its chord runs off the
-    side, so the stretches' splitting cuts it at the side sample farthest from the chord (here
-    its middle); since session 45 two stretches side by side that together are a polygon's side
-    count as that side (``fit.JOIN_SIDES``): no point inside it. An 11 px bar's side at 63° had
-    been two stretches meeting in its middle, each given an inset point there."""
+    where the sides meet, on the line). Its chord runs off the side, so the stretches' splitting
+    cuts it at the side sample farthest from the chord (here its middle); since session 45 two
+    stretches side by side that together are a polygon's side count as that side
+    (``fit.JOIN_SIDES``): no point inside it. An 11 px bar's side at 63° had been two stretches
+    meeting in its middle, each given an inset point there."""
     spacing = 0.5
     x = np.arange(0.0, 64.0 + spacing / 2, spacing)
     y = np.zeros_like(x)
