@@ -54,6 +54,16 @@ PLATEAU_TURNS = True
 #: chords, and the model called its tip, or a shoulder beside it, a corner.
 CAP_CHECK = True
 
+#: Whether the second suppression (CORNER_DIVISOR) also takes each run of the corner
+#: probability above SCORE_FLOOR that none of its maxima lies in: where two saturated plateaus
+#: (p ≈ 1.0000, the two corners of an 8 px square end, 14 samples apart) come within the
+#: suppression's window of each other, the slightly higher one's edge suppresses the other whole
+#: (the outer corners of a T's 6–8 px bar ends were lost at 2 and 4 of 9 angles).
+RUN_CORNERS = True
+#: ... of RUN_LEAST samples or more: the model's probability has one-sample blips beside its
+#: plateaus (0.98, then 0.00, then a plateau of 1.00), which made corners 2–4 px off.
+RUN_LEAST = 4
+
 #: Corners of a square end merged into one (a stroke narrower than the corner window) are
 #: split again (:func:`solver.raster.salient.split_ends`), as the classical detector's are.
 SPLIT = True
@@ -131,7 +141,10 @@ def detect(
     # corners within the radius of each other (CORNER_DIVISOR): the ones the first pass suppressed
     near = max(2, radius // CORNER_DIVISOR)
     n = len(pts)
-    for i in salient.suppress(prob[:, 1], closed, near, SCORE_FLOOR):
+    second = [int(i) for i in salient.suppress(prob[:, 1], closed, near, SCORE_FLOOR)]
+    if RUN_CORNERS:
+        second = sorted(second + _unseen_runs(prob[:, 1], closed, second))
+    for i in second:
         j = centre(prob[:, 1], int(i), closed, near, PLATEAU)
         stepped = False
         if sharp(j):
@@ -166,6 +179,27 @@ def detect(
     order = np.argsort(np.asarray(found, dtype=np.int64), kind="stable")
     idx = np.asarray(found, dtype=np.int64)[order]
     return salient.Salient(index=idx, kind=[kinds[k] for k in order], score=score[idx])
+
+
+def _unseen_runs(p: FloatArray, closed: bool, seen: list[int]) -> list[int]:
+    """The middle of each run of ``p`` above SCORE_FLOOR, RUN_LEAST samples or more, that holds none of ``seen`` (RUN_CORNERS)."""
+    n = len(p)
+    above = p > SCORE_FLOOR
+    if not above.any() or above.all():
+        return []
+    # runs as (start, length); a closed trace's run across its first sample is one run
+    shift = int(np.flatnonzero(~above)[0]) if closed else 0
+    ring = np.roll(above, -shift) if closed else above
+    edges = np.diff(np.concatenate([[0], ring.astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    taken = np.zeros(n, dtype=bool)
+    taken[np.asarray(seen, dtype=np.int64)] = True
+    out = []
+    for a, b in zip(starts, ends, strict=True):
+        at = (np.arange(a, b) + shift) % n
+        if b - a >= RUN_LEAST and not taken[at].any():
+            out.append(int(at[(b - a) // 2]))
+    return out
 
 
 def _cap_test(

@@ -168,12 +168,12 @@ def _staircase(step: float, degrees: float) -> np.ndarray:
     return (np.array(pts) - centre) @ np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]]) + centre
 
 
-@pytest.mark.parametrize("detector, step", [("classical", 4), *((d, s) for d in ("classical", "learned") for s in (5, 6, 8))])
+@pytest.mark.parametrize("detector, step", [(d, s) for d in ("classical", "learned") for s in (4, 5, 6, 8, 11)])
 @pytest.mark.parametrize("degrees", [0, 11, 30, 45, 80])
 def test_the_two_corners_of_a_small_step_are_both_corners(detector, step, degrees):
-    """Each step of a staircase, its two opposite right angles 5–8 px apart (4 px with the
-    classical detector), keeps both as corners within 1 px of their vertices with either
-    detector, and the outline is its ten straight sides. The classical corner suppression
+    """Each step of a staircase, its two opposite right angles 4–11 px apart, keeps both as
+    corners within 1 px of their vertices with either detector, and the outline is its ten
+    straight sides. The classical corner suppression
     keeps the largest turn within 3 windows (10.5 px here): it had taken one of each step's
     corners (a blocky glyph's 7 px steps came out with one corner and a rounded bend each;
     ``salient.STEPS``). The learned model's corner score is one plateau across a 5–6 px step,
@@ -182,8 +182,9 @@ def test_the_two_corners_of_a_small_step_are_both_corners(detector, step, degree
     test's turn peaks ~3.5 px up each riser: a step's corners sit where the turn across 1 px
     chords peaks (``salient.STEP_PLACE``; 3 of the 10 had been 4 px off), each scored by the
     turn it was found by (the corner test's turn where it now sits can be 10°, and a classical
-    corner's score is its turn / 180°). The learned detector's 4 px steps keep all ten at
-    11°–80°, nine at 0°."""
+    corner's score is its turn / 180°). The learned detector's 4 px staircase at 0° kept nine,
+    and with 11 px steps (the last one leaves a 7 px foot, a short bar's square end) it lost a
+    corner of the foot at 3 of the 5 angles, until session 45 (``learned.RUN_CORNERS``)."""
     pts = _staircase(step, degrees)
     res = vectorize(images.filled_polygon((124, 124), pts), VectorizeOptions(mode="outline", detector=detector))
     (path,) = res["paths"]
@@ -232,6 +233,40 @@ def test_thin_bars_keep_both_corners_of_each_square_end(detector, width, degrees
     d, _ = cKDTree(found).query(pts + OFFSET)
     assert d.max() < 0.5, d  # 0.7 px, the traced rounding, while the end's side had no line
     assert len(path["segments"]) == 4  # four straight sides: nothing inserted along them
+
+
+def _turned(pts: list[tuple[float, float]], degrees: float) -> np.ndarray:
+    a = np.radians(degrees)
+    centre = np.array([62.0, 62.0])
+    return (np.asarray(pts, dtype=float) - centre) @ np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]]) + centre
+
+
+@pytest.mark.parametrize("detector", ["classical", "learned"])
+@pytest.mark.parametrize("shape", ["tee", "ell"])
+@pytest.mark.parametrize("width", [6.0, 8.0])
+def test_block_letters_keep_every_corner(detector, shape, width):
+    """A T and an L of bars 6–8 px thick, turned 0°–88° in 11° steps, keep every vertex as a corner
+    within 1 px, and every side is one segment. With the learned detector the two corners of a bar's
+    end are two saturated plateaus of the corner probability, 14 samples apart: within the second
+    suppression's window the slightly higher one's edge suppressed the other whole, and the T lost a
+    corner of each bar end at 2 (6 px) and 4 (8 px) of the 9 angles, the L one at 77° (8 px), until
+    session 45 (``learned.RUN_CORNERS``)."""
+    h = width / 2.0
+    if shape == "tee":
+        outline = [(25.0, 30.0), (99.0, 30.0), (99.0, 30.0 + width), (62.0 + h, 30.0 + width), (62.0 + h, 98.0),
+                   (62.0 - h, 98.0), (62.0 - h, 30.0 + width), (25.0, 30.0 + width)]  # fmt: skip
+    else:
+        outline = [(30.0, 25.0), (30.0 + width, 25.0), (30.0 + width, 95.0 - width), (95.0, 95.0 - width),
+                   (95.0, 95.0), (30.0, 95.0)]  # fmt: skip
+    for degrees in range(0, 90, 11):
+        pts = _turned(outline, degrees)
+        res = vectorize(images.filled_polygon((124, 124), pts), VectorizeOptions(mode="outline", detector=detector))
+        (path,) = res["paths"]
+        found = np.array([p["position"] for p in path["points"] if p["kind"] == "corner"])
+        assert len(found) == len(pts), (degrees, found)
+        d, _ = cKDTree(found).query(pts + OFFSET)
+        assert d.max() < 1.0, (degrees, d)
+        assert len(path["segments"]) == len(pts), degrees
 
 
 def test_a_turned_bar_has_four_straight_sides():
