@@ -187,7 +187,7 @@ def _unseen_runs(p: FloatArray, closed: bool, seen: list[int]) -> list[int]:
     above = p > SCORE_FLOOR
     if not above.any() or above.all():
         return []
-    # runs as (start, length); a closed trace's run across its first sample is one run
+    # runs as (start, end); a closed trace's run across its first sample is one run
     shift = int(np.flatnonzero(~above)[0]) if closed else 0
     ring = np.roll(above, -shift) if closed else above
     edges = np.diff(np.concatenate([[0], ring.astype(np.int8), [0]]))
