@@ -317,15 +317,12 @@ def steps(
         return corners, {}
     peak = single_corner(pts, closed, spacing, turn, angle, window)
 
-    def apart(a: int, b: int) -> int:
-        return min((a - b) % n, (b - a) % n) if closed else abs(a - b)
-
     add: list[int] = []
     paired: set[int] = set()
     for e in (int(v) for v in extra):
         if peak(e) is None:
             continue
-        partners = [int(c) for c in both if turn[c] * turn[e] < 0 and apart(int(c), e) <= 2 * radius
+        partners = [int(c) for c in both if turn[c] * turn[e] < 0 and _apart(int(c), e, n, closed) <= 2 * radius
                     and peak(int(c)) is not None]  # fmt: skip
         if partners:
             add.append(e)
@@ -408,9 +405,7 @@ def split_ends(
         # the two corners of a square end around sample c (turning ``whole``), or None
         at = (c + offs) % n if closed else np.clip(c + offs, 0, n - 1)
         f = sign * fine[at]
-        pair = _two_peaks(f, angle, gap, SPLIT_VALLEY)
-        if pair is not None and f[pair[0]] + f[pair[1]] < SPLIT_SHARE * whole:
-            pair = None
+        pair = _end_peaks(f, angle, gap, whole)
         if pair is None and SPLIT_FINE_PX > 0.0:
             if not finer:
                 wff = max(1, int(round(SPLIT_FINE_PX / spacing)))
@@ -518,19 +513,15 @@ def wide_ends(
     out = [int(c) for c in corners]
     out_turns = [float(v) for v in turns]
 
-    def apart(a: int, b: int) -> int:
-        return min((a - b) % n, (b - a) % n) if closed else abs(a - b)
-
     for m in (int(v) for v in ends):
         at = (m + offs) % n if closed else np.clip(m + offs, 0, n - 1)
         # (the wider turn's sign is not the end's: it is near ±180°, where either may come out)
         sign = 1.0 if fine[at].sum() > 0 else -1.0
         f = sign * fine[at]
-        pair = _two_peaks(f, angle, gap, SPLIT_VALLEY)
+        pair = _end_peaks(f, angle, gap, abs(wide[m]))
         # (two corners closer than 2 windows are the corner test's one corner, split_ends' case;
         # farther apart than WIDE_WIDTH × the stroke width, two corners of a glyph, no end)
-        if (pair is None or not 2 * window <= pair[1] - pair[0] <= WIDE_WIDTH * width / spacing
-                or f[pair[0]] + f[pair[1]] < SPLIT_SHARE * abs(wide[m])):  # fmt: skip
+        if pair is None or not 2 * window <= pair[1] - pair[0] <= WIDE_WIDTH * width / spacing:
             continue
         lo, hi = pair
         valley = lo + int(np.argmin(f[lo : hi + 1]))
@@ -538,7 +529,7 @@ def wide_ends(
             continue
         for k in (lo, hi):
             c = int(at[k])
-            if all(apart(c, q) > window for q in out):
+            if all(_apart(c, q, n, closed) > window for q in out):
                 out.append(c)
                 out_turns.append(float(sign * f[k]))
     if len(out) == len(corners):
@@ -546,6 +537,23 @@ def wide_ends(
     idx = np.asarray(out, dtype=np.int64)
     order = np.argsort(idx, kind="stable")
     return idx[order], np.asarray(out_turns, dtype=np.float64)[order]
+
+
+def _end_peaks(f: FloatArray, angle: float, gap: int, whole: float) -> tuple[int, int] | None:
+    """A square end's two corners in its window's 1 px-chord turn ``f`` (the end's sign up), or None.
+
+    :func:`_two_peaks` past ``angle`` with a valley under SPLIT_VALLEY, together holding
+    SPLIT_SHARE of the end's turn ``whole`` (:func:`split_ends`, :func:`wide_ends`).
+    """
+    pair = _two_peaks(f, angle, gap, SPLIT_VALLEY)
+    if pair is None or f[pair[0]] + f[pair[1]] < SPLIT_SHARE * whole:
+        return None
+    return pair
+
+
+def _apart(a: int, b: int, n: int, closed: bool) -> int:
+    """Samples between ``a`` and ``b`` of an ``n``-sample trace (around it when closed)."""
+    return min((a - b) % n, (b - a) % n) if closed else abs(a - b)
 
 
 def _two_peaks(f: FloatArray, floor: float, gap: int, valley: float) -> tuple[int, int] | None:
