@@ -42,14 +42,19 @@ def edge_level(gray: Gray, level: int) -> float:
     Hershey glyphs: 150.6, where its pixels are half covered at ~127.5; the traced outlines
     passed ~0.1 px outside).
     """
+    return edge_and_contrast(gray, level)[0]
+
+
+def edge_and_contrast(gray: Gray, level: int) -> tuple[float, float]:
+    """:func:`edge_level` and the ink's contrast, bare ground − solid ink (0 where either is missing)."""
     hist = np.bincount(np.asarray(gray, dtype=np.uint8).ravel(), minlength=256).astype(np.int64)
     cut = min(max(int(level), 0), 256)
     ink, ground = hist[:cut], hist[cut:]
     if not ink.sum() or not ground.sum():
-        return level - 0.5
+        return level - 0.5, 0.0
     solid = _quantile(ink, SOLID_INK)
     bare = cut + _quantile(ground, BARE_GROUND)
-    return 0.5 * (solid + bare)
+    return 0.5 * (solid + bare), float(bare - solid)
 
 
 def mean_edge_level(gray: Gray, level: int) -> float:

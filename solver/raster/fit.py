@@ -91,6 +91,18 @@ STRAIGHT_END = 0.5
 #: same, the synthetic set 2,444 and 2,418; at 7 px the junctions 95 at 0.201 (stretches that
 #: end 6.5–7 px from a corner lost the point that held their bend), at 9 px 100 at 0.217.
 STRAIGHT_CORNER = 6.0
+#: A corner whose trace the image rounds (a rounded rectangle's corners) is fitted as a smooth
+#: point instead (``ROUNDED_CORNERS``, outlines: ``corner_rounding`` given). A corner moves to
+#: where its sides' lines meet, and the trace within the corner zone is not checked: over a
+#: corner of radius r (turn φ) that vertex is r (1 / cos(φ/2) − 1) off the ink, 2.5 px at r = 6
+#: for a right angle, while the path said it was within tolerance. A raster-sharp corner's
+#: trace passes its vertex at about ``corner_rounding`` / cos(φ/2) (the trace's smoothing and
+#: the image's blur round it: ``pipeline.corner_rounding``); a corner whose trace passes its
+#: vertex farther than that by more than ``ROUND_EXCESS`` × tolerance (at least
+#: ``ROUND_EXCESS_MIN`` px) is rounded by the drawing, not by the raster. False: until session 46.
+ROUNDED_CORNERS = True
+ROUND_EXCESS = 0.3
+ROUND_EXCESS_MIN = 0.25
 #: Whether two straight stretches side by side that together are a polygon's side (one line
 #: within STRAIGHT_EPS of its chord, over STRAIGHT_PIECE of the piece and its ends within
 #: STRAIGHT_END) count as that side: the stretches' splitting (``polyline.straight_runs``) cuts
@@ -1672,6 +1684,49 @@ def _corner_positions(
     return out
 
 
+@njit(cache=True, nogil=True)
+def _corner_roundings(pts: FloatArray, corners: IntArray, at: FloatArray, closed: bool, far: int) -> tuple[FloatArray, FloatArray]:
+    """Each corner's distance from its moved position ``at`` to the trace within ``far`` samples, and cos(φ/2).
+
+    φ is the corner's turn, measured between the directions from ``at`` to the samples ``far``
+    before and after it (an open trace's ends where it stops sooner).
+    """
+    n = pts.shape[0]
+    k = corners.shape[0]
+    dist = np.empty(k)
+    half = np.empty(k)
+    for q in range(k):
+        i = corners[q]
+        vx, vy = at[q, 0], at[q, 1]
+        lo, hi = i - far, i + far
+        if not closed:
+            lo, hi = max(lo, 0), min(hi, n - 1)
+        best = math.inf
+        for j in range(lo, hi):
+            a, b = pts[j % n], pts[(j + 1) % n]
+            ex, ey = b[0] - a[0], b[1] - a[1]
+            ee = ex * ex + ey * ey
+            t = 0.0 if ee <= 0.0 else min(max(((vx - a[0]) * ex + (vy - a[1]) * ey) / ee, 0.0), 1.0)
+            best = min(best, math.hypot(a[0] + t * ex - vx, a[1] + t * ey - vy))
+        dist[q] = best
+        ux, uy = pts[lo % n, 0] - vx, pts[lo % n, 1] - vy
+        wx, wy = pts[hi % n, 0] - vx, pts[hi % n, 1] - vy
+        norm = math.hypot(ux, uy) * math.hypot(wx, wy)
+        cos_interior = 1.0 if norm <= 0.0 else min(max((ux * wx + uy * wy) / norm, -1.0), 1.0)
+        # the turn φ = π − the interior angle θ: cos(φ/2) = sin(θ/2) = √((1 − cos θ) / 2)
+        half[q] = math.sqrt(0.5 * (1.0 - cos_interior))
+    return dist, half
+
+
+def _rounded(pts: FloatArray, corners: list[int], at: FloatArray, closed: bool, far: int,
+             rounding: float, tolerance: float) -> npt.NDArray[np.bool_]:  # fmt: skip
+    """Which of ``corners`` (moved to ``at``) the trace rounds by more than a raster corner (ROUNDED_CORNERS)."""
+    dist, half = _corner_roundings(pts, np.asarray(corners, dtype=np.int64), np.ascontiguousarray(at), closed, far)
+    excess = dist - rounding / np.maximum(half, 0.05)
+    out: npt.NDArray[np.bool_] = excess > max(ROUND_EXCESS * tolerance, ROUND_EXCESS_MIN)
+    return out
+
+
 def _initial(n: int, closed: bool, salient: Salient, spacing: float, max_gap_px: float) -> list[int]:
     idx = sorted({int(i) for i in salient.index})
     if not closed:
@@ -2412,6 +2467,7 @@ def start_polyline(
     simplify_until: float = math.inf,
     fit_until: float = math.inf,
     corner_kept: Callable[[FloatArray], npt.NDArray[np.bool_]] | None = None,
+    corner_rounding: float | None = None,
 ) -> StartedFit:
     """:func:`fit_polyline` up to where its pieces' compiled κ loops run on the fit's threads.
 
@@ -2421,13 +2477,16 @@ def start_polyline(
     runs in between; the answer is the same either way.
 
     ``corner_kept``: given the corners' moved positions (k, 2), which of them may stay there
-    (the others stay at their trace samples); None: all.
+    (the others stay at their trace samples); None: all. ``corner_rounding`` (px; outlines:
+    ``pipeline.corner_rounding``): how far, × cos(φ/2), the trace passes a raster-sharp
+    corner's vertex; a corner rounded farther is fitted as a smooth point (ROUNDED_CORNERS).
+    None: no such test.
     """
     return StartedFit(_fit_polyline(pts, closed, salient, spacing=spacing, family=family,
                                     family_options=family_options, tolerance=tolerance, max_rounds=max_rounds,
                                     sharpness=sharpness, corner_zone=corner_zone, max_corner_shift=max_corner_shift,
                                     simplify=simplify, simplify_until=simplify_until, fit_until=fit_until,
-                                    corner_kept=corner_kept))  # fmt: skip
+                                    corner_kept=corner_kept, corner_rounding=corner_rounding))  # fmt: skip
 
 
 def _threaded(family: str, opts: dict[str, Any]) -> bool:
@@ -2439,7 +2498,7 @@ def _fit_polyline(
     pts: FloatArray, closed: bool, salient: Salient, *, spacing: float, family: str,
     family_options: dict[str, Any] | None, tolerance: float, max_rounds: int, sharpness: FloatArray | None,
     corner_zone: float, max_corner_shift: float, simplify: bool, simplify_until: float, fit_until: float,
-    corner_kept: Callable[[FloatArray], npt.NDArray[np.bool_]] | None = None,
+    corner_kept: Callable[[FloatArray], npt.NDArray[np.bool_]] | None = None, corner_rounding: float | None = None,
 ) -> Generator[None, None, FittedPath]:  # fmt: skip
     """:func:`fit_polyline`'s work (the caller counts the solver steps), in two stretches.
 
@@ -2468,6 +2527,7 @@ def _fit_polyline(
         corner_idx = [i for i in corner_idx if 0 < i < n - 1]
     where = pts.copy()
     check = np.ones(n)
+    notes: list[str] = []
     # the pieces go to the fit's threads with their simplify too (_refine's budget: the sooner)
     ahead_until = min(simplify_until, fit_until) if simplify and COMPILED_SIMPLIFY else None
     polish = _final_polishes(family, opts, simplify)  # each piece's final polish (on the threads too)
@@ -2477,10 +2537,19 @@ def _fit_polyline(
         if corner_kept is not None:
             moved = np.where(np.asarray(corner_kept(moved), dtype=bool)[:, None], moved, pts[corner_idx])
         where[corner_idx] = moved
+        if ROUNDED_CORNERS and corner_rounding is not None:
+            rounded = _rounded(pts, corner_idx, moved, closed, 3 * zone, corner_rounding, tolerance)
+            if rounded.any():
+                smooth = [i for i, r in zip(corner_idx, rounded, strict=True) if r]
+                for i in smooth:  # a smooth point at its trace sample, kept as the κ piece's input point
+                    where[i] = pts[i]
+                    given[i] = (CURVATURE_MAX, given[i][1])
+                corner_idx = [i for i, r in zip(corner_idx, rounded, strict=True) if not r]
+                notes.append(f"{len(smooth)} corner{'s' if len(smooth) > 1 else ''} the image rounds (its trace "
+                             "passes the sides' meeting point farther than a raster corner's) fitted as smooth points")  # fmt: skip
     for i in corner_idx:
         j = i + np.arange(-zone, zone + 1)
         check[(j % n) if closed else j[(j >= 0) & (j < n)]] = 0.0
-    notes: list[str] = []
     curves: list[Curve] = []
     final: list[int] = []
     dist = np.zeros(n)

@@ -37,6 +37,8 @@ class Contour:
     hole: bool
     parent: int
     label: int  # the ink component (outer boundary index) it belongs to
+    sigma: float = 0.0  # the Gaussian smoothing along it, px
+    blur: float = math.nan  # its ink edge's blur σ, px (:func:`edge_blur`; NaN: not measured)
 
 
 def find(mask: Mask) -> tuple[list[FloatArray], list[bool], list[int]]:
@@ -175,9 +177,37 @@ def _to_crossings(
     return out
 
 
+#: :func:`edge_blur`: the gray's slope across a boundary by centred differences ±EDGE_PROBE px
+#: along its normal, at every EDGE_EVERY-th sample.
+EDGE_PROBE = 0.25
+EDGE_EVERY = 4
+#: :func:`edge_blur`'s largest answer, px (a boundary along which the gray hardly rises).
+EDGE_BLUR_MAX = 4.0
+
+
+def edge_blur(grayf: npt.NDArray[np.float32], pts: FloatArray, contrast: float) -> float:
+    """The Gaussian blur σ (px) of the ink's edge along the closed trace ``pts``.
+
+    A step of contrast C blurred by σ rises at C / (σ √(2π)) where it crosses its middle, which
+    is where the trace runs: the median of the gray's slope across the trace gives σ. On sharp
+    ink it is the pixels' own spread, ~0.5 px anti-aliased (0.43 two-level); blurred by a
+    Gaussian of 0.5 / 1 / 1.5 px, 0.64 / 1.12 / 1.58 (80 × 50 px rectangles).
+    """
+    p = pts[::EDGE_EVERY]
+    if len(p) < 3 or not contrast > 0.0:
+        return math.nan
+    d = np.roll(p, -1, axis=0) - np.roll(p, 1, axis=0)
+    normal = np.column_stack([-d[:, 1], d[:, 0]]) / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)[:, None]
+    vals = gray_at(grayf, np.concatenate([p + EDGE_PROBE * normal, p - EDGE_PROBE * normal]))
+    slope = float(np.median(np.abs(vals[: len(p)] - vals[len(p):]))) / (2.0 * EDGE_PROBE)
+    if not slope > 0.0:
+        return EDGE_BLUR_MAX
+    return min(contrast / (math.sqrt(2.0 * math.pi) * slope), EDGE_BLUR_MAX)
+
+
 def trace(
     mask: Mask, gray: Gray, edge: float, smoothing_px: float | Callable[[FloatArray], float] = 0.8,
-    limit: int | None = None,
+    limit: int | None = None, contrast: float | None = None,
 ) -> list[Contour]:
     """Every closed boundary of ``mask`` at sub-pixel accuracy, outer ones first per component.
 
@@ -185,6 +215,8 @@ def trace(
     chain (``cv2.findContours``' points, on its ink pixels) that gives it per boundary.
     ``limit``: ValueError when there are more boundaries (outer ones and holes) than this,
     found before any is refined (a 1-px checkerboard has a hole per white cell).
+    ``contrast`` (bare ground − solid ink): each boundary's edge blur is measured
+    (:func:`edge_blur`, ``Contour.blur``); None: not.
     """
     chains, holes, parents = find(mask)
     if limit is not None and len(chains) > limit:
@@ -197,5 +229,6 @@ def trace(
         sigma = smoothing_px(chain) if callable(smoothing_px) else smoothing_px
         pts = polyline.smooth(pts, True, sigma / SPACING)
         label = parents[i] if holes[i] else i
-        out.append(Contour(points=pts, hole=holes[i], parent=parents[i], label=label))
+        blur = math.nan if contrast is None else edge_blur(grayf, pts, contrast)
+        out.append(Contour(points=pts, hole=holes[i], parent=parents[i], label=label, sigma=sigma, blur=blur))
     return out

@@ -331,13 +331,16 @@ def _fit(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
 def _start(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
            ends: tuple[str, str] = ("endpoint", "endpoint"), zone: float = 3.0,
            until: float = math.inf, fit_until: float = math.inf, fit_width: float | None = None,
-           corner_width: float | None = None, ink: np.ndarray | None = None) -> StartedFit | None:  # fmt: skip
+           corner_width: float | None = None, ink: np.ndarray | None = None,
+           smoothing: float | None = None, edge_blur: float = math.nan) -> StartedFit | None:  # fmt: skip
     """:func:`_fit` up to where the path's compiled loops run (``fit.start_polyline``).
 
     ``width`` sets the detection scale; ``fit_width`` (default ``width``) bounds the tolerance;
     ``corner_width`` (outlines: their component's width; None: no bound) the corners' shift
     and zone (CORNER_SHIFT_WIDTH, CORNER_ZONE_WIDTH); ``ink`` (centrelines: the ink mask) where
-    a corner may move to (:func:`_on_ink`).
+    a corner may move to (:func:`_on_ink`); ``smoothing`` and ``edge_blur`` (outlines: the
+    trace's σ and its edge's blur, px) what rounds a raster-sharp corner's trace
+    (``fit.ROUNDED_CORNERS``, :func:`corner_rounding`; ``smoothing`` None: no such test).
     """
     if len(pts) < (4 if closed else 2):
         return None
@@ -358,9 +361,27 @@ def _start(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
                               tolerance=path_tolerance(opts, width if fit_width is None else fit_width),
                               corner_zone=zone, max_corner_shift=shift,
                               corner_kept=None if ink is None else functools.partial(_on_ink, ink),
+                              corner_rounding=None if smoothing is None else corner_rounding(smoothing, edge_blur),
                               simplify=opts.simplify, simplify_until=until, fit_until=fit_until)  # fmt: skip
     except SolverError:
         return None
+
+
+#: :func:`corner_rounding`: how far (× cos(φ/2), px) a raster-sharp corner's traced outline
+#: passes its vertex, per px of the trace's smoothing σ and of its edge's blur (outline.edge_blur).
+#: Fitted to the largest of 128 sharp corners (polygons, stars, block letters; 80 × 50 px rectangles
+#: blurred by 0 / 0.5 / 1 / 1.5 px: 0.66 / 0.74 / 0.91 / 1.13 px at σ = 0.8, edge blur 0.52 /
+#: 0.64 / 1.12 / 1.58; two-level, σ = 1.5 and blur 0.43: 1.05): 0.54 σ + 0.44 blur.
+ROUND_TRACE = 0.54
+ROUND_EDGE = 0.44
+#: an edge blur not measured counts as sharp anti-aliased ink's
+ROUND_EDGE_DEFAULT = 0.5
+
+
+def corner_rounding(smoothing: float, edge_blur: float) -> float:
+    """``fit.start_polyline``'s ``corner_rounding`` of an outline: ROUND_TRACE σ + ROUND_EDGE × its edge blur (px)."""
+    blur = edge_blur if math.isfinite(edge_blur) else ROUND_EDGE_DEFAULT
+    return ROUND_TRACE * smoothing + ROUND_EDGE * blur
 
 
 #: :func:`_on_ink`'s reach: a centreline corner may move to within this (px, either axis) of ink.
@@ -431,6 +452,8 @@ class Components:
     #: Each component's widest inscribed circle's diameter − 0.5 px (at least 1; outline mode's
     #: ``width``), in every mode: what an outline's tolerance and trace smoothing are bounded by.
     inscribed: dict[int, float] = field(default_factory=dict)
+    #: Bare ground − solid ink (binarize.edge_and_contrast): what an outline's edge blur is measured by.
+    contrast: float = 0.0
 
     def confirm(self) -> bool:
         """Wait for the ``pending`` skeletons: whether each calls its component what it was taken for.
@@ -491,7 +514,7 @@ def components(
     """
     level = binarize.ink_threshold(gray, opts.threshold)
     mask, n_comp, labels, stats = binarize.ink_components(binarize.binarize(gray, level), opts.speckle)
-    edge = binarize.edge_level(gray, level)
+    edge, contrast = binarize.edge_and_contrast(gray, level)
     binary = _distinct_values(gray) <= 2
     if n_comp - 1 > opts.max_paths:
         raise ValueError(f"the image has {n_comp - 1} ink components; the limit is {opts.max_paths}")
@@ -543,7 +566,8 @@ def components(
     if clock:
         clock.lap("classify")
     return Components(level, edge, binary, mask, labels, stats, mode, width, skeletons, notes, pending,
-                      inscribed=inscribed, stroke_edge=binarize.mean_edge_level(gray, level))  # fmt: skip
+                      inscribed=inscribed, stroke_edge=binarize.mean_edge_level(gray, level),
+                      contrast=contrast)  # fmt: skip
 
 
 def _distinct_values(gray: np.ndarray) -> int:
@@ -574,6 +598,10 @@ class Trace:
     #: the width the tolerance is bounded by (``width_tolerance``; outlines: the component's
     #: inscribed diameter, as in outline mode, whatever ``width`` the detectors take); None: ``width``
     fit_width: float | None = None
+    #: outlines: the Gaussian σ (px) the trace was smoothed with (what rounds its corners); None: centrelines
+    smoothing: float | None = None
+    #: outlines: the blur σ (px) of the ink's edge along it (``outline.edge_blur``); NaN: not measured
+    edge_blur: float = math.nan
 
     @property
     def tolerance_width(self) -> float:
@@ -601,11 +629,12 @@ def traces(
             width = comps.inscribed.get(_component_at(comps.labels, chain[0]), OUTLINE_WIDTH_CAP)
             return min(base, TRACE_SMOOTHING_WIDTH * width)
 
-        contours = outline.trace(out_mask, gray, comps.edge, smoothing, limit=opts.max_paths)
+        contours = outline.trace(out_mask, gray, comps.edge, smoothing, limit=opts.max_paths, contrast=comps.contrast)
         for ci, cont in enumerate(contours):
             comp = _component_at(comps.labels, cont.points[0]) or ci
             out.append(Trace(cont.points, True, "outline", min(comps.width.get(comp, OUTLINE_WIDTH_CAP), OUTLINE_WIDTH_CAP), 3.0, comp,
-                             hole=cont.hole, fit_width=min(comps.inscribed.get(comp, OUTLINE_WIDTH_CAP), OUTLINE_WIDTH_CAP)))  # fmt: skip
+                             hole=cont.hole, fit_width=min(comps.inscribed.get(comp, OUTLINE_WIDTH_CAP), OUTLINE_WIDTH_CAP),
+                             smoothing=cont.sigma, edge_blur=cont.blur))  # fmt: skip
     for c, m in comps.mode.items():
         if m != "centerline":
             continue
@@ -676,7 +705,8 @@ def _fitted(found: list[Trace], comps: Components, opts: VectorizeOptions, colou
             started.append(_start(nxt.points, nxt.closed, nxt.width, opts, ends, zone=nxt.reach, until=until,
                                   fit_until=fit_until, fit_width=nxt.tolerance_width,
                                   corner_width=nxt.tolerance_width if nxt.kind == "outline" else None,
-                                  ink=comps.mask if nxt.kind == "centerline" else None))  # fmt: skip
+                                  ink=comps.mask if nxt.kind == "centerline" else None,
+                                  smoothing=nxt.smoothing, edge_blur=nxt.edge_blur))  # fmt: skip
         if k == 0 and comps.pending and not comps.confirm():
             for dropped in started:  # the fits under way are let finish (on their threads), then dropped
                 _finish(dropped, opts)

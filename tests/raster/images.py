@@ -48,6 +48,22 @@ def filled_polygon(size: tuple[int, int], pts: np.ndarray) -> np.ndarray:
     return cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
 
 
+def rounded_rectangle(
+    size: int, w: float, h: float, radius: float, degrees: float = 0.0, arc: int = 64
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """A filled ``w`` × ``h`` rectangle with corners of ``radius`` px, turned by ``degrees`` about the
+    canvas centre; and its boundary (each corner's arc in ``arc`` points, OpenCV's pixel-index convention)."""
+    pts = []
+    for sx, sy, start in ((1, 1, 0.0), (-1, 1, 90.0), (-1, -1, 180.0), (1, -1, 270.0)):
+        cx, cy = sx * (w / 2 - radius), sy * (h / 2 - radius)
+        for t in np.radians(start + np.linspace(0.0, 90.0, arc if radius > 0 else 1)):
+            pts.append((cx + radius * np.cos(t), cy + radius * np.sin(t)))
+    a = np.radians(degrees)
+    turn = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    boundary = np.asarray(pts) @ turn.T + size / 2.0
+    return filled_polygon((size, size), boundary), boundary
+
+
 #: Block letters and bars (vertices in px, x right, y down): square ends, concave and convex
 #: right angles 14–20 px apart, the shapes of a sans-serif glyph's stems and feet.
 BLOCK_SHAPES = {

@@ -269,6 +269,86 @@ def test_block_letters_keep_every_corner(detector, shape, width):
         assert len(path["segments"]) == len(pts), degrees
 
 
+def _outline_points(boundary: np.ndarray, step: float = 0.05) -> np.ndarray:
+    """A closed polygon's boundary sampled every ``step`` px."""
+    ring = np.vstack([boundary, boundary[:1]])
+    out = []
+    for a, b in zip(ring[:-1], ring[1:], strict=True):
+        count = max(1, int(np.ceil(np.hypot(*(b - a)) / step)))
+        out.append(a + np.linspace(0.0, 1.0, count, endpoint=False)[:, None] * (b - a))
+    return np.vstack(out)
+
+
+def _stray(path: dict, boundary: np.ndarray) -> float:
+    """The largest distance between a fitted path and the true outline, either way (px)."""
+    curve = sample_segments(path["segments"], per=256)
+    true = _outline_points(boundary + OFFSET)
+    return float(max(cKDTree(true).query(curve)[0].max(), cKDTree(curve).query(true)[0].max()))
+
+
+@pytest.mark.parametrize("detector", ["classical", "learned"])
+@pytest.mark.parametrize("radius", [3.0, 4.0, 6.0])
+def test_rounded_corners_are_fitted_round_within_tolerance(detector, radius):
+    """An 80 × 50 px rectangle whose corners are rounded with a radius of 3–6 px, turned 0°–77°
+    in 11° steps: its corners are no corner points, and the fitted curve stays within the
+    tolerance (1 px) of the true outline both ways, with a note saying so. Both detectors call
+    such corners corners (their turn is concentrated within the corner test's window), and until
+    session 46 each came out a sharp corner where the sides' lines meet, 1.3 / 1.7 / 2.2 px off
+    the rounded ink at r = 3 / 4 / 6, the trace beside it not checked (``fit.ROUNDED_CORNERS``)."""
+    for degrees in range(0, 80, 11):
+        img, boundary = images.rounded_rectangle(140, 80.0, 50.0, radius, degrees)
+        (path,) = vectorize(img, VectorizeOptions(mode="outline", detector=detector))["paths"]
+        assert not [p for p in path["points"] if p["kind"] == "corner"], degrees
+        assert _stray(path, boundary) <= path["diagnostics"]["tolerance"] == 1.0, (degrees, _stray(path, boundary))
+        assert any("the image rounds" in note for note in path["diagnostics"]["notes"]), degrees
+
+
+@pytest.mark.parametrize("blur", [0.0, 1.0, 1.5])
+def test_sharp_corners_stay_corners_when_the_image_is_blurred(blur):
+    """Squares, triangles and pentagons (sides 21–78 px, three turns each) and a five-pointed star
+    keep every vertex as a corner when the image is blurred by a Gaussian of up to 1.5 px: blur
+    rounds a sharp corner's trace as a drawn rounding does, and the rounded-corner test allows for
+    the blur it measures along the edge (``pipeline.corner_rounding``, ``outline.edge_blur``). A
+    rectangle with 6 px corners blurred as much still has no corner points."""
+    import cv2
+
+    def blurred(img: np.ndarray) -> np.ndarray:
+        return img if blur == 0.0 else cv2.GaussianBlur(img, (0, 0), blur)
+
+    shapes = []
+    for k in (3, 4, 5):
+        for radius in (25.0, 45.0):
+            for degrees in (0.0, 13.0, 29.0):
+                t = np.radians(degrees) + np.arange(k) * 2 * np.pi / k
+                shapes.append(np.column_stack([62 + radius * np.cos(t), 62 + radius * np.sin(t)]))
+    for pts in shapes:
+        (path,) = vectorize(blurred(images.filled_polygon((124, 124), pts)), VectorizeOptions(mode="outline"))["paths"]
+        found = np.array([p["position"] for p in path["points"] if p["kind"] == "corner"]).reshape(-1, 2)
+        assert len(found) == len(pts), (len(pts), found)
+        assert cKDTree(found).query(pts + OFFSET)[0].max() < 1.0
+    star, tips = images.filled_star()
+    (path,) = vectorize(blurred(star), VectorizeOptions(mode="outline"))["paths"]
+    assert sum(p["kind"] == "corner" for p in path["points"]) == len(tips)
+    img, _ = images.rounded_rectangle(140, 80.0, 50.0, 6.0, 21.0)
+    (path,) = vectorize(blurred(img), VectorizeOptions(mode="outline"))["paths"]
+    assert not [p for p in path["points"] if p["kind"] == "corner"]
+
+
+@pytest.mark.parametrize("radius", [0.0, 2.0])
+def test_a_rectangle_with_corners_sharp_to_the_tolerance_stays_within_it(radius):
+    """A rectangle with sharp corners keeps its four corners and four line segments, turned 0°–77°;
+    rounded by 2 px (a sharp corner there is 0.83 px off the arc, about the trace's own rounding
+    of a sharp corner plus the test's margin) its corners may come out either way, and the curve
+    stays within the tolerance (1 px) of the true outline either way."""
+    for degrees in range(0, 80, 11):
+        img, boundary = images.rounded_rectangle(140, 80.0, 50.0, radius, degrees)
+        (path,) = vectorize(img, VectorizeOptions(mode="outline"))["paths"]
+        if radius == 0.0:
+            assert [p["kind"] for p in path["points"]].count("corner") == 4, degrees
+            assert [s["type"] for s in path["segments"]] == ["line"] * 4, degrees
+        assert _stray(path, boundary) <= 1.0, (degrees, _stray(path, boundary))
+
+
 def test_a_turned_bar_has_four_straight_sides():
     """An 11 × 64 px bar turned 0°–77° in 7° steps is four corners and four line segments at
     every angle. At 63° one long side had two points and two curves mid-side before
