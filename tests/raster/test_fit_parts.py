@@ -1145,3 +1145,32 @@ def test_simplify_does_not_repeat_a_hopeless_removal_with_the_same_neighbours(mo
     assert len(tries[0]) < 0.9 * len(tries[1])
     assert [p["points"] for p in answers[0]["paths"]] == [p["points"] for p in answers[1]["paths"]]
     assert all(p["diagnostics"]["within_tolerance"] for p in answers[0]["paths"])
+
+
+@pytest.mark.parametrize("blur", [0.0, 0.5, 1.0, 1.5, 2.0])
+def test_edge_blur_measures_the_gaussian_blur_of_the_ink_edge(blur):
+    """A filled circle of radius 30 px drawn anti-aliased (area coverage), blurred by a Gaussian of
+    0–2 px: ``outline.edge_blur`` along its traced outline is √(b² + 0.5²) within 0.12 px (the 0.5
+    px of sharp anti-aliased ink: its gray rises across about one pixel), at contrasts 255 and 100
+    (ink at gray 0 or 155): what the rounded-corner test allows a sharp corner's trace for."""
+    import cv2
+
+    from solver.raster import binarize, outline
+
+    cover = _coverage_ring(40.3, 39.6, 0.0, 30.0, size=80)
+    for ink in (0, 155):
+        gray = np.round(255.0 - (255.0 - ink) * (255.0 - cover.astype(float)) / 255.0).astype(np.uint8)
+        if blur > 0.0:
+            gray = cv2.GaussianBlur(gray, (0, 0), blur)
+        level = binarize.ink_threshold(gray, None)
+        edge, contrast = binarize.edge_and_contrast(gray, level)
+        assert abs(contrast - (255.0 - ink)) <= 2.0, contrast
+        (traced,) = outline.trace(gray < level, gray, edge, 0.8, contrast=contrast)
+        expected = float(np.hypot(blur, 0.5))
+        assert abs(traced.blur - expected) < 0.12, (ink, traced.blur, expected)
+    gray = np.where(cover < 128, 0, 255).astype(np.uint8)  # two-level: a pixel's own step
+    level = binarize.ink_threshold(gray, None)
+    edge, contrast = binarize.edge_and_contrast(gray, level)
+    (traced,) = outline.trace(gray < level, gray, edge, 1.5, contrast=contrast)
+    assert 0.3 < traced.blur < 0.55, traced.blur
+    assert np.isnan(outline.trace(gray < level, gray, edge, 1.5)[0].blur)  # not measured without a contrast
