@@ -466,7 +466,10 @@ class VectorPathDiagnostics(BaseModel):
         description="Every trace sample outside the corner zones is within this path's `tolerance` (above) of "
         "the curve. A corner zone is the trace within 3 px of a corner (centrelines: 0.6 × the stroke width if "
         "more), where the trace is rounded and the curve is not; on outlines at most the width of their ink "
-        "(as `width_tolerance` measures it). `max_error` counts the zones too."
+        "(as `width_tolerance` measures it). `max_error` counts the zones too. An outline's corner that the "
+        "image itself rounds (its trace passes the sides' meeting point farther than the trace's smoothing and "
+        "the edge's measured blur would round a sharp corner, by more than 0.3 × `tolerance`, at least 0.25 px) is fitted as a "
+        "curvature maximum instead, without a zone, and a note says so."
     )
     points_without_peak: int = Field(
         0,
