@@ -332,15 +332,15 @@ def _start(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
            ends: tuple[str, str] = ("endpoint", "endpoint"), zone: float = 3.0,
            until: float = math.inf, fit_until: float = math.inf, fit_width: float | None = None,
            corner_width: float | None = None, ink: np.ndarray | None = None,
-           smoothing: float | None = None, edge_blur: float = math.nan) -> StartedFit | None:  # fmt: skip
+           rounding: float | None = None) -> StartedFit | None:  # fmt: skip
     """:func:`_fit` up to where the path's compiled loops run (``fit.start_polyline``).
 
     ``width`` sets the detection scale; ``fit_width`` (default ``width``) bounds the tolerance;
     ``corner_width`` (outlines: their component's width; None: no bound) the corners' shift
     and zone (CORNER_SHIFT_WIDTH, CORNER_ZONE_WIDTH); ``ink`` (centrelines: the ink mask) where
-    a corner may move to (:func:`_on_ink`); ``smoothing`` and ``edge_blur`` (outlines: the
-    trace's σ and its edge's blur, px) what rounds a raster-sharp corner's trace
-    (``fit.ROUNDED_CORNERS``, :func:`corner_rounding`; ``smoothing`` None: no such test).
+    a corner may move to (:func:`_on_ink`); ``rounding`` (outlines, :func:`corner_rounding`)
+    how far a raster-sharp corner's trace passes its vertex (``fit.ROUNDED_CORNERS``; None: no
+    such test).
     """
     if len(pts) < (4 if closed else 2):
         return None
@@ -361,7 +361,7 @@ def _start(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
                               tolerance=path_tolerance(opts, width if fit_width is None else fit_width),
                               corner_zone=zone, max_corner_shift=shift,
                               corner_kept=None if ink is None else functools.partial(_on_ink, ink),
-                              corner_rounding=None if smoothing is None else corner_rounding(smoothing, edge_blur),
+                              corner_rounding=rounding,
                               simplify=opts.simplify, simplify_until=until, fit_until=fit_until)  # fmt: skip
     except SolverError:
         return None
@@ -371,17 +371,23 @@ def _start(pts: FloatArray, closed: bool, width: float, opts: VectorizeOptions,
 #: passes its vertex, per px of the trace's smoothing σ and of its edge's blur (outline.edge_blur).
 #: Fitted to the largest of 128 sharp corners (polygons, stars, block letters; 80 × 50 px rectangles
 #: blurred by 0 / 0.5 / 1 / 1.5 px: 0.66 / 0.74 / 0.91 / 1.13 px at σ = 0.8, edge blur 0.52 /
-#: 0.64 / 1.12 / 1.58; two-level, σ = 1.5 and blur 0.43: 1.05): 0.54 σ + 0.44 blur.
+#: 0.64 / 1.12 / 1.58): 0.54 σ + 0.44 blur. Two-level images add ROUND_TWO_LEVEL: the pixel
+#: staircase moves a corner's trace by itself (squares turned 0°–89° in 1° steps: at most 1.30 at
+#: σ = 1.5 and blur 0.43, near-diagonal sides at 41° and 49°, where 0.54 σ + 0.44 blur is 1.0).
 ROUND_TRACE = 0.54
 ROUND_EDGE = 0.44
+ROUND_TWO_LEVEL = 0.15
 #: an edge blur not measured counts as sharp anti-aliased ink's
 ROUND_EDGE_DEFAULT = 0.5
 
 
-def corner_rounding(smoothing: float, edge_blur: float) -> float:
-    """``fit.start_polyline``'s ``corner_rounding`` of an outline: ROUND_TRACE σ + ROUND_EDGE × its edge blur (px)."""
+def corner_rounding(smoothing: float, edge_blur: float, two_level: bool) -> float:
+    """``fit.start_polyline``'s ``corner_rounding`` of an outline (px).
+
+    ROUND_TRACE × its smoothing σ + ROUND_EDGE × its edge blur, + ROUND_TWO_LEVEL on a two-level image.
+    """
     blur = edge_blur if math.isfinite(edge_blur) else ROUND_EDGE_DEFAULT
-    return ROUND_TRACE * smoothing + ROUND_EDGE * blur
+    return ROUND_TRACE * smoothing + ROUND_EDGE * blur + (ROUND_TWO_LEVEL if two_level else 0.0)
 
 
 #: :func:`_on_ink`'s reach: a centreline corner may move to within this (px, either axis) of ink.
@@ -598,10 +604,9 @@ class Trace:
     #: the width the tolerance is bounded by (``width_tolerance``; outlines: the component's
     #: inscribed diameter, as in outline mode, whatever ``width`` the detectors take); None: ``width``
     fit_width: float | None = None
-    #: outlines: the Gaussian σ (px) the trace was smoothed with (what rounds its corners); None: centrelines
-    smoothing: float | None = None
-    #: outlines: the blur σ (px) of the ink's edge along it (``outline.edge_blur``); NaN: not measured
-    edge_blur: float = math.nan
+    #: outlines: how far (× cos(φ/2), px) a raster-sharp corner's trace passes its vertex
+    #: (:func:`corner_rounding`: the trace's smoothing and its edge's blur); None: centrelines
+    rounding: float | None = None
 
     @property
     def tolerance_width(self) -> float:
@@ -634,7 +639,7 @@ def traces(
             comp = _component_at(comps.labels, cont.points[0]) or ci
             out.append(Trace(cont.points, True, "outline", min(comps.width.get(comp, OUTLINE_WIDTH_CAP), OUTLINE_WIDTH_CAP), 3.0, comp,
                              hole=cont.hole, fit_width=min(comps.inscribed.get(comp, OUTLINE_WIDTH_CAP), OUTLINE_WIDTH_CAP),
-                             smoothing=cont.sigma, edge_blur=cont.blur))  # fmt: skip
+                             rounding=corner_rounding(cont.sigma, cont.blur, comps.binary)))  # fmt: skip
     for c, m in comps.mode.items():
         if m != "centerline":
             continue
@@ -706,7 +711,7 @@ def _fitted(found: list[Trace], comps: Components, opts: VectorizeOptions, colou
                                   fit_until=fit_until, fit_width=nxt.tolerance_width,
                                   corner_width=nxt.tolerance_width if nxt.kind == "outline" else None,
                                   ink=comps.mask if nxt.kind == "centerline" else None,
-                                  smoothing=nxt.smoothing, edge_blur=nxt.edge_blur))  # fmt: skip
+                                  rounding=nxt.rounding))  # fmt: skip
         if k == 0 and comps.pending and not comps.confirm():
             for dropped in started:  # the fits under way are let finish (on their threads), then dropped
                 _finish(dropped, opts)

@@ -334,6 +334,21 @@ def test_sharp_corners_stay_corners_when_the_image_is_blurred(blur):
     assert not [p for p in path["points"] if p["kind"] == "corner"]
 
 
+def test_sharp_corners_of_two_level_images_stay_corners():
+    """Squares (radius 25 and 45 px) turned 39°–51° in 2° steps, drawn two-level (0 / 255): every
+    vertex stays a corner. Near-diagonal sides are pixel staircases, and the smoothed trace of such
+    a corner passes its vertex farther than anti-aliased ink's does (up to 1.30 × cos 45° px at 41°
+    and 49°): ``pipeline.ROUND_TWO_LEVEL`` allows for it, and without it the 25 px square at 49° lost
+    three of its corners to the rounded-corner test."""
+    for radius in (25.0, 45.0):
+        for degrees in range(39, 52, 2):
+            t = np.radians(degrees) + np.arange(4) * np.pi / 2
+            pts = np.column_stack([62 + radius * np.cos(t), 62 + radius * np.sin(t)])
+            img = np.where(images.filled_polygon((124, 124), pts) < 128, 0, 255).astype(np.uint8)
+            (path,) = vectorize(img, VectorizeOptions(mode="outline"))["paths"]
+            assert [p["kind"] for p in path["points"]].count("corner") == 4, (radius, degrees)
+
+
 @pytest.mark.parametrize("radius", [0.0, 2.0])
 def test_a_rectangle_with_corners_sharp_to_the_tolerance_stays_within_it(radius):
     """A rectangle with sharp corners keeps its four corners and four line segments, turned 0°–77°;
