@@ -1174,3 +1174,23 @@ def test_edge_blur_measures_the_gaussian_blur_of_the_ink_edge(blur):
     (traced,) = outline.trace(gray < level, gray, edge, 1.5, contrast=contrast)
     assert 0.3 < traced.blur < 0.55, traced.blur
     assert np.isnan(outline.trace(gray < level, gray, edge, 1.5)[0].blur)  # not measured without a contrast
+
+
+@pytest.mark.parametrize("radius", [0.0, 1.5, 4.0])
+@pytest.mark.parametrize("closed", [False, True])
+def test_corner_roundings_measure_the_fillet_and_the_turn(radius, closed):
+    """Two straight sides meeting at a right angle at the origin, rounded by a circular fillet of
+    ``radius``, sampled every 0.5 px: the distance from the vertex to the trace is r (√2 − 1) and
+    cos(φ/2) is cos 45° (the turn measured between the samples 12 px either way along the sides)."""
+    step = 0.5
+    arc = np.linspace(1.5 * np.pi, np.pi, max(2, int(np.ceil(radius * np.pi / 2 / step))))[1:-1]
+    lead = np.column_stack([np.arange(20.0, radius, -step), np.zeros(int(np.ceil((20.0 - radius) / step)))])
+    bend = np.column_stack([radius + radius * np.cos(arc), radius + radius * np.sin(arc)]) if radius else np.zeros((1, 2))
+    tail = np.column_stack([np.zeros(int(np.ceil((20.0 - radius) / step))), np.arange(radius, 20.0, step)])
+    pts = np.vstack([lead, bend if radius else np.zeros((0, 2)), tail])
+    if closed:  # the corner's far side closed by a diagonal back to the start
+        pts = np.vstack([pts, np.linspace(pts[-1], pts[0], 60)[1:-1]])
+    corner = int(np.argmin(np.hypot(pts[:, 0] - radius * (1 - np.sqrt(0.5)), pts[:, 1] - radius * (1 - np.sqrt(0.5)))))
+    dist, half = fit._corner_roundings(pts, np.array([corner]), np.zeros((1, 2)), closed, 24)
+    assert abs(dist[0] - radius * (np.sqrt(2.0) - 1.0)) < 0.02, dist
+    assert abs(half[0] - np.sqrt(0.5)) < 1e-3, half
