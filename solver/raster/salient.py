@@ -105,6 +105,13 @@ SPLIT_FINE_VALLEY = 0.70
 #: corners 8–17 px apart, no end of theirs), holding SPLIT_SHARE of the wider turn, with a
 #: valley under SPLIT_VALLEY of the smaller one and the heading turning by the angle twice;
 #: each without a corner within a window becomes one. False: the detector until session 45.
+#: Whether a spike's tip (a corner past SPLIT_TURN × the angle that stays one corner) is placed
+#: where the turn across SPLIT_PX chords peaks within a window of it (``spike_tips``). The corner
+#: test's turn (chords 1–2 windows away) peaks at a symmetric spike's tip, but where the tip's two
+#: sides curve unlike each other (a crescent's cusp between its outer and inner arcs) it peaks
+#: inside the ink: a crescent's cusps came out 2.5–3 px short of the tips, with a curvature
+#: maximum inserted at each tip beside them. False: until session 46.
+SPIKE_PLACE = True
 WIDE_ENDS = True
 WIDE_REACH = 4
 WIDE_WIDTH = 1.5
@@ -491,6 +498,34 @@ def split_ends(
     return idx[keep], tv[keep]
 
 
+def spike_tips(
+    pts: FloatArray, closed: bool, spacing: float, corners: IntArray, turns: FloatArray, angle: float, window: int
+) -> IntArray:  # fmt: skip
+    """``corners`` with each spike's tip moved to where its finer turn peaks (SPIKE_PLACE).
+
+    A spike is a corner whose ``turns`` (``split_ends``' answer) pass SPLIT_TURN × ``angle``; it
+    moves to the sample within ``window`` where the turn across SPLIT_PX chords of its sign
+    peaks, if that peak is a spike's too (past SPLIT_TURN × ``angle``: a round cap's evenly
+    spread turn is not, and its corner stays).
+    """
+    big = np.flatnonzero(np.abs(turns) >= SPLIT_TURN * angle)
+    if not len(big):
+        return corners
+    n = len(pts)
+    wf = max(1, int(round(SPLIT_PX / spacing)))
+    fine = polyline.turning(pts, closed, wf, 2 * wf)
+    offs = np.arange(-window, window + 1)
+    out = np.asarray(corners, dtype=np.int64).copy()
+    for q in big:
+        c = int(out[q])
+        at = (c + offs) % n if closed else np.clip(c + offs, 0, n - 1)
+        seen = np.sign(turns[q]) * fine[at]
+        k = int(np.argmax(seen))
+        if seen[k] >= SPLIT_TURN * angle:
+            out[q] = int(at[k])
+    return out
+
+
 def wide_ends(
     pts: FloatArray, closed: bool, spacing: float, corners: IntArray, turns: FloatArray, wide: FloatArray,
     angle: float, window: int, width: float,
@@ -631,6 +666,14 @@ def classical(
     # a thin stroke's square end, one corner to the window: its two corners again
     corners, corner_turns = (split_ends(pts, closed, spacing, corners, t_small, angle, w) if SPLIT
                              else (corners, t_small[corners]))  # fmt: skip
+    if SPIKE_PLACE:  # a spike's tip where its finer turn peaks (an uneven spike's wider turn peaks inside)
+        placed = spike_tips(pts, closed, spacing, corners, corner_turns, angle, w)
+        if not np.array_equal(placed, corners):
+            order = np.argsort(placed, kind="stable")
+            corners, corner_turns = placed[order], corner_turns[order]
+            keep = np.ones(len(corners), dtype=bool)
+            keep[1:] = corners[1:] != corners[:-1]
+            corners, corner_turns = corners[keep], corner_turns[keep]
     if moved:  # a step's corner placed at its finer turn (STEP_PLACE) scores the turn it was found by
         corner_turns = np.array([t_small[moved[int(c)]] if int(c) in moved else t for c, t in
                                  zip(corners, corner_turns, strict=True)], dtype=np.float64)  # fmt: skip

@@ -64,6 +64,24 @@ def rounded_rectangle(
     return filled_polygon((size, size), boundary), boundary
 
 
+def crescent(
+    size: int = 140, outer: float = 40.0, inner: float = 35.0, offset: float = 20.0, degrees: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """A filled disc of radius ``outer`` at the canvas centre less a disc of radius ``inner`` whose
+    centre is ``offset`` px away at ``degrees``; and the crescent's two cusps (OpenCV's pixel-index
+    convention)."""
+    c = np.array([size / 2.0, size / 2.0])
+    a = np.radians(degrees)
+    axis, across = np.array([np.cos(a), np.sin(a)]), np.array([-np.sin(a), np.cos(a)])
+    img = _canvas(size)
+    cv2.circle(img, tuple(int(v) for v in np.round(c * SS)), int(round(outer * SS)), 0, -1, cv2.LINE_8)
+    cv2.circle(img, tuple(int(v) for v in np.round((c + offset * axis) * SS)), int(round(inner * SS)), 255, -1,
+               cv2.LINE_8)  # fmt: skip
+    along = (outer**2 - inner**2 + offset**2) / (2.0 * offset)  # the circles meet there along the axis
+    half = float(np.sqrt(outer**2 - along**2))
+    return _down(img, size), np.array([c + along * axis + half * across, c + along * axis - half * across])
+
+
 #: Block letters and bars (vertices in px, x right, y down): square ends, concave and convex
 #: right angles 14–20 px apart, the shapes of a sans-serif glyph's stems and feet.
 BLOCK_SHAPES = {

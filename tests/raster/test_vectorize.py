@@ -349,6 +349,23 @@ def test_sharp_corners_of_two_level_images_stay_corners():
             assert [p["kind"] for p in path["points"]].count("corner") == 4, (radius, degrees)
 
 
+@pytest.mark.parametrize("degrees", [0.0, 33.0, 71.0])
+def test_a_crescent_s_cusps_are_corners_at_its_tips(degrees):
+    """A crescent (a disc of radius 40 px less one of 35 px 20 px off centre), turned 0°–71°: its two
+    cusps are corners within 1 px of where the circles meet (the trace ends about 0.5 px short of
+    them, where the ink is too thin to reach half coverage), and nothing else is. A cusp is a spike
+    whose sides curve unlike each other, and the corner test's turn (chords 4–8 px away) peaks
+    inside the ink: until session 46 the cusps came out 2.5–3 px short of the tips, with a
+    curvature maximum inserted at each tip, 8–9 segments and the curve 1.6–2 px off the tip
+    (``salient.SPIKE_PLACE``: now 6 segments)."""
+    img, cusps = images.crescent(degrees=degrees)
+    (path,) = vectorize(img, VectorizeOptions(mode="outline"))["paths"]
+    found = np.array([p["position"] for p in path["points"] if p["kind"] == "corner"])
+    assert len(found) == 2, found
+    assert cKDTree(found).query(cusps + OFFSET)[0].max() < 1.0, (found, cusps)
+    assert len(path["segments"]) <= 7, len(path["segments"])
+
+
 @pytest.mark.parametrize("radius", [0.0, 2.0])
 def test_a_rectangle_with_corners_sharp_to_the_tolerance_stays_within_it(radius):
     """A rectangle with sharp corners keeps its four corners and four line segments, turned 0°–77°;
