@@ -110,8 +110,11 @@ SPLIT_FINE_VALLEY = 0.70
 #: test's turn (chords 1–2 windows away) peaks at a symmetric spike's tip, but where the tip's two
 #: sides curve unlike each other (a crescent's cusp between its outer and inner arcs) it peaks
 #: inside the ink: a crescent's cusps came out 2.5–3 px short of the tips, with a curvature
-#: maximum inserted at each tip beside them. False: until session 46.
+#: maximum inserted at each tip beside them. Only on ink SPIKE_MIN_WIDTH px wide or more: on a
+#: page of 2.3 px glyph strokes, whose ends are such corners, IoU fell 0.830 → 0.812. False:
+#: until session 46.
 SPIKE_PLACE = True
+SPIKE_MIN_WIDTH = 5.0
 WIDE_ENDS = True
 WIDE_REACH = 4
 WIDE_WIDTH = 1.5
@@ -666,7 +669,7 @@ def classical(
     # a thin stroke's square end, one corner to the window: its two corners again
     corners, corner_turns = (split_ends(pts, closed, spacing, corners, t_small, angle, w) if SPLIT
                              else (corners, t_small[corners]))  # fmt: skip
-    if SPIKE_PLACE:  # a spike's tip where its finer turn peaks (an uneven spike's wider turn peaks inside)
+    if SPIKE_PLACE and width >= SPIKE_MIN_WIDTH:  # a spike's tip where its finer turn peaks (see SPIKE_PLACE)
         placed = spike_tips(pts, closed, spacing, corners, corner_turns, angle, w)
         if not np.array_equal(placed, corners):
             order = np.argsort(placed, kind="stable")
