@@ -337,7 +337,7 @@ def test_sharp_corners_stay_corners_when_the_image_is_blurred(blur):
 def test_sharp_corners_of_two_level_images_stay_corners():
     """Squares (radius 25 and 45 px) turned 39°–51° in 2° steps, drawn two-level (0 / 255): every
     vertex stays a corner. Near-diagonal sides are pixel staircases, and the smoothed trace of such
-    a corner passes its vertex farther than anti-aliased ink's does (up to 1.30 × cos 45° px at 41°
+    a corner passes its vertex farther than anti-aliased ink's does (up to 1.30 px / cos 45° = 1.84 px at 41°
     and 49°): ``pipeline.ROUND_TWO_LEVEL`` allows for it, and without it the 25 px square at 49° lost
     three of its corners to the rounded-corner test."""
     for radius in (25.0, 45.0):
