@@ -185,6 +185,36 @@ EDGE_EVERY = 4
 EDGE_BLUR_MAX = 4.0
 
 
+@njit(cache=True)
+def _edge_probes(p: FloatArray, probe: float) -> FloatArray:
+    """The points ``probe`` px either side of each of the closed polyline ``p`` along its normal (all +, then all −).
+
+    The normal of point i is that of the chord from i − 1 to i + 1, (−dy, dx) / max(|d|, 1e-12),
+    number for number as numpy's roll, hypot and broadcast give it (compiled: numpy's small-array
+    calls cost ~20 µs an outline, ~25 ms on the bench's page of 1,200 glyphs).
+    """
+    m = p.shape[0]
+    out = np.empty((2 * m, 2))
+    for i in range(m):
+        a, b = p[(i + 1) % m], p[(i - 1) % m]
+        dx, dy = a[0] - b[0], a[1] - b[1]
+        den = max(math.hypot(dx, dy), 1e-12)
+        nx, ny = -dy / den, dx / den
+        out[i, 0], out[i, 1] = p[i, 0] + probe * nx, p[i, 1] + probe * ny
+        out[m + i, 0], out[m + i, 1] = p[i, 0] - probe * nx, p[i, 1] - probe * ny
+    return out
+
+
+@njit(cache=True)
+def _half_median_gap(vals: FloatArray) -> float:
+    """The median of |vals[i] − vals[m + i]| over the two halves of ``vals`` (m each), as np.median gives it."""
+    m = vals.shape[0] // 2
+    gaps = np.empty(m)
+    for i in range(m):
+        gaps[i] = abs(vals[i] - vals[m + i])
+    return float(np.median(gaps))
+
+
 def edge_blur(grayf: npt.NDArray[np.float32], pts: FloatArray, contrast: float) -> float:
     """The Gaussian blur σ (px) of the ink's edge along the closed trace ``pts``.
 
@@ -193,13 +223,11 @@ def edge_blur(grayf: npt.NDArray[np.float32], pts: FloatArray, contrast: float) 
     ink it is the pixels' own spread, ~0.5 px anti-aliased (0.43 two-level); blurred by a
     Gaussian of 0.5 / 1 / 1.5 px, 0.64 / 1.12 / 1.58 (80 × 50 px rectangles).
     """
-    p = pts[::EDGE_EVERY]
+    p = np.ascontiguousarray(pts[::EDGE_EVERY])
     if len(p) < 3 or not contrast > 0.0:
         return math.nan
-    d = np.roll(p, -1, axis=0) - np.roll(p, 1, axis=0)
-    normal = np.column_stack([-d[:, 1], d[:, 0]]) / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)[:, None]
-    vals = gray_at(grayf, np.concatenate([p + EDGE_PROBE * normal, p - EDGE_PROBE * normal]))
-    slope = float(np.median(np.abs(vals[: len(p)] - vals[len(p):]))) / (2.0 * EDGE_PROBE)
+    vals = gray_at(grayf, _edge_probes(p, EDGE_PROBE))
+    slope = _half_median_gap(vals) / (2.0 * EDGE_PROBE)
     if not slope > 0.0:
         return EDGE_BLUR_MAX
     return min(contrast / (math.sqrt(2.0 * math.pi) * slope), EDGE_BLUR_MAX)
