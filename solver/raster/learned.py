@@ -114,12 +114,13 @@ def detect(
     angle = salient.corner_angle(sensitivity)
 
     w = salient.corner_window(spacing, scale, corner_reach)
-    capped = _cap_test(pts, closed, spacing, signed, angle, w) if CAP_CHECK and signed is not None else None
+    fine = salient.FineTurn(pts, closed, spacing)  # the finer turn its tests share, computed once if any needs it
+    capped = _cap_test(pts, closed, signed, angle, w, fine) if CAP_CHECK and signed is not None else None
 
     def sharp(i: int) -> bool:
         return turn is None or bool(turn[i] >= angle and (capped is None or capped(i)))
 
-    single = salient.single_corner(pts, closed, spacing, signed, angle, w) if signed is not None else None
+    single = salient.single_corner(pts, closed, spacing, signed, angle, w, fine) if signed is not None else None
 
     kinds: list[str] = []
     placed: list[int] = []
@@ -171,7 +172,7 @@ def detect(
     if SPLIT and signed is not None:
         corners = np.sort(np.asarray([i for i, k in zip(found, kinds, strict=True) if k == salient.CORNER],
                                      dtype=np.int64))  # fmt: skip
-        split, _ = salient.split_ends(pts, closed, spacing, corners, signed, angle, w)
+        split, _ = salient.split_ends(pts, closed, spacing, corners, signed, angle, w, fine)
         if not np.array_equal(split, corners):  # split, merged, or a close pair placed again (PAIR_PLACE)
             rest = [(i, k) for i, k in zip(found, kinds, strict=True) if k != salient.CORNER]
             found = [*(int(i) for i in split), *(i for i, _ in rest)]
@@ -203,22 +204,18 @@ def _unseen_runs(p: FloatArray, closed: bool, seen: list[int]) -> list[int]:
 
 
 def _cap_test(
-    pts: FloatArray, closed: bool, spacing: float, signed: FloatArray, angle: float, window: int
+    pts: FloatArray, closed: bool, signed: FloatArray, angle: float, window: int, fine: salient.FineTurn
 ) -> Callable[[int], bool]:  # fmt: skip
     """Whether a sample may be a corner by CAP_CHECK: its turn concentrated, or its 1 px-chord turn peaking past ``angle``."""
     n = len(pts)
     wide = polyline.turning(pts, closed, 2 * window, 4 * window)
     offs = np.arange(-window, window + 1)
-    fine: list[FloatArray] = []
 
     def ok(i: int) -> bool:
         if abs(wide[i]) <= salient.CONCENTRATION * abs(signed[i]):
             return True
-        if not fine:
-            wf = max(1, int(round(salient.SPLIT_PX / spacing)))
-            fine.append(polyline.turning(pts, closed, wf, 2 * wf))
         at = (i + offs) % n if closed else np.clip(i + offs, 0, n - 1)
-        return bool((np.sign(signed[i]) * fine[0][at]).max() >= angle)
+        return bool((np.sign(signed[i]) * fine()[at]).max() >= angle)
 
     return ok
 

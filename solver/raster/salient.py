@@ -303,9 +303,31 @@ def corner_turn(
     return polyline.turning(pts, closed, w, 2 * w)
 
 
+class FineTurn:
+    """The turn across SPLIT_PX chords of one trace, computed at its first use.
+
+    The corner tests that look at a corner's finer turn (``single_corner``, ``split_ends``,
+    ``spike_tips``, ``wide_ends``) share one per trace (:func:`classical`): each had computed it
+    again, up to four times a path. ``width``: its chords' length in samples.
+    """
+
+    __slots__ = ("_closed", "_pts", "_turn", "width")
+
+    def __init__(self, pts: FloatArray, closed: bool, spacing: float) -> None:
+        self._pts, self._closed = pts, closed
+        self.width = max(1, int(round(SPLIT_PX / spacing)))
+        self._turn: FloatArray | None = None
+
+    def __call__(self) -> FloatArray:
+        """The turn (radians, signed) at each sample."""
+        if self._turn is None:
+            self._turn = polyline.turning(self._pts, self._closed, self.width, 2 * self.width)
+        return self._turn
+
+
 def steps(
     pts: FloatArray, closed: bool, spacing: float, corners: IntArray, score: FloatArray, turn: FloatArray,
-    angle: float, window: int, radius: int,
+    angle: float, window: int, radius: int, fine: FineTurn | None = None,
 ) -> tuple[IntArray, dict[int, int]]:  # fmt: skip
     """``corners`` (the suppression's) with the second corners of steps added (see STEPS), and which moved.
 
@@ -325,7 +347,7 @@ def steps(
     extra = np.setdiff1d(both, corners)
     if not len(extra):
         return corners, {}
-    peak = single_corner(pts, closed, spacing, turn, angle, window)
+    peak = single_corner(pts, closed, spacing, turn, angle, window, fine)
 
     add: list[int] = []
     paired: set[int] = set()
@@ -353,7 +375,8 @@ def steps(
 
 
 def single_corner(
-    pts: FloatArray, closed: bool, spacing: float, turn: FloatArray, angle: float, window: int
+    pts: FloatArray, closed: bool, spacing: float, turn: FloatArray, angle: float, window: int,
+    fine: FineTurn | None = None,
 ) -> Callable[[int], int | None]:  # fmt: skip
     """Where a sample's sharp single corner is, or None: a step's (STEPS), a learned plateau's (``learned.PLATEAU_TURNS``).
 
@@ -365,16 +388,13 @@ def single_corner(
     """
     n = len(pts)
     offs = np.arange(-window, window + 1)
-    fine: list[FloatArray] = []
+    finer = fine or FineTurn(pts, closed, spacing)
 
     def where(i: int) -> int | None:
         if abs(turn[i]) >= SPLIT_TURN * angle:
             return None
-        if not fine:
-            wf = max(1, int(round(SPLIT_PX / spacing)))
-            fine.append(polyline.turning(pts, closed, wf, 2 * wf))
         at = (i + offs) % n if closed else np.clip(i + offs, 0, n - 1)
-        seen = np.sign(turn[i]) * fine[0][at]
+        seen = np.sign(turn[i]) * finer()[at]
         k = int(np.argmax(seen))
         return int(at[k]) if seen[k] >= angle else None
 
@@ -382,7 +402,8 @@ def single_corner(
 
 
 def split_ends(
-    pts: FloatArray, closed: bool, spacing: float, corners: IntArray, turn: FloatArray, angle: float, window: int
+    pts: FloatArray, closed: bool, spacing: float, corners: IntArray, turn: FloatArray, angle: float, window: int,
+    fine_turn: FineTurn | None = None,
 ) -> tuple[IntArray, FloatArray]:  # fmt: skip
     """Corners with a square end's two right angles merged into one, split again.
 
@@ -405,8 +426,8 @@ def split_ends(
     big = np.flatnonzero(np.abs(own) >= SPLIT_TURN * angle)
     if not len(big):
         return corners, own
-    wf = max(1, int(round(SPLIT_PX / spacing)))
-    fine = polyline.turning(pts, closed, wf, 2 * wf)
+    fine_turn = fine_turn or FineTurn(pts, closed, spacing)
+    fine, wf = fine_turn(), fine_turn.width
     gap = max(1, int(round(SPLIT_GAP / spacing)))
     offs = np.arange(-2 * window, 2 * window + 1)
     finer: list[FloatArray] = []  # the SPLIT_FINE_PX turn, once some corner needs it
@@ -502,7 +523,8 @@ def split_ends(
 
 
 def spike_tips(
-    pts: FloatArray, closed: bool, spacing: float, corners: IntArray, turns: FloatArray, angle: float, window: int
+    pts: FloatArray, closed: bool, spacing: float, corners: IntArray, turns: FloatArray, angle: float, window: int,
+    fine_turn: FineTurn | None = None,
 ) -> IntArray:  # fmt: skip
     """``corners`` with each spike's tip moved to where its finer turn peaks (SPIKE_PLACE).
 
@@ -515,8 +537,7 @@ def spike_tips(
     if not len(big):
         return corners
     n = len(pts)
-    wf = max(1, int(round(SPLIT_PX / spacing)))
-    fine = polyline.turning(pts, closed, wf, 2 * wf)
+    fine = (fine_turn or FineTurn(pts, closed, spacing))()
     offs = np.arange(-window, window + 1)
     out = np.asarray(corners, dtype=np.int64).copy()
     for q in big:
@@ -531,7 +552,7 @@ def spike_tips(
 
 def wide_ends(
     pts: FloatArray, closed: bool, spacing: float, corners: IntArray, turns: FloatArray, wide: FloatArray,
-    angle: float, window: int, width: float,
+    angle: float, window: int, width: float, fine_turn: FineTurn | None = None,
 ) -> tuple[IntArray, FloatArray]:  # fmt: skip
     """Corners with those of square ends 2–4 windows wide added (see WIDE_ENDS).
 
@@ -544,8 +565,8 @@ def wide_ends(
     ends = suppress(np.where(np.abs(wide) >= SPLIT_TURN * angle, np.abs(wide), 0.0), closed, 2 * window, 0.0)
     if not len(ends):
         return corners, turns
-    wf = max(1, int(round(SPLIT_PX / spacing)))
-    fine = polyline.turning(pts, closed, wf, 2 * wf)
+    fine_turn = fine_turn or FineTurn(pts, closed, spacing)
+    fine, wf = fine_turn(), fine_turn.width
     gap = max(1, int(round(SPLIT_GAP / spacing)))
     offs = np.arange(-WIDE_REACH * window, WIDE_REACH * window + 1)
     out = [int(c) for c in corners]
@@ -661,16 +682,17 @@ def classical(
     t_large = polyline.turning(pts, closed, 2 * w, 4 * w)
     concentrated = np.abs(t_large) <= CONCENTRATION * np.abs(t_small)
     corner_score = np.where(concentrated & (np.abs(t_small) >= angle), np.abs(t_small), 0.0)
+    fine = FineTurn(pts, closed, spacing)  # the corner tests' finer turn, computed once if any needs it
     radius = 3 * w
     corners = suppress(corner_score, closed, radius, 0.0)
     moved: dict[int, int] = {}
     if STEPS:  # a step's two opposite turns, closer than the suppression's radius: both corners
-        corners, moved = steps(pts, closed, spacing, corners, corner_score, t_small, angle, w, radius)
+        corners, moved = steps(pts, closed, spacing, corners, corner_score, t_small, angle, w, radius, fine)
     # a thin stroke's square end, one corner to the window: its two corners again
-    corners, corner_turns = (split_ends(pts, closed, spacing, corners, t_small, angle, w) if SPLIT
+    corners, corner_turns = (split_ends(pts, closed, spacing, corners, t_small, angle, w, fine) if SPLIT
                              else (corners, t_small[corners]))  # fmt: skip
     if SPIKE_PLACE and width >= SPIKE_MIN_WIDTH:  # a spike's tip where its finer turn peaks (see SPIKE_PLACE)
-        placed = spike_tips(pts, closed, spacing, corners, corner_turns, angle, w)
+        placed = spike_tips(pts, closed, spacing, corners, corner_turns, angle, w, fine)
         if not np.array_equal(placed, corners):
             order = np.argsort(placed, kind="stable")
             corners, corner_turns = placed[order], corner_turns[order]
@@ -681,7 +703,7 @@ def classical(
         corner_turns = np.array([t_small[moved[int(c)]] if int(c) in moved else t for c, t in
                                  zip(corners, corner_turns, strict=True)], dtype=np.float64)  # fmt: skip
     if WIDE_ENDS:  # a square end a few windows wide, its corners not concentrated to the wider turn
-        corners, corner_turns = wide_ends(pts, closed, spacing, corners, corner_turns, t_large, angle, w, width)
+        corners, corner_turns = wide_ends(pts, closed, spacing, corners, corner_turns, t_large, angle, w, width, fine)
     radius = 3 * max(1, int(round(scale / spacing)))
     # curvature maxima: prominent |κ| peaks at the detection scale, away from the corners
     k = polyline.curvature(pts, closed, scale / spacing)
